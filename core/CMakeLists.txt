@@ -1,0 +1,20 @@
+add_library(astroconv_core
+  checksum.cc
+  dataset.cc
+  focal_plane.cc
+  geometry.cc
+  image.cc
+  json_writer.cc
+  internal/csv.cc
+  render.cc
+  robot.cc
+  simulator.cc
+  target_sampler.cc
+)
+add_library(astroconv::core ALIAS astroconv_core)
+target_include_directories(astroconv_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(astroconv_core
+  PUBLIC absl::status absl::statusor absl::strings absl::str_format
+  PRIVATE astroconv_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
+target_include_directories(astroconv_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(astroconv_core PRIVATE ${HDF5_C_DEFINITIONS})

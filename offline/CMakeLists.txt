@@ -1,0 +1,13 @@
+add_library(astroconv_cli STATIC
+  common.cc
+  dataset_command.cc
+  flags.cc
+  layout_command.cc
+  progress.cc
+  render_command.cc
+  simulate_command.cc
+)
+target_link_libraries(astroconv_cli PUBLIC astroconv::core absl::strings absl::str_format Threads::Threads PRIVATE astroconv_warnings)
+
+add_executable(astroconv main.cc)
+target_link_libraries(astroconv PRIVATE astroconv_cli astroconv_warnings)

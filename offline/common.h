@@ -1,0 +1,54 @@
+// Pieces shared by the astroconv subcommands: the layout and simulator flags, error reporting
+// and exit codes.
+#ifndef ASTROCONV_OFFLINE_COMMON_H_
+#define ASTROCONV_OFFLINE_COMMON_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/focal_plane.h"
+#include "core/simulator.h"
+#include "core/target_sampler.h"
+#include "offline/flags.h"
+
+namespace astroconv::cli {
+
+// Exit codes: 0 success, 1 failure at run time (bad file, I/O), 2 bad command line,
+// 130 interrupted (SIGINT/SIGTERM) with the work so far saved.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitUsage = 2;
+inline constexpr int kExitInterrupted = 130;
+
+// --layout, --wok-dir, --robots.
+std::vector<FlagSpec> LayoutFlagSpecs();
+// --buffer-mm, --fiducial-radius-mm and the potential-field parameters.
+std::vector<FlagSpec> SimulatorFlagSpecs();
+// --scenario, --parity, --no-decollide.
+std::vector<FlagSpec> SamplerFlagSpecs();
+
+absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags);
+absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags);
+absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags);
+// The sampler options as stored in datasets.
+std::string SamplerJson(const SamplerOptions& options, double r_max_mm);
+
+// Prints "astroconv <command>: <message>" on stderr and returns the exit code for `status`
+// (kExitUsage for INVALID_ARGUMENT, kExitFailure otherwise).
+int ReportError(const std::string& command, const absl::Status& status);
+
+// The process's command line, for provenance.
+std::string CommandLine();
+void SetCommandLine(int argc, char** argv);
+
+// Splits a command's arguments into flags; prints help for --help. Returns false (and sets
+// `exit_code`) when the command should stop here.
+bool ParseOrHelp(const std::string& command, const std::string& usage,
+                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
+                 Flags& flags, int& exit_code);
+
+}  // namespace astroconv::cli
+
+#endif  // ASTROCONV_OFFLINE_COMMON_H_

@@ -1,0 +1,332 @@
+// astroconv simulate: many coordination runs in parallel, written to a dataset as they finish.
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "absl/strings/str_format.h"
+#include "core/dataset.h"
+#include "core/json_writer.h"
+#include "core/random.h"
+#include "core/simulator.h"
+#include "core/target_sampler.h"
+#include "offline/commands.h"
+#include "offline/common.h"
+#include "offline/progress.h"
+
+namespace astroconv::cli {
+namespace {
+
+constexpr char kUsage[] =
+    "astroconv simulate --scenario constrained|generalized --runs N --seed S [--out FILE "
+    "[--resume|--overwrite]] [--threads T] [--layout ...] [--json] [--trajectory FILE.csv]";
+
+std::atomic<bool> g_interrupted{false};
+
+extern "C" void OnSignal(int) { g_interrupted.store(true); }
+
+struct RunStats {
+  int converged = 0;
+  int collisions = 0;
+  int progressing = 0;
+  StopReason stop = StopReason::kDeadlock;
+  std::uint64_t outcome_hash = 0;
+  bool done = false;
+};
+
+RunStats StatsOf(const RunRecord& r) {
+  RunStats s;
+  for (std::uint8_t c : r.converged) s.converged += c;
+  s.collisions = r.collisions;
+  s.progressing = r.progressing;
+  s.stop = r.stop_reason;
+  s.outcome_hash = RunOutcomeHash(r.targets, r.parity, r.converged);
+  s.done = true;
+  return s;
+}
+
+struct Finished {
+  int index;
+  absl::StatusOr<RunRecord> record;
+};
+
+absl::Status WriteTrajectory(const Simulator& sim, const Assignment& assignment,
+                             const std::string& path, absl::StatusOr<RunResult>& result) {
+  std::ofstream out(path);
+  if (!out) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", path));
+  out << "step,robot_id,alpha_deg,beta_deg\n";
+  const double step_deg = sim.grid().step_deg();
+  result = sim.Run(assignment, [&](int step, const std::vector<GridPose>& poses) {
+    for (size_t i = 0; i < poses.size(); ++i) {
+      out << absl::StrFormat("%d,%d,%.1f,%.1f\n", step, i, poses[i].alpha * step_deg, poses[i].beta * step_deg);
+    }
+  });
+  if (!out) return absl::DataLossError(absl::StrFormat("%s: write failed", path));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+int SimulateCommand(const std::vector<std::string>& args) {
+  std::vector<FlagSpec> specs = LayoutFlagSpecs();
+  for (auto& s : SamplerFlagSpecs()) specs.push_back(s);
+  for (auto& s : SimulatorFlagSpecs()) specs.push_back(s);
+  for (FlagSpec s : std::vector<FlagSpec>{
+           {"runs", true, "number of runs (default 100)"},
+           {"seed", true, "job seed; run k uses a seed derived from (seed, k) (default 1)"},
+           {"out", true, "dataset file to write (HDF5); without it only the summary is printed"},
+           {"resume", false, "continue an interrupted job in --out (same flags)"},
+           {"overwrite", false, "replace an existing --out file"},
+           {"threads", true, "worker threads (default: all cores)"},
+           {"json", false, "print one JSON summary object on stdout"},
+           {"trajectory", true, "with --runs 1: write every step as step,robot_id,alpha_deg,beta_deg"},
+           {"verify-collisions", false, "check every robot pair after every step (slow)"},
+           {"quiet", false, "no progress output"},
+       }) {
+    specs.push_back(s);
+  }
+  Flags flags;
+  int code = 0;
+  if (!ParseOrHelp("simulate", kUsage, args, specs, flags, code)) return code;
+  const std::string cmd = "simulate";
+  if (!flags.positional().empty()) {
+    return ReportError(cmd, absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'"));
+  }
+  auto plane = LayoutFromFlags(flags);
+  if (!plane.ok()) return ReportError(cmd, plane.status());
+  auto params = SimulatorParamsFromFlags(flags);
+  if (!params.ok()) return ReportError(cmd, params.status());
+  params->verify_every_step = flags.Has("verify-collisions");
+  auto sampler_options = SamplerOptionsFromFlags(flags);
+  if (!sampler_options.ok()) return ReportError(cmd, sampler_options.status());
+  auto runs = flags.Int("runs", 100, 1, 100'000'000);
+  if (!runs.ok()) return ReportError(cmd, runs.status());
+  auto seed = flags.UInt64("seed", 1);
+  if (!seed.ok()) return ReportError(cmd, seed.status());
+  const long long hw = std::max(1u, std::thread::hardware_concurrency());
+  auto threads = flags.Int("threads", hw, 1, 1024);
+  if (!threads.ok()) return ReportError(cmd, threads.status());
+  if (flags.Has("resume") && flags.Has("overwrite")) {
+    return ReportError(cmd, absl::InvalidArgumentError("--resume and --overwrite exclude each other"));
+  }
+  if ((flags.Has("resume") || flags.Has("overwrite")) && !flags.Has("out")) {
+    return ReportError(cmd, absl::InvalidArgumentError("--resume and --overwrite need --out"));
+  }
+  if (flags.Has("trajectory") && *runs != 1) {
+    return ReportError(cmd, absl::InvalidArgumentError("--trajectory needs --runs 1"));
+  }
+
+  auto sim = Simulator::Create(*plane, *params);
+  if (!sim.ok()) return ReportError(cmd, sim.status());
+  const TargetSampler sampler(*plane, params->arms, params->collision, sim->grid(), *sampler_options);
+
+  DatasetHeader header;
+  header.layout = plane->name();
+  header.scenario = sampler_options->scenario;
+  header.constrained_parity = sampler_options->constrained_parity;
+  header.seed = *seed;
+  header.runs = static_cast<int>(*runs);
+  for (const auto& r : plane->robots()) header.bases.push_back(r.base);
+  for (const auto& f : plane->fiducials()) header.fiducials.push_back(f.position);
+  header.simulator_params = sim->ParamsJson();
+  header.sampler = SamplerJson(*sampler_options, sampler.r_max_mm());
+  header.created_by = CommandLine();
+
+  const size_t n_runs = static_cast<size_t>(*runs);
+  std::vector<RunStats> stats(n_runs);
+  std::unique_ptr<DatasetWriter> writer;
+  const std::string out = flags.Get("out");
+  if (!out.empty()) {
+    if (flags.Has("resume") && std::filesystem::exists(out)) {
+      auto existing = Dataset::Load(out, /*allow_incomplete=*/true);
+      if (!existing.ok()) return ReportError(cmd, existing.status());
+      if (auto s = existing->header().SameJob(header); !s.ok()) {
+        return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat(
+                                    "%s: %s; resume with the flags of the original job", out, s.message())));
+      }
+      for (size_t i = 0; i < n_runs; ++i) {
+        if (existing->done(static_cast<int>(i))) stats[i] = StatsOf(existing->Run(static_cast<int>(i)));
+      }
+      auto w = DatasetWriter::OpenForResume(out, header);
+      if (!w.ok()) return ReportError(cmd, w.status());
+      writer = *std::move(w);
+    } else {
+      auto w = DatasetWriter::Create(out, header, flags.Has("overwrite"));
+      if (!w.ok()) return ReportError(cmd, w.status());
+      writer = *std::move(w);
+    }
+  }
+
+  std::vector<int> pending;
+  for (size_t i = 0; i < n_runs; ++i) {
+    if (!stats[i].done) pending.push_back(static_cast<int>(i));
+  }
+  const long already = static_cast<long>(n_runs - pending.size());
+  const auto start = std::chrono::steady_clock::now();
+
+  absl::Status failure;
+  if (flags.Has("trajectory")) {
+    Rng rng(RunSeed(*seed, 0));
+    auto assignment = sampler.Sample(rng);
+    if (!assignment.ok()) return ReportError(cmd, assignment.status());
+    absl::StatusOr<RunResult> result = absl::UnknownError("not run");
+    if (auto s = WriteTrajectory(*sim, *assignment, flags.Get("trajectory"), result); !s.ok()) return ReportError(cmd, s);
+    if (!result.ok()) return ReportError(cmd, result.status());
+    const RunRecord record = MakeRunRecord(*assignment, *result);
+    if (writer) {
+      if (auto s = writer->Write(0, record); !s.ok()) return ReportError(cmd, s);
+    }
+    stats[0] = StatsOf(record);
+    pending.clear();
+  }
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<Finished> finished;
+  std::atomic<size_t> next{0};
+  std::atomic<bool> stop{false};
+  int workers_left = static_cast<int>(std::min<size_t>(static_cast<size_t>(*threads), std::max<size_t>(pending.size(), 1)));
+  std::vector<std::thread> workers;
+  if (!pending.empty()) {
+    for (int t = 0; t < workers_left; ++t) {
+      workers.emplace_back([&] {
+        while (!stop.load() && !g_interrupted.load()) {
+          const size_t k = next.fetch_add(1);
+          if (k >= pending.size()) break;
+          const int index = pending[k];
+          Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(index)));
+          absl::StatusOr<RunRecord> record = absl::UnknownError("");
+          auto assignment = sampler.Sample(rng);
+          if (!assignment.ok()) {
+            record = assignment.status();
+          } else {
+            auto result = sim->Run(*assignment);
+            if (result.ok()) record = MakeRunRecord(*assignment, *result);
+            else record = result.status();
+          }
+          std::lock_guard<std::mutex> lock(mu);
+          finished.push_back({index, std::move(record)});
+          cv.notify_one();
+        }
+        std::lock_guard<std::mutex> lock(mu);
+        --workers_left;
+        cv.notify_one();
+      });
+    }
+  } else {
+    workers_left = 0;
+  }
+
+  Progress progress("simulate", static_cast<long>(n_runs), already, !flags.Has("quiet") && !pending.empty());
+  long done_count = already;
+  auto last_flush = std::chrono::steady_clock::now();
+  while (true) {
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return !finished.empty() || workers_left == 0; });
+    std::deque<Finished> batch;
+    batch.swap(finished);
+    const bool all_stopped = workers_left == 0;
+    lock.unlock();
+    for (Finished& f : batch) {
+      if (!f.record.ok()) {
+        if (failure.ok()) failure = absl::Status(f.record.status().code(), absl::StrFormat("run %d: %s", f.index, f.record.status().message()));
+        stop.store(true);
+        continue;
+      }
+      if (writer) {
+        if (auto s = writer->Write(f.index, *f.record); !s.ok()) {
+          if (failure.ok()) failure = s;
+          stop.store(true);
+          continue;
+        }
+      }
+      stats[static_cast<size_t>(f.index)] = StatsOf(*f.record);
+      ++done_count;
+    }
+    if (writer && std::chrono::steady_clock::now() - last_flush > std::chrono::seconds(2)) {
+      if (auto s = writer->Flush(); !s.ok() && failure.ok()) failure = s;
+      last_flush = std::chrono::steady_clock::now();
+    }
+    progress.Update(done_count);
+    if (all_stopped && batch.empty()) break;
+  }
+  for (auto& t : workers) t.join();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (writer) {
+    if (auto s = writer->Close(); !s.ok() && failure.ok()) failure = s;
+  }
+  progress.Finish(done_count);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!failure.ok()) return ReportError(cmd, failure);
+  if (done_count < static_cast<long>(n_runs)) {
+    std::fprintf(stderr,
+                 "astroconv simulate: interrupted with %ld of %zu runs done%s\n", done_count, n_runs,
+                 out.empty() ? "" : absl::StrFormat("; they are saved in %s: continue with the same command and --resume", out).c_str());
+    return kExitInterrupted;
+  }
+
+  // Summary over all runs of the job.
+  const int robots = plane->robot_count();
+  double conv_sum = 0.0;
+  long collisions = 0, progressing = 0, not_converged = 0;
+  long reasons[3] = {0, 0, 0};
+  std::vector<std::uint64_t> hashes;
+  for (const RunStats& s : stats) {
+    conv_sum += static_cast<double>(s.converged) / robots;
+    collisions += s.collisions;
+    progressing += s.progressing;
+    not_converged += robots - s.converged;
+    ++reasons[static_cast<int>(s.stop)];
+    hashes.push_back(s.outcome_hash);
+  }
+  const double mean = conv_sum / static_cast<double>(n_runs);
+  const double progressing_share = not_converged > 0 ? static_cast<double>(progressing) / static_cast<double>(not_converged) : 0.0;
+  const std::string checksum = OutcomeChecksum(hashes);
+  if (flags.Has("json")) {
+    JsonWriter w;
+    w.BeginObject()
+        .Key("runs").Int(static_cast<int64_t>(n_runs))
+        .Key("robots").Int(robots)
+        .Key("scenario").String(ScenarioName(sampler_options->scenario))
+        .Key("mean_convergence").Double(mean)
+        .Key("collisions").Int(collisions)
+        .Key("seconds").Double(seconds)
+        .Key("outcome_checksum").String(checksum)
+        .Key("layout").String(plane->name())
+        .Key("seed").UInt(*seed)
+        .Key("threads").Int(*threads)
+        .Key("runs_this_invocation").Int(static_cast<int64_t>(n_runs) - already)
+        .Key("runs_per_second").Double(seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0)
+        .Key("non_converged_progressing_share").Double(progressing_share)
+        .Key("stop_reasons").BeginObject()
+        .Key("all_converged").Int(reasons[0])
+        .Key("deadlock").Int(reasons[1])
+        .Key("time_limit").Int(reasons[2])
+        .EndObject();
+    if (!out.empty()) w.Key("out").String(out);
+    w.EndObject();
+    std::printf("%s\n", w.str().c_str());
+  } else {
+    std::printf("simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %lld threads)\n",
+                n_runs, std::string(ScenarioName(sampler_options->scenario)).c_str(), plane->name().c_str(), robots,
+                static_cast<unsigned long long>(*seed), seconds,
+                seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0, *threads);
+    std::printf("mean convergence %.4f; collisions %ld; stops: %ld all converged, %ld deadlock, %ld time limit\n",
+                mean, collisions, reasons[0], reasons[1], reasons[2]);
+    std::printf("non-converged robots still progressing at the end: %.2f%%\n", 100.0 * progressing_share);
+    std::printf("outcome checksum %s%s\n", checksum.c_str(), out.empty() ? "" : (" -> " + out).c_str());
+  }
+  return collisions == 0 ? kExitOk : kExitFailure;
+}
+
+}  // namespace astroconv::cli
