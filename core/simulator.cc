@@ -140,8 +140,6 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
   const double two_buffer = 2.0 * params_.collision.buffer_mm;
   const double fid_contact = params_.collision.buffer_mm + params_.collision.fiducial_radius_mm;
   const double vmax = max_step_motion_mm_;
-  const double contact_sq = two_buffer * two_buffer;
-  const double influence_sq = (two_buffer + range) * (two_buffer + range);
 
   // Per-robot state, in grid steps.
   std::vector<int> a(nz, 0), b(nz, turn / 2), ta(nz), tb(nz), bmin(nz), bmax(nz);
@@ -240,8 +238,7 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
     return (static_cast<std::uint64_t>(0xFFFFFF - dist[i]) << 32) | i;
   };
   int last_progress = 0;
-  std::vector<std::uint64_t> interacting;
-  std::vector<int> due_robots, due_fiducials;
+  std::vector<std::uint64_t> interacting, late;
   interacting.reserve(nz);
   int t = 0;
   result.stop_reason = StopReason::kTimeLimit;
@@ -252,6 +249,14 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
   std::vector<char> sleeping(nz, 0);
   std::vector<int> sleep_until(nz, 0);
   std::vector<double> clear_now, clear_best;
+  struct DuePair {
+    int other;
+    int pair;
+    bool fiducial;
+    double clearance;  // at the robot's current pose
+  };
+  std::vector<DuePair> due;
+  std::vector<int> relevant;
 
   auto apply = [&](size_t i, int na, int nb, const Segment& s, int step) {
     const int old = dist[i];
@@ -270,17 +275,21 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
     if (now && !in_tolerance[i]) arrival[i] = step + 1;
     in_tolerance[i] = now;
   };
-  auto greedy_move = [&](size_t i, int step) {
-    if (dist[i] == 0) return;
+  // The move with the least attraction: one step toward the target on each joint. When the
+  // target is exactly opposite in alpha both ways are equal, and -1 wins, as in kMoves order.
+  auto GreedyTarget = [&](size_t i) {
     int diff = ta[i] - a[i];
     if (diff < 0) diff += turn;
-    const int da = diff == 0 ? 0 : (diff <= turn / 2 ? 1 : -1);
-    const int db = Sign(tb[i] - b[i]);
+    const int da = diff == 0 ? 0 : (diff < turn / 2 ? 1 : -1);
     int na = a[i] + da;
     if (na < 0) na += turn;
     if (na >= turn) na -= turn;
-    const int nb = b[i] + db;
-    apply(i, na, nb, segment(i, na, nb), step);
+    return GridPose{na, b[i] + Sign(tb[i] - b[i])};
+  };
+  auto greedy_move = [&](size_t i, int step) {
+    if (dist[i] == 0) return;
+    const GridPose g = GreedyTarget(i);
+    apply(i, g.alpha, g.beta, segment(i, g.alpha, g.beta), step);
   };
 
   for (t = 0; t < params_.max_steps; ++t) {
@@ -302,138 +311,170 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
         greedy_move(i, t);  // nothing within reach of it this step: straight to the target
       }
     }
-    // A min-heap on the priority key: robots are taken in priority order, and a sleeping robot
-    // woken by a move joins if its turn has not passed yet.
-    std::make_heap(interacting.begin(), interacting.end(), std::greater<>());
-    while (!interacting.empty()) {
-      std::pop_heap(interacting.begin(), interacting.end(), std::greater<>());
-      const std::uint64_t key = interacting.back();
-      interacting.pop_back();
+    // Robots are taken in priority order; a sleeping robot woken by a move joins (through the
+    // small heap `late`) if its turn has not passed yet.
+    std::sort(interacting.begin(), interacting.end());
+    late.clear();
+    size_t next_sorted = 0;
+    while (next_sorted < interacting.size() || !late.empty()) {
+      std::uint64_t key;
+      if (!late.empty() && (next_sorted == interacting.size() || late.front() < interacting[next_sorted])) {
+        std::pop_heap(late.begin(), late.end(), std::greater<>());
+        key = late.back();
+        late.pop_back();
+      } else {
+        key = interacting[next_sorted++];
+      }
       const size_t i = static_cast<size_t>(key & 0xFFFFFFFFu);
-      due_robots.clear();
-      due_fiducials.clear();
+      if (sleeping[i]) {
+        if (t < sleep_until[i]) continue;
+        sleeping[i] = 0;
+      }
+      // The due pairs, with their clearance at the current pose. A partner farther than the
+      // repulsion range plus one move cannot matter to any candidate move: only the others
+      // ("relevant") are checked for each candidate.
+      due.clear();
+      relevant.clear();
       for (const Partner& p : robot_partners_[i]) {
-        if (robot_wake[static_cast<size_t>(p.pair)] <= t) due_robots.push_back(static_cast<int>(&p - robot_partners_[i].data()));
+        if (robot_wake[static_cast<size_t>(p.pair)] > t) continue;
+        const double c = SegmentDistance(seg[i], seg[static_cast<size_t>(p.other)]) - two_buffer;
+        if (c - vmax <= range) relevant.push_back(static_cast<int>(due.size()));
+        due.push_back({p.other, p.pair, false, c});
       }
       for (const Partner& p : fiducial_partners_[i]) {
-        if (fiducial_wake[static_cast<size_t>(p.pair)] <= t) due_fiducials.push_back(static_cast<int>(&p - fiducial_partners_[i].data()));
+        if (fiducial_wake[static_cast<size_t>(p.pair)] > t) continue;
+        const double c =
+            std::sqrt(PointSegmentDistanceSq(fiducials[static_cast<size_t>(p.other)].position, seg[i])) -
+            fid_contact;
+        if (c - vmax <= range) relevant.push_back(static_cast<int>(due.size()));
+        due.push_back({p.other, p.pair, true, c});
       }
-      if (due_robots.empty() && due_fiducials.empty()) {
+      if (due.empty()) {
         greedy_move(i, t);
         continue;
       }
-      // Candidates in order of attraction (then of kMoves): the first one free of repulsion
-      // settles the choice, and no later candidate can beat the best found so far.
-      struct Candidate {
-        int steps_left;
-        int index;
-        int na;
-        int nb;
-      };
-      Candidate cands[9];
-      int n_cands = 0;
-      int alpha_to[3], alpha_left[3], beta_left[3];
-      for (int d = -1; d <= 1; ++d) {
-        int na = a[i] + d;
-        if (na < 0) na += turn;
-        if (na >= turn) na -= turn;
-        alpha_to[d + 1] = na;
-        alpha_left[d + 1] = grid_.AlphaDistance(na, ta[i]);
-        beta_left[d + 1] = std::abs(b[i] + d - tb[i]);
-      }
-      for (int k = 0; k < 9; ++k) {
-        const int nb = b[i] + kMoves[k].db;
-        if (nb < bmin[i] || nb > bmax[i]) continue;
-        const Candidate c{alpha_left[kMoves[k].da + 1] + beta_left[kMoves[k].db + 1], k,
-                          alpha_to[kMoves[k].da + 1], nb};
-        int pos = n_cands++;
-        while (pos > 0 && (cands[pos - 1].steps_left > c.steps_left)) {
-          cands[pos] = cands[pos - 1];
-          --pos;
-        }
-        cands[pos] = c;
-      }
-      const double weight = (best[i] == 0 ? arrived_factor : 1.0) * att_per_step;
-      const size_t n_due = due_robots.size();
-      const size_t n_due_f = due_fiducials.size();
-      clear_now.resize(n_due + n_due_f);
-      clear_best.resize(n_due + n_due_f);
-      double best_u = std::numeric_limits<double>::infinity();
-      int best_index = -1;
       int best_a = a[i], best_b = b[i];
       Segment best_seg = seg[i];
-      for (int q = 0; q < n_cands; ++q) {
-        const Candidate& cand = cands[q];
-        const double att = weight * cand.steps_left;
-        if (att > best_u || (att == best_u && cand.index > best_index)) break;  // repulsion only adds
-        const Segment s = cand.index == 0 ? seg[i] : segment(i, cand.na, cand.nb);
-        double u = att;
-        bool ok = true;
-        for (size_t k = 0; k < n_due && ok; ++k) {
-          const Partner& p = robot_partners_[i][static_cast<size_t>(due_robots[k])];
-          const double d2 = SegmentDistanceSq(s, seg[static_cast<size_t>(p.other)]);
-          if (d2 <= contact_sq) {
-            ok = false;
-            break;
+      const size_t n_rel = relevant.size();
+      clear_best.resize(n_rel);
+      if (n_rel == 0) {
+        if (dist[i] != 0) {
+          const GridPose g = GreedyTarget(i);
+          best_a = g.alpha;
+          best_b = g.beta;
+          best_seg = segment(i, best_a, best_b);
+        }
+      } else {
+        // Candidates in order of attraction, ties in kMoves order (stay first): bucketed by
+        // steps left, which differ by at most 2 from the current distance.
+        int alpha_to[3], alpha_left[3], beta_left[3];
+        for (int d = -1; d <= 1; ++d) {
+          int na = a[i] + d;
+          if (na < 0) na += turn;
+          if (na >= turn) na -= turn;
+          alpha_to[d + 1] = na;
+          alpha_left[d + 1] = grid_.AlphaDistance(na, ta[i]);
+          beta_left[d + 1] = std::abs(b[i] + d - tb[i]);
+        }
+        int bucket_size[5] = {0, 0, 0, 0, 0};
+        int bucket[5][9];
+        const int base_left = dist[i] - 2;
+        for (int k = 0; k < 9; ++k) {
+          const int nb = b[i] + kMoves[k].db;
+          if (nb < bmin[i] || nb > bmax[i]) continue;
+          const int left = alpha_left[kMoves[k].da + 1] + beta_left[kMoves[k].db + 1];
+          const int q = left - base_left;
+          bucket[q][bucket_size[q]++] = k;
+        }
+        const double weight = (best[i] == 0 ? arrived_factor : 1.0) * att_per_step;
+        clear_now.resize(n_rel);
+        double best_u = std::numeric_limits<double>::infinity();
+        int best_index = -1;
+        bool done = false;
+        for (int q = 0; q < 5 && !done; ++q) {
+          const double att = weight * (base_left + q);
+          for (int m = 0; m < bucket_size[q]; ++m) {
+            const int k = bucket[q][m];
+            if (att > best_u || (att == best_u && k > best_index)) {
+              done = true;  // repulsion only adds: no later candidate can win
+              break;
+            }
+            const int na = alpha_to[kMoves[k].da + 1];
+            const int nb = b[i] + kMoves[k].db;
+            const Segment s = k == 0 ? seg[i] : segment(i, na, nb);
+            double u = att;
+            bool ok = true;
+            for (size_t r = 0; r < n_rel; ++r) {
+              const DuePair& dp = due[static_cast<size_t>(relevant[r])];
+              double d2;
+              double contact;
+              if (!dp.fiducial) {
+                d2 = SegmentDistanceSq(s, seg[static_cast<size_t>(dp.other)]);
+                contact = two_buffer;
+              } else {
+                d2 = PointSegmentDistanceSq(fiducials[static_cast<size_t>(dp.other)].position, s);
+                contact = fid_contact;
+              }
+              if (d2 <= contact * contact) {
+                ok = false;
+                break;
+              }
+              const double c = std::sqrt(d2) - contact;
+              clear_now[r] = c;
+              if (c < range) {
+                const double x = range / c - 1.0;
+                u += gain * x * x;
+              }
+            }
+            if (ok && (u < best_u || (u == best_u && k < best_index))) {
+              best_u = u;
+              best_index = k;
+              best_a = na;
+              best_b = nb;
+              best_seg = s;
+              clear_best.swap(clear_now);
+              clear_now.resize(n_rel);
+            }
           }
-          const double c = std::sqrt(d2) - two_buffer;
-          clear_now[k] = c;
-          if (d2 < influence_sq) {
-            const double r = range / c - 1.0;
-            u += gain * r * r;
-          }
         }
-        for (size_t k = 0; k < n_due_f && ok; ++k) {
-          const Partner& p = fiducial_partners_[i][static_cast<size_t>(due_fiducials[k])];
-          const double c =
-              std::sqrt(PointSegmentDistanceSq(fiducials[static_cast<size_t>(p.other)].position, s)) -
-              fid_contact;
-          clear_now[n_due + k] = c;
-          if (c <= 0.0) ok = false;
-          else if (c < range) u += gain * (range / c - 1.0) * (range / c - 1.0);
+        if (best_index < 0) {
+          // Cannot happen while the invariant holds (staying is always collision-free); stay,
+          // and let the collision count report it.
+          best_a = a[i];
+          best_b = b[i];
+          best_seg = seg[i];
+          for (size_t r = 0; r < n_rel; ++r) clear_best[r] = due[static_cast<size_t>(relevant[r])].clearance;
         }
-        if (ok && (u < best_u || (u == best_u && cand.index < best_index))) {
-          best_u = u;
-          best_index = cand.index;
-          best_a = cand.na;
-          best_b = cand.nb;
-          best_seg = s;
-          clear_best.swap(clear_now);
-          clear_now.resize(n_due + n_due_f);
-        }
-      }
-      if (best_index < 0) {
-        // Cannot happen while the invariant holds (staying is always collision-free); stay,
-        // and let the collision count report it.
-        best_a = a[i];
-        best_b = b[i];
-        for (size_t k = 0; k < n_due; ++k) {
-          const Partner& p = robot_partners_[i][static_cast<size_t>(due_robots[k])];
-          clear_best[k] = SegmentDistance(seg[i], seg[static_cast<size_t>(p.other)]) - two_buffer;
-        }
-        for (size_t k = 0; k < n_due_f; ++k) clear_best[n_due + k] = 0.0;
       }
       const bool stays = best_a == a[i] && best_b == b[i];
       if (!stays) apply(i, best_a, best_b, best_seg, t);
-      for (size_t k = 0; k < n_due; ++k) {
-        const Partner& p = robot_partners_[i][static_cast<size_t>(due_robots[k])];
-        const int w = wake_after(t, clear_best[k]);
-        robot_wake[static_cast<size_t>(p.pair)] = w;
+      // New wakes: exact clearances for the relevant pairs, a lower bound (one move closer)
+      // for the others.
+      for (size_t r = 0; r < n_rel; ++r) due[static_cast<size_t>(relevant[r])].clearance = clear_best[r];
+      for (size_t k = 0, r = 0; k < due.size(); ++k) {
+        DuePair& dp = due[k];
+        if (r < n_rel && relevant[r] == static_cast<int>(k)) {
+          ++r;
+        } else if (!stays) {
+          dp.clearance -= vmax;
+        }
+        const int w = wake_after(t, dp.clearance);
+        if (dp.fiducial) {
+          fiducial_wake[static_cast<size_t>(dp.pair)] = w;
+          continue;
+        }
+        robot_wake[static_cast<size_t>(dp.pair)] = w;
         // The partner must look again when this pair next falls due, or now if this robot moved.
-        const size_t other = static_cast<size_t>(p.other);
+        const size_t other = static_cast<size_t>(dp.other);
         if (!stays && sleeping[other]) {
           sleeping[other] = 0;
           const std::uint64_t other_key = priority_key(other);
           if (other_key > key) {
-            interacting.push_back(other_key);
-            std::push_heap(interacting.begin(), interacting.end(), std::greater<>());
+            late.push_back(other_key);
+            std::push_heap(late.begin(), late.end(), std::greater<>());
           }
         }
         if (w > t) sleep_until[other] = std::min(sleep_until[other], w);
-      }
-      for (size_t k = 0; k < n_due_f; ++k) {
-        const Partner& p = fiducial_partners_[i][static_cast<size_t>(due_fiducials[k])];
-        fiducial_wake[static_cast<size_t>(p.pair)] = wake_after(t, clear_best[n_due + k]);
       }
       if (stays) {
         int next = std::numeric_limits<int>::max();

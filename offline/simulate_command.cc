@@ -228,7 +228,6 @@ int SimulateCommand(const std::vector<std::string>& args) {
 
   Progress progress("simulate", static_cast<long>(n_runs), already, !flags.Has("quiet") && !pending.empty());
   long done_count = already;
-  auto last_flush = std::chrono::steady_clock::now();
   while (true) {
     std::unique_lock<std::mutex> lock(mu);
     cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return !finished.empty() || workers_left == 0; });
@@ -252,9 +251,9 @@ int SimulateCommand(const std::vector<std::string>& args) {
       stats[static_cast<size_t>(f.index)] = StatsOf(*f.record);
       ++done_count;
     }
-    if (writer && std::chrono::steady_clock::now() - last_flush > std::chrono::seconds(2)) {
+    // Every finished run goes to the file at once: a killed job loses only the runs in flight.
+    if (writer && !batch.empty()) {
       if (auto s = writer->Flush(); !s.ok() && failure.ok()) failure = s;
-      last_flush = std::chrono::steady_clock::now();
     }
     progress.Update(done_count);
     if (all_stopped && batch.empty()) break;

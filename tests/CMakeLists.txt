@@ -1,0 +1,21 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_executable(astroconv_unit_tests
+  collision_test.cc
+  dataset_test.cc
+  focal_plane_test.cc
+  geometry_test.cc
+  robot_test.cc
+  simulator_test.cc
+  target_sampler_test.cc
+)
+target_link_libraries(astroconv_unit_tests PRIVATE astroconv::core GTest::gtest_main ${HDF5_C_LIBRARIES} astroconv_warnings)
+target_include_directories(astroconv_unit_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(astroconv_unit_tests PRIVATE ASTROCONV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(astroconv_unit_tests DISCOVERY_TIMEOUT 60)
+
+# The programs as a user runs them: flags, outputs, files, errors, interruption.
+add_test(NAME cli_test
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE_DIR:astroconv> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_test PROPERTIES TIMEOUT 600)

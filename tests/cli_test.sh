@@ -1,0 +1,160 @@
+#!/usr/bin/env bash
+# End-to-end tests of the astroconv program, run as a user would: flags, JSON and text outputs,
+# files, exit codes, interruption and resume. Usage: cli_test.sh BIN_DIR SOURCE_DIR
+set -u
+BIN="$1/astroconv"
+SRC="$2"
+WORK=$(mktemp -d /tmp/astroconv-cli-XXXXXX)
+trap 'rm -rf "$WORK"' EXIT
+PY=/usr/bin/python3
+passed=0
+failed=0
+
+pass() { passed=$((passed + 1)); echo "PASS $1"; }
+fail() { failed=$((failed + 1)); echo "FAIL $1"; }
+check() {  # check NAME COMMAND...: passes when the command succeeds
+  local name="$1"; shift
+  if "$@"; then pass "$name"; else fail "$name"; fi
+}
+json() {  # json FILE EXPR: evaluates a Python expression over the parsed object `d`
+  "$PY" -c "import json,sys; d=json.load(open(sys.argv[1])); print($2)" "$1"
+}
+# expect_error NAME WANT_CODE WANT_TEXT COMMAND...: the command fails with that code and says WANT_TEXT
+expect_error() {
+  local name="$1" code="$2" text="$3"; shift 3
+  "$@" >"$WORK/out" 2>"$WORK/err"
+  local got=$?
+  if [ "$got" -eq "$code" ] && grep -q -- "$text" "$WORK/err"; then pass "$name"; else
+    fail "$name (exit $got, stderr: $(head -c 300 "$WORK/err"))"; fi
+}
+
+# ---- layout
+"$BIN" layout --json >"$WORK/layout.json"
+check "layout json" [ "$(json "$WORK/layout.json" 'd["robots"], d["fiducials"], d["neighbourhood_types"], d["pitch_mm"], d["alpha_len_mm"], d["beta_len_mm"], d["collision_buffer_mm"]')" = "487 0 {'3': 26, '4': 32, '5': 20, '6': 409} 22.4 7.4 15 2" ]
+"$BIN" layout --csv "$WORK/robots.csv" >/dev/null
+check "layout csv rows" [ "$(wc -l <"$WORK/robots.csv")" -eq 488 ]
+check "layout csv header" [ "$(head -1 "$WORK/robots.csv")" = "robot_id,x_mm,y_mm,neighbours" ]
+check "layout csv neighbours" grep -q '^0,0.000000,0.000000,1;2;3;4;5;6$' "$WORK/robots.csv"
+check "layout fiducial csv" [ "$(cat "$WORK/robots.fiducials.csv")" = "fiducial_id,x_mm,y_mm" ]
+WOK="$SRC/../shared/data/sdss-v-wok"
+if [ -f "$WOK/positionerTable.csv" ]; then
+  "$BIN" layout --layout sdss-v-apo --wok-dir "$WOK" --json --csv "$WORK/apo.csv" >"$WORK/apo.json"
+  check "layout sdss-v-apo" [ "$(json "$WORK/apo.json" 'd["robots"], d["fiducials"], d["neighbourhood_types"]')" = "500 60 {'3': 18, '4': 80, '5': 230, '6': 172}" ]
+  check "layout sdss-v-apo fiducial csv" [ "$(wc -l <"$WORK/apo.fiducials.csv")" -eq 61 ]
+fi
+"$BIN" layout --robots 20000 --json >"$WORK/big.json"
+check "layout 20000" [ "$(json "$WORK/big.json" 'd["robots"]')" = "20000" ]
+
+# ---- errors on the command line and on files
+expect_error "unknown command" 2 "unknown command" "$BIN" frobnicate
+expect_error "unknown flag" 2 "unknown flag --rnus" "$BIN" simulate --rnus 3
+expect_error "flag without value" 2 "needs a value" "$BIN" simulate --runs
+expect_error "bad integer" 2 "--runs: 'many'" "$BIN" simulate --runs many
+expect_error "zero runs" 2 "--runs: '0'" "$BIN" simulate --runs 0
+expect_error "bad scenario" 2 "scenario must be" "$BIN" simulate --scenario sideways --runs 1
+expect_error "bad parity" 2 "parity must be" "$BIN" simulate --parity 2 --runs 1
+expect_error "parity with generalized" 2 "only applies" "$BIN" simulate --scenario generalized --parity 1 --runs 1
+expect_error "bad layout" 2 "unknown layout" "$BIN" layout --layout mars
+expect_error "apo without wok dir" 2 "needs --wok-dir" "$BIN" layout --layout sdss-v-apo
+expect_error "missing wok dir" 1 "cannot open" "$BIN" layout --layout sdss-v-apo --wok-dir "$WORK/nowhere"
+expect_error "layout and robots" 2 "either --layout or --robots" "$BIN" layout --layout sdss-v-487 --robots 10
+expect_error "trajectory needs one run" 2 "needs --runs 1" "$BIN" simulate --runs 2 --trajectory "$WORK/t.csv"
+expect_error "resume needs out" 2 "need --out" "$BIN" simulate --runs 2 --resume
+expect_error "negative buffer" 2 "--buffer-mm" "$BIN" simulate --runs 1 --buffer-mm -1
+echo "not a dataset" >"$WORK/junk.h5"
+expect_error "junk dataset" 1 "not an HDF5 file" "$BIN" dataset summary "$WORK/junk.h5"
+expect_error "missing dataset" 1 "no such file" "$BIN" dataset summary "$WORK/missing.h5"
+
+# ---- simulate: a small job, its JSON, determinism across thread counts
+"$BIN" simulate --runs 6 --seed 11 --out "$WORK/small.h5" --json --quiet >"$WORK/small.json"
+check "simulate exit 0" [ $? -eq 0 ]
+check "simulate json keys" [ "$(json "$WORK/small.json" 'sorted(k for k in ["runs","robots","scenario","mean_convergence","collisions","seconds","outcome_checksum"] if k in d) == sorted(["runs","robots","scenario","mean_convergence","collisions","seconds","outcome_checksum"])')" = "True" ]
+check "simulate json values" [ "$(json "$WORK/small.json" 'd["runs"], d["robots"], d["scenario"], d["collisions"], 0.6 < d["mean_convergence"] < 0.95')" = "6 487 constrained 0 True" ]
+"$BIN" simulate --runs 6 --seed 11 --threads 1 --json --quiet >"$WORK/small1.json"
+check "same outcome on 1 and 2 threads" [ "$(json "$WORK/small.json" 'd["outcome_checksum"]')" = "$(json "$WORK/small1.json" 'd["outcome_checksum"]')" ]
+"$BIN" simulate --runs 6 --seed 12 --json --quiet >"$WORK/other.json"
+check "other seed, other outcome" [ "$(json "$WORK/small.json" 'd["outcome_checksum"]')" != "$(json "$WORK/other.json" 'd["outcome_checksum"]')" ]
+"$BIN" dataset summary "$WORK/small.h5" --json >"$WORK/summary.json"
+check "summary matches simulate" [ "$(json "$WORK/summary.json" 'd["outcome_checksum"], d["completed_runs"], d["seed"]')" = "$(json "$WORK/small.json" 'd["outcome_checksum"], d["runs"], 11')" ]
+expect_error "no silent overwrite" 1 "exists" "$BIN" simulate --runs 6 --seed 11 --out "$WORK/small.h5" --quiet
+"$BIN" simulate --runs 4 --seed 11 --out "$WORK/small.h5" --overwrite --quiet >/dev/null
+check "overwrite" [ "$(json <("$BIN" dataset summary "$WORK/small.h5" --json) 'd["runs"]')" = "4" ]
+"$BIN" simulate --runs 6 --seed 11 --out "$WORK/small.h5" --overwrite --quiet >/dev/null
+expect_error "resume another job" 1 "different job: its seed differs" "$BIN" simulate --runs 6 --seed 99 --out "$WORK/small.h5" --resume --quiet
+"$BIN" simulate --runs 2 --scenario generalized --seed 3 --json --quiet >"$WORK/gen.json"
+check "generalized" [ "$(json "$WORK/gen.json" 'd["scenario"], d["collisions"]')" = "generalized 0" ]
+"$BIN" simulate --runs 3 --seed 2 --verify-collisions --json --quiet >"$WORK/verify.json"
+check "every step verified" [ "$(json "$WORK/verify.json" 'd["collisions"]')" = "0" ]
+"$BIN" simulate --runs 2 --seed 2 --quiet >"$WORK/text.txt"
+check "text summary" grep -q "mean convergence" "$WORK/text.txt"
+# Non-terminal progress: plain lines on stderr.
+"$BIN" simulate --runs 2 --seed 2 >/dev/null 2>"$WORK/progress.txt"
+check "plain progress lines" grep -q "^simulate: 2/2 (100.0%)" "$WORK/progress.txt"
+
+# ---- interruption and resume: nothing done is lost, the result equals an uninterrupted job
+"$BIN" simulate --robots 91 --runs 400 --seed 5 --threads 2 --json --quiet >"$WORK/ref.json"
+REF=$(json "$WORK/ref.json" 'd["outcome_checksum"]')
+"$BIN" simulate --robots 91 --runs 400 --seed 5 --threads 2 --out "$WORK/int.h5" --quiet >/dev/null 2>"$WORK/int.err" &
+pid=$!
+sleep 1.5
+kill -INT $pid
+wait $pid
+code=$?
+check "SIGINT exits 130" [ $code -eq 130 ]
+check "SIGINT says how to resume" grep -q -- "--resume" "$WORK/int.err"
+cp "$WORK/int.h5" "$WORK/part.h5"
+partial=$(json <("$BIN" dataset summary "$WORK/int.h5" --json) 'd["completed_runs"]')
+check "SIGINT kept finished runs" [ "$partial" -gt 0 ] && [ "$partial" -lt 400 ]
+"$BIN" simulate --robots 91 --runs 400 --seed 5 --threads 2 --out "$WORK/int.h5" --resume --json --quiet >"$WORK/res.json"
+check "resume after SIGINT equals uninterrupted" [ "$(json "$WORK/res.json" 'd["outcome_checksum"]')" = "$REF" ]
+check "resume ran only the missing runs" [ "$(json "$WORK/res.json" 'd["runs_this_invocation"]')" -eq $((400 - partial)) ]
+# SIGKILL: no chance to clean up; at most the runs in flight are lost.
+"$BIN" simulate --robots 91 --runs 400 --seed 5 --threads 2 --out "$WORK/kill.h5" --quiet >/dev/null 2>&1 &
+pid=$!
+sleep 1.5
+kill -KILL $pid
+wait $pid 2>/dev/null
+killed=$(json <("$BIN" dataset summary "$WORK/kill.h5" --json) 'd["completed_runs"]')
+check "SIGKILL kept finished runs" [ "$killed" -gt 0 ]
+"$BIN" simulate --robots 91 --runs 400 --seed 5 --threads 2 --out "$WORK/kill.h5" --resume --json --quiet >"$WORK/kres.json"
+check "resume after SIGKILL equals uninterrupted" [ "$(json "$WORK/kres.json" 'd["outcome_checksum"]')" = "$REF" ]
+expect_error "incomplete dataset refused for export" 1 "incomplete dataset" "$BIN" dataset export --data "$WORK/part.h5" --csv "$WORK/part.csv"
+
+# ---- corrupt and truncated datasets
+cp "$WORK/small.h5" "$WORK/trunc.h5"
+truncate -s 50000 "$WORK/trunc.h5"
+expect_error "truncated dataset" 1 "truncated or corrupt" "$BIN" dataset summary "$WORK/trunc.h5"
+
+# ---- trajectory and pictures
+"$BIN" simulate --runs 1 --seed 4 --trajectory "$WORK/traj.csv" --quiet >/dev/null
+check "trajectory header" [ "$(head -1 "$WORK/traj.csv")" = "step,robot_id,alpha_deg,beta_deg" ]
+check "trajectory starts folded" [ "$(awk -F, '$1 == 0 && ($3 != "0.0" || $4 != "180.0")' "$WORK/traj.csv" | wc -l)" -eq 0 ]
+check "trajectory has every robot at every step" [ $(( ($(wc -l <"$WORK/traj.csv") - 1) % 487 )) -eq 0 ]
+"$BIN" render --data "$WORK/small.h5" --run 2 --out "$WORK/run.png" >/dev/null
+check "render png" [ "$(head -c 8 "$WORK/run.png" | od -An -tx1 | tr -d ' ')" = "89504e470d0a1a0a" ]
+"$BIN" render --seed 11 --run 2 --out "$WORK/run.svg" --size 800 >/dev/null
+check "render svg from the seed" grep -q "robot-486" "$WORK/run.svg"
+expect_error "render bad extension" 2 "png or .svg" "$BIN" render --data "$WORK/small.h5" --out "$WORK/run.gif"
+expect_error "render missing run" 2 "run 99 is not in" "$BIN" render --data "$WORK/small.h5" --run 99 --out "$WORK/x.png"
+
+# ---- CSV export and import: the same outcomes
+"$BIN" dataset export --data "$WORK/small.h5" --csv "$WORK/small.csv" >/dev/null
+check "export rows" [ "$(wc -l <"$WORK/small.csv")" -eq $((6 * 487 + 1)) ]
+"$BIN" dataset import --csv "$WORK/small.csv" --out "$WORK/imported.h5" >/dev/null
+check "import keeps the outcome checksum" [ "$(json <("$BIN" dataset summary "$WORK/imported.h5" --json) 'd["outcome_checksum"], d["source"]')" = "$(json "$WORK/small.json" 'd["outcome_checksum"]') import" ]
+sed '5s/,0,1$/,0,7/; 5s/,0,0$/,0,7/' "$WORK/small.csv" >"$WORK/bad.csv"
+expect_error "import bad flag" 2 "bad.csv:5: converged must be 0 or 1" "$BIN" dataset import --csv "$WORK/bad.csv" --out "$WORK/bad.h5"
+head -100 "$WORK/small.csv" >"$WORK/short.csv"
+expect_error "import missing robot" 2 "has no row for robot" "$BIN" dataset import --csv "$WORK/short.csv" --out "$WORK/short.h5"
+awk -F, 'NR == 3 { $3 = 900 } { print }' OFS=, "$WORK/small.csv" >"$WORK/far.csv"
+expect_error "import unreachable" 2 "far.csv:3: target" "$BIN" dataset import --csv "$WORK/far.csv" --out "$WORK/far.h5"
+
+# ---- the file is standard HDF5: h5py reads it and recomputes the outcome checksum
+if "$PY" -c "import h5py, numpy" 2>/dev/null; then
+  check "h5py reads the dataset" "$PY" "$SRC/tests/read_dataset_h5py.py" "$WORK/small.h5" "$(json "$WORK/small.json" 'd["outcome_checksum"]')"
+else
+  echo "SKIP h5py (python3-h5py not installed)"
+fi
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
