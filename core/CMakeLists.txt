@@ -18,3 +18,9 @@ target_link_libraries(astroconv_core
   PRIVATE astroconv_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
 target_include_directories(astroconv_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(astroconv_core PRIVATE ${HDF5_C_DEFINITIONS})
+
+if(ASTROCONV_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(simulator_benchmark simulator_benchmark.cc)
+  target_link_libraries(simulator_benchmark PRIVATE astroconv::core benchmark::benchmark astroconv_warnings)
+endif()

@@ -67,6 +67,30 @@ inline double SegmentDistanceSq(const Segment& s, const Segment& t) {
   return Dot(w, w);
 }
 
+// SegmentDistanceSq for two segments that both have squared length `len_sq` > 0 (beta arms):
+// the same closest-point computation with the divisions by the lengths precomputed.
+inline double SegmentDistanceSqSameLength(const Segment& s, const Segment& t, double len_sq,
+                                          double inv_len_sq) {
+  const Vec2 d1 = s.b - s.a;
+  const Vec2 d2 = t.b - t.a;
+  const Vec2 r = s.a - t.a;
+  const double f = Dot(d2, r);
+  const double c = Dot(d1, r);
+  const double b = Dot(d1, d2);
+  const double denom = len_sq * len_sq - b * b;  // >= 0; 0 when parallel
+  double u = denom > 0.0 ? std::clamp((b * f - c * len_sq) / denom, 0.0, 1.0) : 0.0;
+  double v = (b * u + f) * inv_len_sq;
+  if (v < 0.0) {
+    v = 0.0;
+    u = std::clamp(-c * inv_len_sq, 0.0, 1.0);
+  } else if (v > 1.0) {
+    v = 1.0;
+    u = std::clamp((b - c) * inv_len_sq, 0.0, 1.0);
+  }
+  const Vec2 w = r + u * d1 - v * d2;
+  return Dot(w, w);
+}
+
 inline double SegmentDistance(const Segment& s, const Segment& t) {
   return std::sqrt(SegmentDistanceSq(s, t));
 }

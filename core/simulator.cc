@@ -69,8 +69,32 @@ absl::StatusOr<Simulator> Simulator::Create(const FocalPlane& plane, const Simul
   return Simulator(plane, p);
 }
 
+Simulator::PartnerTable::PartnerTable(const std::vector<std::vector<Partner>>& lists) {
+  begin_.push_back(0);
+  for (const auto& l : lists) {
+    all_.insert(all_.end(), l.begin(), l.end());
+    begin_.push_back(all_.size());
+  }
+}
+
 Simulator::Simulator(const FocalPlane& plane, const SimulatorParams& params)
     : plane_(&plane), params_(params), grid_(params.steps_per_turn) {
+  // Per robot: the robots close enough to collide with it, and the fiducials close enough to
+  // touch it, each with the index of the pair.
+  const size_t n = static_cast<size_t>(plane.robot_count());
+  std::vector<std::vector<Partner>> robots(n), fiducials(n);
+  for (auto [i, j] : plane.RobotPairsWithin(params_.collision.RobotPairRangeMm(params_.arms))) {
+    robots[static_cast<size_t>(i)].push_back({j, robot_pairs_});
+    robots[static_cast<size_t>(j)].push_back({i, robot_pairs_});
+    ++robot_pairs_;
+  }
+  for (auto [i, f] : plane.FiducialPairsWithin(params_.collision.FiducialRangeMm(params_.arms))) {
+    fiducials[static_cast<size_t>(i)].push_back({f, fiducial_pairs_});
+    ++fiducial_pairs_;
+  }
+  robot_partners_ = PartnerTable(robots);
+  fiducial_partners_ = PartnerTable(fiducials);
+
   const int n_steps = params_.steps_per_turn;
   cos_.resize(static_cast<size_t>(n_steps));
   sin_.resize(static_cast<size_t>(n_steps));
@@ -84,19 +108,6 @@ Simulator::Simulator(const FocalPlane& plane, const SimulatorParams& params)
   // up to two steps), and every point of the beta segment in between.
   const double step_rad = 2.0 * std::numbers::pi / n_steps;
   max_step_motion_mm_ = (params_.arms.alpha_mm + 2.0 * params_.arms.beta_mm) * step_rad;
-
-  const size_t n = static_cast<size_t>(plane.robot_count());
-  robot_partners_.resize(n);
-  fiducial_partners_.resize(n);
-  for (auto [i, j] : plane.RobotPairsWithin(params_.collision.RobotPairRangeMm(params_.arms))) {
-    robot_partners_[static_cast<size_t>(i)].push_back({j, robot_pairs_});
-    robot_partners_[static_cast<size_t>(j)].push_back({i, robot_pairs_});
-    ++robot_pairs_;
-  }
-  for (auto [i, f] : plane.FiducialPairsWithin(params_.collision.FiducialRangeMm(params_.arms))) {
-    fiducial_partners_[static_cast<size_t>(i)].push_back({f, fiducial_pairs_});
-    ++fiducial_pairs_;
-  }
 }
 
 std::string Simulator::ParamsJson() const {
@@ -140,6 +151,8 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
   const double two_buffer = 2.0 * params_.collision.buffer_mm;
   const double fid_contact = params_.collision.buffer_mm + params_.collision.fiducial_radius_mm;
   const double vmax = max_step_motion_mm_;
+  const double beta_sq = l2 * l2;
+  const double inv_beta_sq = 1.0 / beta_sq;
 
   // Per-robot state, in grid steps.
   std::vector<int> a(nz, 0), b(nz, turn / 2), ta(nz), tb(nz), bmin(nz), bmax(nz);
@@ -200,7 +213,7 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
     for (size_t i = 0; i < nz; ++i) {
       for (const Partner& p : robot_partners_[i]) {
         if (static_cast<size_t>(p.other) > i &&
-            SegmentDistance(seg[i], seg[static_cast<size_t>(p.other)]) < two_buffer) {
+            std::sqrt(SegmentDistanceSqSameLength(seg[i], seg[static_cast<size_t>(p.other)], beta_sq, inv_beta_sq)) < two_buffer) {
           ++c;
         }
       }
@@ -238,8 +251,9 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
     return (static_cast<std::uint64_t>(0xFFFFFF - dist[i]) << 32) | i;
   };
   int last_progress = 0;
-  std::vector<std::uint64_t> interacting, late;
-  interacting.reserve(nz);
+  std::vector<std::uint32_t> order(nz);
+  for (size_t i = 0; i < nz; ++i) order[i] = static_cast<std::uint32_t>(i);
+  std::vector<char> queued(nz, 0);
   int t = 0;
   result.stop_reason = StopReason::kTimeLimit;
 
@@ -259,6 +273,7 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
   std::vector<int> relevant;
 
   auto apply = [&](size_t i, int na, int nb, const Segment& s, int step) {
+    ++result.moves;
     const int old = dist[i];
     a[i] = na;
     b[i] = nb;
@@ -293,10 +308,22 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
   };
 
   for (t = 0; t < params_.max_steps; ++t) {
-    interacting.clear();
+    // Priority order for this step: keys change by at most two steps a robot per step, so an
+    // insertion sort of last step's order costs about one pass.
+    for (size_t k = 1; k < nz; ++k) {
+      const std::uint32_t r = order[k];
+      const std::uint64_t rk = priority_key(r);
+      size_t q = k;
+      while (q > 0 && priority_key(order[q - 1]) > rk) {
+        order[q] = order[q - 1];
+        --q;
+      }
+      order[q] = r;
+    }
     for (size_t i = 0; i < nz; ++i) {
+      queued[i] = 0;
       if (sleeping[i]) {
-        if (t < sleep_until[i]) continue;  // pushed into the queue below if a neighbour moves
+        if (t < sleep_until[i]) continue;  // queued below if a neighbour moves before its turn
         sleeping[i] = 0;
       }
       if (min_wake[i] <= t) {
@@ -306,26 +333,17 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
         min_wake[i] = m;
       }
       if (min_wake[i] <= t) {
-        interacting.push_back(priority_key(i));
+        queued[i] = 1;
       } else {
         greedy_move(i, t);  // nothing within reach of it this step: straight to the target
       }
     }
-    // Robots are taken in priority order; a sleeping robot woken by a move joins (through the
-    // small heap `late`) if its turn has not passed yet.
-    std::sort(interacting.begin(), interacting.end());
-    late.clear();
-    size_t next_sorted = 0;
-    while (next_sorted < interacting.size() || !late.empty()) {
-      std::uint64_t key;
-      if (!late.empty() && (next_sorted == interacting.size() || late.front() < interacting[next_sorted])) {
-        std::pop_heap(late.begin(), late.end(), std::greater<>());
-        key = late.back();
-        late.pop_back();
-      } else {
-        key = interacting[next_sorted++];
-      }
-      const size_t i = static_cast<size_t>(key & 0xFFFFFFFFu);
+    // Robots with a pair due decide in priority order; a sleeping robot woken by a move joins
+    // if its turn has not passed yet.
+    for (size_t pos = 0; pos < nz; ++pos) {
+      const size_t i = order[pos];
+      if (!queued[i]) continue;
+      const std::uint64_t key = priority_key(i);
       if (sleeping[i]) {
         if (t < sleep_until[i]) continue;
         sleeping[i] = 0;
@@ -337,12 +355,14 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
       relevant.clear();
       for (const Partner& p : robot_partners_[i]) {
         if (robot_wake[static_cast<size_t>(p.pair)] > t) continue;
-        const double c = SegmentDistance(seg[i], seg[static_cast<size_t>(p.other)]) - two_buffer;
+        ++result.distance_checks;
+        const double c = std::sqrt(SegmentDistanceSqSameLength(seg[i], seg[static_cast<size_t>(p.other)], beta_sq, inv_beta_sq)) - two_buffer;
         if (c - vmax <= range) relevant.push_back(static_cast<int>(due.size()));
         due.push_back({p.other, p.pair, false, c});
       }
       for (const Partner& p : fiducial_partners_[i]) {
         if (fiducial_wake[static_cast<size_t>(p.pair)] > t) continue;
+        ++result.distance_checks;
         const double c =
             std::sqrt(PointSegmentDistanceSq(fiducials[static_cast<size_t>(p.other)].position, seg[i])) -
             fid_contact;
@@ -404,12 +424,14 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
             const Segment s = k == 0 ? seg[i] : segment(i, na, nb);
             double u = att;
             bool ok = true;
+            ++result.candidates;
+            result.distance_checks += static_cast<long>(n_rel);
             for (size_t r = 0; r < n_rel; ++r) {
               const DuePair& dp = due[static_cast<size_t>(relevant[r])];
               double d2;
               double contact;
               if (!dp.fiducial) {
-                d2 = SegmentDistanceSq(s, seg[static_cast<size_t>(dp.other)]);
+                d2 = SegmentDistanceSqSameLength(s, seg[static_cast<size_t>(dp.other)], beta_sq, inv_beta_sq);
                 contact = two_buffer;
               } else {
                 d2 = PointSegmentDistanceSq(fiducials[static_cast<size_t>(dp.other)].position, s);
@@ -469,10 +491,7 @@ absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
         if (!stays && sleeping[other]) {
           sleeping[other] = 0;
           const std::uint64_t other_key = priority_key(other);
-          if (other_key > key) {
-            late.push_back(other_key);
-            std::push_heap(late.begin(), late.end(), std::greater<>());
-          }
+          if (other_key > key) queued[other] = 1;  // its turn is still to come
         }
         if (w > t) sleep_until[other] = std::min(sleep_until[other], w);
       }

@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -69,6 +70,11 @@ struct RunResult {
   // Collisions found by the checks (the final configuration; every step with
   // verify_every_step). The planner's hard constraint makes this 0.
   int collisions = 0;
+  // Work done, for benchmarks and the cost floor in docs/BENCHMARKS.md: robot moves, candidate
+  // moves weighed against near neighbours, and clearance (distance) computations.
+  long moves = 0;
+  long candidates = 0;
+  long distance_checks = 0;
 
   int converged_count() const;
   double convergence_fraction() const;
@@ -111,8 +117,21 @@ class Simulator {
   double max_step_motion_mm_;
   int robot_pairs_ = 0;
   int fiducial_pairs_ = 0;
-  std::vector<std::vector<Partner>> robot_partners_;
-  std::vector<std::vector<Partner>> fiducial_partners_;
+  // Each robot's partners, stored contiguously (one array and offsets).
+  class PartnerTable {
+   public:
+    PartnerTable() = default;
+    explicit PartnerTable(const std::vector<std::vector<Partner>>& lists);
+    std::span<const Partner> operator[](size_t robot) const {
+      return {all_.data() + begin_[robot], all_.data() + begin_[robot + 1]};
+    }
+
+   private:
+    std::vector<Partner> all_;
+    std::vector<size_t> begin_;
+  };
+  PartnerTable robot_partners_;
+  PartnerTable fiducial_partners_;
 };
 
 }  // namespace astroconv
