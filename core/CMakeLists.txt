@@ -1,21 +1,31 @@
 add_library(astroconv_core
+  calibration.cc
   checksum.cc
+  cross_validation.cc
   dataset.cc
+  features.cc
   focal_plane.cc
   geometry.cc
+  hyperparameters.cc
   image.cc
   json_writer.cc
+  knn.cc
+  libsvm_export.cc
+  metrics.cc
+  model_bundle.cc
   internal/csv.cc
   render.cc
   robot.cc
   simulator.cc
+  svm.cc
+  trainer.cc
   target_sampler.cc
 )
 add_library(astroconv::core ALIAS astroconv_core)
 target_include_directories(astroconv_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(astroconv_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format
-  PRIVATE astroconv_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
+  PRIVATE astroconv_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB svm)
 target_include_directories(astroconv_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(astroconv_core PRIVATE ${HDF5_C_DEFINITIONS})
 

@@ -1,11 +1,15 @@
 add_library(astroconv_cli STATIC
+  bundle_command.cc
   common.cc
   dataset_command.cc
+  evaluate_command.cc
   flags.cc
   layout_command.cc
   progress.cc
   render_command.cc
+  report.cc
   simulate_command.cc
+  train_command.cc
 )
 target_link_libraries(astroconv_cli PUBLIC astroconv::core absl::strings absl::str_format Threads::Threads PRIVATE astroconv_warnings)
 
@@ -13,3 +17,5 @@ add_executable(astroconv main.cc)
 target_link_libraries(astroconv PRIVATE astroconv_cli astroconv_warnings)
 add_executable(exp /tmp/exp/exp.cc)
 target_link_libraries(exp PRIVATE astroconv::core)
+add_executable(svmexp /tmp/exp/svmexp.cc)
+target_link_libraries(svmexp PRIVATE astroconv::core)

@@ -3,6 +3,7 @@
 #ifndef ASTROCONV_OFFLINE_COMMANDS_H_
 #define ASTROCONV_OFFLINE_COMMANDS_H_
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,13 @@ int LayoutCommand(const std::vector<std::string>& args);
 int SimulateCommand(const std::vector<std::string>& args);
 int DatasetCommand(const std::vector<std::string>& args);
 int RenderCommand(const std::vector<std::string>& args);
+int TrainCommand(const std::vector<std::string>& args);
+int EvaluateCommand(const std::vector<std::string>& args);
+int BundleCommand(const std::vector<std::string>& args);
+
+// Splits runs 0..n-1 by a seeded shuffle: `fraction` of them held out, the rest for training
+// (both ascending).
+void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out);
 
 }  // namespace astroconv::cli
 

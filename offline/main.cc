@@ -15,7 +15,10 @@ constexpr char kUsage[] =
     "  layout     the focal plane: robots, fiducials, neighbourhood types (JSON, CSV)\n"
     "  simulate   coordination runs -> a labelled dataset (HDF5)\n"
     "  dataset    summary | export --csv | import --csv\n"
-    "  render     draw one run as PNG or SVG\n";
+    "  render     draw one run as PNG or SVG\n"
+    "  train      one SVM per robot from a dataset -> a model bundle\n"
+    "  evaluate   k-fold cross-validation, SVM vs k-NN, swarm-rate error -> report\n"
+    "  bundle     inspect | export-libsvm\n";
 
 }  // namespace
 
@@ -35,6 +38,9 @@ int main(int argc, char** argv) {
   if (command == "simulate") return astroconv::cli::SimulateCommand(args);
   if (command == "dataset") return astroconv::cli::DatasetCommand(args);
   if (command == "render") return astroconv::cli::RenderCommand(args);
+  if (command == "train") return astroconv::cli::TrainCommand(args);
+  if (command == "bundle") return astroconv::cli::BundleCommand(args);
+  if (command == "evaluate") return astroconv::cli::EvaluateCommand(args);
   std::fprintf(stderr, "astroconv: unknown command '%s'\n%s", command.c_str(), kUsage);
   return astroconv::cli::kExitUsage;
 }

@@ -1,0 +1,26 @@
+// k-fold cross-validation of the paper (§3.4): the runs are shuffled with a seed and cut into k
+// contiguous folds, so every run is tested exactly once; plus the stratified robot subsets the
+// evaluation uses when cross-validating every robot would take hours.
+#ifndef ASTROCONV_CORE_CROSS_VALIDATION_H_
+#define ASTROCONV_CORE_CROSS_VALIDATION_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "core/focal_plane.h"
+
+namespace astroconv {
+
+// Folds of run indices 0..runs-1 (each ascending); sizes differ by at most one.
+// Precondition: 2 <= k <= runs.
+std::vector<std::vector<int>> MakeFolds(int runs, int k, std::uint64_t seed);
+
+// The runs not in fold `f`, ascending.
+std::vector<int> TrainingRuns(const std::vector<std::vector<int>>& folds, size_t f);
+
+// Up to `per_type` robots of each neighbourhood type, chosen by a seeded shuffle; ascending.
+std::vector<int> SampleRobotsPerType(const FocalPlane& plane, int per_type, std::uint64_t seed);
+
+}  // namespace astroconv
+
+#endif  // ASTROCONV_CORE_CROSS_VALIDATION_H_

@@ -1,0 +1,341 @@
+#include "core/model_bundle.h"
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "absl/strings/str_format.h"
+#include "core/checksum.h"
+
+namespace astroconv {
+namespace {
+
+constexpr char kMagic[8] = {'A', 'C', 'B', 'U', 'N', 'D', 'L', 'E'};
+
+// Appends little-endian values (the x86-64 and ARM64 byte order) to a byte string.
+class Writer {
+ public:
+  template <typename T>
+  void Put(T v) {
+    out_.append(reinterpret_cast<const char*>(&v), sizeof(T));
+  }
+  void PutString(const std::string& s) {
+    Put<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
+    out_ += s;
+  }
+  template <typename T>
+  void PutArray(const T* data, size_t n) {
+    out_.append(reinterpret_cast<const char*>(data), n * sizeof(T));
+  }
+  std::string& bytes() { return out_; }
+
+ private:
+  std::string out_;
+};
+
+// Reads what Writer wrote, naming the field when the bytes run out or a value is impossible.
+class Reader {
+ public:
+  Reader(const std::string& bytes, size_t end, std::string path) : b_(bytes), end_(end), path_(std::move(path)) {}
+
+  template <typename T>
+  absl::Status Get(T& v, const char* field) {
+    if (pos_ + sizeof(T) > end_) return Truncated(field);
+    std::memcpy(&v, b_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return absl::OkStatus();
+  }
+  absl::Status GetString(std::string& s, const char* field) {
+    std::uint32_t n = 0;
+    if (auto st = Get(n, field); !st.ok()) return st;
+    if (pos_ + n > end_) return Truncated(field);
+    s.assign(b_.data() + pos_, n);
+    pos_ += n;
+    return absl::OkStatus();
+  }
+  template <typename T>
+  absl::Status GetArray(std::vector<T>& v, size_t n, const char* field) {
+    if (n > (end_ - pos_) / sizeof(T)) return Truncated(field);
+    v.resize(n);
+    if (n) std::memcpy(static_cast<void*>(v.data()), b_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
+    return absl::OkStatus();
+  }
+  absl::Status Bad(const std::string& what) const {
+    return absl::DataLossError(absl::StrFormat("bundle %s: %s", path_, what));
+  }
+  bool AtEnd() const { return pos_ == end_; }
+
+ private:
+  absl::Status Truncated(const char* field) const {
+    return absl::DataLossError(absl::StrFormat("bundle %s: truncated in field '%s'", path_, field));
+  }
+  const std::string& b_;
+  size_t end_;
+  size_t pos_ = 0;
+  std::string path_;
+};
+
+#define ASTROCONV_READ(expr)            \
+  do {                                  \
+    if (auto s_ = (expr); !s_.ok()) return s_; \
+  } while (false)
+
+}  // namespace
+
+absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const Dataset& training,
+                                               std::vector<RobotModel> models) {
+  if (static_cast<int>(models.size()) != training.robots()) {
+    return absl::InvalidArgumentError(absl::StrFormat("%d models for %d robots", models.size(), training.robots()));
+  }
+  ModelBundle b;
+  b.info_ = std::move(info);
+  b.bases_ = training.header().bases;
+  // The runs any model refers to, in increasing order, and each model's rows remapped.
+  std::map<int, int> compact;
+  for (size_t i = 0; i < models.size(); ++i) {
+    if (models[i].robot != static_cast<int>(i)) return absl::InvalidArgumentError(absl::StrFormat("model %d is robot %d's", i, models[i].robot));
+    for (int run : models[i].svm.sv_rows) compact.emplace(run, 0);
+  }
+  int next = 0;
+  for (auto& [run, idx] : compact) {
+    idx = next++;
+    b.run_source_.push_back(run);
+    for (int k = 0; k < training.robots(); ++k) {
+      b.run_targets_.push_back(training.target(run, k));
+      b.run_parity_.push_back(static_cast<std::uint8_t>(training.parity(run, k)));
+    }
+  }
+  for (auto& m : models) {
+    for (int& run : m.svm.sv_rows) run = compact[run];
+  }
+  b.models_ = std::move(models);
+  if (auto s = b.InitFeatures(); !s.ok()) return s;
+  return b;
+}
+
+absl::Status ModelBundle::Save(const std::string& path) const {
+  Writer w;
+  w.PutArray(kMagic, 8);
+  w.Put<std::uint32_t>(kBundleFormatVersion);
+  const BundleInfo& i = info_;
+  w.PutString(i.layout);
+  w.PutString(std::string(ScenarioName(i.scenario)));
+  w.Put<double>(i.encoding.clockwise);
+  w.Put<double>(i.encoding.counter_clockwise);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(i.hyper.entries().size()));
+  for (const auto& [nt, h] : i.hyper.entries()) {
+    w.Put<std::int32_t>(nt);
+    w.Put<double>(h.omega1);
+    w.Put<double>(h.sigma);
+  }
+  w.PutString(i.calibration);
+  w.PutString(i.training_data);
+  w.PutString(i.training_checksum);
+  w.Put<std::int32_t>(i.training_runs);
+  w.Put<std::int32_t>(i.calibration_runs);
+  w.PutString(i.command);
+  w.PutString(i.created_utc);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(bases_.size()));
+  w.PutArray(bases_.data(), bases_.size());
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(run_source_.size()));
+  w.PutArray(run_source_.data(), run_source_.size());
+  w.PutArray(run_targets_.data(), run_targets_.size());
+  w.PutArray(run_parity_.data(), run_parity_.size());
+  for (const RobotModel& m : models_) {
+    w.Put<std::int32_t>(m.robot);
+    w.Put<std::int32_t>(m.neighbourhood_type);
+    w.Put<double>(m.hyper.omega1);
+    w.Put<double>(m.hyper.sigma);
+    w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.neighbourhood.size()));
+    w.PutArray(m.neighbourhood.data(), m.neighbourhood.size());
+    w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.svm.dimension));
+    w.PutArray(m.scaling.min.data(), m.scaling.min.size());
+    w.PutArray(m.scaling.max.data(), m.scaling.max.size());
+    w.Put<double>(m.svm.gamma);
+    w.Put<double>(m.svm.rho);
+    w.Put<double>(m.platt.a);
+    w.Put<double>(m.platt.b);
+    w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.svm.sv_rows.size()));
+    w.PutArray(m.svm.sv_rows.data(), m.svm.sv_rows.size());
+    w.PutArray(m.svm.coef.data(), m.svm.coef.size());
+  }
+  Fnv1a64 h;
+  h.Update(w.bytes());
+  w.Put<std::uint64_t>(h.value());
+  // Write to a temporary name and rename: a reader (the server's reload) never sees half a file.
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", tmp));
+    out.write(w.bytes().data(), static_cast<std::streamsize>(w.bytes().size()));
+    if (!out) return absl::DataLossError(absl::StrFormat("%s: write failed", tmp));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return absl::PermissionDeniedError(absl::StrFormat("%s: %s", path, ec.message()));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrFormat("bundle %s: cannot open", path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string bytes = ss.str();
+  if (bytes.size() < 8 + 4 + 8 || std::memcmp(bytes.data(), kMagic, 8) != 0) {
+    return absl::DataLossError(absl::StrFormat("bundle %s: not an astroconv model bundle (bad magic)", path));
+  }
+  std::uint64_t stored = 0;
+  std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
+  Fnv1a64 h;
+  h.Update(bytes.data(), bytes.size() - 8);
+  if (h.value() != stored) {
+    return absl::DataLossError(absl::StrFormat("bundle %s: checksum mismatch (truncated or corrupt file)", path));
+  }
+  Reader r(bytes, bytes.size() - 8, path);
+  char magic[8];
+  for (char& c : magic) ASTROCONV_READ(r.Get(c, "magic"));
+  std::uint32_t version = 0;
+  ASTROCONV_READ(r.Get(version, "format_version"));
+  if (version != kBundleFormatVersion) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "bundle %s: format version %d; this astroconv reads version %d", path, version, kBundleFormatVersion));
+  }
+  ModelBundle b;
+  BundleInfo& i = b.info_;
+  std::string scenario;
+  ASTROCONV_READ(r.GetString(i.layout, "layout"));
+  ASTROCONV_READ(r.GetString(scenario, "scenario"));
+  auto sc = ParseScenario(scenario);
+  if (!sc.ok()) return r.Bad("bad scenario '" + scenario + "'");
+  i.scenario = *sc;
+  ASTROCONV_READ(r.Get(i.encoding.clockwise, "parity_encoding"));
+  ASTROCONV_READ(r.Get(i.encoding.counter_clockwise, "parity_encoding"));
+  std::uint32_t n_hyper = 0;
+  ASTROCONV_READ(r.Get(n_hyper, "hyperparameters"));
+  if (n_hyper > 64) return r.Bad("bad hyperparameter count");
+  std::map<int, Hyper> hyper;
+  for (std::uint32_t k = 0; k < n_hyper; ++k) {
+    std::int32_t nt = 0;
+    Hyper v;
+    ASTROCONV_READ(r.Get(nt, "hyperparameters"));
+    ASTROCONV_READ(r.Get(v.omega1, "hyperparameters"));
+    ASTROCONV_READ(r.Get(v.sigma, "hyperparameters"));
+    hyper[nt] = v;
+  }
+  i.hyper = HyperTable(std::move(hyper));
+  ASTROCONV_READ(r.GetString(i.calibration, "calibration"));
+  ASTROCONV_READ(r.GetString(i.training_data, "training_data"));
+  ASTROCONV_READ(r.GetString(i.training_checksum, "training_checksum"));
+  ASTROCONV_READ(r.Get(i.training_runs, "training_runs"));
+  ASTROCONV_READ(r.Get(i.calibration_runs, "calibration_runs"));
+  ASTROCONV_READ(r.GetString(i.command, "command"));
+  ASTROCONV_READ(r.GetString(i.created_utc, "created_utc"));
+  std::uint32_t robots = 0;
+  ASTROCONV_READ(r.Get(robots, "robots"));
+  if (robots == 0 || robots > 1'000'000) return r.Bad("bad robot count");
+  ASTROCONV_READ(r.GetArray(b.bases_, robots, "bases"));
+  std::uint32_t runs = 0;
+  ASTROCONV_READ(r.Get(runs, "runs"));
+  ASTROCONV_READ(r.GetArray(b.run_source_, runs, "run_source"));
+  ASTROCONV_READ(r.GetArray(b.run_targets_, static_cast<size_t>(runs) * robots, "run_targets"));
+  ASTROCONV_READ(r.GetArray(b.run_parity_, static_cast<size_t>(runs) * robots, "run_parity"));
+  for (std::uint8_t p : b.run_parity_) {
+    if (p > 1) return r.Bad("run parity is not 0 or 1");
+  }
+  b.models_.resize(robots);
+  for (std::uint32_t k = 0; k < robots; ++k) {
+    RobotModel& m = b.models_[k];
+    const std::string where = absl::StrFormat("model %d", k);
+    std::uint32_t hood = 0, dim = 0, nsv = 0;
+    ASTROCONV_READ(r.Get(m.robot, "model.robot"));
+    if (m.robot != static_cast<std::int32_t>(k)) return r.Bad(where + ": robot id out of order");
+    ASTROCONV_READ(r.Get(m.neighbourhood_type, "model.neighbourhood_type"));
+    ASTROCONV_READ(r.Get(m.hyper.omega1, "model.omega1"));
+    ASTROCONV_READ(r.Get(m.hyper.sigma, "model.sigma"));
+    ASTROCONV_READ(r.Get(hood, "model.neighbourhood"));
+    if (hood == 0 || hood > 64) return r.Bad(where + ": bad neighbourhood size");
+    ASTROCONV_READ(r.GetArray(m.neighbourhood, hood, "model.neighbourhood"));
+    for (int id : m.neighbourhood) {
+      if (id < 0 || id >= static_cast<int>(robots)) return r.Bad(where + ": neighbour id out of range");
+    }
+    ASTROCONV_READ(r.Get(dim, "model.dimension"));
+    if (dim != 2 * hood && dim != 3 * hood) return r.Bad(where + ": dimension does not match the neighbourhood");
+    m.svm.dimension = static_cast<int>(dim);
+    ASTROCONV_READ(r.GetArray(m.scaling.min, dim, "model.scaling_min"));
+    ASTROCONV_READ(r.GetArray(m.scaling.max, dim, "model.scaling_max"));
+    ASTROCONV_READ(r.Get(m.svm.gamma, "model.gamma"));
+    ASTROCONV_READ(r.Get(m.svm.rho, "model.rho"));
+    ASTROCONV_READ(r.Get(m.platt.a, "model.platt_a"));
+    ASTROCONV_READ(r.Get(m.platt.b, "model.platt_b"));
+    if (!(m.svm.gamma > 0) || !std::isfinite(m.svm.rho) || !std::isfinite(m.platt.a) || !std::isfinite(m.platt.b)) {
+      return r.Bad(where + ": gamma, rho or calibration is not a finite number");
+    }
+    ASTROCONV_READ(r.Get(nsv, "model.support_vectors"));
+    ASTROCONV_READ(r.GetArray(m.svm.sv_rows, nsv, "model.support_vector_runs"));
+    ASTROCONV_READ(r.GetArray(m.svm.coef, nsv, "model.coefficients"));
+    for (int run : m.svm.sv_rows) {
+      if (run < 0 || run >= static_cast<int>(runs)) return r.Bad(where + ": support vector run out of range");
+    }
+  }
+  if (!r.AtEnd()) return r.Bad("unexpected bytes after the last model");
+  b.checksum_ = HashHex(stored);
+  if (auto s = b.InitFeatures(); !s.ok()) return absl::DataLossError(absl::StrFormat("%s: %s", path, s.message()));
+  return b;
+}
+
+long ModelBundle::support_vectors() const {
+  long n = 0;
+  for (const auto& m : models_) n += static_cast<long>(m.svm.sv_rows.size());
+  return n;
+}
+
+absl::Status ModelBundle::InitFeatures() {
+  std::vector<RobotSite> sites;
+  for (Vec2 v : bases_) sites.push_back({0, v, {}, ""});
+  auto plane = FocalPlane::FromSites(info_.layout, kDefaultPitchMm, sites, {});
+  if (!plane.ok()) return absl::DataLossError(absl::StrFormat("bundle: bad robot bases: %s", plane.status().message()));
+  features_ = std::make_shared<const FeatureBuilder>(*plane, info_.scenario == Scenario::kGeneralized, info_.encoding);
+  for (const RobotModel& m : models_) {
+    if (features_->Neighbourhood(m.robot) != m.neighbourhood ||
+        features_->Dimension(m.robot) != m.svm.dimension) {
+      return absl::DataLossError(absl::StrFormat("bundle: model %d: its neighbourhood does not match the layout", m.robot));
+    }
+  }
+  return absl::OkStatus();
+}
+
+std::vector<double> ModelBundle::SupportVectorFeatures(int robot) const {
+  const RobotModel& m = model(robot);
+  const FeatureBuilder& fb = features();
+  const size_t d = static_cast<size_t>(m.svm.dimension);
+  std::vector<double> out(m.svm.sv_rows.size() * d);
+  std::vector<Vec2> targets(bases_.size());
+  std::vector<Parity> parity(bases_.size());
+  for (size_t k = 0; k < m.svm.sv_rows.size(); ++k) {
+    const int run = m.svm.sv_rows[k];
+    for (int id : m.neighbourhood) {
+      targets[static_cast<size_t>(id)] = run_target(run, id);
+      parity[static_cast<size_t>(id)] = run_parity(run, id);
+    }
+    fb.Raw(robot, targets.data(), parity.data(), &out[k * d]);
+    fb.Scale(robot, m.scaling, &out[k * d]);
+  }
+  return out;
+}
+
+double ModelBundle::Decision(int robot, const Vec2* targets, const Parity* parity) const {
+  const RobotModel& m = model(robot);
+  const FeatureBuilder& fb = features();
+  std::vector<double> x(static_cast<size_t>(m.svm.dimension));
+  fb.Raw(robot, targets, parity, x.data());
+  fb.Scale(robot, m.scaling, x.data());
+  const std::vector<double> sv = SupportVectorFeatures(robot);
+  return DecisionValue(m.svm, sv.data(), x.data());
+}
+
+}  // namespace astroconv

@@ -1,0 +1,94 @@
+// The versioned model artefact: everything needed to predict which robots converge, and where it
+// came from. One binary file (docs/BUNDLE.md): format version, layout (robot bases), scenario,
+// parity encoding, hyperparameters, per robot its feature order, scaling, RBF SVM and Platt
+// calibration, the provenance of the training data, and a checksum verified on load.
+//
+// Support vectors are rows of the training runs: the bundle stores each referenced run's
+// targets and parities once, and each model's support vectors as indices into that table.
+#ifndef ASTROCONV_CORE_MODEL_BUNDLE_H_
+#define ASTROCONV_CORE_MODEL_BUNDLE_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/dataset.h"
+#include "core/features.h"
+#include "core/hyperparameters.h"
+#include "core/trainer.h"
+
+namespace astroconv {
+
+inline constexpr std::uint32_t kBundleFormatVersion = 1;
+
+struct BundleInfo {
+  std::string layout;
+  Scenario scenario = Scenario::kConstrained;
+  ParityEncoding encoding;
+  HyperTable hyper;
+  // How the sigmoids were fitted.
+  std::string calibration = "platt-on-held-out-runs";
+  std::string training_data;      // the dataset's path when trained
+  std::string training_checksum;  // its outcome checksum
+  std::int32_t training_runs = 0;
+  std::int32_t calibration_runs = 0;
+  std::string command;
+  std::string created_utc;
+};
+
+class ModelBundle {
+ public:
+  // Assembles a bundle from models trained on `training` (their sv_rows are run indices of it).
+  // Error: INVALID_ARGUMENT unless there is one model per robot, in robot order.
+  static absl::StatusOr<ModelBundle> Build(BundleInfo info, const Dataset& training,
+                                           std::vector<RobotModel> models);
+
+  absl::Status Save(const std::string& path) const;
+  // Errors: NOT_FOUND; DATA_LOSS naming the field for a truncated or corrupt file (the
+  // checksum is verified first); FAILED_PRECONDITION for another format version.
+  static absl::StatusOr<ModelBundle> Load(const std::string& path);
+
+  const BundleInfo& info() const { return info_; }
+  int robots() const { return static_cast<int>(bases_.size()); }
+  const std::vector<Vec2>& bases() const { return bases_; }
+  const RobotModel& model(int robot) const { return models_[static_cast<size_t>(robot)]; }
+  int stored_runs() const { return static_cast<int>(run_source_.size()); }
+  // Support-vector runs: their index in the training dataset, and their targets and parities.
+  int run_source(int run) const { return run_source_[static_cast<size_t>(run)]; }
+  Vec2 run_target(int run, int robot) const { return run_targets_[Index(run, robot)]; }
+  Parity run_parity(int run, int robot) const { return static_cast<Parity>(run_parity_[Index(run, robot)]); }
+  long support_vectors() const;
+  // FNV-1a of the file's content: names the bundle in logs and responses.
+  const std::string& checksum() const { return checksum_; }
+
+  const FeatureBuilder& features() const { return *features_; }
+  // Scaled features of robot's support vectors (row-major).
+  std::vector<double> SupportVectorFeatures(int robot) const;
+  // The reference decision value for one assignment (targets and parities by robot id):
+  // exact and slow (it rebuilds the support vectors' features).
+  double Decision(int robot, const Vec2* targets, const Parity* parity) const;
+
+ private:
+  size_t Index(int run, int robot) const {
+    return static_cast<size_t>(run) * bases_.size() + static_cast<size_t>(robot);
+  }
+
+  BundleInfo info_;
+  std::vector<Vec2> bases_;
+  std::vector<std::int32_t> run_source_;
+  std::vector<Vec2> run_targets_;
+  std::vector<std::uint8_t> run_parity_;
+  std::vector<RobotModel> models_;  // svm.sv_rows index run_source_
+  std::string checksum_;
+  std::shared_ptr<const FeatureBuilder> features_;
+
+  // Builds features_ from the bases and checks it agrees with every model's neighbourhood.
+  absl::Status InitFeatures();
+};
+
+}  // namespace astroconv
+
+#endif  // ASTROCONV_CORE_MODEL_BUNDLE_H_

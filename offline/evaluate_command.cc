@@ -1,0 +1,358 @@
+// astroconv evaluate: k-fold cross-validation of the per-robot SVMs against the weighted k-NN
+// baseline on the same folds (paper §3.4, §5), and the swarm convergence rate predicted from
+// calibrated probabilities on held-out runs. Writes DIR/report.md with tables and figures.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "core/calibration.h"
+#include "core/cross_validation.h"
+#include "core/json_writer.h"
+#include "core/knn.h"
+#include "core/metrics.h"
+#include "core/svm.h"
+#include "core/trainer.h"
+#include "offline/commands.h"
+#include "offline/common.h"
+#include "offline/parallel.h"
+#include "offline/report.h"
+
+namespace astroconv::cli {
+namespace {
+
+constexpr char kUsage[] =
+    "astroconv evaluate --data FILE --folds 10 [--robots LIST | --sample-per-type K] --report DIR [--json]";
+
+// The paper's figures for case I (FACTS.md), in [0, 1].
+struct PaperFigures {
+  double tpr, tnr, ba, precision, f1;
+};
+PaperFigures Paper(Scenario s) {
+  return s == Scenario::kConstrained ? PaperFigures{0.757, 0.694, 0.725, 0.9112, 0.8268}
+                                     : PaperFigures{0.751, 0.666, 0.708, 0.903, 0.820};
+}
+
+struct Pooled {
+  std::vector<double> scores;
+  std::vector<std::uint8_t> labels;
+};
+
+void WriteMetrics(JsonWriter& w, const Metrics& m) {
+  w.BeginObject()
+      .Key("tpr").Double(m.tpr).Key("tnr").Double(m.tnr).Key("ba").Double(m.ba)
+      .Key("precision").Double(m.precision).Key("f1").Double(m.f1).Key("auc").Double(m.auc)
+      .EndObject();
+}
+
+std::string MetricsRow(const std::string& label, const Metrics& m) {
+  return absl::StrFormat("| %s | %s | %s | %s | %s | %s | %s |", label, Cell(m.tpr), Cell(m.tnr), Cell(m.ba),
+                         Cell(m.precision), Cell(m.f1), Cell(m.auc));
+}
+
+// Subsamples a ROC curve to at most ~400 points for plotting.
+std::vector<std::vector<double>> CurveRows(const std::vector<std::pair<double, double>>& c) {
+  std::vector<std::vector<double>> rows;
+  const size_t step = std::max<size_t>(1, c.size() / 400);
+  for (size_t k = 0; k < c.size(); k += step) rows.push_back({c[k].first, c[k].second});
+  if (!c.empty()) rows.push_back({c.back().first, c.back().second});
+  return rows;
+}
+
+}  // namespace
+
+int EvaluateCommand(const std::vector<std::string>& args) {
+  const std::vector<FlagSpec> specs = {
+      {"data", true, "dataset to evaluate on"},
+      {"folds", true, "k of the k-fold cross-validation (default 10)"},
+      {"robots", true, "comma-separated robot ids to cross-validate"},
+      {"sample-per-type", true, "K: cross-validate K robots of each neighbourhood type (seeded)"},
+      {"report", true, "directory for report.md, metrics.json and the figures"},
+      {"hyper", true, "SVM hyperparameter CSV (default: the paper's Table 1/2 case I)"},
+      {"knn-k", true, "k-NN neighbours (default 51)"},
+      {"rate-fraction", true, "share of runs held out for the swarm-rate figure, and again for its calibration (default 0.1)"},
+      {"no-rate", false, "skip the swarm-rate figure (it trains every robot)"},
+      {"seed", true, "seed of the fold shuffle, robot sample and rate split (default 1)"},
+      {"threads", true, "worker threads (default: all cores)"},
+      {"json", false, "print one JSON object"},
+      {"quiet", false, "no progress output"},
+  };
+  Flags flags;
+  int code = 0;
+  const std::string cmd = "evaluate";
+  if (!ParseOrHelp(cmd, kUsage, args, specs, flags, code)) return code;
+  if (!flags.Has("data") || !flags.Has("report")) return ReportError(cmd, absl::InvalidArgumentError("--data and --report are required"));
+  if (flags.Has("robots") && flags.Has("sample-per-type")) return ReportError(cmd, absl::InvalidArgumentError("give --robots or --sample-per-type, not both"));
+  auto folds_n = flags.Int("folds", 10, 2, 1000);
+  auto per_type = flags.Int("sample-per-type", 0, 1, 100000);
+  auto knn_k = flags.Int("knn-k", 51, 1, 100000);
+  auto rate_fraction = flags.Double("rate-fraction", 0.1, 0.01, 0.4);
+  auto seed = flags.UInt64("seed", 1);
+  auto threads = flags.Int("threads", std::max(1u, std::thread::hardware_concurrency()), 1, 1024);
+  for (const absl::Status& s : {folds_n.status(), per_type.status(), knn_k.status(), rate_fraction.status(), seed.status(), threads.status()}) {
+    if (!s.ok()) return ReportError(cmd, s);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  auto data = Dataset::Load(flags.Get("data"));
+  if (!data.ok()) return ReportError(cmd, data.status());
+  if (*folds_n > data->runs()) return ReportError(cmd, absl::InvalidArgumentError("more folds than runs"));
+  const Scenario scenario = data->header().scenario;
+  HyperTable hyper = HyperTable::PaperCaseI(scenario);
+  if (flags.Has("hyper")) {
+    auto h = HyperTable::ReadCsv(flags.Get("hyper"));
+    if (!h.ok()) return ReportError(cmd, h.status());
+    hyper = *std::move(h);
+  }
+  std::vector<RobotSite> sites;
+  for (Vec2 b : data->header().bases) sites.push_back({0, b, {}, ""});
+  auto plane = FocalPlane::FromSites(data->header().layout, kDefaultPitchMm, sites, {});
+  if (!plane.ok()) return ReportError(cmd, plane.status());
+  const FeatureBuilder features(*plane, scenario == Scenario::kGeneralized);
+
+  std::vector<int> robots;
+  std::string robots_how;
+  if (flags.Has("robots")) {
+    for (absl::string_view part : absl::StrSplit(absl::string_view(flags.Get("robots")), ',')) {
+      int id = 0;
+      if (!absl::SimpleAtoi(part, &id) || id < 0 || id >= data->robots()) {
+        return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat("--robots: '%s' is not a robot id in [0, %d]", std::string(part), data->robots() - 1)));
+      }
+      robots.push_back(id);
+    }
+    std::sort(robots.begin(), robots.end());
+    robots.erase(std::unique(robots.begin(), robots.end()), robots.end());
+    robots_how = "robots " + flags.Get("robots");
+  } else if (flags.Has("sample-per-type")) {
+    robots = SampleRobotsPerType(*plane, static_cast<int>(*per_type), *seed);
+    robots_how = absl::StrFormat("%d robots of each neighbourhood type (seed %d): %s", *per_type, *seed, absl::StrJoin(robots, ","));
+  } else {
+    for (int i = 0; i < data->robots(); ++i) robots.push_back(i);
+    robots_how = "every robot";
+  }
+  const std::string dir = flags.Get("report");
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return ReportError(cmd, absl::PermissionDeniedError(dir + ": " + ec.message()));
+
+  SilenceLibsvm();
+  const auto folds = MakeFolds(data->runs(), static_cast<int>(*folds_n), *seed);
+  const size_t nf = folds.size();
+  const size_t nr = robots.size();
+  // Per robot and fold: metrics of the SVM and of the k-NN, and the pooled scores for ROC.
+  std::vector<std::vector<Metrics>> svm_m(nr, std::vector<Metrics>(nf)), knn_m(nr, std::vector<Metrics>(nf));
+  std::vector<std::vector<Pooled>> svm_scores(nr, std::vector<Pooled>(nf)), knn_scores(nr, std::vector<Pooled>(nf));
+  absl::Status failure;
+  std::mutex mu;
+  const bool show = !flags.Has("quiet");
+  {
+    Progress progress("evaluate: SVM folds", static_cast<long>(nr * nf), 0, show);
+    ParallelFor(static_cast<int>(nr * nf), static_cast<int>(*threads), [&](int task) {
+      const size_t r = static_cast<size_t>(task) / nf, f = static_cast<size_t>(task) % nf;
+      const int robot = robots[r];
+      auto model = TrainRobot(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), TrainingRuns(folds, f), {});
+      if (!model.ok()) {
+        std::lock_guard<std::mutex> lock(mu);
+        failure = model.status();
+        return;
+      }
+      const std::vector<double> sv = SupportVectorFeatures(*model, *data, features);
+      const std::vector<double> dec = Decisions(*model, sv, features, *data, folds[f]);
+      const std::vector<std::uint8_t> labels = RobotLabels(*data, robot, folds[f]);
+      Confusion c;
+      for (size_t k = 0; k < dec.size(); ++k) c.Add(dec[k] > 0, labels[k] != 0);
+      svm_m[r][f] = FromConfusion(c, RocAuc(dec, labels));
+      svm_scores[r][f] = {dec, labels};
+    }, &progress);
+  }
+  if (!failure.ok()) return ReportError(cmd, failure);
+  const KnnBaseline knn(*plane, KnnParams{static_cast<int>(*knn_k), 36.0, 0.5});
+  {
+    Progress progress("evaluate: k-NN folds", static_cast<long>(nf), 0, show);
+    ParallelFor(static_cast<int>(nf), static_cast<int>(*threads), [&](int fi) {
+      const size_t f = static_cast<size_t>(fi);
+      const auto p = knn.Predict(*data, TrainingRuns(folds, f), *data, folds[f], robots);
+      for (size_t r = 0; r < nr; ++r) {
+        std::vector<double> scores(folds[f].size());
+        for (size_t q = 0; q < folds[f].size(); ++q) scores[q] = p[q][r];
+        const std::vector<std::uint8_t> labels = RobotLabels(*data, robots[r], folds[f]);
+        Confusion c;
+        for (size_t k = 0; k < scores.size(); ++k) c.Add(scores[k] >= knn.params().threshold, labels[k] != 0);
+        knn_m[r][f] = FromConfusion(c, RocAuc(scores, labels));
+        knn_scores[r][f] = {scores, labels};
+      }
+    }, &progress);
+  }
+  // Metrics averaged over folds per robot, then over robots (swarm) and per NT.
+  std::vector<Metrics> svm_robot(nr), knn_robot(nr);
+  std::map<int, std::vector<Metrics>> svm_nt, knn_nt;
+  for (size_t r = 0; r < nr; ++r) {
+    svm_robot[r] = MeanMetrics(svm_m[r]);
+    knn_robot[r] = MeanMetrics(knn_m[r]);
+    const int nt = plane->NeighbourhoodType(robots[r]);
+    svm_nt[nt].push_back(svm_robot[r]);
+    knn_nt[nt].push_back(knn_robot[r]);
+  }
+  const Metrics svm_swarm = MeanMetrics(svm_robot), knn_swarm = MeanMetrics(knn_robot);
+
+  // Swarm convergence rate: every robot trained on the rest, calibrated on a second held-out
+  // part, and the expected converging fraction compared with the simulated one on the test runs.
+  double rate_mae = std::numeric_limits<double>::quiet_NaN(), rate_bias = rate_mae;
+  std::vector<std::vector<double>> rate_rows;
+  int rate_train = 0, rate_calib = 0, rate_test = 0;
+  if (!flags.Has("no-rate")) {
+    std::vector<int> rest, test, train, calib;
+    SplitRuns(data->runs(), *rate_fraction, *seed + 7919, rest, test);
+    std::vector<int> rest_train, rest_calib;
+    SplitRuns(static_cast<int>(rest.size()), *rate_fraction / (1.0 - *rate_fraction), *seed + 104729, rest_train, rest_calib);
+    for (int k : rest_train) train.push_back(rest[static_cast<size_t>(k)]);
+    for (int k : rest_calib) calib.push_back(rest[static_cast<size_t>(k)]);
+    rate_train = static_cast<int>(train.size());
+    rate_calib = static_cast<int>(calib.size());
+    rate_test = static_cast<int>(test.size());
+    std::vector<std::vector<double>> prob(static_cast<size_t>(data->robots()));
+    Progress progress("evaluate: swarm rate (every robot)", data->robots(), 0, show);
+    ParallelFor(data->robots(), static_cast<int>(*threads), [&](int robot) {
+      auto model = TrainRobot(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), train, calib);
+      if (!model.ok()) {
+        std::lock_guard<std::mutex> lock(mu);
+        failure = model.status();
+        return;
+      }
+      const std::vector<double> dec = Decisions(*model, SupportVectorFeatures(*model, *data, features), features, *data, test);
+      auto& p = prob[static_cast<size_t>(robot)];
+      for (double d : dec) p.push_back(model->platt.Probability(d));
+    }, &progress);
+    if (!failure.ok()) return ReportError(cmd, failure);
+    double abs_sum = 0.0, sum = 0.0;
+    for (size_t q = 0; q < test.size(); ++q) {
+      double predicted = 0.0, simulated = 0.0;
+      for (int i = 0; i < data->robots(); ++i) {
+        predicted += prob[static_cast<size_t>(i)][q];
+        simulated += data->converged(test[q], i) ? 1.0 : 0.0;
+      }
+      predicted /= data->robots();
+      simulated /= data->robots();
+      abs_sum += std::abs(predicted - simulated);
+      sum += predicted - simulated;
+      rate_rows.push_back({simulated, predicted});
+    }
+    rate_mae = 100.0 * abs_sum / static_cast<double>(test.size());
+    rate_bias = 100.0 * sum / static_cast<double>(test.size());
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  // ---- outputs: JSON, data files, figures, report.md
+  JsonWriter w;
+  w.BeginObject()
+      .Key("scenario").String(ScenarioName(scenario))
+      .Key("folds").Int(static_cast<int64_t>(nf))
+      .Key("robots_evaluated").Int(static_cast<int64_t>(nr));
+  w.Key("svm");
+  WriteMetrics(w, svm_swarm);
+  w.Key("knn");
+  WriteMetrics(w, knn_swarm);
+  w.Key("rate_mae_pp").Double(rate_mae).Key("rate_bias_pp").Double(rate_bias);
+  w.Key("per_nt").BeginObject();
+  for (const auto& [nt, v] : svm_nt) {
+    w.Key(absl::StrFormat("%d", nt)).BeginObject().Key("robots").Int(static_cast<int64_t>(v.size())).Key("svm");
+    WriteMetrics(w, MeanMetrics(v));
+    w.Key("knn");
+    WriteMetrics(w, MeanMetrics(knn_nt[nt]));
+    w.EndObject();
+  }
+  w.EndObject();
+  w.Key("runs").Int(data->runs()).Key("data").String(flags.Get("data")).Key("seconds").Double(seconds).EndObject();
+  std::ofstream(dir + "/metrics.json") << w.str() << "\n";
+
+  Pooled svm_all, knn_all;
+  for (size_t r = 0; r < nr; ++r) {
+    for (size_t f = 0; f < nf; ++f) {
+      svm_all.scores.insert(svm_all.scores.end(), svm_scores[r][f].scores.begin(), svm_scores[r][f].scores.end());
+      svm_all.labels.insert(svm_all.labels.end(), svm_scores[r][f].labels.begin(), svm_scores[r][f].labels.end());
+      knn_all.scores.insert(knn_all.scores.end(), knn_scores[r][f].scores.begin(), knn_scores[r][f].scores.end());
+      knn_all.labels.insert(knn_all.labels.end(), knn_scores[r][f].labels.begin(), knn_scores[r][f].labels.end());
+    }
+  }
+  (void)WriteDataFile(dir + "/roc_svm.dat", "false_positive_rate true_positive_rate (pooled held-out decisions)", CurveRows(RocCurve(svm_all.scores, svm_all.labels)));
+  (void)WriteDataFile(dir + "/roc_knn.dat", "false_positive_rate true_positive_rate (pooled held-out k-NN probabilities)", CurveRows(RocCurve(knn_all.scores, knn_all.labels)));
+  std::vector<std::vector<double>> nt_rows;
+  for (const auto& [nt, v] : svm_nt) {
+    const Metrics s = MeanMetrics(v), k = MeanMetrics(knn_nt[nt]);
+    nt_rows.push_back({static_cast<double>(nt), s.tpr, s.tnr, s.ba, k.tpr, k.tnr, k.ba});
+  }
+  (void)WriteDataFile(dir + "/per_nt.dat", "nt svm_tpr svm_tnr svm_ba knn_tpr knn_tnr knn_ba", nt_rows);
+  if (!rate_rows.empty()) (void)WriteDataFile(dir + "/rate.dat", "simulated_rate predicted_rate (held-out runs)", rate_rows);
+  bool figures = RunGnuplot(dir + "/roc.gp", absl::StrFormat(
+      "set terminal pngcairo size 900,700 noenhanced\nset output '%s/roc.png'\n"
+      "set title 'ROC, %s, %d robots x %d folds (pooled held-out scores)'\nset xlabel 'false positive rate (1 - TNR)'\nset ylabel 'true positive rate'\n"
+      "set key bottom right\nset grid\nplot '%s/roc_svm.dat' w l lw 2 t 'SVM (AUC %.3f)', '%s/roc_knn.dat' w l lw 2 t 'weighted k-NN (AUC %.3f)', x w l dt 2 lc 'grey' t ''\n",
+      dir, ScenarioName(scenario), nr, nf, dir, RocAuc(svm_all.scores, svm_all.labels), dir, RocAuc(knn_all.scores, knn_all.labels)));
+  figures = RunGnuplot(dir + "/per_nt.gp", absl::StrFormat(
+      "set terminal pngcairo size 900,600 noenhanced\nset output '%s/per_nt.png'\nset title 'TPR, TNR, BA per neighbourhood type (%s)'\n"
+      "set style data histogram\nset style histogram cluster gap 1\nset style fill solid 0.8 border -1\nset yrange [0:1]\nset grid y\nset key outside right\n"
+      "set xlabel 'neighbourhood type'\nplot '%s/per_nt.dat' u 2:xtic(sprintf('NT%%d',$1)) t 'SVM TPR', '' u 3 t 'SVM TNR', '' u 4 t 'SVM BA', '' u 5 t 'k-NN TPR', '' u 6 t 'k-NN TNR', '' u 7 t 'k-NN BA'\n",
+      dir, ScenarioName(scenario), dir)) && figures;
+  if (!rate_rows.empty()) {
+    figures = RunGnuplot(dir + "/rate.gp", absl::StrFormat(
+        "set terminal pngcairo size 800,700 noenhanced\nset output '%s/rate.png'\nset title 'Swarm convergence rate on %d held-out runs: MAE %.2f pp, bias %+.2f pp'\n"
+        "set xlabel 'simulated converged fraction'\nset ylabel 'predicted (mean calibrated probability)'\nset grid\nset size square\n"
+        "plot '%s/rate.dat' u 1:2 w p pt 7 ps 0.6 t 'held-out runs', x w l dt 2 lc 'grey' t 'y = x'\n",
+        dir, rate_test, rate_mae, rate_bias, dir)) && figures;
+  }
+
+  const PaperFigures paper = Paper(scenario);
+  std::string md = absl::StrFormat("# Evaluation: %s, %s scenario\n\n", flags.Get("data"), ScenarioName(scenario));
+  md += absl::StrFormat("%d runs x %d robots; %d-fold cross-validation (seeded shuffle, seed %d, contiguous folds); "
+                        "cross-validated: %s. Made by `%s` in %.0f s.\n\n",
+                        data->runs(), data->robots(), nf, *seed, robots_how, CommandLine(), seconds);
+  md += "## Swarm averages (fold means per robot, then the mean over robots)\n\n";
+  md += "| predictor | TPR | TNR | BA | precision | F1 | ROC AUC |\n| --- | --- | --- | --- | --- | --- | --- |\n";
+  md += MetricsRow("SVM (this data)", svm_swarm) + "\n";
+  md += MetricsRow("weighted k-NN (this data, same folds)", knn_swarm) + "\n";
+  md += absl::StrFormat("| paper, %s, case I | %.3f | %.3f | %.3f | %.3f | %.3f | — |\n\n",
+                        scenario == Scenario::kConstrained ? "Table 1" : "Table 2", paper.tpr, paper.tnr, paper.ba, paper.precision, paper.f1);
+  md += absl::StrFormat("SVM minus k-NN balanced accuracy: %+.1f points.\n\n", 100.0 * (svm_swarm.ba - knn_swarm.ba));
+  md += "## Per neighbourhood type (the paper's table layout)\n\n";
+  md += "| NT | robots | omega_1 | sigma | SVM TPR | SVM TNR | SVM BA | SVM precision | SVM F1 | k-NN TPR | k-NN TNR | k-NN BA |\n";
+  md += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const auto& [nt, v] : svm_nt) {
+    const Metrics s = MeanMetrics(v), k = MeanMetrics(knn_nt[nt]);
+    const Hyper h = hyper.For(nt);
+    md += absl::StrFormat("| %d | %d | %.3f | %.2f | %s | %s | %s | %s | %s | %s | %s | %s |\n", nt, v.size(), h.omega1, h.sigma,
+                          Cell(s.tpr), Cell(s.tnr), Cell(s.ba), Cell(s.precision), Cell(s.f1), Cell(k.tpr), Cell(k.tnr), Cell(k.ba));
+  }
+  md += "\n## Swarm convergence rate\n\n";
+  if (rate_rows.empty()) {
+    md += "Not computed (--no-rate).\n";
+  } else {
+    md += absl::StrFormat("Every robot trained on %d runs, its Platt sigmoid fitted on %d other runs, and on %d further held-out runs the "
+                          "predicted rate (the mean of the 487 calibrated probabilities) compared with the simulated converged fraction: "
+                          "**MAE %.2f percentage points, bias %+.2f**.\n",
+                          rate_train, rate_calib, rate_test, rate_mae, rate_bias);
+  }
+  md += "\n## Figures\n\n";
+  if (figures) {
+    md += "![ROC](roc.png)\n\n![per NT](per_nt.png)\n\n";
+    if (!rate_rows.empty()) md += "![rate](rate.png)\n";
+  } else {
+    md += "gnuplot was not available: the data files (`roc_svm.dat`, `roc_knn.dat`, `per_nt.dat`, `rate.dat`) are in this directory.\n";
+  }
+  std::ofstream(dir + "/report.md") << md;
+
+  if (flags.Has("json")) {
+    std::printf("%s\n", w.str().c_str());
+  } else {
+    std::printf("%s", md.c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace astroconv::cli

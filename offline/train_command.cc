@@ -1,0 +1,138 @@
+// astroconv train: one RBF SVM per robot from a dataset, calibrated, into a model bundle.
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <numeric>
+#include <thread>
+
+#include "absl/strings/str_format.h"
+#include "core/json_writer.h"
+#include "core/model_bundle.h"
+#include "core/random.h"
+#include "core/svm.h"
+#include "core/trainer.h"
+#include "offline/commands.h"
+#include "offline/common.h"
+#include "offline/parallel.h"
+
+namespace astroconv::cli {
+namespace {
+
+constexpr char kUsage[] =
+    "astroconv train --data FILE --out BUNDLE [--hyper FILE] [--threads T] [--json]";
+
+std::string NowUtc() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+}  // namespace
+
+void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out) {
+  std::vector<int> order(static_cast<size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  Rng rng(seed);
+  for (size_t k = order.size(); k > 1; --k) std::swap(order[k - 1], order[rng.Below(k)]);
+  const size_t cut = static_cast<size_t>(fraction * n + 0.5);
+  held_out.assign(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(cut));
+  train.assign(order.begin() + static_cast<std::ptrdiff_t>(cut), order.end());
+  std::sort(held_out.begin(), held_out.end());
+  std::sort(train.begin(), train.end());
+}
+
+int TrainCommand(const std::vector<std::string>& args) {
+  const std::vector<FlagSpec> specs = {
+      {"data", true, "dataset (astroconv simulate --out, or dataset import)"},
+      {"out", true, "model bundle to write"},
+      {"hyper", true, "hyperparameter CSV (astroconv tune); default: the paper's Table 1/2 case I"},
+      {"calibration-fraction", true, "runs held out to calibrate the probabilities (default 0.1)"},
+      {"seed", true, "seed of the calibration split (default 1)"},
+      {"threads", true, "worker threads (default: all cores)"},
+      {"json", false, "print one JSON object"},
+      {"quiet", false, "no progress output"},
+  };
+  Flags flags;
+  int code = 0;
+  const std::string cmd = "train";
+  if (!ParseOrHelp(cmd, kUsage, args, specs, flags, code)) return code;
+  if (!flags.Has("data") || !flags.Has("out")) return ReportError(cmd, absl::InvalidArgumentError("--data and --out are required"));
+  auto fraction = flags.Double("calibration-fraction", 0.1, 0.01, 0.5);
+  if (!fraction.ok()) return ReportError(cmd, fraction.status());
+  auto seed = flags.UInt64("seed", 1);
+  if (!seed.ok()) return ReportError(cmd, seed.status());
+  auto threads = flags.Int("threads", std::max(1u, std::thread::hardware_concurrency()), 1, 1024);
+  if (!threads.ok()) return ReportError(cmd, threads.status());
+  const auto start = std::chrono::steady_clock::now();
+  auto data = Dataset::Load(flags.Get("data"));
+  if (!data.ok()) return ReportError(cmd, data.status());
+  if (data->runs() < 10) return ReportError(cmd, absl::InvalidArgumentError("a dataset of at least 10 runs is needed"));
+  const Scenario scenario = data->header().scenario;
+  HyperTable hyper = HyperTable::PaperCaseI(scenario);
+  if (flags.Has("hyper")) {
+    auto h = HyperTable::ReadCsv(flags.Get("hyper"));
+    if (!h.ok()) return ReportError(cmd, h.status());
+    hyper = *std::move(h);
+  }
+  std::vector<RobotSite> sites;
+  for (Vec2 b : data->header().bases) sites.push_back({0, b, {}, ""});
+  auto plane = FocalPlane::FromSites(data->header().layout, kDefaultPitchMm, sites, {});
+  if (!plane.ok()) return ReportError(cmd, plane.status());
+  const FeatureBuilder features(*plane, scenario == Scenario::kGeneralized);
+  std::vector<int> train_runs, calib_runs;
+  SplitRuns(data->runs(), *fraction, *seed, train_runs, calib_runs);
+
+  SilenceLibsvm();
+  const int robots = data->robots();
+  std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(robots), absl::UnknownError(""));
+  Progress progress("train", robots, 0, !flags.Has("quiet"));
+  ParallelFor(robots, static_cast<int>(*threads), [&](int i) {
+    models[static_cast<size_t>(i)] = TrainRobot(*data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
+  }, &progress);
+  std::vector<RobotModel> trained;
+  for (auto& m : models) {
+    if (!m.ok()) return ReportError(cmd, m.status());
+    trained.push_back(*std::move(m));
+  }
+  BundleInfo info;
+  info.layout = data->header().layout;
+  info.scenario = scenario;
+  info.hyper = hyper;
+  info.training_data = std::filesystem::absolute(flags.Get("data")).string();
+  info.training_checksum = data->OutcomeChecksum();
+  info.training_runs = static_cast<int>(train_runs.size());
+  info.calibration_runs = static_cast<int>(calib_runs.size());
+  info.command = CommandLine();
+  info.created_utc = NowUtc();
+  auto bundle = ModelBundle::Build(info, *data, std::move(trained));
+  if (!bundle.ok()) return ReportError(cmd, bundle.status());
+  if (auto s = bundle->Save(flags.Get("out")); !s.ok()) return ReportError(cmd, s);
+  auto reloaded = ModelBundle::Load(flags.Get("out"));  // verifies what was written
+  if (!reloaded.ok()) return ReportError(cmd, reloaded.status());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (flags.Has("json")) {
+    JsonWriter w;
+    w.BeginObject()
+        .Key("robots").Int(robots)
+        .Key("seconds").Double(seconds)
+        .Key("support_vectors").Int(reloaded->support_vectors())
+        .Key("bundle").String(flags.Get("out"))
+        .Key("bundle_checksum").String(reloaded->checksum())
+        .Key("bundle_bytes").Int(static_cast<int64_t>(std::filesystem::file_size(flags.Get("out"))))
+        .Key("scenario").String(ScenarioName(scenario))
+        .Key("training_runs").Int(info.training_runs)
+        .Key("calibration_runs").Int(info.calibration_runs)
+        .Key("stored_runs").Int(reloaded->stored_runs())
+        .EndObject();
+    std::printf("%s\n", w.str().c_str());
+  } else {
+    std::printf("trained %d robots on %d runs (%d held out for calibration) in %.1f s: %ld support vectors, bundle %s (%s)\n",
+                robots, info.training_runs, info.calibration_runs, seconds, reloaded->support_vectors(),
+                flags.Get("out").c_str(), reloaded->checksum().c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace astroconv::cli
