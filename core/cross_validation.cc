@@ -6,6 +6,7 @@
 
 #include "core/check.h"
 #include "core/random.h"
+#include "core/trainer.h"
 
 namespace astroconv {
 
@@ -48,6 +49,28 @@ std::vector<int> SampleRobotsPerType(const FocalPlane& plane, int per_type, std:
   }
   std::sort(out.begin(), out.end());
   return out;
+}
+
+absl::StatusOr<FoldResult> SvmFold(const Dataset& data, const FeatureBuilder& features, int robot,
+                                   const Hyper& hyper, const std::vector<std::vector<int>>& folds,
+                                   size_t f) {
+  auto model = TrainRobot(data, features, robot, hyper, TrainingRuns(folds, f), {});
+  if (!model.ok()) return model.status();
+  const std::vector<double> sv = SupportVectorFeatures(*model, data, features);
+  return ScoreFold(Decisions(*model, sv, features, data, folds[f]), RobotLabels(data, robot, folds[f]), 0.0, true);
+}
+
+FoldResult ScoreFold(std::vector<double> scores, std::vector<std::uint8_t> labels, double threshold,
+                     bool strict) {
+  FoldResult r;
+  Confusion c;
+  for (size_t k = 0; k < scores.size(); ++k) {
+    c.Add(strict ? scores[k] > threshold : scores[k] >= threshold, labels[k] != 0);
+  }
+  r.metrics = FromConfusion(c, RocAuc(scores, labels));
+  r.scores = std::move(scores);
+  r.labels = std::move(labels);
+  return r;
 }
 
 }  // namespace astroconv

@@ -7,7 +7,12 @@
 #include <cstdint>
 #include <vector>
 
+#include "absl/status/statusor.h"
+#include "core/dataset.h"
+#include "core/features.h"
 #include "core/focal_plane.h"
+#include "core/hyperparameters.h"
+#include "core/metrics.h"
 
 namespace astroconv {
 
@@ -20,6 +25,23 @@ std::vector<int> TrainingRuns(const std::vector<std::vector<int>>& folds, size_t
 
 // Up to `per_type` robots of each neighbourhood type, chosen by a seeded shuffle; ascending.
 std::vector<int> SampleRobotsPerType(const FocalPlane& plane, int per_type, std::uint64_t seed);
+
+// One robot's held-out scores and metrics on one fold.
+struct FoldResult {
+  std::vector<double> scores;  // SVM decision values or k-NN probabilities
+  std::vector<std::uint8_t> labels;
+  Metrics metrics;
+};
+
+// Trains `robot`'s SVM on every fold but `f` and scores fold `f` (decision > 0: converges).
+absl::StatusOr<FoldResult> SvmFold(const Dataset& data, const FeatureBuilder& features, int robot,
+                                   const Hyper& hyper, const std::vector<std::vector<int>>& folds,
+                                   size_t f);
+
+// Metrics of held-out scores thresholded at `threshold` (predicted converged when >= it, or
+// > it when `strict`).
+FoldResult ScoreFold(std::vector<double> scores, std::vector<std::uint8_t> labels, double threshold,
+                     bool strict);
 
 }  // namespace astroconv
 

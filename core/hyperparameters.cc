@@ -37,7 +37,16 @@ absl::StatusOr<HyperTable> HyperTable::ReadCsv(const std::string& path) {
       return absl::InvalidArgumentError(absl::StrFormat(
           "%s:%d: need neighbourhood_type in [0, 64] and positive omega1, sigma", path, table->line_numbers[r]));
     }
-    if (!by_nt.emplace(static_cast<int>(*t), Hyper{*omega, *sigma}).second) {
+    int knn_k = 0;
+    if (auto kc = table->Column("knn_k"); kc.ok()) {
+      auto k = table->Integer(r, *kc);
+      if (!k.ok()) return k.status();
+      if (*k < 1 || *k > 100000) {
+        return absl::InvalidArgumentError(absl::StrFormat("%s:%d: knn_k must be in [1, 100000]", path, table->line_numbers[r]));
+      }
+      knn_k = static_cast<int>(*k);
+    }
+    if (!by_nt.emplace(static_cast<int>(*t), Hyper{*omega, *sigma, knn_k}).second) {
       return absl::InvalidArgumentError(absl::StrFormat("%s:%d: neighbourhood type %d given twice", path, table->line_numbers[r], *t));
     }
   }
@@ -48,8 +57,14 @@ absl::StatusOr<HyperTable> HyperTable::ReadCsv(const std::string& path) {
 absl::Status HyperTable::WriteCsv(const std::string& path) const {
   std::ofstream out(path);
   if (!out) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", path));
-  out << "neighbourhood_type,omega1,sigma\n";
-  for (const auto& [nt, h] : by_nt_) out << absl::StrFormat("%d,%.6g,%.6g\n", nt, h.omega1, h.sigma);
+  bool with_k = false;
+  for (const auto& [nt, h] : by_nt_) with_k = with_k || h.knn_k > 0;
+  out << (with_k ? "neighbourhood_type,omega1,sigma,knn_k\n" : "neighbourhood_type,omega1,sigma\n");
+  for (const auto& [nt, h] : by_nt_) {
+    out << absl::StrFormat("%d,%.6g,%.6g", nt, h.omega1, h.sigma);
+    if (with_k) out << absl::StrFormat(",%d", h.knn_k);
+    out << "\n";
+  }
   return out ? absl::OkStatus() : absl::DataLossError(absl::StrFormat("%s: write failed", path));
 }
 

@@ -1,8 +1,8 @@
 // SVM hyperparameters (omega_1, sigma) per neighbourhood type (NT = neighbour count), with the
 // paper's tables as defaults and a small CSV file format that `astroconv tune` writes and
 // `astroconv train --hyper` reads:
-//   neighbourhood_type,omega1,sigma
-//   6,0.277,0.86
+//   neighbourhood_type,omega1,sigma[,knn_k]
+//   6,0.277,0.86,51
 // An NT absent from the table takes the nearest NT's values (the smaller NT on a tie).
 #ifndef ASTROCONV_CORE_HYPERPARAMETERS_H_
 #define ASTROCONV_CORE_HYPERPARAMETERS_H_
@@ -19,6 +19,8 @@ namespace astroconv {
 struct Hyper {
   double omega1 = 1.0;
   double sigma = 1.0;
+  // The k-NN baseline's K tuned beside the SVM (0: not given).
+  int knn_k = 0;
 };
 
 class HyperTable {

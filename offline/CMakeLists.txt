@@ -10,6 +10,7 @@ add_library(astroconv_cli STATIC
   report.cc
   simulate_command.cc
   train_command.cc
+  tune_command.cc
 )
 target_link_libraries(astroconv_cli PUBLIC astroconv::core absl::strings absl::str_format Threads::Threads PRIVATE astroconv_warnings)
 

@@ -77,7 +77,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
       {"sample-per-type", true, "K: cross-validate K robots of each neighbourhood type (seeded)"},
       {"report", true, "directory for report.md, metrics.json and the figures"},
       {"hyper", true, "SVM hyperparameter CSV (default: the paper's Table 1/2 case I)"},
-      {"knn-k", true, "k-NN neighbours (default 51)"},
+      {"knn-k", true, "k-NN neighbours (default: the --hyper file's knn_k, else 51)"},
       {"rate-fraction", true, "share of runs held out for the swarm-rate figure, and again for its calibration (default 0.1)"},
       {"no-rate", false, "skip the swarm-rate figure (it trains every robot)"},
       {"seed", true, "seed of the fold shuffle, robot sample and rate split (default 1)"},
@@ -120,7 +120,8 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   std::vector<int> robots;
   std::string robots_how;
   if (flags.Has("robots")) {
-    for (absl::string_view part : absl::StrSplit(absl::string_view(flags.Get("robots")), ',')) {
+    const std::string list = flags.Get("robots");
+    for (absl::string_view part : absl::StrSplit(absl::string_view(list), ',')) {
       int id = 0;
       if (!absl::SimpleAtoi(part, &id) || id < 0 || id >= data->robots()) {
         return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat("--robots: '%s' is not a robot id in [0, %d]", std::string(part), data->robots() - 1)));
@@ -157,23 +158,22 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     ParallelFor(static_cast<int>(nr * nf), static_cast<int>(*threads), [&](int task) {
       const size_t r = static_cast<size_t>(task) / nf, f = static_cast<size_t>(task) % nf;
       const int robot = robots[r];
-      auto model = TrainRobot(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), TrainingRuns(folds, f), {});
-      if (!model.ok()) {
+      auto fold = SvmFold(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), folds, f);
+      if (!fold.ok()) {
         std::lock_guard<std::mutex> lock(mu);
-        failure = model.status();
+        failure = fold.status();
         return;
       }
-      const std::vector<double> sv = SupportVectorFeatures(*model, *data, features);
-      const std::vector<double> dec = Decisions(*model, sv, features, *data, folds[f]);
-      const std::vector<std::uint8_t> labels = RobotLabels(*data, robot, folds[f]);
-      Confusion c;
-      for (size_t k = 0; k < dec.size(); ++k) c.Add(dec[k] > 0, labels[k] != 0);
-      svm_m[r][f] = FromConfusion(c, RocAuc(dec, labels));
-      svm_scores[r][f] = {dec, labels};
+      svm_m[r][f] = fold->metrics;
+      svm_scores[r][f] = {std::move(fold->scores), std::move(fold->labels)};
     }, &progress);
   }
   if (!failure.ok()) return ReportError(cmd, failure);
-  const KnnBaseline knn(*plane, KnnParams{static_cast<int>(*knn_k), 36.0, 0.5});
+  int k_neighbours = static_cast<int>(*knn_k);
+  if (!flags.Has("knn-k") && !hyper.empty() && hyper.entries().begin()->second.knn_k > 0) {
+    k_neighbours = hyper.entries().begin()->second.knn_k;  // tuned beside the SVM
+  }
+  const KnnBaseline knn(*plane, KnnParams{k_neighbours, 36.0, 0.5});
   {
     Progress progress("evaluate: k-NN folds", static_cast<long>(nf), 0, show);
     ParallelFor(static_cast<int>(nf), static_cast<int>(*threads), [&](int fi) {
@@ -182,11 +182,9 @@ int EvaluateCommand(const std::vector<std::string>& args) {
       for (size_t r = 0; r < nr; ++r) {
         std::vector<double> scores(folds[f].size());
         for (size_t q = 0; q < folds[f].size(); ++q) scores[q] = p[q][r];
-        const std::vector<std::uint8_t> labels = RobotLabels(*data, robots[r], folds[f]);
-        Confusion c;
-        for (size_t k = 0; k < scores.size(); ++k) c.Add(scores[k] >= knn.params().threshold, labels[k] != 0);
-        knn_m[r][f] = FromConfusion(c, RocAuc(scores, labels));
-        knn_scores[r][f] = {scores, labels};
+        FoldResult fold = ScoreFold(std::move(scores), RobotLabels(*data, robots[r], folds[f]), knn.params().threshold, false);
+        knn_m[r][f] = fold.metrics;
+        knn_scores[r][f] = {std::move(fold.scores), std::move(fold.labels)};
       }
     }, &progress);
   }
@@ -269,7 +267,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     w.EndObject();
   }
   w.EndObject();
-  w.Key("runs").Int(data->runs()).Key("data").String(flags.Get("data")).Key("seconds").Double(seconds).EndObject();
+  w.Key("knn_k").Int(k_neighbours).Key("runs").Int(data->runs()).Key("data").String(flags.Get("data")).Key("seconds").Double(seconds).EndObject();
   std::ofstream(dir + "/metrics.json") << w.str() << "\n";
 
   Pooled svm_all, knn_all;
@@ -319,7 +317,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   md += MetricsRow("weighted k-NN (this data, same folds)", knn_swarm) + "\n";
   md += absl::StrFormat("| paper, %s, case I | %.3f | %.3f | %.3f | %.3f | %.3f | — |\n\n",
                         scenario == Scenario::kConstrained ? "Table 1" : "Table 2", paper.tpr, paper.tnr, paper.ba, paper.precision, paper.f1);
-  md += absl::StrFormat("SVM minus k-NN balanced accuracy: %+.1f points.\n\n", 100.0 * (svm_swarm.ba - knn_swarm.ba));
+  md += absl::StrFormat("SVM minus k-NN balanced accuracy: %+.1f points (k-NN with K = %d).\n\n", 100.0 * (svm_swarm.ba - knn_swarm.ba), k_neighbours);
   md += "## Per neighbourhood type (the paper's table layout)\n\n";
   md += "| NT | robots | omega_1 | sigma | SVM TPR | SVM TNR | SVM BA | SVM precision | SVM F1 | k-NN TPR | k-NN TNR | k-NN BA |\n";
   md += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";

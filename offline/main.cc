@@ -18,6 +18,7 @@ constexpr char kUsage[] =
     "  render     draw one run as PNG or SVG\n"
     "  train      one SVM per robot from a dataset -> a model bundle\n"
     "  evaluate   k-fold cross-validation, SVM vs k-NN, swarm-rate error -> report\n"
+    "  tune       grid search of the hyperparameters per neighbourhood type\n"
     "  bundle     inspect | export-libsvm\n";
 
 }  // namespace
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
   if (command == "train") return astroconv::cli::TrainCommand(args);
   if (command == "bundle") return astroconv::cli::BundleCommand(args);
   if (command == "evaluate") return astroconv::cli::EvaluateCommand(args);
+  if (command == "tune") return astroconv::cli::TuneCommand(args);
   std::fprintf(stderr, "astroconv: unknown command '%s'\n%s", command.c_str(), kUsage);
   return astroconv::cli::kExitUsage;
 }
