@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <mutex>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
@@ -21,7 +22,10 @@ void Quiet(const char*) {}
 
 }  // namespace
 
-void SilenceLibsvm() { svm_set_print_string_function(&Quiet); }
+void SilenceLibsvm() {
+  static std::once_flag once;
+  std::call_once(once, [] { svm_set_print_string_function(&Quiet); });
+}
 
 absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimension,
                                    const std::vector<std::uint8_t>& labels, const SvmParams& p) {
@@ -35,6 +39,7 @@ absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimensio
   if (!(p.omega1 > 0) || !(p.sigma > 0) || !(p.c > 0)) {
     return absl::InvalidArgumentError(absl::StrFormat("bad SVM parameters: omega1 %g, sigma %g, C %g", p.omega1, p.sigma, p.c));
   }
+  SilenceLibsvm();
   RbfSvm out;
   out.dimension = dimension;
   out.gamma = p.gamma();

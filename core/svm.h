@@ -42,7 +42,7 @@ absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimensio
 // row-major, in the order of model.sv_rows). Straightforward reference implementation.
 double DecisionValue(const RbfSvm& model, const double* sv_features, const double* x);
 
-// Turns libsvm's progress output off (call once before training, from one thread).
+// Turns libsvm's progress output off (TrainRbfSvm does it on first use; thread-safe).
 void SilenceLibsvm();
 
 }  // namespace astroconv

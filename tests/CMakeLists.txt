@@ -6,11 +6,12 @@ add_executable(astroconv_unit_tests
   dataset_test.cc
   focal_plane_test.cc
   geometry_test.cc
+  learning_test.cc
   robot_test.cc
   simulator_test.cc
   target_sampler_test.cc
 )
-target_link_libraries(astroconv_unit_tests PRIVATE astroconv::core GTest::gtest_main ${HDF5_C_LIBRARIES} astroconv_warnings)
+target_link_libraries(astroconv_unit_tests PRIVATE astroconv::core GTest::gtest_main ${HDF5_C_LIBRARIES} svm astroconv_warnings)
 target_include_directories(astroconv_unit_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(astroconv_unit_tests PRIVATE ASTROCONV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(astroconv_unit_tests DISCOVERY_TIMEOUT 60)

@@ -149,6 +149,32 @@ expect_error "import missing robot" 2 "has no row for robot" "$BIN" dataset impo
 awk -F, 'NR == 3 { $3 = 900 } { print }' OFS=, "$WORK/small.csv" >"$WORK/far.csv"
 expect_error "import unreachable" 2 "far.csv:3: target" "$BIN" dataset import --csv "$WORK/far.csv" --out "$WORK/far.h5"
 
+# ---- learning: train, bundle, evaluate, tune on a small dataset
+"$BIN" simulate --runs 60 --seed 21 --out "$WORK/learn.h5" --quiet >/dev/null
+"$BIN" train --data "$WORK/learn.h5" --out "$WORK/learn.bundle" --json --quiet >"$WORK/train.json"
+check "train json" [ "$(json "$WORK/train.json" 'd["robots"], d["support_vectors"] > 0, d["bundle"].endswith("learn.bundle"), "seconds" in d')" = "487 True True True" ]
+"$BIN" bundle inspect "$WORK/learn.bundle" --json >"$WORK/inspect.json"
+check "bundle inspect" [ "$(json "$WORK/inspect.json" 'd["robots"], d["scenario"], d["training_checksum"] == "'"$(json <("$BIN" dataset summary "$WORK/learn.h5" --json) 'd["outcome_checksum"]')"'"')" = "487 constrained True" ]
+"$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 10 --out "$WORK/r10.model" >/dev/null
+check "export-libsvm header" grep -q "^kernel_type rbf" "$WORK/r10.model"
+if command -v svm-predict >/dev/null; then
+  # libsvm's own tool classifies the model's own support vectors; it must read the file.
+  awk '/^SV$/ {sv=1; next} sv { $1 = ($1 > 0 ? "1" : "-1"); print }' "$WORK/r10.model" >"$WORK/r10.sv"
+  check "svm-predict reads the exported model" bash -c "svm-predict '$WORK/r10.sv' '$WORK/r10.model' '$WORK/r10.out' >/dev/null && [ \$(wc -l <'$WORK/r10.out') -gt 0 ]"
+fi
+expect_error "export-libsvm bad robot" 2 "--robot" "$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 999 --out "$WORK/x.model"
+head -c 1000 "$WORK/learn.bundle" >"$WORK/cut.bundle"
+expect_error "truncated bundle" 1 "checksum mismatch" "$BIN" bundle inspect "$WORK/cut.bundle"
+expect_error "train needs data" 2 "--data and --out are required" "$BIN" train --out "$WORK/x.bundle"
+printf 'neighbourhood_type,omega1,sigma\n6,abc,1\n' >"$WORK/bad-hyper.csv"
+expect_error "bad hyper file" 2 "bad-hyper.csv:2" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --hyper "$WORK/bad-hyper.csv" --quiet
+"$BIN" evaluate --data "$WORK/learn.h5" --folds 3 --sample-per-type 1 --report "$WORK/report" --json --quiet >"$WORK/eval.json"
+check "evaluate json" [ "$(json "$WORK/eval.json" 'd["scenario"], d["folds"], d["robots_evaluated"], sorted(d["svm"]) == sorted(d["knn"]) == ["auc","ba","f1","precision","tnr","tpr"], 0 <= d["svm"]["ba"] <= 1, d["rate_mae_pp"] >= 0')" = "constrained 3 4 True True True" ]
+check "evaluate report" grep -q "Swarm averages" "$WORK/report/report.md"
+expect_error "evaluate bad robot" 2 "--robots: '600'" "$BIN" evaluate --data "$WORK/learn.h5" --robots 1,600 --report "$WORK/r2"
+"$BIN" tune --data "$WORK/learn.h5" --folds 3 --sample-per-type 1 --omega 0.5,1 --sigma 1 --knn-k 5,11 --out "$WORK/tuned.csv" --json --quiet >"$WORK/tune.json"
+check "tune writes a hyper file train accepts" bash -c "head -1 '$WORK/tuned.csv' | grep -q '^neighbourhood_type,omega1,sigma,knn_k$' && '$BIN' train --data '$WORK/learn.h5' --out '$WORK/tuned.bundle' --hyper '$WORK/tuned.csv' --quiet >/dev/null"
+
 # ---- the file is standard HDF5: h5py reads it and recomputes the outcome checksum
 if "$PY" -c "import h5py, numpy" 2>/dev/null; then
   check "h5py reads the dataset" "$PY" "$SRC/tests/read_dataset_h5py.py" "$WORK/small.h5" "$(json "$WORK/small.json" 'd["outcome_checksum"]')"

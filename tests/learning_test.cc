@@ -1,0 +1,335 @@
+// Features, SVMs, calibration, metrics, the k-NN baseline, cross-validation and model bundles.
+#include <libsvm/svm.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "core/calibration.h"
+#include "core/cross_validation.h"
+#include "core/features.h"
+#include "core/knn.h"
+#include "core/libsvm_export.h"
+#include "core/metrics.h"
+#include "core/model_bundle.h"
+#include "core/random.h"
+#include "core/svm.h"
+#include "core/trainer.h"
+#include "gtest/gtest.h"
+#include "tests/test_paths.h"
+
+namespace astroconv {
+namespace {
+
+// A dataset built in memory on a small layout: targets random in each annulus, and a
+// converged flag given by `rule(run targets, robot)`.
+template <typename Rule>
+Dataset SyntheticDataset(const FocalPlane& plane, int runs, Scenario scenario, Rule rule, std::uint64_t seed = 1) {
+  DatasetHeader h;
+  h.layout = plane.name();
+  h.scenario = scenario;
+  for (const auto& r : plane.robots()) h.bases.push_back(r.base);
+  SamplerOptions so;
+  so.scenario = scenario;
+  so.decollide = false;
+  const TargetSampler sampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+  std::vector<RunRecord> records;
+  for (int k = 0; k < runs; ++k) {
+    Rng rng(RunSeed(seed, static_cast<std::uint64_t>(k)));
+    const Assignment a = *sampler.Sample(rng);
+    RunRecord r;
+    r.targets = a.targets;
+    r.parity = a.parity;
+    for (int i = 0; i < plane.robot_count(); ++i) r.converged.push_back(rule(a, i) ? 1 : 0);
+    records.push_back(std::move(r));
+  }
+  return *Dataset::FromRuns(h, std::move(records));
+}
+
+TEST(FeatureBuilder, LayoutOrderAndDimensions) {
+  const FocalPlane plane = FocalPlane::SdssV487();
+  const FeatureBuilder cons(plane, false), gen(plane, true);
+  EXPECT_EQ(cons.Neighbourhood(0), (std::vector<int>{0, 1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(cons.Dimension(0), 14);
+  EXPECT_EQ(gen.Dimension(0), 21);
+  std::vector<Vec2> targets(487);
+  std::vector<Parity> parity(487, Parity::kClockwise);
+  for (int i = 0; i < 487; ++i) targets[static_cast<size_t>(i)] = {static_cast<double>(i), -static_cast<double>(i)};
+  parity[3] = Parity::kCounterClockwise;
+  std::vector<double> f(21);
+  gen.Raw(0, targets.data(), parity.data(), f.data());
+  // [x0, y0, p0, x1, y1, p1, ...]
+  EXPECT_EQ(f[0], 0.0);
+  EXPECT_EQ(f[3], 1.0);
+  EXPECT_EQ(f[4], -1.0);
+  EXPECT_EQ(f[5], 0.0);
+  EXPECT_EQ(f[11], 1.0);  // robot 3's parity
+}
+
+TEST(FeatureBuilder, MinMaxScalingAndParityEncoding) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(2);
+  const FeatureBuilder gen(plane, true, ParityEncoding{-0.5, 0.5});
+  ASSERT_EQ(gen.Dimension(0), 6);
+  const std::vector<double> rows = {0, 10, 0, 5, 5, 1,
+                                    4, 20, 1, 5, 7, 0,
+                                    2, 15, 1, 5, 9, 1};
+  const FeatureScaling s = gen.FitScaling(0, rows);
+  std::vector<double> x = {4, 15, 1, 5, 9, 0};
+  gen.Scale(0, s, x.data());
+  EXPECT_DOUBLE_EQ(x[0], 1.0);    // max -> 1
+  EXPECT_DOUBLE_EQ(x[1], 0.0);    // middle -> 0
+  EXPECT_DOUBLE_EQ(x[2], 0.5);    // parity 1 -> +0.5
+  EXPECT_DOUBLE_EQ(x[3], 0.0);    // constant feature -> 0
+  EXPECT_DOUBLE_EQ(x[4], 1.0);
+  EXPECT_DOUBLE_EQ(x[5], -0.5);   // parity 0 -> -0.5
+  std::vector<double> y = {0, 10, 0, 5, 5, 1};
+  gen.Scale(0, s, y.data());
+  EXPECT_DOUBLE_EQ(y[0], -1.0);
+  EXPECT_DOUBLE_EQ(y[1], -1.0);
+}
+
+TEST(Metrics, HandComputed) {
+  Confusion c;
+  c.tp = 6; c.fn = 2; c.tn = 3; c.fp = 1;
+  const Metrics m = FromConfusion(c, 0.5);
+  EXPECT_DOUBLE_EQ(m.tpr, 0.75);
+  EXPECT_DOUBLE_EQ(m.tnr, 0.75);
+  EXPECT_DOUBLE_EQ(m.ba, 0.75);
+  EXPECT_DOUBLE_EQ(m.precision, 6.0 / 7.0);
+  EXPECT_NEAR(m.f1, 2 * (6.0 / 7) * 0.75 / (6.0 / 7 + 0.75), 1e-12);
+  EXPECT_DOUBLE_EQ(RocAuc({0.1, 0.4, 0.35, 0.8}, {0, 0, 1, 1}), 0.75);
+  EXPECT_DOUBLE_EQ(RocAuc({1, 1, 1, 1}, {0, 1, 0, 1}), 0.5);  // ties count half
+  EXPECT_TRUE(std::isnan(RocAuc({1, 2}, {1, 1})));
+  EXPECT_TRUE(std::isnan(FromConfusion(Confusion{}, 0).tpr));
+  EXPECT_DOUBLE_EQ(FiniteMean({1.0, std::nan(""), 3.0}), 2.0);
+}
+
+TEST(Calibration, RecoversALogisticLaw) {
+  Rng rng(3);
+  std::vector<double> f;
+  std::vector<std::uint8_t> y;
+  for (int k = 0; k < 20000; ++k) {
+    const double d = rng.Uniform(-3, 3);
+    const double p = 1.0 / (1.0 + std::exp(-2.0 * d + 0.5));  // a = -2, b = 0.5
+    f.push_back(d);
+    y.push_back(rng.Uniform() < p ? 1 : 0);
+  }
+  const PlattSigmoid s = FitPlatt(f, y);
+  EXPECT_NEAR(s.a, -2.0, 0.1);
+  EXPECT_NEAR(s.b, 0.5, 0.1);
+  EXPECT_NEAR(s.Probability(0.25), 0.5, 0.03);
+  EXPECT_GT(s.Probability(1e6), 0.999);  // no overflow
+  EXPECT_LT(s.Probability(-1e6), 0.001);
+  const PlattSigmoid one_class = FitPlatt({0.1, 0.2}, {1, 1});
+  EXPECT_GT(one_class.Probability(0.0), 0.5);
+}
+
+TEST(Svm, SeparableCaseIsLearntAlmostPerfectly) {
+  // Robot converges exactly when its own target is on the +x side of its base: a rule the
+  // features make easy to separate.
+  const FocalPlane plane = *FocalPlane::Hexagonal(7);
+  const Dataset d = SyntheticDataset(plane, 400, Scenario::kConstrained, [&](const Assignment& a, int i) {
+    return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x;
+  });
+  const FeatureBuilder features(plane, false);
+  const auto folds = MakeFolds(d.runs(), 5, 1);
+  for (int robot : {0, 3}) {
+    std::vector<Metrics> m;
+    for (size_t f = 0; f < folds.size(); ++f) {
+      auto r = SvmFold(d, features, robot, Hyper{1.0, 1.0, 0}, folds, f);
+      ASSERT_TRUE(r.ok()) << r.status();
+      m.push_back(r->metrics);
+    }
+    EXPECT_GT(MeanMetrics(m).ba, 0.93) << robot;
+  }
+}
+
+TEST(Svm, NoiseIsNotLearnt) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(7);
+  Rng noise(9);
+  const Dataset d = SyntheticDataset(plane, 300, Scenario::kConstrained, [&](const Assignment&, int) { return noise.Uniform() < 0.5; });
+  const FeatureBuilder features(plane, false);
+  const auto folds = MakeFolds(d.runs(), 5, 1);
+  std::vector<Metrics> m;
+  for (size_t f = 0; f < folds.size(); ++f) m.push_back(SvmFold(d, features, 0, Hyper{1.0, 1.0, 0}, folds, f)->metrics);
+  EXPECT_LT(MeanMetrics(m).ba, 0.62);
+}
+
+TEST(Svm, OneClassGivesAConstantModel) {
+  auto m = TrainRbfSvm({0, 1, 2, 3}, 2, {1, 1}, SvmParams{});
+  ASSERT_TRUE(m.ok());
+  EXPECT_TRUE(m->coef.empty());
+  EXPECT_GT(DecisionValue(*m, nullptr, std::vector<double>{5, 5}.data()), 0.0);
+  EXPECT_EQ(TrainRbfSvm({0, 1}, 2, {1, 0}, SvmParams{}).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(Folds, EveryRunTestedOnce) {
+  const auto folds = MakeFolds(103, 10, 4);
+  std::vector<int> seen(103, 0);
+  for (const auto& f : folds) {
+    EXPECT_GE(f.size(), 10u);
+    EXPECT_LE(f.size(), 11u);
+    for (int r : f) ++seen[static_cast<size_t>(r)];
+  }
+  for (int s : seen) EXPECT_EQ(s, 1);
+  EXPECT_EQ(TrainingRuns(folds, 2).size(), 103 - folds[2].size());
+  EXPECT_NE(MakeFolds(103, 10, 5)[0], folds[0]);
+  const auto sample = SampleRobotsPerType(FocalPlane::SdssV487(), 3, 1);
+  EXPECT_EQ(sample.size(), 12u);
+}
+
+// Three runs, hand-computed: with K = 1 the nearest run's outcome decides.
+TEST(Knn, HandComputedSmallCase) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(1);  // one robot: its neighbourhood is itself
+  DatasetHeader h;
+  h.layout = "hex-1";
+  h.bases = {{0, 0}};
+  std::vector<RunRecord> runs;
+  auto run = [&](double x, int conv) {
+    RunRecord r;
+    r.targets = {{x, 10.0}};
+    r.parity = {Parity::kClockwise};
+    r.converged = {static_cast<std::uint8_t>(conv)};
+    runs.push_back(r);
+  };
+  run(0.0, 1);
+  run(1.0, 1);
+  run(10.0, 0);
+  run(0.4, 1);   // query: nearest is run 0 (converged)
+  run(9.0, 0);   // query: nearest is run 2
+  const Dataset d = *Dataset::FromRuns(h, runs);
+  const KnnBaseline k1(plane, KnnParams{1, 36.0, 0.5});
+  auto p = k1.Predict(d, {0, 1, 2}, d, {3, 4}, {0});
+  EXPECT_DOUBLE_EQ(p[0][0], 1.0);
+  EXPECT_DOUBLE_EQ(p[1][0], 0.0);
+  // K = 3: conv 2, nonconv 1, w = 2/1: p = 2 / (2 + 2 * 1) = 0.5.
+  const KnnBaseline k3(plane, KnnParams{3, 36.0, 0.5});
+  EXPECT_DOUBLE_EQ(k3.Predict(d, {0, 1, 2}, d, {3}, {0})[0][0], 0.5);
+  // Neighbourhoods: robots within 36 mm.
+  const KnnBaseline big(FocalPlane::SdssV487());
+  EXPECT_EQ(big.Neighbourhood(0).size(), 7u);
+}
+
+class BundleTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = testing::TempDir("bundle");
+    plane_ = *FocalPlane::Hexagonal(19);
+    data_ = std::make_unique<Dataset>(SyntheticDataset(plane_, 120, Scenario::kGeneralized, [&](const Assignment& a, int i) {
+      return a.targets[static_cast<size_t>(i)].y > plane_.robot(i).base.y || a.parity[static_cast<size_t>(i)] == Parity::kClockwise;
+    }));
+    const FeatureBuilder features(plane_, true);
+    std::vector<int> train, calib;
+    for (int r = 0; r < 120; ++r) (r % 5 == 0 ? calib : train).push_back(r);
+    std::vector<RobotModel> models;
+    for (int i = 0; i < 19; ++i) models.push_back(*TrainRobot(*data_, features, i, Hyper{0.8, 1.2, 0}, train, calib));
+    BundleInfo info;
+    info.layout = "hex-19";
+    info.scenario = Scenario::kGeneralized;
+    info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
+    info.training_checksum = data_->OutcomeChecksum();
+    info.command = "bundle_test";
+    bundle_ = std::make_unique<ModelBundle>(*ModelBundle::Build(info, *data_, std::move(models)));
+    path_ = dir_ + "/b.bundle";
+    ASSERT_TRUE(bundle_->Save(path_).ok());
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::string dir_, path_;
+  FocalPlane plane_ = FocalPlane::SdssV487();
+  std::unique_ptr<Dataset> data_;
+  std::unique_ptr<ModelBundle> bundle_;
+};
+
+TEST_F(BundleTest, RoundTripGivesIdenticalDecisionValues) {
+  auto loaded = ModelBundle::Load(path_);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->robots(), 19);
+  EXPECT_EQ(loaded->info().command, "bundle_test");
+  EXPECT_EQ(loaded->info().scenario, Scenario::kGeneralized);
+  EXPECT_EQ(loaded->support_vectors(), bundle_->support_vectors());
+  Rng rng(5);
+  for (int q = 0; q < 50; ++q) {
+    const int run = static_cast<int>(rng.Below(120));
+    const RunRecord r = data_->Run(run);
+    for (int i = 0; i < 19; ++i) {
+      EXPECT_EQ(loaded->Decision(i, r.targets.data(), r.parity.data()), bundle_->Decision(i, r.targets.data(), r.parity.data()));
+    }
+    EXPECT_EQ(loaded->model(3).platt.a, bundle_->model(3).platt.a);
+  }
+}
+
+TEST_F(BundleTest, DecisionValuesEqualLibsvms) {
+  const std::string model_path = dir_ + "/r4.model";
+  ASSERT_TRUE(WriteLibsvmModel(*bundle_, 4, model_path).ok());
+  svm_model* m = svm_load_model(model_path.c_str());  // a test, not a serving thread
+  ASSERT_NE(m, nullptr);
+  const RobotModel& rm = bundle_->model(4);
+  const size_t d = static_cast<size_t>(rm.svm.dimension);
+  const std::vector<double> sv = bundle_->SupportVectorFeatures(4);
+  Rng rng(8);
+  for (int q = 0; q < 10000; ++q) {
+    std::vector<double> x(d);
+    std::vector<svm_node> nodes(d + 1);
+    for (size_t j = 0; j < d; ++j) {
+      x[j] = rng.Uniform(-1.2, 1.2);
+      nodes[j] = {static_cast<int>(j + 1), x[j]};
+    }
+    nodes[d] = {-1, 0};
+    double libsvm_value = 0;
+    svm_predict_values(m, nodes.data(), &libsvm_value);
+    const double ours = DecisionValue(rm.svm, sv.data(), x.data());
+    ASSERT_NEAR(ours, libsvm_value, 1e-9 * std::max(1.0, std::abs(libsvm_value))) << q;
+  }
+  svm_free_and_destroy_model(&m);
+}
+
+TEST_F(BundleTest, CorruptBundleIsRefused) {
+  std::string bytes;
+  {
+    std::ifstream in(path_, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  bytes[bytes.size() / 2] ^= 0x10;
+  const std::string bad = dir_ + "/bad.bundle";
+  std::ofstream(bad, std::ios::binary) << bytes;
+  auto b = ModelBundle::Load(bad);
+  EXPECT_EQ(b.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(b.status().message().find("checksum mismatch"), std::string::npos) << b.status();
+}
+
+TEST_F(BundleTest, TruncatedBundleIsRefused) {
+  std::filesystem::resize_file(path_, std::filesystem::file_size(path_) - 100);
+  auto b = ModelBundle::Load(path_);
+  EXPECT_EQ(b.status().code(), absl::StatusCode::kDataLoss) << b.status();
+}
+
+TEST_F(BundleTest, OtherFilesAreRefused) {
+  const std::string text = dir_ + "/x.bundle";
+  std::ofstream(text) << "hello, this is not a bundle at all";
+  auto b = ModelBundle::Load(text);
+  EXPECT_EQ(b.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(b.status().message().find("bad magic"), std::string::npos);
+  EXPECT_EQ(ModelBundle::Load(dir_ + "/none").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST(HyperTable, NearestTypeAndFiles) {
+  const HyperTable paper = HyperTable::PaperCaseI(Scenario::kConstrained);
+  EXPECT_DOUBLE_EQ(paper.For(6).omega1, 0.277);
+  EXPECT_DOUBLE_EQ(paper.For(3).sigma, 1.47);
+  const HyperTable sparse({{2, {0.1, 1, 0}}, {6, {0.6, 2, 0}}});
+  EXPECT_DOUBLE_EQ(sparse.For(5).omega1, 0.6);
+  EXPECT_DOUBLE_EQ(sparse.For(4).omega1, 0.1);  // tie: the smaller type
+  const std::string dir = testing::TempDir("hyper");
+  ASSERT_TRUE(HyperTable({{4, {0.3, 1.1, 21}}}).WriteCsv(dir + "/h.csv").ok());
+  auto back = HyperTable::ReadCsv(dir + "/h.csv");
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(back->For(4).knn_k, 21);
+  std::ofstream(dir + "/bad.csv") << "neighbourhood_type,omega1,sigma\n6,-1,2\n";
+  auto bad = HyperTable::ReadCsv(dir + "/bad.csv");
+  EXPECT_NE(bad.status().message().find("bad.csv:2"), std::string::npos) << bad.status();
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace astroconv
