@@ -199,6 +199,22 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     knn_nt[nt].push_back(knn_robot[r]);
   }
   const Metrics svm_swarm = MeanMetrics(svm_robot), knn_swarm = MeanMetrics(knn_robot);
+  // With a stratified sample, each NT's mean weighted by its share of the layout's robots
+  // estimates the whole swarm's mean (NT6 is 84 % of sdss-v-487).
+  auto weighted = [&](const std::map<int, std::vector<Metrics>>& by_nt) {
+    const auto counts = plane->NeighbourhoodTypeCounts();
+    Metrics out{0, 0, 0, 0, 0, 0};
+    double total = 0;
+    for (const auto& [nt, v] : by_nt) {
+      const Metrics m = MeanMetrics(v);
+      const double wgt = counts.count(nt) ? counts.at(nt) : 0;
+      for (double Metrics::*f : {&Metrics::tpr, &Metrics::tnr, &Metrics::ba, &Metrics::precision, &Metrics::f1, &Metrics::auc}) out.*f += wgt * m.*f;
+      total += wgt;
+    }
+    for (double Metrics::*f : {&Metrics::tpr, &Metrics::tnr, &Metrics::ba, &Metrics::precision, &Metrics::f1, &Metrics::auc}) out.*f /= total;
+    return out;
+  };
+  const Metrics svm_weighted = weighted(svm_nt), knn_weighted = weighted(knn_nt);
 
   // Swarm convergence rate: every robot trained on the rest, calibrated on a second held-out
   // part, and the expected converging fraction compared with the simulated one on the test runs.
@@ -258,6 +274,10 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   w.Key("knn");
   WriteMetrics(w, knn_swarm);
   w.Key("rate_mae_pp").Double(rate_mae).Key("rate_bias_pp").Double(rate_bias);
+  w.Key("svm_population_weighted");
+  WriteMetrics(w, svm_weighted);
+  w.Key("knn_population_weighted");
+  WriteMetrics(w, knn_weighted);
   w.Key("per_nt").BeginObject();
   for (const auto& [nt, v] : svm_nt) {
     w.Key(absl::StrFormat("%d", nt)).BeginObject().Key("robots").Int(static_cast<int64_t>(v.size())).Key("svm");
@@ -315,6 +335,10 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   md += "| predictor | TPR | TNR | BA | precision | F1 | ROC AUC |\n| --- | --- | --- | --- | --- | --- | --- |\n";
   md += MetricsRow("SVM (this data)", svm_swarm) + "\n";
   md += MetricsRow("weighted k-NN (this data, same folds)", knn_swarm) + "\n";
+  if (robots.size() != static_cast<size_t>(data->robots())) {
+    md += MetricsRow("SVM, NT means weighted by the layout's NT counts", svm_weighted) + "\n";
+    md += MetricsRow("k-NN, NT means weighted by the layout's NT counts", knn_weighted) + "\n";
+  }
   md += absl::StrFormat("| paper, %s, case I | %.3f | %.3f | %.3f | %.3f | %.3f | — |\n\n",
                         scenario == Scenario::kConstrained ? "Table 1" : "Table 2", paper.tpr, paper.tnr, paper.ba, paper.precision, paper.f1);
   md += absl::StrFormat("SVM minus k-NN balanced accuracy: %+.1f points (k-NN with K = %d).\n\n", 100.0 * (svm_swarm.ba - knn_swarm.ba), k_neighbours);
