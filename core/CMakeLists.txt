@@ -13,6 +13,7 @@ add_library(astroconv_core
   libsvm_export.cc
   metrics.cc
   model_bundle.cc
+  pca.cc
   internal/csv.cc
   render.cc
   robot.cc
@@ -25,7 +26,7 @@ add_library(astroconv::core ALIAS astroconv_core)
 target_include_directories(astroconv_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(astroconv_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format
-  PRIVATE astroconv_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB svm)
+  PRIVATE astroconv_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB svm Eigen3::Eigen)
 target_include_directories(astroconv_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(astroconv_core PRIVATE ${HDF5_C_DEFINITIONS})
 

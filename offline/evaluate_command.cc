@@ -19,6 +19,7 @@
 #include "core/json_writer.h"
 #include "core/knn.h"
 #include "core/metrics.h"
+#include "core/pca.h"
 #include "core/svm.h"
 #include "core/trainer.h"
 #include "offline/commands.h"
@@ -326,6 +327,50 @@ int EvaluateCommand(const std::vector<std::string>& args) {
         dir, rate_test, rate_mae, rate_bias, dir)) && figures;
   }
 
+  // The paper's argument for scaling parity (§4.2): the explained variance of the features of
+  // one robot (of the evaluated robots, the first of the largest NT) with parity encoded as
+  // (-1, +1) and as the configured (-0.5, +0.5).
+  std::string pca_md;
+  if (scenario == Scenario::kGeneralized) {
+    int robot = robots.front();
+    for (int r : robots) {
+      if (plane->NeighbourhoodType(r) > plane->NeighbourhoodType(robot)) robot = r;
+    }
+    std::vector<int> all(static_cast<size_t>(data->runs()));
+    for (int k = 0; k < data->runs(); ++k) all[static_cast<size_t>(k)] = k;
+    const std::vector<double> raw = RobotRows(*data, features, robot, all);
+    const FeatureScaling scaling = features.FitScaling(robot, raw);
+    const size_t d = static_cast<size_t>(features.Dimension(robot));
+    std::vector<std::vector<double>> ratios;
+    for (ParityEncoding enc : {ParityEncoding{-1.0, 1.0}, features.encoding()}) {
+      const FeatureBuilder fb(*plane, true, enc);
+      std::vector<double> rows = raw;
+      for (size_t k = 0; k < all.size(); ++k) fb.Scale(robot, scaling, &rows[k * d]);
+      ratios.push_back(ExplainedVarianceRatios(rows, static_cast<int>(d)));
+    }
+    std::vector<std::vector<double>> pca_rows;
+    for (size_t c = 0; c < d; ++c) pca_rows.push_back({static_cast<double>(c + 1), ratios[0][c], ratios[1][c]});
+    (void)WriteDataFile(dir + "/pca.dat", "component ratio_parity_pm1 ratio_parity_pm0.5", pca_rows);
+    const bool pca_png = RunGnuplot(dir + "/pca.gp", absl::StrFormat(
+        "set terminal pngcairo size 900,600 noenhanced\nset output '%s/pca.png'\nset title 'Explained variance per principal component, robot %d (NT%d)'\n"
+        "set style data histogram\nset style histogram cluster gap 1\nset style fill solid 0.8 border -1\nset grid y\nset xlabel 'principal component'\n"
+        "plot '%s/pca.dat' u 2:xtic(1) t 'parity as -1/+1', '' u 3 t 'parity as -0.5/+0.5'\n", dir, robot, plane->NeighbourhoodType(robot), dir));
+    const size_t parities = d / 3;
+    double top_before = 0, top_after = 0;
+    for (size_t c = 0; c < parities; ++c) {
+      top_before += ratios[0][c];
+      top_after += ratios[1][c];
+    }
+    pca_md = absl::StrFormat(
+        "\n## Parity scaling: explained variance\n\nRobot %d (NT%d), all %d runs, coordinates scaled to [-1, 1]. "
+        "With parity encoded as -1/+1 its %d parity features (variance 1 each, more than any coordinate scaled to [-1, 1]) take the leading "
+        "components: the first %d explain %.1f %% of the variance; encoded as -0.5/+0.5 (variance 1/4), the first %d explain %.1f %%.\n\n"
+        "| component | parity -1/+1 | parity -0.5/+0.5 |\n| --- | --- | --- |\n",
+        robot, plane->NeighbourhoodType(robot), data->runs(), parities, parities, 100 * top_before, parities, 100 * top_after);
+    for (size_t c = 0; c < std::min<size_t>(d, 10); ++c) pca_md += absl::StrFormat("| %d | %.3f | %.3f |\n", c + 1, ratios[0][c], ratios[1][c]);
+    if (pca_png) pca_md += "\n![PCA](pca.png)\n";
+  }
+
   const PaperFigures paper = Paper(scenario);
   std::string md = absl::StrFormat("# Evaluation: %s, %s scenario\n\n", flags.Get("data"), ScenarioName(scenario));
   md += absl::StrFormat("%d runs x %d robots; %d-fold cross-validation (seeded shuffle, seed %d, contiguous folds); "
@@ -367,6 +412,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   } else {
     md += "gnuplot was not available: the data files (`roc_svm.dat`, `roc_knn.dat`, `per_nt.dat`, `rate.dat`) are in this directory.\n";
   }
+  md += pca_md;
   std::ofstream(dir + "/report.md") << md;
 
   if (flags.Has("json")) {
