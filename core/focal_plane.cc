@@ -97,6 +97,15 @@ absl::StatusOr<FocalPlane> FocalPlane::FromSites(std::string name, double pitch_
   return plane;
 }
 
+absl::StatusOr<FocalPlane> FocalPlane::FromBases(std::string name, const std::vector<Vec2>& bases,
+                                                 const std::vector<Vec2>& fiducials, double pitch_mm) {
+  std::vector<RobotSite> sites(bases.size());
+  for (size_t i = 0; i < bases.size(); ++i) sites[i].base = bases[i];
+  std::vector<Fiducial> fids(fiducials.size());
+  for (size_t i = 0; i < fiducials.size(); ++i) fids[i].position = fiducials[i];
+  return FromSites(std::move(name), pitch_mm, std::move(sites), std::move(fids));
+}
+
 absl::StatusOr<FocalPlane> FocalPlane::Hexagonal(int robots, double pitch_mm, std::string name) {
   if (robots < 1 || robots > 1'000'000) {
     return absl::InvalidArgumentError(

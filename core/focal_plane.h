@@ -44,6 +44,11 @@ class FocalPlane {
                                               std::vector<RobotSite> robots,
                                               std::vector<Fiducial> fiducials);
 
+  // FromSites for bare positions (robot ids = indices), e.g. a dataset's or a bundle's layout.
+  static absl::StatusOr<FocalPlane> FromBases(std::string name, const std::vector<Vec2>& bases,
+                                              const std::vector<Vec2>& fiducials = {},
+                                              double pitch_mm = kDefaultPitchMm);
+
   // The `robots` lattice sites nearest the centre of a hexagonal lattice of pitch `pitch_mm`
   // (one site at the origin). Ties in distance are broken by the polar angle in [0, 360) deg
   // measured counter-clockwise from +x, so the layout is deterministic. Robot ids follow that

@@ -295,9 +295,7 @@ long ModelBundle::support_vectors() const {
 }
 
 absl::Status ModelBundle::InitFeatures() {
-  std::vector<RobotSite> sites;
-  for (Vec2 v : bases_) sites.push_back({0, v, {}, ""});
-  auto plane = FocalPlane::FromSites(info_.layout, kDefaultPitchMm, sites, {});
+  auto plane = FocalPlane::FromBases(info_.layout, bases_);
   if (!plane.ok()) return absl::DataLossError(absl::StrFormat("bundle: bad robot bases: %s", plane.status().message()));
   features_ = std::make_shared<const FeatureBuilder>(*plane, info_.scenario == Scenario::kGeneralized, info_.encoding);
   for (const RobotModel& m : models_) {

@@ -106,6 +106,25 @@ std::string SamplerJson(const SamplerOptions& options, double r_max_mm) {
   return w.str();
 }
 
+absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
+  LearningInput in;
+  auto data = Dataset::Load(flags.Get("data"));
+  if (!data.ok()) return data.status();
+  in.data = std::make_unique<Dataset>(*std::move(data));
+  const DatasetHeader& h = in.data->header();
+  auto plane = FocalPlane::FromBases(h.layout, h.bases, h.fiducials);
+  if (!plane.ok()) return plane.status();
+  in.plane = std::make_unique<FocalPlane>(*std::move(plane));
+  in.features = std::make_unique<FeatureBuilder>(*in.plane, h.scenario == Scenario::kGeneralized);
+  in.hyper = HyperTable::PaperCaseI(h.scenario);
+  if (flags.Has("hyper")) {
+    auto hyper = HyperTable::ReadCsv(flags.Get("hyper"));
+    if (!hyper.ok()) return hyper.status();
+    in.hyper = *std::move(hyper);
+  }
+  return in;
+}
+
 int ReportError(const std::string& command, const absl::Status& status) {
   std::fprintf(stderr, "astroconv %s: %s\n", command.c_str(), std::string(status.message()).c_str());
   return status.code() == absl::StatusCode::kInvalidArgument ? kExitUsage : kExitFailure;

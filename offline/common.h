@@ -3,12 +3,16 @@
 #ifndef ASTROCONV_OFFLINE_COMMON_H_
 #define ASTROCONV_OFFLINE_COMMON_H_
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/dataset.h"
+#include "core/features.h"
 #include "core/focal_plane.h"
+#include "core/hyperparameters.h"
 #include "core/simulator.h"
 #include "core/target_sampler.h"
 #include "offline/flags.h"
@@ -34,6 +38,16 @@ absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags);
 absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags);
 // The sampler options as stored in datasets.
 std::string SamplerJson(const SamplerOptions& options, double r_max_mm);
+
+// What train, evaluate and tune start from: a complete dataset, its layout, the feature builder
+// of its scenario, and the hyperparameters of --hyper (default: the paper's case I).
+struct LearningInput {
+  std::unique_ptr<Dataset> data;
+  std::unique_ptr<FocalPlane> plane;
+  std::unique_ptr<FeatureBuilder> features;
+  HyperTable hyper;
+};
+absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags);
 
 // Prints "astroconv <command>: <message>" on stderr and returns the exit code for `status`
 // (kExitUsage for INVALID_ARGUMENT, kExitFailure otherwise).

@@ -102,21 +102,14 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     if (!s.ok()) return ReportError(cmd, s);
   }
   const auto start = std::chrono::steady_clock::now();
-  auto data = Dataset::Load(flags.Get("data"));
-  if (!data.ok()) return ReportError(cmd, data.status());
-  if (*folds_n > data->runs()) return ReportError(cmd, absl::InvalidArgumentError("more folds than runs"));
+  auto input = LoadLearningInput(flags);
+  if (!input.ok()) return ReportError(cmd, input.status());
+  const Dataset* data = input->data.get();
+  const FocalPlane* plane = input->plane.get();
+  const FeatureBuilder& features = *input->features;
+  const HyperTable& hyper = input->hyper;
   const Scenario scenario = data->header().scenario;
-  HyperTable hyper = HyperTable::PaperCaseI(scenario);
-  if (flags.Has("hyper")) {
-    auto h = HyperTable::ReadCsv(flags.Get("hyper"));
-    if (!h.ok()) return ReportError(cmd, h.status());
-    hyper = *std::move(h);
-  }
-  std::vector<RobotSite> sites;
-  for (Vec2 b : data->header().bases) sites.push_back({0, b, {}, ""});
-  auto plane = FocalPlane::FromSites(data->header().layout, kDefaultPitchMm, sites, {});
-  if (!plane.ok()) return ReportError(cmd, plane.status());
-  const FeatureBuilder features(*plane, scenario == Scenario::kGeneralized);
+  if (*folds_n > data->runs()) return ReportError(cmd, absl::InvalidArgumentError("more folds than runs"));
 
   std::vector<int> robots;
   std::string robots_how;

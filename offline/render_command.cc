@@ -58,11 +58,7 @@ int RenderCommand(const std::vector<std::string>& args) {
     if (*run_index >= d->runs() || !d->done(static_cast<int>(*run_index))) {
       return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat("run %d is not in %s (%d runs)", *run_index, flags.Get("data"), d->runs())));
     }
-    std::vector<RobotSite> sites;
-    for (Vec2 b : d->header().bases) sites.push_back({0, b, {}, ""});
-    std::vector<Fiducial> fids;
-    for (Vec2 f : d->header().fiducials) fids.push_back({0, f, ""});
-    auto p = FocalPlane::FromSites(d->header().layout, kDefaultPitchMm, sites, fids);
+    auto p = FocalPlane::FromBases(d->header().layout, d->header().bases, d->header().fiducials);
     if (!p.ok()) return ReportError(cmd, p.status());
     plane = *std::move(p);
     record = d->Run(static_cast<int>(*run_index));

@@ -66,21 +66,14 @@ int TrainCommand(const std::vector<std::string>& args) {
   auto threads = flags.Int("threads", std::max(1u, std::thread::hardware_concurrency()), 1, 1024);
   if (!threads.ok()) return ReportError(cmd, threads.status());
   const auto start = std::chrono::steady_clock::now();
-  auto data = Dataset::Load(flags.Get("data"));
-  if (!data.ok()) return ReportError(cmd, data.status());
-  if (data->runs() < 10) return ReportError(cmd, absl::InvalidArgumentError("a dataset of at least 10 runs is needed"));
+  auto input = LoadLearningInput(flags);
+  if (!input.ok()) return ReportError(cmd, input.status());
+  const Dataset* data = input->data.get();
+  const FocalPlane* plane = input->plane.get();
+  const FeatureBuilder& features = *input->features;
+  const HyperTable& hyper = input->hyper;
   const Scenario scenario = data->header().scenario;
-  HyperTable hyper = HyperTable::PaperCaseI(scenario);
-  if (flags.Has("hyper")) {
-    auto h = HyperTable::ReadCsv(flags.Get("hyper"));
-    if (!h.ok()) return ReportError(cmd, h.status());
-    hyper = *std::move(h);
-  }
-  std::vector<RobotSite> sites;
-  for (Vec2 b : data->header().bases) sites.push_back({0, b, {}, ""});
-  auto plane = FocalPlane::FromSites(data->header().layout, kDefaultPitchMm, sites, {});
-  if (!plane.ok()) return ReportError(cmd, plane.status());
-  const FeatureBuilder features(*plane, scenario == Scenario::kGeneralized);
+  if (data->runs() < 10) return ReportError(cmd, absl::InvalidArgumentError("a dataset of at least 10 runs is needed"));
   std::vector<int> train_runs, calib_runs;
   SplitRuns(data->runs(), *fraction, *seed, train_runs, calib_runs);
 

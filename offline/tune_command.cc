@@ -101,15 +101,13 @@ int TuneCommand(const std::vector<std::string>& args) {
     if (!s.ok()) return ReportError(cmd, s);
   }
   const auto start = std::chrono::steady_clock::now();
-  auto data = Dataset::Load(flags.Get("data"));
-  if (!data.ok()) return ReportError(cmd, data.status());
-  if (*folds_n > data->runs()) return ReportError(cmd, absl::InvalidArgumentError("more folds than runs"));
+  auto input = LoadLearningInput(flags);
+  if (!input.ok()) return ReportError(cmd, input.status());
+  const Dataset* data = input->data.get();
+  const FocalPlane* plane = input->plane.get();
+  const FeatureBuilder& features = *input->features;
   const Scenario scenario = data->header().scenario;
-  std::vector<RobotSite> sites;
-  for (Vec2 b : data->header().bases) sites.push_back({0, b, {}, ""});
-  auto plane = FocalPlane::FromSites(data->header().layout, kDefaultPitchMm, sites, {});
-  if (!plane.ok()) return ReportError(cmd, plane.status());
-  const FeatureBuilder features(*plane, scenario == Scenario::kGeneralized);
+  if (*folds_n > data->runs()) return ReportError(cmd, absl::InvalidArgumentError("more folds than runs"));
   const std::vector<int> robots = SampleRobotsPerType(*plane, static_cast<int>(*per_type), *seed);
   const auto folds = MakeFolds(data->runs(), static_cast<int>(*folds_n), *seed);
   const size_t nf = folds.size(), nr = robots.size(), nw = omegas->size(), ns = sigmas->size();
