@@ -380,6 +380,18 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   md += absl::StrFormat("| paper, %s, case I | %.3f | %.3f | %.3f | %.3f | %.3f | — |\n\n",
                         scenario == Scenario::kConstrained ? "Table 1" : "Table 2", paper.tpr, paper.tnr, paper.ba, paper.precision, paper.f1);
   md += absl::StrFormat("SVM minus k-NN balanced accuracy: %+.1f points (k-NN with K = %d).\n\n", 100.0 * (svm_swarm.ba - knn_swarm.ba), k_neighbours);
+  // The goals for this scenario, met or not, with the figure.
+  const double ba_goal = scenario == Scenario::kConstrained ? 0.725 : 0.708;
+  md += absl::StrFormat("Goals: BA >= %.3f: %s (%.3f). ", ba_goal, svm_swarm.ba >= ba_goal ? "met" : "**not met**", svm_swarm.ba);
+  if (scenario == Scenario::kConstrained) {
+    const double margin = 100.0 * (svm_swarm.ba - knn_swarm.ba);
+    md += absl::StrFormat("At least 3 points above k-NN: %s (%+.1f). ", margin >= 3.0 ? "met" : "**not met**", margin);
+  }
+  if (!flags.Has("no-rate")) {
+    const bool rate_ok = rate_mae <= 2.0 && std::abs(rate_bias) <= 0.5;
+    md += absl::StrFormat("Swarm rate MAE <= 2 pp and |bias| <= 0.5 pp: %s.", rate_ok ? "met" : "**not met**");
+  }
+  md += "\n\n";
   md += "## Per neighbourhood type (the paper's table layout)\n\n";
   md += "| NT | robots | omega_1 | sigma | SVM TPR | SVM TNR | SVM BA | SVM precision | SVM F1 | k-NN TPR | k-NN TNR | k-NN BA |\n";
   md += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
