@@ -16,7 +16,3 @@ target_link_libraries(astroconv_cli PUBLIC astroconv::core absl::strings absl::s
 
 add_executable(astroconv main.cc)
 target_link_libraries(astroconv PRIVATE astroconv_cli astroconv_warnings)
-add_executable(exp /tmp/exp/exp.cc)
-target_link_libraries(exp PRIVATE astroconv::core)
-add_executable(svmexp /tmp/exp/svmexp.cc)
-target_link_libraries(svmexp PRIVATE astroconv::core)
