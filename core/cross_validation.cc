@@ -60,6 +60,19 @@ absl::StatusOr<FoldResult> SvmFold(const Dataset& data, const FeatureBuilder& fe
   return ScoreFold(Decisions(*model, sv, features, data, folds[f]), RobotLabels(data, robot, folds[f]), 0.0, true);
 }
 
+std::vector<FoldResult> KnnFold(const KnnBaseline& knn, const Dataset& data, const std::vector<int>& robots,
+                                const std::vector<std::vector<int>>& folds, size_t f) {
+  const auto p = knn.Predict(data, TrainingRuns(folds, f), data, folds[f], robots);
+  std::vector<FoldResult> out;
+  out.reserve(robots.size());
+  for (size_t r = 0; r < robots.size(); ++r) {
+    std::vector<double> scores(folds[f].size());
+    for (size_t q = 0; q < scores.size(); ++q) scores[q] = p[q][r];
+    out.push_back(ScoreFold(std::move(scores), RobotLabels(data, robots[r], folds[f]), knn.params().threshold, false));
+  }
+  return out;
+}
+
 FoldResult ScoreFold(std::vector<double> scores, std::vector<std::uint8_t> labels, double threshold,
                      bool strict) {
   FoldResult r;

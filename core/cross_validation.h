@@ -12,6 +12,7 @@
 #include "core/features.h"
 #include "core/focal_plane.h"
 #include "core/hyperparameters.h"
+#include "core/knn.h"
 #include "core/metrics.h"
 
 namespace astroconv {
@@ -37,6 +38,11 @@ struct FoldResult {
 absl::StatusOr<FoldResult> SvmFold(const Dataset& data, const FeatureBuilder& features, int robot,
                                    const Hyper& hyper, const std::vector<std::vector<int>>& folds,
                                    size_t f);
+
+// The k-NN baseline learnt from every fold but `f`, scoring fold `f` for each of `robots`
+// (probability >= the baseline's threshold: converges); one result per robot, in order.
+std::vector<FoldResult> KnnFold(const KnnBaseline& knn, const Dataset& data, const std::vector<int>& robots,
+                                const std::vector<std::vector<int>>& folds, size_t f);
 
 // Metrics of held-out scores thresholded at `threshold` (predicted converged when >= it, or
 // > it when `strict`).

@@ -1,6 +1,8 @@
 #include "offline/common.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <thread>
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -37,6 +39,21 @@ std::vector<FlagSpec> SamplerFlagSpecs() {
       {"parity", true, "the parity of every robot in the constrained scenario: 0 (default) or 1"},
       {"no-decollide", false, "allow target poses that collide (default: resample them)"},
   };
+}
+
+std::vector<FlagSpec> JobFlagSpecs() {
+  return {
+      {"threads", true, "worker threads (default: all cores)"},
+      {"json", false, "print one JSON object"},
+      {"quiet", false, "no progress output"},
+  };
+}
+
+absl::StatusOr<int> ThreadsFromFlags(const Flags& flags) {
+  const long long cores = std::max(1u, std::thread::hardware_concurrency());
+  auto threads = flags.Int("threads", cores, 1, 1024);
+  if (!threads.ok()) return threads.status();
+  return static_cast<int>(*threads);
 }
 
 absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags) {

@@ -33,6 +33,12 @@ std::vector<FlagSpec> SimulatorFlagSpecs();
 // --scenario, --parity, --no-decollide.
 std::vector<FlagSpec> SamplerFlagSpecs();
 
+// --threads (worker threads, default all cores), --json, --quiet: the flags of every
+// long-running job.
+std::vector<FlagSpec> JobFlagSpecs();
+// --threads in [1, 1024], default the number of cores.
+absl::StatusOr<int> ThreadsFromFlags(const Flags& flags);
+
 absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags);
 absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags);
 absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags);

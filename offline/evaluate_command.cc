@@ -71,7 +71,7 @@ std::vector<std::vector<double>> CurveRows(const std::vector<std::pair<double, d
 }  // namespace
 
 int EvaluateCommand(const std::vector<std::string>& args) {
-  const std::vector<FlagSpec> specs = {
+  std::vector<FlagSpec> specs = {
       {"data", true, "dataset to evaluate on"},
       {"folds", true, "k of the k-fold cross-validation (default 10)"},
       {"robots", true, "comma-separated robot ids to cross-validate"},
@@ -82,10 +82,8 @@ int EvaluateCommand(const std::vector<std::string>& args) {
       {"rate-fraction", true, "share of runs held out for the swarm-rate figure, and again for its calibration (default 0.1)"},
       {"no-rate", false, "skip the swarm-rate figure (it trains every robot)"},
       {"seed", true, "seed of the fold shuffle, robot sample and rate split (default 1)"},
-      {"threads", true, "worker threads (default: all cores)"},
-      {"json", false, "print one JSON object"},
-      {"quiet", false, "no progress output"},
   };
+  for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
   int code = 0;
   const std::string cmd = "evaluate";
@@ -97,7 +95,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   auto knn_k = flags.Int("knn-k", 51, 1, 100000);
   auto rate_fraction = flags.Double("rate-fraction", 0.1, 0.01, 0.4);
   auto seed = flags.UInt64("seed", 1);
-  auto threads = flags.Int("threads", std::max(1u, std::thread::hardware_concurrency()), 1, 1024);
+  auto threads = ThreadsFromFlags(flags);
   for (const absl::Status& s : {folds_n.status(), per_type.status(), knn_k.status(), rate_fraction.status(), seed.status(), threads.status()}) {
     if (!s.ok()) return ReportError(cmd, s);
   }
@@ -149,7 +147,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   const bool show = !flags.Has("quiet");
   {
     Progress progress("evaluate: SVM folds", static_cast<long>(nr * nf), 0, show);
-    ParallelFor(static_cast<int>(nr * nf), static_cast<int>(*threads), [&](int task) {
+    ParallelFor(static_cast<int>(nr * nf), *threads, [&](int task) {
       const size_t r = static_cast<size_t>(task) / nf, f = static_cast<size_t>(task) % nf;
       const int robot = robots[r];
       auto fold = SvmFold(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), folds, f);
@@ -170,15 +168,12 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   const KnnBaseline knn(*plane, KnnParams{k_neighbours, 36.0, 0.5});
   {
     Progress progress("evaluate: k-NN folds", static_cast<long>(nf), 0, show);
-    ParallelFor(static_cast<int>(nf), static_cast<int>(*threads), [&](int fi) {
+    ParallelFor(static_cast<int>(nf), *threads, [&](int fi) {
       const size_t f = static_cast<size_t>(fi);
-      const auto p = knn.Predict(*data, TrainingRuns(folds, f), *data, folds[f], robots);
+      std::vector<FoldResult> results = KnnFold(knn, *data, robots, folds, f);
       for (size_t r = 0; r < nr; ++r) {
-        std::vector<double> scores(folds[f].size());
-        for (size_t q = 0; q < folds[f].size(); ++q) scores[q] = p[q][r];
-        FoldResult fold = ScoreFold(std::move(scores), RobotLabels(*data, robots[r], folds[f]), knn.params().threshold, false);
-        knn_m[r][f] = fold.metrics;
-        knn_scores[r][f] = {std::move(fold.scores), std::move(fold.labels)};
+        knn_m[r][f] = results[r].metrics;
+        knn_scores[r][f] = {std::move(results[r].scores), std::move(results[r].labels)};
       }
     }, &progress);
   }
@@ -227,7 +222,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     rate_test = static_cast<int>(test.size());
     std::vector<std::vector<double>> prob(static_cast<size_t>(data->robots()));
     Progress progress("evaluate: swarm rate (every robot)", data->robots(), 0, show);
-    ParallelFor(data->robots(), static_cast<int>(*threads), [&](int robot) {
+    ParallelFor(data->robots(), *threads, [&](int robot) {
       auto model = TrainRobot(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), train, calib);
       if (!model.ok()) {
         std::lock_guard<std::mutex> lock(mu);

@@ -110,8 +110,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
   if (!runs.ok()) return ReportError(cmd, runs.status());
   auto seed = flags.UInt64("seed", 1);
   if (!seed.ok()) return ReportError(cmd, seed.status());
-  const long long hw = std::max(1u, std::thread::hardware_concurrency());
-  auto threads = flags.Int("threads", hw, 1, 1024);
+  auto threads = ThreadsFromFlags(flags);
   if (!threads.ok()) return ReportError(cmd, threads.status());
   if (flags.Has("resume") && flags.Has("overwrite")) {
     return ReportError(cmd, absl::InvalidArgumentError("--resume and --overwrite exclude each other"));
@@ -316,7 +315,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
     w.EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
-    std::printf("simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %lld threads)\n",
+    std::printf("simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %d threads)\n",
                 n_runs, std::string(ScenarioName(sampler_options->scenario)).c_str(), plane->name().c_str(), robots,
                 static_cast<unsigned long long>(*seed), seconds,
                 seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0, *threads);

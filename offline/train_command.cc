@@ -44,16 +44,14 @@ void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& tra
 }
 
 int TrainCommand(const std::vector<std::string>& args) {
-  const std::vector<FlagSpec> specs = {
+  std::vector<FlagSpec> specs = {
       {"data", true, "dataset (astroconv simulate --out, or dataset import)"},
       {"out", true, "model bundle to write"},
       {"hyper", true, "hyperparameter CSV (astroconv tune); default: the paper's Table 1/2 case I"},
       {"calibration-fraction", true, "runs held out to calibrate the probabilities (default 0.1)"},
       {"seed", true, "seed of the calibration split (default 1)"},
-      {"threads", true, "worker threads (default: all cores)"},
-      {"json", false, "print one JSON object"},
-      {"quiet", false, "no progress output"},
   };
+  for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
   int code = 0;
   const std::string cmd = "train";
@@ -63,7 +61,7 @@ int TrainCommand(const std::vector<std::string>& args) {
   if (!fraction.ok()) return ReportError(cmd, fraction.status());
   auto seed = flags.UInt64("seed", 1);
   if (!seed.ok()) return ReportError(cmd, seed.status());
-  auto threads = flags.Int("threads", std::max(1u, std::thread::hardware_concurrency()), 1, 1024);
+  auto threads = ThreadsFromFlags(flags);
   if (!threads.ok()) return ReportError(cmd, threads.status());
   const auto start = std::chrono::steady_clock::now();
   auto input = LoadLearningInput(flags);
@@ -81,7 +79,7 @@ int TrainCommand(const std::vector<std::string>& args) {
   const int robots = data->robots();
   std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(robots), absl::UnknownError(""));
   Progress progress("train", robots, 0, !flags.Has("quiet"));
-  ParallelFor(robots, static_cast<int>(*threads), [&](int i) {
+  ParallelFor(robots, *threads, [&](int i) {
     models[static_cast<size_t>(i)] = TrainRobot(*data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
   }, &progress);
   std::vector<RobotModel> trained;

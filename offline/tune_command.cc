@@ -70,7 +70,7 @@ const GridPoint* Pick(const std::vector<GridPoint>& grid, double min_tpr, bool& 
 }  // namespace
 
 int TuneCommand(const std::vector<std::string>& args) {
-  const std::vector<FlagSpec> specs = {
+  std::vector<FlagSpec> specs = {
       {"data", true, "tuning dataset (not the one the reported figures come from)"},
       {"sample-per-type", true, "robots of each neighbourhood type cross-validated (default 3)"},
       {"folds", true, "folds (default 5)"},
@@ -81,10 +81,8 @@ int TuneCommand(const std::vector<std::string>& args) {
       {"out-case2", true, "hyperparameter CSV for case II (max BA with TPR >= 0.80)"},
       {"report", true, "directory for tune.md, grid data and figures"},
       {"seed", true, "seed of the folds and the robot sample (default 1)"},
-      {"threads", true, "worker threads (default: all cores)"},
-      {"json", false, "print one JSON object"},
-      {"quiet", false, "no progress output"},
   };
+  for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
   int code = 0;
   const std::string cmd = "tune";
@@ -93,7 +91,7 @@ int TuneCommand(const std::vector<std::string>& args) {
   auto per_type = flags.Int("sample-per-type", 3, 1, 100000);
   auto folds_n = flags.Int("folds", 5, 2, 100);
   auto seed = flags.UInt64("seed", 1);
-  auto threads = flags.Int("threads", std::max(1u, std::thread::hardware_concurrency()), 1, 1024);
+  auto threads = ThreadsFromFlags(flags);
   auto omegas = NumberList(flags, "omega", "0.2,0.3,0.45,0.6,0.8,1.0");
   auto sigmas = NumberList(flags, "sigma", "0.7,0.9,1.2,1.6");
   auto ks = NumberList(flags, "knn-k", "11,21,51,101");
@@ -119,7 +117,7 @@ int TuneCommand(const std::vector<std::string>& args) {
   std::mutex mu;
   {
     Progress progress("tune: SVM grid", static_cast<long>(cell.size()), 0, !flags.Has("quiet"));
-    ParallelFor(static_cast<int>(cell.size()), static_cast<int>(*threads), [&](int task) {
+    ParallelFor(static_cast<int>(cell.size()), *threads, [&](int task) {
       size_t t = static_cast<size_t>(task);
       const size_t f = t % nf; t /= nf;
       const size_t r = t % nr; t /= nr;
@@ -157,15 +155,11 @@ int TuneCommand(const std::vector<std::string>& args) {
   {
     Progress progress("tune: k-NN", static_cast<long>(ks->size() * nf), 0, !flags.Has("quiet"));
     std::vector<std::vector<Metrics>> km(ks->size(), std::vector<Metrics>(nr * nf));
-    ParallelFor(static_cast<int>(ks->size() * nf), static_cast<int>(*threads), [&](int task) {
+    ParallelFor(static_cast<int>(ks->size() * nf), *threads, [&](int task) {
       const size_t ki = static_cast<size_t>(task) / nf, f = static_cast<size_t>(task) % nf;
       const KnnBaseline knn(*plane, KnnParams{static_cast<int>((*ks)[ki]), 36.0, 0.5});
-      const auto p = knn.Predict(*data, TrainingRuns(folds, f), *data, folds[f], robots);
-      for (size_t r = 0; r < nr; ++r) {
-        std::vector<double> scores(folds[f].size());
-        for (size_t q = 0; q < scores.size(); ++q) scores[q] = p[q][r];
-        km[ki][r * nf + f] = ScoreFold(std::move(scores), RobotLabels(*data, robots[r], folds[f]), 0.5, false).metrics;
-      }
+      const std::vector<FoldResult> results = KnnFold(knn, *data, robots, folds, f);
+      for (size_t r = 0; r < nr; ++r) km[ki][r * nf + f] = results[r].metrics;
     }, &progress);
     for (size_t ki = 0; ki < ks->size(); ++ki) {
       std::vector<Metrics> per_robot;
