@@ -2,13 +2,31 @@
 
 #include <algorithm>
 #include <limits>
+#include <optional>
+#include <string>
+
+#include "absl/strings/str_format.h"
 
 namespace astroconv {
 
-FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, ParityEncoding encoding)
-    : with_parity_(with_parity), encoding_(encoding) {
+std::string_view FeatureSetName(FeatureSet set) {
+  return set == FeatureSet::kClearance ? "clearance" : "paper";
+}
+
+absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name) {
+  if (name == "paper") return FeatureSet::kPaper;
+  if (name == "clearance") return FeatureSet::kClearance;
+  return absl::InvalidArgumentError(
+      absl::StrFormat("unknown feature set '%s' (expected paper or clearance)", std::string(name)));
+}
+
+FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, ParityEncoding encoding,
+                               FeatureOptions options)
+    : with_parity_(with_parity), encoding_(encoding), options_(options) {
   hoods_.resize(static_cast<size_t>(plane.robot_count()));
+  bases_.resize(static_cast<size_t>(plane.robot_count()));
   for (const RobotSite& r : plane.robots()) {
+    bases_[static_cast<size_t>(r.id)] = r.base;
     auto& h = hoods_[static_cast<size_t>(r.id)];
     h.push_back(r.id);
     h.insert(h.end(), r.neighbours.begin(), r.neighbours.end());  // already ascending
@@ -16,7 +34,8 @@ FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, Parity
 }
 
 int FeatureBuilder::Dimension(int robot) const {
-  return static_cast<int>(Neighbourhood(robot).size()) * (with_parity_ ? 3 : 2);
+  const int n = static_cast<int>(Neighbourhood(robot).size());
+  return n * PerRobot() + (options_.set == FeatureSet::kClearance ? n - 1 : 0);
 }
 
 void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, double* out) const {
@@ -26,6 +45,24 @@ void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, d
     *out++ = t.y;
     if (with_parity_) *out++ = parity[id] == Parity::kClockwise ? 0.0 : 1.0;
   }
+  if (options_.set != FeatureSet::kClearance) return;
+  const std::vector<int>& hood = Neighbourhood(robot);
+  const std::optional<Segment> own = TargetBetaArm(robot, targets[robot], parity[robot]);
+  for (size_t j = 1; j < hood.size(); ++j) {
+    *out++ = ClippedClearance(own, TargetBetaArm(hood[j], targets[hood[j]], parity[hood[j]]));
+  }
+}
+
+std::optional<Segment> FeatureBuilder::TargetBetaArm(int id, Vec2 target, Parity parity) const {
+  const Vec2 base = bases_[static_cast<size_t>(id)];
+  auto pose = InverseKinematics(options_.arms, base, target, parity);
+  if (!pose.ok()) return std::nullopt;
+  return BetaArm(options_.arms, base, *pose);
+}
+
+double FeatureBuilder::ClippedClearance(const std::optional<Segment>& a, const std::optional<Segment>& b) const {
+  if (!a || !b) return options_.clearance_clip_mm;
+  return std::clamp(options_.collision.RobotClearance(*a, *b), 0.0, options_.clearance_clip_mm);
 }
 
 FeatureScaling FeatureBuilder::FitScaling(int robot, const std::vector<double>& rows) const {
@@ -40,7 +77,7 @@ FeatureScaling FeatureBuilder::FitScaling(int robot, const std::vector<double>& 
     }
   }
   for (size_t k = 0; k < d; ++k) {
-    if (IsParity(static_cast<int>(k)) || rows.empty()) s.min[k] = s.max[k] = 0.0;
+    if (IsParity(robot, static_cast<int>(k)) || rows.empty()) s.min[k] = s.max[k] = 0.0;
   }
   return s;
 }
@@ -49,7 +86,7 @@ void FeatureBuilder::Scale(int robot, const FeatureScaling& scaling, double* f) 
   const int d = Dimension(robot);
   for (int k = 0; k < d; ++k) {
     const size_t kk = static_cast<size_t>(k);
-    if (IsParity(k)) {
+    if (IsParity(robot, k)) {
       f[k] = f[k] < 0.5 ? encoding_.clockwise : encoding_.counter_clockwise;
       continue;
     }

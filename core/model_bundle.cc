@@ -126,6 +126,9 @@ absl::Status ModelBundle::Save(const std::string& path) const {
   w.PutString(std::string(ScenarioName(i.scenario)));
   w.Put<double>(i.encoding.clockwise);
   w.Put<double>(i.encoding.counter_clockwise);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(i.features.set));
+  w.Put<double>(i.features.clearance_clip_mm);
+  w.Put<double>(i.features.collision.buffer_mm);
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(i.hyper.entries().size()));
   for (const auto& [nt, h] : i.hyper.entries()) {
     w.Put<std::int32_t>(nt);
@@ -201,9 +204,9 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   for (char& c : magic) ASTROCONV_READ(r.Get(c, "magic"));
   std::uint32_t version = 0;
   ASTROCONV_READ(r.Get(version, "format_version"));
-  if (version != kBundleFormatVersion) {
+  if (version != 1 && version != kBundleFormatVersion) {
     return absl::FailedPreconditionError(absl::StrFormat(
-        "bundle %s: format version %d; this astroconv reads version %d", path, version, kBundleFormatVersion));
+        "bundle %s: format version %d; this astroconv reads versions 1 to %d", path, version, kBundleFormatVersion));
   }
   ModelBundle b;
   BundleInfo& i = b.info_;
@@ -215,6 +218,17 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   i.scenario = *sc;
   ASTROCONV_READ(r.Get(i.encoding.clockwise, "parity_encoding"));
   ASTROCONV_READ(r.Get(i.encoding.counter_clockwise, "parity_encoding"));
+  if (version >= 2) {
+    std::uint32_t set = 0;
+    ASTROCONV_READ(r.Get(set, "feature_set"));
+    if (set > static_cast<std::uint32_t>(FeatureSet::kClearance)) return r.Bad("bad feature set");
+    i.features.set = static_cast<FeatureSet>(set);
+    ASTROCONV_READ(r.Get(i.features.clearance_clip_mm, "clearance_clip_mm"));
+    ASTROCONV_READ(r.Get(i.features.collision.buffer_mm, "collision_buffer_mm"));
+    if (!(i.features.clearance_clip_mm > 0.0) || !(i.features.collision.buffer_mm >= 0.0)) {
+      return r.Bad("bad clearance clip or collision buffer");
+    }
+  }
   std::uint32_t n_hyper = 0;
   ASTROCONV_READ(r.Get(n_hyper, "hyperparameters"));
   if (n_hyper > 64) return r.Bad("bad hyperparameter count");
@@ -264,7 +278,9 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
       if (id < 0 || id >= static_cast<int>(robots)) return r.Bad(where + ": neighbour id out of range");
     }
     ASTROCONV_READ(r.Get(dim, "model.dimension"));
-    if (dim != 2 * hood && dim != 3 * hood) return r.Bad(where + ": dimension does not match the neighbourhood");
+    const std::uint32_t per_robot = i.scenario == Scenario::kGeneralized ? 3 : 2;
+    const std::uint32_t extra = i.features.set == FeatureSet::kClearance ? hood - 1 : 0;
+    if (dim != per_robot * hood + extra) return r.Bad(where + ": dimension does not match the neighbourhood");
     m.svm.dimension = static_cast<int>(dim);
     ASTROCONV_READ(r.GetArray(m.scaling.min, dim, "model.scaling_min"));
     ASTROCONV_READ(r.GetArray(m.scaling.max, dim, "model.scaling_max"));
@@ -297,7 +313,8 @@ long ModelBundle::support_vectors() const {
 absl::Status ModelBundle::InitFeatures() {
   auto plane = FocalPlane::FromBases(info_.layout, bases_);
   if (!plane.ok()) return absl::DataLossError(absl::StrFormat("bundle: bad robot bases: %s", plane.status().message()));
-  features_ = std::make_shared<const FeatureBuilder>(*plane, info_.scenario == Scenario::kGeneralized, info_.encoding);
+  features_ = std::make_shared<const FeatureBuilder>(*plane, info_.scenario == Scenario::kGeneralized,
+                                                     info_.encoding, info_.features);
   for (const RobotModel& m : models_) {
     if (features_->Neighbourhood(m.robot) != m.neighbourhood ||
         features_->Dimension(m.robot) != m.svm.dimension) {

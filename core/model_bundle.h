@@ -22,12 +22,15 @@
 
 namespace astroconv {
 
-inline constexpr std::uint32_t kBundleFormatVersion = 1;
+// Version 2 added the feature set (paper or clearance); version 1 files are read as "paper".
+inline constexpr std::uint32_t kBundleFormatVersion = 2;
 
 struct BundleInfo {
   std::string layout;
   Scenario scenario = Scenario::kConstrained;
   ParityEncoding encoding;
+  // The feature set, its clearance clip and the collision buffer the clearances use.
+  FeatureOptions features;
   HyperTable hyper;
   // How the sigmoids were fitted.
   std::string calibration = "platt-on-held-out-runs";

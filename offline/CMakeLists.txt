@@ -1,9 +1,13 @@
+# Flag parsing, shared with astroconv-server and astroconv-client.
+add_library(astroconv_flags STATIC flags.cc)
+target_include_directories(astroconv_flags PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(astroconv_flags PUBLIC absl::status absl::statusor absl::strings absl::str_format PRIVATE astroconv_warnings)
+
 add_library(astroconv_cli STATIC
   bundle_command.cc
   common.cc
   dataset_command.cc
   evaluate_command.cc
-  flags.cc
   layout_command.cc
   progress.cc
   render_command.cc
@@ -12,7 +16,7 @@ add_library(astroconv_cli STATIC
   train_command.cc
   tune_command.cc
 )
-target_link_libraries(astroconv_cli PUBLIC astroconv::core absl::strings absl::str_format Threads::Threads PRIVATE astroconv_warnings)
+target_link_libraries(astroconv_cli PUBLIC astroconv::core astroconv_flags absl::strings absl::str_format Threads::Threads PRIVATE astroconv_warnings)
 
 add_executable(astroconv main.cc)
 target_link_libraries(astroconv PRIVATE astroconv_cli astroconv_warnings)

@@ -42,6 +42,8 @@ int Inspect(const std::vector<std::string>& args) {
         .Key("support_vectors").Int(b->support_vectors())
         .Key("stored_runs").Int(b->stored_runs())
         .Key("parity_encoding").BeginArray().Double(i.encoding.clockwise).Double(i.encoding.counter_clockwise).EndArray()
+        .Key("features").String(FeatureSetName(i.features.set))
+        .Key("clearance_clip_mm").Double(i.features.clearance_clip_mm)
         .Key("hyperparameters").BeginObject();
     for (const auto& [t, h] : i.hyper.entries()) {
       w.Key(absl::StrFormat("%d", t)).BeginObject().Key("omega1").Double(h.omega1).Key("sigma").Double(h.sigma).EndObject();
@@ -63,6 +65,9 @@ int Inspect(const std::vector<std::string>& args) {
   std::printf("%s: astroconv model bundle v%u, checksum %s\n", path.c_str(), kBundleFormatVersion, b->checksum().c_str());
   std::printf("layout %s, %s scenario, %d robots, %ld support vectors over %d stored runs\n", i.layout.c_str(),
               std::string(ScenarioName(i.scenario)).c_str(), b->robots(), b->support_vectors(), b->stored_runs());
+  std::printf("features: %s", std::string(FeatureSetName(i.features.set)).c_str());
+  if (i.features.set == FeatureSet::kClearance) std::printf(" (clearances clipped to %.3g mm)", i.features.clearance_clip_mm);
+  std::printf("\n");
   for (const auto& [t, h] : i.hyper.entries()) std::printf("  NT%d: omega1 %.4g, sigma %.4g (%d robots)\n", t, h.omega1, h.sigma, nt.count(t) ? nt.at(t) : 0);
   std::printf("trained on %s (outcome checksum %s): %d runs, %d held out for calibration (%s)\n", i.training_data.c_str(),
               i.training_checksum.c_str(), i.training_runs, i.calibration_runs, i.calibration.c_str());

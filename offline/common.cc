@@ -49,6 +49,13 @@ std::vector<FlagSpec> JobFlagSpecs() {
   };
 }
 
+std::vector<FlagSpec> FeatureFlagSpecs() {
+  return {
+      {"features", true, "feature set: paper (eq. cons/gen, default) or clearance (paper + target-pose clearances)"},
+      {"clearance-clip", true, "clearance features are clipped to [0, MM] (default 1 = the simulator's repulsion range)"},
+  };
+}
+
 absl::StatusOr<int> ThreadsFromFlags(const Flags& flags) {
   const long long cores = std::max(1u, std::thread::hardware_concurrency());
   auto threads = flags.Int("threads", cores, 1, 1024);
@@ -132,7 +139,16 @@ absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
   auto plane = FocalPlane::FromBases(h.layout, h.bases, h.fiducials);
   if (!plane.ok()) return plane.status();
   in.plane = std::make_unique<FocalPlane>(*std::move(plane));
-  in.features = std::make_unique<FeatureBuilder>(*in.plane, h.scenario == Scenario::kGeneralized);
+  if (flags.Has("features")) {
+    auto set = ParseFeatureSet(flags.Get("features"));
+    if (!set.ok()) return set.status();
+    in.feature_options.set = *set;
+  }
+  auto clip = flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0);
+  if (!clip.ok()) return clip.status();
+  in.feature_options.clearance_clip_mm = *clip;
+  in.features = std::make_unique<FeatureBuilder>(*in.plane, h.scenario == Scenario::kGeneralized,
+                                                 ParityEncoding{}, in.feature_options);
   in.hyper = HyperTable::PaperCaseI(h.scenario);
   if (flags.Has("hyper")) {
     auto hyper = HyperTable::ReadCsv(flags.Get("hyper"));

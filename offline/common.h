@@ -38,6 +38,8 @@ std::vector<FlagSpec> SamplerFlagSpecs();
 std::vector<FlagSpec> JobFlagSpecs();
 // --threads in [1, 1024], default the number of cores.
 absl::StatusOr<int> ThreadsFromFlags(const Flags& flags);
+// --features paper|clearance and --clearance-clip MM (train, evaluate, tune; core/features.h).
+std::vector<FlagSpec> FeatureFlagSpecs();
 
 absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags);
 absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags);
@@ -46,11 +48,13 @@ absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags);
 std::string SamplerJson(const SamplerOptions& options, double r_max_mm);
 
 // What train, evaluate and tune start from: a complete dataset, its layout, the feature builder
-// of its scenario, and the hyperparameters of --hyper (default: the paper's case I).
+// of its scenario and --features, and the hyperparameters of --hyper (default: the paper's
+// case I).
 struct LearningInput {
   std::unique_ptr<Dataset> data;
   std::unique_ptr<FocalPlane> plane;
   std::unique_ptr<FeatureBuilder> features;
+  FeatureOptions feature_options;
   HyperTable hyper;
 };
 absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags);

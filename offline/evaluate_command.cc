@@ -31,7 +31,7 @@ namespace astroconv::cli {
 namespace {
 
 constexpr char kUsage[] =
-    "astroconv evaluate --data FILE --folds 10 [--robots LIST | --sample-per-type K] --report DIR [--json]";
+    "astroconv evaluate --data FILE --folds 10 [--robots LIST | --sample-per-type K] --report DIR [--features paper|clearance] [--json]";
 
 // The paper's figures for case I (FACTS.md), in [0, 1].
 struct PaperFigures {
@@ -83,6 +83,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
       {"no-rate", false, "skip the swarm-rate figure (it trains every robot)"},
       {"seed", true, "seed of the fold shuffle, robot sample and rate split (default 1)"},
   };
+  for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
   int code = 0;
@@ -257,7 +258,8 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   w.BeginObject()
       .Key("scenario").String(ScenarioName(scenario))
       .Key("folds").Int(static_cast<int64_t>(nf))
-      .Key("robots_evaluated").Int(static_cast<int64_t>(nr));
+      .Key("robots_evaluated").Int(static_cast<int64_t>(nr))
+      .Key("features").String(FeatureSetName(features.options().set));
   w.Key("svm");
   WriteMetrics(w, svm_swarm);
   w.Key("knn");
@@ -361,6 +363,12 @@ int EvaluateCommand(const std::vector<std::string>& args) {
 
   const PaperFigures paper = Paper(scenario);
   std::string md = absl::StrFormat("# Evaluation: %s, %s scenario\n\n", flags.Get("data"), ScenarioName(scenario));
+  md += absl::StrFormat("SVM features: **%s**%s; the k-NN always uses the targets (FACTS.md).\n\n",
+                        FeatureSetName(features.options().set),
+                        features.options().set == FeatureSet::kClearance
+                            ? absl::StrFormat(" (the paper's, plus target-pose clearances clipped to %.2f mm)",
+                                              features.options().clearance_clip_mm)
+                            : std::string(" (the paper's eq. cons / eq. gen)"));
   md += absl::StrFormat("%d runs x %d robots; %d-fold cross-validation (seeded shuffle, seed %d, contiguous folds); "
                         "cross-validated: %s. Made by `%s` in %.0f s.\n\n",
                         data->runs(), data->robots(), nf, *seed, robots_how, CommandLine(), seconds);

@@ -1,6 +1,8 @@
 #include "offline/flags.h"
 
+#include <cctype>
 #include <charconv>
+#include <cstdlib>
 #include <cmath>
 
 #include "absl/status/status.h"
@@ -93,6 +95,25 @@ absl::StatusOr<double> Flags::Double(const std::string& name, double fallback, d
         absl::StrFormat("--%s: '%s' is not a number in [%g, %g]", name, s, lo, hi));
   }
   return v;
+}
+
+std::vector<std::string> Flags::FillFromEnvironment(const std::vector<FlagSpec>& specs, const std::string& prefix) {
+  std::vector<std::string> used;
+  for (const FlagSpec& spec : specs) {
+    if (Has(spec.name)) continue;
+    std::string var = prefix;
+    for (char c : spec.name) var += c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    const char* value = std::getenv(var.c_str());
+    if (value == nullptr) continue;
+    const std::string v = value;
+    if (!spec.takes_value) {
+      if (v == "1" || v == "true" || v == "yes") values_[spec.name] = "";
+    } else {
+      values_[spec.name] = v;
+    }
+    used.push_back(var);
+  }
+  return used;
 }
 
 std::string FlagHelp(const std::vector<FlagSpec>& specs) {

@@ -33,6 +33,12 @@ class Flags {
   absl::StatusOr<double> Double(const std::string& name, double fallback, double lo, double hi) const;
   const std::vector<std::string>& positional() const { return positional_; }
 
+  // Fills every flag of `specs` not given on the command line from the environment variable
+  // PREFIX + the name upper-cased with '-' as '_' (e.g. ASTROCONV_ + "metrics-listen" ->
+  // ASTROCONV_METRICS_LISTEN), as containers expect; command-line flags win. A boolean flag is
+  // set by "1", "true" or "yes". Returns the variables used, for the startup log.
+  std::vector<std::string> FillFromEnvironment(const std::vector<FlagSpec>& specs, const std::string& prefix);
+
  private:
   std::map<std::string, std::string> values_;
   std::vector<std::string> positional_;

@@ -20,7 +20,7 @@ namespace astroconv::cli {
 namespace {
 
 constexpr char kUsage[] =
-    "astroconv train --data FILE --out BUNDLE [--hyper FILE] [--threads T] [--json]";
+    "astroconv train --data FILE --out BUNDLE [--hyper FILE] [--features paper|clearance] [--threads T] [--json]";
 
 std::string NowUtc() {
   const std::time_t t = std::time(nullptr);
@@ -51,6 +51,7 @@ int TrainCommand(const std::vector<std::string>& args) {
       {"calibration-fraction", true, "runs held out to calibrate the probabilities (default 0.1)"},
       {"seed", true, "seed of the calibration split (default 1)"},
   };
+  for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
   int code = 0;
@@ -91,6 +92,7 @@ int TrainCommand(const std::vector<std::string>& args) {
   info.layout = data->header().layout;
   info.scenario = scenario;
   info.hyper = hyper;
+  info.features = input->feature_options;
   info.training_data = std::filesystem::absolute(flags.Get("data")).string();
   info.training_checksum = data->OutcomeChecksum();
   info.training_runs = static_cast<int>(train_runs.size());
@@ -113,6 +115,7 @@ int TrainCommand(const std::vector<std::string>& args) {
         .Key("bundle_checksum").String(reloaded->checksum())
         .Key("bundle_bytes").Int(static_cast<int64_t>(std::filesystem::file_size(flags.Get("out"))))
         .Key("scenario").String(ScenarioName(scenario))
+        .Key("features").String(FeatureSetName(info.features.set))
         .Key("training_runs").Int(info.training_runs)
         .Key("calibration_runs").Int(info.calibration_runs)
         .Key("stored_runs").Int(reloaded->stored_runs())

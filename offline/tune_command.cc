@@ -30,7 +30,7 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv tune --data FILE [--sample-per-type K] [--folds F] [--omega LIST] [--sigma LIST] "
-    "[--knn-k LIST] --out HYPER.csv [--out-case2 FILE] [--report DIR] [--json]";
+    "[--knn-k LIST] [--features paper|clearance] --out HYPER.csv [--out-case2 FILE] [--report DIR] [--json]";
 
 absl::StatusOr<std::vector<double>> NumberList(const Flags& flags, const std::string& name, const std::string& fallback) {
   std::vector<double> out;
@@ -82,6 +82,7 @@ int TuneCommand(const std::vector<std::string>& args) {
       {"report", true, "directory for tune.md, grid data and figures"},
       {"seed", true, "seed of the folds and the robot sample (default 1)"},
   };
+  for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
   int code = 0;
@@ -200,6 +201,7 @@ int TuneCommand(const std::vector<std::string>& args) {
   }
   w.EndObject().Key("knn_k").Int(knn_k).Key("knn_ba").Double(knn_ba[best_k]);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  w.Key("features").String(FeatureSetName(features.options().set));
   w.Key("seconds").Double(seconds).Key("hyper").String(flags.Get("out")).EndObject();
   if (auto s = HyperTable(case1).WriteCsv(flags.Get("out")); !s.ok()) return ReportError(cmd, s);
   if (flags.Has("out-case2")) {
@@ -209,9 +211,9 @@ int TuneCommand(const std::vector<std::string>& args) {
   if (flags.Has("report")) {
     const std::string dir = flags.Get("report");
     std::filesystem::create_directories(dir);
-    std::string md = absl::StrFormat("# Tuning on %s (%s)\n\n%d robots (%d per neighbourhood type, seed %d), %d-fold cross-validation; "
+    std::string md = absl::StrFormat("# Tuning on %s (%s)\n\nSVM features: %s. %d robots (%d per neighbourhood type, seed %d), %d-fold cross-validation; "
                                      "grid omega_1 {%s} x sigma {%s}; k-NN K {%s}. %.0f s. `%s`\n\n",
-                                     flags.Get("data"), ScenarioName(scenario), nr, *per_type, *seed, nf,
+                                     flags.Get("data"), ScenarioName(scenario), FeatureSetName(features.options().set), nr, *per_type, *seed, nf,
                                      absl::StrJoin(*omegas, ","), absl::StrJoin(*sigmas, ","), absl::StrJoin(*ks, ","), seconds, CommandLine());
     md += "| NT | case I omega_1 | sigma | TPR | TNR | BA | TPR >= 0.75 | case II omega_1 | sigma | TPR | TNR | BA | TPR >= 0.80 |\n";
     md += "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";

@@ -174,6 +174,14 @@ check "evaluate report" grep -q "Swarm averages" "$WORK/report/report.md"
 expect_error "evaluate bad robot" 2 "--robots: '600'" "$BIN" evaluate --data "$WORK/learn.h5" --robots 1,600 --report "$WORK/r2"
 "$BIN" tune --data "$WORK/learn.h5" --folds 3 --sample-per-type 1 --omega 0.5,1 --sigma 1 --knn-k 5,11 --out "$WORK/tuned.csv" --json --quiet >"$WORK/tune.json"
 check "tune writes a hyper file train accepts" bash -c "head -1 '$WORK/tuned.csv' | grep -q '^neighbourhood_type,omega1,sigma,knn_k$' && '$BIN' train --data '$WORK/learn.h5' --out '$WORK/tuned.bundle' --hyper '$WORK/tuned.csv' --quiet >/dev/null"
+# The clearance feature set: recorded in the bundle, reported by evaluate; a bad name is refused.
+"$BIN" train --data "$WORK/learn.h5" --out "$WORK/clear.bundle" --features clearance --json --quiet >"$WORK/clear.json"
+check "train --features clearance" [ "$(json "$WORK/clear.json" 'd["features"]')" = "clearance" ]
+check "bundle records the feature set" [ "$(json <("$BIN" bundle inspect "$WORK/clear.bundle" --json) 'd["features"], float(d["clearance_clip_mm"])')" = "clearance 1.0" ]
+"$BIN" evaluate --data "$WORK/learn.h5" --folds 3 --robots 0,5 --features clearance --report "$WORK/report-c" --json --quiet >"$WORK/eval-c.json"
+check "evaluate --features clearance" [ "$(json "$WORK/eval-c.json" 'd["features"], d["robots_evaluated"]')" = "clearance 2" ]
+check "evaluate report names the feature set" grep -q "SVM features: \*\*clearance\*\*" "$WORK/report-c/report.md"
+expect_error "unknown feature set" 2 "unknown feature set 'poses'" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --features poses --quiet
 
 # ---- the file is standard HDF5: h5py reads it and recomputes the outcome checksum
 if "$PY" -c "import h5py, numpy" 2>/dev/null; then

@@ -16,35 +16,11 @@
 #include "core/svm.h"
 #include "core/trainer.h"
 #include "gtest/gtest.h"
+#include "tests/synthetic_dataset.h"
 #include "tests/test_paths.h"
 
 namespace astroconv {
 namespace {
-
-// A dataset built in memory on a small layout: targets random in each annulus, and a
-// converged flag given by `rule(run targets, robot)`.
-template <typename Rule>
-Dataset SyntheticDataset(const FocalPlane& plane, int runs, Scenario scenario, Rule rule, std::uint64_t seed = 1) {
-  DatasetHeader h;
-  h.layout = plane.name();
-  h.scenario = scenario;
-  for (const auto& r : plane.robots()) h.bases.push_back(r.base);
-  SamplerOptions so;
-  so.scenario = scenario;
-  so.decollide = false;
-  const TargetSampler sampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
-  std::vector<RunRecord> records;
-  for (int k = 0; k < runs; ++k) {
-    Rng rng(RunSeed(seed, static_cast<std::uint64_t>(k)));
-    const Assignment a = *sampler.Sample(rng);
-    RunRecord r;
-    r.targets = a.targets;
-    r.parity = a.parity;
-    for (int i = 0; i < plane.robot_count(); ++i) r.converged.push_back(rule(a, i) ? 1 : 0);
-    records.push_back(std::move(r));
-  }
-  return *Dataset::FromRuns(h, std::move(records));
-}
 
 TEST(FeatureBuilder, LayoutOrderAndDimensions) {
   const FocalPlane plane = FocalPlane::SdssV487();
@@ -86,6 +62,71 @@ TEST(FeatureBuilder, MinMaxScalingAndParityEncoding) {
   gen.Scale(0, s, y.data());
   EXPECT_DOUBLE_EQ(y[0], -1.0);
   EXPECT_DOUBLE_EQ(y[1], -1.0);
+}
+
+FeatureOptions Clearance(double clip_mm = 1.0) {
+  FeatureOptions o;
+  o.set = FeatureSet::kClearance;
+  o.clearance_clip_mm = clip_mm;
+  return o;
+}
+
+// The optional clearance features: one per neighbour, the clearance of the two beta arms at
+// their target poses (distance - 2 * 2 mm buffer), clipped to [0, clip].
+TEST(FeatureBuilder, ClearanceFeatures) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(2);  // bases (0, 0) and (22.4, 0)
+  const FeatureBuilder cons(plane, false, ParityEncoding{}, Clearance(5.0));
+  ASSERT_EQ(cons.Dimension(0), 2 * 2 + 1);
+  const ArmLengths arms;
+  // Robot 0 at alpha 0, beta 90: beta arm (7.4, 0)-(7.4, 15). Robot 1 at alpha 180, beta 90:
+  // beta arm (15, 0)-(15, -15). Closest points (7.4, 0) and (15, 0): 7.6 mm, clearance 3.6 mm.
+  std::vector<Vec2> t = {ForwardKinematics(arms, {0, 0}, {0, 90}), ForwardKinematics(arms, {22.4, 0}, {180, 90})};
+  std::vector<Parity> p(2, Parity::kClockwise);
+  std::vector<double> f(5);
+  cons.Raw(0, t.data(), p.data(), f.data());
+  EXPECT_DOUBLE_EQ(f[0], t[0].x);
+  EXPECT_DOUBLE_EQ(f[3], t[1].y);
+  EXPECT_NEAR(f[4], 3.6, 1e-9);
+  // Robot 1 at alpha 180, beta 20 crosses x = 7.4 within 2.8 mm of robot 0's arm: clamped to 0.
+  t[1] = ForwardKinematics(arms, {22.4, 0}, {180, 20});
+  cons.Raw(0, t.data(), p.data(), f.data());
+  EXPECT_EQ(f[4], 0.0);
+  // An unreachable target (only a query can have one) counts as clear.
+  t[1] = {60.0, 0.0};
+  cons.Raw(0, t.data(), p.data(), f.data());
+  EXPECT_EQ(f[4], 5.0);
+  // The default clip is the simulator's repulsion range, 1 mm.
+  const FeatureBuilder clipped(plane, false, ParityEncoding{}, Clearance());
+  t[1] = ForwardKinematics(arms, {22.4, 0}, {180, 90});
+  clipped.Raw(0, t.data(), p.data(), f.data());
+  EXPECT_EQ(f[4], 1.0);
+  EXPECT_EQ(ParseFeatureSet("clearance").value(), FeatureSet::kClearance);
+  EXPECT_EQ(ParseFeatureSet("paper").value(), FeatureSet::kPaper);
+  EXPECT_EQ(ParseFeatureSet("poses").status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// With parity, the clearance features follow the parity-coded block and are scaled as
+// coordinates, even where their index is 2 mod 3.
+TEST(FeatureBuilder, ClearanceFeaturesAreScaledAfterParities) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(3);
+  const FeatureBuilder gen(plane, true, ParityEncoding{}, Clearance());
+  ASSERT_EQ(gen.Neighbourhood(0).size(), 3u);
+  ASSERT_EQ(gen.Dimension(0), 3 * 3 + 2);
+  std::vector<double> rows(2 * 11, 0.0);
+  rows[10] = 0.0, rows[11 + 10] = 1.0;  // the second clearance, index 10 (10 % 3 == 1)
+  rows[9] = 0.2, rows[11 + 9] = 0.6;    // the first, index 9
+  const FeatureScaling s = gen.FitScaling(0, rows);
+  EXPECT_EQ(s.min[9], 0.2);
+  EXPECT_EQ(s.max[9], 0.6);
+  EXPECT_EQ(s.max[10], 1.0);
+  EXPECT_EQ(s.max[8], 0.0);  // robot 2's parity: not scaled
+  std::vector<double> x(rows.begin(), rows.begin() + 11);
+  x[8] = 1.0;
+  x[9] = 0.4;
+  gen.Scale(0, s, x.data());
+  EXPECT_DOUBLE_EQ(x[8], 0.5);  // parity 1 -> +0.5
+  EXPECT_NEAR(x[9], 0.0, 1e-12);
+  EXPECT_DOUBLE_EQ(x[10], -1.0);
 }
 
 TEST(Metrics, HandComputed) {
@@ -256,6 +297,30 @@ TEST_F(BundleTest, RoundTripGivesIdenticalDecisionValues) {
       EXPECT_EQ(loaded->Decision(i, r.targets.data(), r.parity.data()), bundle_->Decision(i, r.targets.data(), r.parity.data()));
     }
     EXPECT_EQ(loaded->model(3).platt.a, bundle_->model(3).platt.a);
+  }
+}
+
+TEST_F(BundleTest, ClearanceFeaturesRoundTrip) {
+  const FeatureOptions options = Clearance(0.75);
+  const FeatureBuilder features(plane_, true, ParityEncoding{}, options);
+  std::vector<int> train, calib;
+  for (int r = 0; r < 120; ++r) (r % 5 == 0 ? calib : train).push_back(r);
+  std::vector<RobotModel> models;
+  for (int i = 0; i < 19; ++i) models.push_back(*TrainRobot(*data_, features, i, Hyper{0.8, 1.2, 0}, train, calib));
+  BundleInfo info = bundle_->info();
+  info.features = options;
+  const ModelBundle built = *ModelBundle::Build(info, *data_, std::move(models));
+  ASSERT_TRUE(built.Save(dir_ + "/c.bundle").ok());
+  auto loaded = ModelBundle::Load(dir_ + "/c.bundle");
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->info().features.set, FeatureSet::kClearance);
+  EXPECT_EQ(loaded->info().features.clearance_clip_mm, 0.75);
+  EXPECT_EQ(loaded->model(0).svm.dimension, features.Dimension(0));
+  for (int run : {0, 7, 33}) {
+    const RunRecord r = data_->Run(run);
+    for (int i = 0; i < 19; ++i) {
+      EXPECT_EQ(loaded->Decision(i, r.targets.data(), r.parity.data()), built.Decision(i, r.targets.data(), r.parity.data()));
+    }
   }
 }
 
