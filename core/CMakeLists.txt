@@ -3,6 +3,7 @@ add_library(astroconv_core
   checksum.cc
   cross_validation.cc
   dataset.cc
+  fast_evaluator.cc
   features.cc
   focal_plane.cc
   geometry.cc
@@ -29,9 +30,16 @@ target_link_libraries(astroconv_core
   PRIVATE astroconv_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB svm Eigen3::Eigen)
 target_include_directories(astroconv_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(astroconv_core PRIVATE ${HDF5_C_DEFINITIONS})
+# Only the serving evaluator is built for AVX2/FMA (x86-64-v3: every x86 server since ~2015):
+# elsewhere FMA contraction would change the simulator's floating-point results and checksums.
+if(ASTROCONV_EVALUATOR_ARCH)
+  set_source_files_properties(fast_evaluator.cc PROPERTIES COMPILE_OPTIONS "-march=${ASTROCONV_EVALUATOR_ARCH};-O3;-ffp-contract=fast;-Wno-psabi")
+endif()
 
 if(ASTROCONV_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(simulator_benchmark simulator_benchmark.cc)
   target_link_libraries(simulator_benchmark PRIVATE astroconv::core benchmark::benchmark astroconv_warnings)
+  add_executable(evaluator_benchmark evaluator_benchmark.cc)
+  target_link_libraries(evaluator_benchmark PRIVATE astroconv::core benchmark::benchmark svm astroconv_warnings)
 endif()

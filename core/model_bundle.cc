@@ -111,6 +111,7 @@ absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const Dataset& t
   }
   for (auto& m : models) {
     for (int& run : m.svm.sv_rows) run = compact[run];
+    for (double& c : m.svm.coef) c = ServedPrecision(c);
   }
   b.models_ = std::move(models);
   if (auto s = b.InitFeatures(); !s.ok()) return s;
@@ -294,6 +295,7 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
     ASTROCONV_READ(r.Get(nsv, "model.support_vectors"));
     ASTROCONV_READ(r.GetArray(m.svm.sv_rows, nsv, "model.support_vector_runs"));
     ASTROCONV_READ(r.GetArray(m.svm.coef, nsv, "model.coefficients"));
+    for (double& c : m.svm.coef) c = ServedPrecision(c);
     for (int run : m.svm.sv_rows) {
       if (run < 0 || run >= static_cast<int>(runs)) return r.Bad(where + ": support vector run out of range");
     }
@@ -339,6 +341,7 @@ std::vector<double> ModelBundle::SupportVectorFeatures(int robot) const {
     }
     fb.Raw(robot, targets.data(), parity.data(), &out[k * d]);
     fb.Scale(robot, m.scaling, &out[k * d]);
+    for (size_t j = 0; j < d; ++j) out[k * d + j] = ServedPrecision(out[k * d + j]);
   }
   return out;
 }

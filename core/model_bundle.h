@@ -42,6 +42,12 @@ struct BundleInfo {
   std::string created_utc;
 };
 
+// The served precision of a bundle's models: support-vector features and coefficients are float
+// values (a coordinate scaled to [-1, 1] to 6e-8, i.e. 3 nm on the focal plane), so that the
+// serving evaluator can keep them in float and still compute exactly what libsvm computes on the
+// exported model. Build and Load round the coefficients; SupportVectorFeatures rounds features.
+inline double ServedPrecision(double v) { return static_cast<double>(static_cast<float>(v)); }
+
 class ModelBundle {
  public:
   // Assembles a bundle from models trained on `training` (their sv_rows are run indices of it).

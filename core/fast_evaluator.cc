@@ -1,0 +1,456 @@
+#include "core/fast_evaluator.h"
+
+#if defined(__AVX2__) && defined(__FMA__)
+#include <immintrin.h>
+#endif
+
+#include <algorithm>
+#include <condition_variable>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <utility>
+
+#include "absl/strings/str_format.h"
+
+namespace astroconv {
+namespace {
+
+constexpr int kB = FastEvaluator::kBlockRuns;
+
+static_assert(kB % 16 == 0, "blocks are processed 16 runs at a time");
+#define AC_INLINE inline __attribute__((always_inline))
+
+#if defined(__AVX2__) && defined(__FMA__)
+// exp(z) for 4 lanes, z <= 0, relative error ~1e-11: z = n ln2 + r with |r| <= ln2 / 2
+// (Cody-Waite split of ln2), exp(r) by its Taylor series to degree 9 (remainder < 8e-12),
+// 2^n put into the exponent bits. Below -700 (exp < 1e-304: nothing to any sum) z is clamped.
+AC_INLINE __m256d Exp4(__m256d z) {
+  z = _mm256_max_pd(z, _mm256_set1_pd(-700.0));
+  const __m256d shifter = _mm256_set1_pd(6755399441055744.0);  // 1.5 * 2^52: adding it rounds to an integer
+  const __m256d big = _mm256_fmadd_pd(z, _mm256_set1_pd(1.4426950408889634), shifter);
+  const __m256d n = _mm256_sub_pd(big, shifter);
+  __m256d r = _mm256_fnmadd_pd(n, _mm256_set1_pd(0.693145751953125), z);
+  r = _mm256_fnmadd_pd(n, _mm256_set1_pd(1.42860682030941723212e-6), r);
+  __m256d p = _mm256_set1_pd(1.0 / 362880.0);
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 40320.0));
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 5040.0));
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 720.0));
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 120.0));
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 24.0));
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 6.0));
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(0.5));
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0));
+  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0));
+  // The low bits of `big` hold n + the shifter's: subtract them, add the exponent bias.
+  const __m256i e = _mm256_slli_epi64(
+      _mm256_sub_epi64(_mm256_castpd_si256(big), _mm256_set1_epi64x(0x4338000000000000LL - 1023)), 52);
+  return _mm256_mul_pd(p, _mm256_castsi256_pd(e));
+}
+
+AC_INLINE __m256d LoadF4(const float* p) { return _mm256_cvtps_pd(_mm_loadu_ps(p)); }
+
+AC_INLINE double Sum4(__m256d v) {
+  const __m128d lo = _mm256_castpd256_pd128(v), hi = _mm256_extractf128_pd(v, 1);
+  const __m128d s = _mm_add_pd(lo, hi);
+  return _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)));
+}
+#endif
+
+// FeatureBuilder::Scale for one coordinate feature, then float.
+float ScaleValue(double value, double min, double span) {
+  return static_cast<float>(span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0);
+}
+
+}  // namespace
+
+// Fork-join helpers for one query at a time: job(k) runs on helper k (1..n) while the caller
+// runs job(0). Taken with TryBegin; a busy pool means the caller works alone.
+class FastEvaluator::Helpers {
+ public:
+  explicit Helpers(int n) {
+    for (int k = 1; k <= n; ++k) threads_.emplace_back([this, k] { Loop(k); });
+  }
+  ~Helpers() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : threads_) t.join();
+  }
+  int size() const { return static_cast<int>(threads_.size()); }
+  bool TryBegin() { return busy_.try_lock(); }
+  // Requires TryBegin() == true; returns when every part has run.
+  void Run(void (*job)(void*, int), void* arg) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      job_ = job;
+      arg_ = arg;
+      pending_ = size();
+      ++generation_;
+    }
+    cv_.notify_all();
+    job(arg, 0);
+    std::unique_lock<std::mutex> lock(mu_);
+    done_.wait(lock, [this] { return pending_ == 0; });
+    busy_.unlock();
+  }
+
+ private:
+  void Loop(int k) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      void (*job)(void*, int) = nullptr;
+      void* arg = nullptr;
+      {
+        std::unique_lock<std::mutex> lock(mu_);
+        cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        job = job_;
+        arg = arg_;
+      }
+      job(arg, k);
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (--pending_ == 0) done_.notify_one();
+      }
+    }
+  }
+
+  std::mutex busy_;
+  std::mutex mu_;
+  std::condition_variable cv_, done_;
+  void (*job_)(void*, int) = nullptr;
+  void* arg_ = nullptr;
+  int pending_ = 0;
+  std::uint64_t generation_ = 0;
+  bool stop_ = false;
+  std::vector<std::thread> threads_;
+};
+
+FastEvaluator::~FastEvaluator() = default;
+
+absl::StatusOr<std::unique_ptr<FastEvaluator>> FastEvaluator::Create(std::shared_ptr<const ModelBundle> bundle,
+                                                                     int threads) {
+  std::unique_ptr<FastEvaluator> e(new FastEvaluator());
+  e->bundle_ = std::move(bundle);
+  if (auto s = e->Init(); !s.ok()) return s;
+  if (threads > 1) e->helpers_ = std::make_unique<Helpers>(threads - 1);
+  return e;
+}
+
+absl::Status FastEvaluator::Init() {
+  const ModelBundle& b = *bundle_;
+  const FeatureBuilder& fb = b.features();
+  robots_ = b.robots();
+  runs_ = b.stored_runs();
+  padded_runs_ = (runs_ + kB - 1) / kB * kB;
+  clearance_ = fb.options().set == FeatureSet::kClearance;
+  const bool parity = fb.with_parity();
+  const int per_robot = parity ? 3 : 2;
+
+  // Register the sources: each robot's coordinates, and each pair's clearance, with the scaling
+  // every model that uses them must share.
+  std::vector<int> robot_source(static_cast<size_t>(robots_), -1);
+  std::map<std::pair<int, int>, int> pair_source;
+  auto add_component = [&](Component c) {
+    components_.push_back(c);
+    return static_cast<int>(components_.size()) - 1;
+  };
+  auto same = [](const Component& c, double min, double span) { return c.min == min && c.span == span; };
+  models_.resize(static_cast<size_t>(robots_));
+  for (int i = 0; i < robots_; ++i) {
+    const RobotModel& m = b.model(i);
+    const std::vector<int>& hood = m.neighbourhood;
+    const int n = static_cast<int>(hood.size());
+    Model& out = models_[static_cast<size_t>(i)];
+    out.neg_gamma = -m.svm.gamma;
+    out.rho = m.svm.rho;
+    out.has_support_vectors = !m.svm.sv_rows.empty();
+    for (int k = 0; k < n; ++k) {
+      const int j = hood[static_cast<size_t>(k)];
+      const size_t f = static_cast<size_t>(k * per_robot);
+      const double min_x = m.scaling.min[f], span_x = m.scaling.max[f] - min_x;
+      const double min_y = m.scaling.min[f + 1], span_y = m.scaling.max[f + 1] - min_y;
+      int& src = robot_source[static_cast<size_t>(j)];
+      if (src < 0) {
+        Source s;
+        s.first_component = add_component({Component::kX, j, 0, min_x, span_x});
+        add_component({Component::kY, j, 0, min_y, span_y});
+        if (parity) add_component({Component::kParity, j, 0, 0.0, 0.0});
+        s.components = per_robot;
+        sources_.push_back(s);
+        src = static_cast<int>(sources_.size()) - 1;
+      } else {
+        const Component* c = &components_[static_cast<size_t>(sources_[static_cast<size_t>(src)].first_component)];
+        if (!same(c[0], min_x, span_x) || !same(c[1], min_y, span_y)) {
+          return absl::FailedPreconditionError(absl::StrFormat(
+              "bundle: model %d scales robot %d's target differently from an earlier model (trained on different runs?)", i, j));
+        }
+      }
+      out.sources.push_back(src);
+    }
+    if (!clearance_) continue;
+    for (int k = 1; k < n; ++k) {
+      const int j = hood[static_cast<size_t>(k)];
+      const size_t f = static_cast<size_t>(n * per_robot + k - 1);
+      const double min = m.scaling.min[f], span = m.scaling.max[f] - min;
+      const auto key = std::minmax(i, j);
+      auto it = pair_source.find(key);
+      if (it == pair_source.end()) {
+        Source s;
+        s.first_component = add_component({Component::kClearance, key.first, key.second, min, span});
+        s.components = 1;
+        sources_.push_back(s);
+        it = pair_source.emplace(key, static_cast<int>(sources_.size()) - 1).first;
+      } else if (!same(components_[static_cast<size_t>(sources_[static_cast<size_t>(it->second)].first_component)], min, span)) {
+        return absl::FailedPreconditionError(absl::StrFormat(
+            "bundle: models %d and %d scale their clearance differently (trained on different runs?)", i, j));
+      }
+      out.sources.push_back(it->second);
+    }
+  }
+
+  // The support-vector runs' scaled values, component-major, and the dense coefficients.
+  const size_t pr = static_cast<size_t>(padded_runs_);
+  values_.assign(components_.size() * pr, 0.0f);
+  std::vector<std::optional<Segment>> arms(static_cast<size_t>(robots_));
+  for (int r = 0; r < runs_; ++r) {
+    if (clearance_) {
+      for (int j = 0; j < robots_; ++j) arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, b.run_target(r, j), b.run_parity(r, j));
+    }
+    for (size_t c = 0; c < components_.size(); ++c) {
+      const Component& k = components_[c];
+      float v = 0.0f;
+      switch (k.kind) {
+        case Component::kX: v = ScaleValue(b.run_target(r, k.robot).x, k.min, k.span); break;
+        case Component::kY: v = ScaleValue(b.run_target(r, k.robot).y, k.min, k.span); break;
+        case Component::kParity:
+          v = static_cast<float>(b.run_parity(r, k.robot) == Parity::kClockwise ? fb.encoding().clockwise
+                                                                               : fb.encoding().counter_clockwise);
+          break;
+        case Component::kClearance:
+          v = ScaleValue(fb.ClippedClearance(arms[static_cast<size_t>(k.robot)], arms[static_cast<size_t>(k.other)]), k.min, k.span);
+          break;
+      }
+      values_[ValueIndex(c, r)] = v;
+    }
+  }
+  for (int i = 0; i < robots_; ++i) {
+    if (models_[static_cast<size_t>(i)].has_support_vectors) active_.push_back(i);
+  }
+  coef_.assign(static_cast<size_t>(robots_) * pr, 0.0f);
+  for (int i = 0; i < robots_; ++i) {
+    const RbfSvm& svm = b.model(i).svm;
+    for (size_t k = 0; k < svm.sv_rows.size(); ++k) {
+      coef_[CoefIndex(i, svm.sv_rows[k])] += static_cast<float>(svm.coef[k]);
+    }
+  }
+  return absl::OkStatus();
+}
+
+std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_batch) const {
+  auto ws = std::make_unique<Workspace>();
+  ws->max_batch_ = std::max(1, max_batch);
+  ws->threads_ = 1 + (helpers_ ? helpers_->size() : 0);
+  const size_t t = static_cast<size_t>(ws->threads_);
+  ws->query.assign(static_cast<size_t>(ws->max_batch_) * components_.size(), 0.0);
+  ws->d.assign(t * sources_.size() * kB, 0.0);
+  ws->acc.assign(t * static_cast<size_t>(ws->max_batch_) * static_cast<size_t>(robots_), 0.0);
+  ws->arms.resize(static_cast<size_t>(robots_));
+  return ws;
+}
+
+void FastEvaluator::ScaleQuery(const Vec2* targets, const Parity* parity, Workspace& ws, double* q) const {
+  const FeatureBuilder& fb = bundle_->features();
+  if (clearance_) {
+    for (int j = 0; j < robots_; ++j) ws.arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
+  }
+  // The query is not rounded: it is computed in double exactly as FeatureBuilder::Scale does.
+  auto scale = [](double v, double min, double span) { return span > 0.0 ? 2.0 * (v - min) / span - 1.0 : 0.0; };
+  for (size_t c = 0; c < components_.size(); ++c) {
+    const Component& k = components_[c];
+    switch (k.kind) {
+      case Component::kX: q[c] = scale(targets[k.robot].x, k.min, k.span); break;
+      case Component::kY: q[c] = scale(targets[k.robot].y, k.min, k.span); break;
+      case Component::kParity:
+        q[c] = parity[k.robot] == Parity::kClockwise ? fb.encoding().clockwise : fb.encoding().counter_clockwise;
+        break;
+      case Component::kClearance:
+        q[c] = scale(fb.ClippedClearance(ws.arms[static_cast<size_t>(k.robot)], ws.arms[static_cast<size_t>(k.other)]),
+                     k.min, k.span);
+        break;
+    }
+  }
+}
+
+#if defined(__AVX2__) && defined(__FMA__)
+namespace {
+
+// One model over one block with its source count NS known at compile time (the sum unrolled,
+// the source rows addressed by pointers computed once): 8 runs a step in two independent chains.
+template <int NS>
+double ModelBlockN(const double* const* rows, const float* cf, double neg_gamma) {
+  const __m256d ng = _mm256_set1_pd(neg_gamma);
+  __m256d sum0 = _mm256_setzero_pd(), sum1 = _mm256_setzero_pd();
+  for (int r = 0; r < kB; r += 8) {
+    __m256d s0 = _mm256_loadu_pd(rows[0] + r), s1 = _mm256_loadu_pd(rows[0] + r + 4);
+#pragma GCC unroll 16
+    for (int t = 1; t < NS; ++t) {
+      s0 = _mm256_add_pd(s0, _mm256_loadu_pd(rows[t] + r));
+      s1 = _mm256_add_pd(s1, _mm256_loadu_pd(rows[t] + r + 4));
+    }
+    sum0 = _mm256_fmadd_pd(LoadF4(cf + r), Exp4(_mm256_mul_pd(s0, ng)), sum0);
+    sum1 = _mm256_fmadd_pd(LoadF4(cf + r + 4), Exp4(_mm256_mul_pd(s1, ng)), sum1);
+  }
+  return Sum4(_mm256_add_pd(sum0, sum1));
+}
+
+// Any source count (none of SDSS-V's: the paper's features have 4-7, the clearance ones 7-13).
+double ModelBlockAny(const double* const* rows, int ns, const float* cf, double neg_gamma) {
+  const __m256d ng = _mm256_set1_pd(neg_gamma);
+  __m256d sum0 = _mm256_setzero_pd();
+  for (int r = 0; r < kB; r += 4) {
+    __m256d s0 = _mm256_loadu_pd(rows[0] + r);
+    for (int t = 1; t < ns; ++t) s0 = _mm256_add_pd(s0, _mm256_loadu_pd(rows[t] + r));
+    sum0 = _mm256_fmadd_pd(LoadF4(cf + r), Exp4(_mm256_mul_pd(s0, ng)), sum0);
+  }
+  return Sum4(sum0);
+}
+
+}  // namespace
+#endif
+
+double FastEvaluator::ModelBlock(const Model& m, const double* d, const float* cf) const {
+  const int ns = static_cast<int>(m.sources.size());
+#if defined(__AVX2__) && defined(__FMA__)
+  const double* rows[32];
+  if (ns <= 32) {
+    for (int t = 0; t < ns; ++t) rows[t] = d + static_cast<size_t>(m.sources[static_cast<size_t>(t)]) * kB;
+    switch (ns) {
+      case 1: return ModelBlockN<1>(rows, cf, m.neg_gamma);
+      case 2: return ModelBlockN<2>(rows, cf, m.neg_gamma);
+      case 3: return ModelBlockN<3>(rows, cf, m.neg_gamma);
+      case 4: return ModelBlockN<4>(rows, cf, m.neg_gamma);
+      case 5: return ModelBlockN<5>(rows, cf, m.neg_gamma);
+      case 6: return ModelBlockN<6>(rows, cf, m.neg_gamma);
+      case 7: return ModelBlockN<7>(rows, cf, m.neg_gamma);
+      case 9: return ModelBlockN<9>(rows, cf, m.neg_gamma);
+      case 11: return ModelBlockN<11>(rows, cf, m.neg_gamma);
+      case 13: return ModelBlockN<13>(rows, cf, m.neg_gamma);
+      default: return ModelBlockAny(rows, ns, cf, m.neg_gamma);
+    }
+  }
+#endif
+  double sum = 0.0;
+  for (int r = 0; r < kB; ++r) {
+    double s = 0.0;
+    for (int src : m.sources) s += d[static_cast<size_t>(src) * kB + static_cast<size_t>(r)];
+    sum += static_cast<double>(cf[r]) * std::exp(s * m.neg_gamma);
+  }
+  return sum;
+}
+
+void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const double* queries, double* d,
+                              double* acc) const {
+  const size_t nc = components_.size();
+  const size_t nr = static_cast<size_t>(robots_);
+  for (int b = block_begin; b < block_end; ++b) {
+    const float* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
+    const float* coefs = &coef_[CoefIndex(0, b * kB)];       // this block: nr rows of kB
+    for (int c = 0; c < count; ++c) {
+      const double* q = queries + static_cast<size_t>(c) * nc;
+      double* a = acc + static_cast<size_t>(c) * nr;
+#if defined(__AVX2__) && defined(__FMA__)
+      // D_s over the block: each source's squared distance, once for all the models using it.
+      for (size_t src = 0; src < sources_.size(); ++src) {
+        const Source& so = sources_[src];
+        const size_t c0 = static_cast<size_t>(so.first_component);
+        double* out = d + src * kB;
+        for (int r = 0; r < kB; r += 4) {
+          __m256d sum = _mm256_setzero_pd();
+          for (size_t k = 0; k < static_cast<size_t>(so.components); ++k) {
+            const __m256d diff = _mm256_sub_pd(LoadF4(values + (c0 + k) * kB + r), _mm256_set1_pd(q[c0 + k]));
+            sum = _mm256_fmadd_pd(diff, diff, sum);
+          }
+          _mm256_storeu_pd(out + r, sum);
+        }
+      }
+      // Every model: the sum of its sources' D, one exp, times the coefficient.
+      for (int i : active_) {
+        const Model& m = models_[static_cast<size_t>(i)];
+        a[i] += ModelBlock(m, d, coefs + static_cast<size_t>(i) * kB);
+      }
+#else
+      // Portable path (no AVX2/FMA): the same arithmetic, one run at a time.
+      for (size_t src = 0; src < sources_.size(); ++src) {
+        const Source& so = sources_[src];
+        const size_t c0 = static_cast<size_t>(so.first_component);
+        for (int r = 0; r < kB; ++r) {
+          double sum = 0.0;
+          for (size_t k = 0; k < static_cast<size_t>(so.components); ++k) {
+            const double diff = static_cast<double>(values[(c0 + k) * kB + r]) - q[c0 + k];
+            sum += diff * diff;
+          }
+          d[src * kB + r] = sum;
+        }
+      }
+      for (int i : active_) a[i] += ModelBlock(models_[static_cast<size_t>(i)], d, coefs + static_cast<size_t>(i) * kB);
+#endif
+    }
+  }
+}
+
+void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, Workspace& ws, double* out) const {
+  const size_t nc = components_.size();
+  const size_t nr = static_cast<size_t>(robots_);
+  const size_t per_thread_acc = static_cast<size_t>(ws.max_batch_) * nr;
+  for (int c = 0; c < count; ++c) {
+    ScaleQuery(targets + static_cast<size_t>(c) * nr, parity + static_cast<size_t>(c) * nr, ws,
+               &ws.query[static_cast<size_t>(c) * nc]);
+  }
+  const int blocks = padded_runs_ / kB;
+  int parts = 1;
+  if (helpers_ && ws.threads_ > 1 && blocks > 1 && helpers_->TryBegin()) parts = ws.threads_;
+  for (int p = 0; p < parts; ++p) {
+    std::fill_n(ws.acc.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(p) * per_thread_acc),
+                static_cast<size_t>(count) * nr, 0.0);
+  }
+  struct Args {
+    const FastEvaluator* self;
+    Workspace* ws;
+    int count, blocks, parts;
+    size_t per_thread_acc;
+  } args{this, &ws, count, blocks, parts, per_thread_acc};
+  auto part = [](void* raw, int k) {
+    const Args& x = *static_cast<const Args*>(raw);
+    const int b0 = static_cast<int>(static_cast<long long>(x.blocks) * k / x.parts);
+    const int b1 = static_cast<int>(static_cast<long long>(x.blocks) * (k + 1) / x.parts);
+    x.self->RunBlocks(b0, b1, x.count, x.ws->query.data(),
+                      x.ws->d.data() + static_cast<size_t>(k) * x.self->sources_.size() * kB,
+                      x.ws->acc.data() + static_cast<size_t>(k) * x.per_thread_acc);
+  };
+  if (parts > 1) {
+    helpers_->Run(part, &args);
+  } else {
+    part(&args, 0);
+  }
+  for (int c = 0; c < count; ++c) {
+    for (size_t i = 0; i < nr; ++i) {
+      double v = 0.0;
+      for (int p = 0; p < parts; ++p) v += ws.acc[static_cast<size_t>(p) * per_thread_acc + static_cast<size_t>(c) * nr + i];
+      out[static_cast<size_t>(c) * nr + i] = v - models_[i].rho;
+    }
+  }
+}
+
+double FastEvaluator::Probability(int robot, double decision) const {
+  return bundle_->model(robot).platt.Probability(decision);
+}
+
+}  // namespace astroconv

@@ -1,0 +1,136 @@
+// The serving evaluator: exact RBF decision values of every robot of a bundle for whole
+// assignments, fast (docs/BENCHMARKS.md "Fast evaluator" gives the floor and the figures).
+//
+// Why it is fast. Every model's support vectors are rows of the same training runs, and all of a
+// bundle's models were scaled from the same runs, so the scaled coordinates of robot j in run r
+// are the same numbers in every model whose neighbourhood holds j. The squared distance of a
+// query to a support vector splits into per-source terms,
+//   |x - sv_r|^2 = sum over the model's sources s of D_s[r],   D_s[r] = |q_s - V_s[r]|^2,
+// where a source is one robot's (x, y[, parity]) or one pair's clearance feature. A query
+// computes each D_s[r] once (not once per model: a robot is in ~7 neighbourhoods), then every
+// model adds its ~7 terms, takes one exp and multiplies by its coefficient, in one fused pass
+// over 8 runs at a time (no intermediate arrays). Runs are processed in blocks whose D values
+// stay in L2 cache.
+//
+// Precision. Stored values (the support vectors' scaled features and the coefficients) are the
+// bundle's float values (ServedPrecision in model_bundle.h), which the libsvm export writes
+// exactly; everything computed (D, the sums, exp, the accumulation) is double, with an exp
+// accurate to ~1e-13 relative. So the result equals libsvm's svm_predict_values on the
+// exported model to rounding (tests/evaluator_test.cc).
+//
+// Threads: a query may use up to `threads` cores (the blocks are split between them) when no
+// other query holds the helpers; Evaluate may be called concurrently on different Workspaces.
+// No allocation per query: a Workspace holds every buffer.
+#ifndef ASTROCONV_CORE_FAST_EVALUATOR_H_
+#define ASTROCONV_CORE_FAST_EVALUATOR_H_
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/geometry.h"
+#include "core/model_bundle.h"
+#include "core/robot.h"
+
+namespace astroconv {
+
+class FastEvaluator {
+ public:
+  // Runs per block: the block's D values (sources x 64 runs x 8 bytes, ~250 KB for 487 robots)
+  // stay in L2 while every model reads them.
+  static constexpr int kBlockRuns = 64;
+
+  // Errors: FAILED_PRECONDITION when two models scale the same robot's coordinates differently
+  // (models trained on different runs cannot share terms; `astroconv train` never makes such a
+  // bundle).
+  // `threads`: cores one query may use (1: the caller's only).
+  static absl::StatusOr<std::unique_ptr<FastEvaluator>> Create(std::shared_ptr<const ModelBundle> bundle,
+                                                               int threads = 1);
+  ~FastEvaluator();
+
+  // Per-caller buffers for up to `max_batch` assignments at once.
+  class Workspace {
+   public:
+    int max_batch() const { return max_batch_; }
+
+   private:
+    friend class FastEvaluator;
+    int max_batch_ = 0;
+    int threads_ = 1;
+    std::vector<double> query;    // max_batch x components
+    std::vector<double> d;        // threads x sources x kBlockRuns
+    std::vector<double> acc;      // threads x max_batch x robots
+    std::vector<std::optional<Segment>> arms;  // robots (clearance features)
+  };
+  std::unique_ptr<Workspace> NewWorkspace(int max_batch) const;
+
+  const ModelBundle& bundle() const { return *bundle_; }
+  int robots() const { return robots_; }
+
+  // Decision values of every robot for `count` assignments: targets[c * robots + j] and
+  // parity[c * robots + j] (ignored by constrained bundles), out[c * robots + i].
+  // Requires count <= ws.max_batch(). Targets need not be reachable (the caller validates).
+  void Evaluate(const Vec2* targets, const Parity* parity, int count, Workspace& ws, double* out) const;
+
+  // The calibrated P(converge) of robot i for decision value f.
+  double Probability(int robot, double decision) const;
+
+ private:
+  FastEvaluator() = default;
+  absl::Status Init();
+  // Writes the scaled query components of one assignment.
+  void ScaleQuery(const Vec2* targets, const Parity* parity, Workspace& ws, double* q) const;
+  // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc.
+  void RunBlocks(int block_begin, int block_end, int count, const double* queries, double* d, double* acc) const;
+  class Helpers;
+  struct Model;
+  // One model's sum over one block of runs: sum_r coef[r] * exp(-gamma * sum_s D_s[r]).
+  double ModelBlock(const Model& m, const double* d, const float* cf) const;
+
+  struct Source {
+    int first_component = 0;
+    int components = 0;
+  };
+  struct Model {
+    double neg_gamma = 0.0;
+    double rho = 0.0;
+    bool has_support_vectors = false;
+    std::vector<int> sources;
+  };
+  // How a query component is made from the assignment.
+  struct Component {
+    enum Kind : std::uint8_t { kX, kY, kParity, kClearance } kind = kX;
+    int robot = 0;  // kX, kY, kParity: the robot; kClearance: the first robot of the pair
+    int other = 0;  // kClearance: the second robot
+    double min = 0.0;
+    double span = 0.0;
+  };
+
+  std::shared_ptr<const ModelBundle> bundle_;
+  int robots_ = 0;
+  int runs_ = 0;
+  int padded_runs_ = 0;  // runs rounded up to a whole block
+  bool clearance_ = false;
+  std::vector<Source> sources_;
+  std::vector<Component> components_;
+  std::vector<Model> models_;
+  // Block-major, so that one block's data is contiguous: value of component c in run r at
+  // [(r / kBlockRuns) * components + c] * kBlockRuns + r % kBlockRuns; coefficients likewise.
+  size_t ValueIndex(size_t c, int run) const {
+    return ((static_cast<size_t>(run / kBlockRuns) * components_.size() + c) * kBlockRuns) + static_cast<size_t>(run % kBlockRuns);
+  }
+  size_t CoefIndex(int robot, int run) const {
+    return ((static_cast<size_t>(run / kBlockRuns) * static_cast<size_t>(robots_) + static_cast<size_t>(robot)) * kBlockRuns) +
+           static_cast<size_t>(run % kBlockRuns);
+  }
+  std::vector<float> values_;  // the support-vector runs' scaled values (ValueIndex)
+  std::vector<float> coef_;    // CoefIndex; 0 where run r is not one of the robot's support vectors
+  std::vector<int> active_;    // models with support vectors
+  std::unique_ptr<Helpers> helpers_;
+};
+
+}  // namespace astroconv
+
+#endif  // ASTROCONV_CORE_FAST_EVALUATOR_H_

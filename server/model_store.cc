@@ -1,0 +1,86 @@
+#include "server/model_store.h"
+
+#include <chrono>
+#include <ctime>
+
+#include "core/focal_plane.h"
+
+namespace astroconv::server {
+namespace {
+
+std::string NowUtc() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path, int max_candidates) {
+  const auto start = std::chrono::steady_clock::now();
+  auto bundle = ModelBundle::Load(path);
+  if (!bundle.ok()) return bundle.status();
+  auto model = std::make_shared<ServedModel>();
+  model->bundle = std::make_shared<const ModelBundle>(*std::move(bundle));
+  auto evaluator = FastEvaluator::Create(model->bundle);
+  if (!evaluator.ok()) return evaluator.status();
+  model->evaluator = *std::move(evaluator);
+  const ModelBundle& b = *model->bundle;
+  model->rules.bases = b.bases();
+  model->rules.scenario = b.info().scenario;
+  model->rules.arms = b.features().options().arms;
+  // A constrained bundle's runs all have the parity it was trained with.
+  model->rules.constrained_parity = b.stored_runs() > 0 ? b.run_parity(0, 0) : Parity::kClockwise;
+  model->rules.max_candidates = max_candidates;
+  model->ref.set_bundle_id(b.checksum());
+  model->ref.set_format_version(kBundleFormatVersion);
+  model->ref.set_path(path);
+  model->loaded_utc = NowUtc();
+  model->load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return std::shared_ptr<const ServedModel>(std::move(model));
+}
+
+v1::ModelInfo ModelInfoOf(const ServedModel& model) {
+  const ModelBundle& b = *model.bundle;
+  const BundleInfo& i = b.info();
+  v1::ModelInfo info;
+  *info.mutable_bundle() = model.ref;
+  info.set_layout(i.layout);
+  info.set_scenario(std::string(ScenarioName(i.scenario)));
+  info.set_robots(b.robots());
+  info.set_features(std::string(FeatureSetName(i.features.set)));
+  for (const auto& [nt, h] : i.hyper.entries()) {
+    v1::Hyperparameters* p = info.add_hyperparameters();
+    p->set_neighbourhood_type(nt);
+    p->set_omega1(h.omega1);
+    p->set_sigma(h.sigma);
+  }
+  info.set_support_vectors(b.support_vectors());
+  info.set_stored_runs(b.stored_runs());
+  info.set_training_data(i.training_data);
+  info.set_training_checksum(i.training_checksum);
+  info.set_training_runs(i.training_runs);
+  info.set_calibration_runs(i.calibration_runs);
+  info.set_calibration(i.calibration);
+  info.set_command(i.command);
+  info.set_created_utc(i.created_utc);
+  info.set_loaded_utc(model.loaded_utc);
+  info.set_load_seconds(model.load_seconds);
+  for (int r = 0; r < b.robots(); ++r) {
+    v1::RobotBase* base = info.add_bases();
+    base->set_robot_id(r);
+    base->set_x_mm(b.bases()[static_cast<size_t>(r)].x);
+    base->set_y_mm(b.bases()[static_cast<size_t>(r)].y);
+    base->set_neighbourhood_type(static_cast<int>(b.model(r).neighbourhood.size()) - 1);
+  }
+  info.set_max_reach_mm(model.rules.arms.max_reach_mm());
+  info.set_min_reach_mm(model.rules.arms.min_reach_mm());
+  if (model.rules.scenario == Scenario::kConstrained) {
+    info.set_constrained_parity(model.rules.constrained_parity == Parity::kClockwise ? v1::PARITY_CLOCKWISE
+                                                                                   : v1::PARITY_COUNTER_CLOCKWISE);
+  }
+  return info;
+}
+
+}  // namespace astroconv::server

@@ -1,0 +1,56 @@
+// The bundle being served, and its atomic replacement on reload.
+//
+// A ServedModel is immutable once loaded: requests take a shared_ptr snapshot and use it to the
+// end, so a reload (load beside the old one, then swap) can never show a request a half-loaded
+// bundle, and the old bundle is freed when its last request finishes.
+#ifndef ASTROCONV_SERVER_MODEL_STORE_H_
+#define ASTROCONV_SERVER_MODEL_STORE_H_
+
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "astroconv/v1/convergence.pb.h"
+#include "core/fast_evaluator.h"
+#include "core/model_bundle.h"
+#include "server/validation.h"
+
+namespace astroconv::server {
+
+struct ServedModel {
+  std::shared_ptr<const ModelBundle> bundle;
+  std::unique_ptr<FastEvaluator> evaluator;
+  LayoutRules rules;
+  v1::BundleRef ref;
+  std::string loaded_utc;
+  double load_seconds = 0.0;
+};
+
+// Loads and checks `path` (the bundle's own checksum, then the evaluator's build).
+// Errors: those of ModelBundle::Load and FastEvaluator::Create.
+absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path, int max_candidates);
+
+// The model info a GetModelInfo call returns.
+v1::ModelInfo ModelInfoOf(const ServedModel& model);
+
+class ModelStore {
+ public:
+  std::shared_ptr<const ServedModel> Get() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return current_;
+  }
+  void Set(std::shared_ptr<const ServedModel> model) {
+    std::lock_guard<std::mutex> lock(mu_);
+    current_.swap(model);
+    // The old model (now in `model`) is released outside the lock, or by its last request.
+  }
+
+ private:
+  mutable std::mutex mu_;
+  std::shared_ptr<const ServedModel> current_;
+};
+
+}  // namespace astroconv::server
+
+#endif  // ASTROCONV_SERVER_MODEL_STORE_H_

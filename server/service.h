@@ -1,0 +1,81 @@
+// astroconv.v1.ConvergencePredictor over the callback API. gRPC's threads only validate the
+// call's shape and hand it to a bounded pool of evaluator threads (the work is ~1-3 ms of CPU per
+// assignment); a full queue answers RESOURCE_EXHAUSTED at once instead of piling up latency.
+// Deadlines are checked when a call leaves the queue and between RankAssignments batches.
+#ifndef ASTROCONV_SERVER_SERVICE_H_
+#define ASTROCONV_SERVER_SERVICE_H_
+
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "astroconv/v1/convergence.grpc.pb.h"
+#include "server/model_store.h"
+#include "server/observability.h"
+
+namespace astroconv::server {
+
+// A fixed set of threads and a bounded FIFO queue.
+class WorkerPool {
+ public:
+  WorkerPool(int threads, int max_queue);
+  ~WorkerPool();
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  // False when the queue is full or the pool is stopping.
+  bool TrySubmit(std::function<void()> task);
+  // Runs what is queued, then joins the threads.
+  void Stop();
+  int threads() const { return static_cast<int>(threads_.size()); }
+
+ private:
+  void Run();
+
+  const size_t max_queue_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::function<void()>> queue_;
+  bool stopping_ = false;
+  std::vector<std::thread> threads_;
+};
+
+struct ServiceOptions {
+  // RankAssignments evaluates candidates in batches of this many (one pass over the data each).
+  int rank_batch = 16;
+};
+
+class ConvergenceService final : public v1::ConvergencePredictor::CallbackService {
+ public:
+  ConvergenceService(ModelStore& store, WorkerPool& pool, Metrics* metrics, ServiceOptions options = {});
+
+  grpc::ServerUnaryReactor* Predict(grpc::CallbackServerContext* context, const v1::PredictRequest* request,
+                                    v1::PredictResponse* response) override;
+  grpc::ServerUnaryReactor* RankAssignments(grpc::CallbackServerContext* context, const v1::RankRequest* request,
+                                            v1::RankResponse* response) override;
+  grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context, const v1::ModelInfoRequest* request,
+                                         v1::ModelInfo* response) override;
+
+ private:
+  grpc::Status DoPredict(grpc::CallbackServerContext* context, const v1::PredictRequest& request,
+                         v1::PredictResponse& response);
+  grpc::Status DoRank(grpc::CallbackServerContext* context, const v1::RankRequest& request, v1::RankResponse& response);
+  // Queues `work` on the pool; answers the call with its status and records the metrics.
+  grpc::ServerUnaryReactor* Dispatch(grpc::CallbackServerContext* context, const char* method,
+                                     std::function<grpc::Status()> work);
+
+  ModelStore& store_;
+  WorkerPool& pool_;
+  Metrics* metrics_;
+  ServiceOptions options_;
+};
+
+// "OK", "INVALID_ARGUMENT", ... (metric labels and logs).
+const char* StatusCodeName(grpc::StatusCode code);
+
+}  // namespace astroconv::server
+
+#endif  // ASTROCONV_SERVER_SERVICE_H_

@@ -1,0 +1,51 @@
+// Request validation: turns the API's assignments into the evaluator's arrays, or a clear
+// INVALID_ARGUMENT naming the robot and the field. Pure functions of the request and the served
+// layout (no gRPC server state), so the fuzzer (tests/fuzz) drives them directly.
+//
+// Rules (docs/SERVING.md):
+// - an assignment gives every robot of the layout exactly once, in any order (no partial
+//   assignments: a robot without a science target still gets a parking target);
+// - coordinates are finite and the target lies in the robot's reach annulus;
+// - parity: a generalized bundle needs CLOCKWISE or COUNTER_CLOCKWISE for every robot; a
+//   constrained bundle takes UNSPECIFIED or the single parity it was trained with;
+// - min_convergence_rate, when present, is in [0, 1]; RankAssignments takes 1..max_candidates
+//   candidates and top_k >= 0.
+#ifndef ASTROCONV_SERVER_VALIDATION_H_
+#define ASTROCONV_SERVER_VALIDATION_H_
+
+#include <string>
+#include <vector>
+
+#include "astroconv/v1/convergence.pb.h"
+#include "core/dataset.h"
+#include "core/geometry.h"
+#include "core/robot.h"
+#include "grpcpp/support/status.h"
+
+namespace astroconv::server {
+
+// What validation needs to know of the served bundle.
+struct LayoutRules {
+  std::vector<Vec2> bases;
+  ArmLengths arms;
+  Scenario scenario = Scenario::kConstrained;
+  Parity constrained_parity = Parity::kClockwise;
+  int max_candidates = 1024;
+
+  int robots() const { return static_cast<int>(bases.size()); }
+};
+
+// Fills targets[robot] and parity[robot] (robots() entries each) from `assignment`. `where`
+// prefixes the field names of messages ("assignment", "candidates[3]").
+grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rules, const std::string& where,
+                       Vec2* targets, Parity* parity);
+
+grpc::Status ValidateThreshold(bool has_threshold, double threshold);
+
+// Checks the candidate count and top_k of a RankRequest (the assignments themselves are
+// checked by ToTargets).
+grpc::Status ValidateRank(const v1::RankRequest& request, const LayoutRules& rules);
+
+}  // namespace astroconv::server
+
+#endif  // ASTROCONV_SERVER_VALIDATION_H_

@@ -1,0 +1,145 @@
+// The fast evaluator against libsvm's own svm_predict_values on the same models.
+#include <libsvm/svm.h>
+
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <tuple>
+
+#include "core/fast_evaluator.h"
+#include "core/libsvm_export.h"
+#include "core/model_bundle.h"
+#include "core/random.h"
+#include "core/target_sampler.h"
+#include "core/trainer.h"
+#include "gtest/gtest.h"
+#include "tests/synthetic_dataset.h"
+#include "tests/test_paths.h"
+
+namespace astroconv {
+namespace {
+
+constexpr int kRobots = 19;
+
+std::shared_ptr<const ModelBundle> TrainBundle(const FocalPlane& plane, Scenario scenario, FeatureSet set,
+                                               bool same_runs = true) {
+  const Dataset data = SyntheticDataset(plane, 300, scenario, [&](const Assignment& a, int i) {
+    const Vec2 t = a.targets[static_cast<size_t>(i)], b = plane.robot(i).base;
+    // A noisy, non-linear rule of the robot's and a neighbour's targets.
+    const Vec2 n = a.targets[static_cast<size_t>((i + 1) % kRobots)];
+    return std::sin(0.3 * (t.x - b.x)) + 0.02 * n.y + (a.parity[static_cast<size_t>(i)] == Parity::kClockwise ? 0.3 : 0.0) >
+           0.1 * std::cos(static_cast<double>(i) * t.y);
+  }, 11);
+  FeatureOptions options;
+  options.set = set;
+  const FeatureBuilder features(plane, scenario == Scenario::kGeneralized, ParityEncoding{}, options);
+  std::vector<RobotModel> models;
+  for (int i = 0; i < kRobots; ++i) {
+    std::vector<int> train, calib;
+    for (int r = 0; r < 300; ++r) (r % 6 == (same_runs ? 0 : i % 6) ? calib : train).push_back(r);
+    models.push_back(*TrainRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, calib));
+  }
+  BundleInfo info;
+  info.layout = plane.name();
+  info.scenario = scenario;
+  info.features = options;
+  info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
+  return std::make_shared<const ModelBundle>(*ModelBundle::Build(info, data, std::move(models)));
+}
+
+class EvaluatorVsLibsvm : public ::testing::TestWithParam<std::tuple<Scenario, FeatureSet>> {};
+
+TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
+  const auto [scenario, set] = GetParam();
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, scenario, set);
+  auto evaluator = FastEvaluator::Create(bundle);
+  ASSERT_TRUE(evaluator.ok()) << evaluator.status();
+  const std::string dir = testing::TempDir("evaluator");
+  std::vector<svm_model*> libsvm(kRobots);
+  for (int i = 0; i < kRobots; ++i) {
+    const std::string path = dir + "/r" + std::to_string(i) + ".model";
+    ASSERT_TRUE(WriteLibsvmModel(*bundle, i, path).ok());
+    libsvm[static_cast<size_t>(i)] = svm_load_model(path.c_str());
+    ASSERT_NE(libsvm[static_cast<size_t>(i)], nullptr);
+  }
+  SamplerOptions so;
+  so.scenario = scenario;
+  so.decollide = false;
+  const TargetSampler sampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+  const FeatureBuilder& fb = bundle->features();
+  constexpr int kBatch = 5;
+  auto ws = (*evaluator)->NewWorkspace(kBatch);
+  std::vector<Vec2> targets(kBatch * kRobots);
+  std::vector<Parity> parity(kBatch * kRobots);
+  std::vector<double> fast(kBatch * kRobots);
+  int compared = 0, near_zero = 0;
+  double worst = 0.0;
+  for (int q0 = 0; q0 < 10000; q0 += kBatch) {
+    for (int c = 0; c < kBatch; ++c) {
+      Rng rng(RunSeed(77, static_cast<std::uint64_t>(q0 + c)));
+      const Assignment a = *sampler.Sample(rng);
+      std::copy(a.targets.begin(), a.targets.end(), targets.begin() + c * kRobots);
+      std::copy(a.parity.begin(), a.parity.end(), parity.begin() + c * kRobots);
+    }
+    (*evaluator)->Evaluate(targets.data(), parity.data(), kBatch, *ws, fast.data());
+    for (int c = 0; c < kBatch; ++c) {
+      for (int i = 0; i < kRobots; ++i) {
+        const RobotModel& m = bundle->model(i);
+        std::vector<double> x(static_cast<size_t>(m.svm.dimension));
+        fb.Raw(i, &targets[static_cast<size_t>(c * kRobots)], &parity[static_cast<size_t>(c * kRobots)], x.data());
+        fb.Scale(i, m.scaling, x.data());
+        std::vector<svm_node> nodes(x.size() + 1);
+        for (size_t j = 0; j < x.size(); ++j) nodes[j] = {static_cast<int>(j + 1), x[j]};
+        nodes[x.size()] = {-1, 0.0};
+        double reference = 0.0;
+        svm_predict_values(libsvm[static_cast<size_t>(i)], nodes.data(), &reference);
+        const double ours = fast[static_cast<size_t>(c * kRobots + i)];
+        const double tolerance = 1e-5 * std::max(1.0, std::abs(reference));
+        ASSERT_LE(std::abs(ours - reference), tolerance) << "query " << q0 + c << " robot " << i;
+        worst = std::max(worst, std::abs(ours - reference) / std::max(1.0, std::abs(reference)));
+        if (std::abs(reference) <= 1e-5) {
+          ++near_zero;
+        } else {
+          ASSERT_EQ(ours > 0, reference > 0) << "query " << q0 + c << " robot " << i;
+        }
+        ++compared;
+      }
+    }
+  }
+  EXPECT_EQ(compared, 10000 * kRobots);
+  EXPECT_LT(near_zero, compared / 100);
+  RecordProperty("worst_relative_difference", std::to_string(worst));
+  for (svm_model*& m : libsvm) svm_free_and_destroy_model(&m);
+  std::filesystem::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    ScenariosAndFeatures, EvaluatorVsLibsvm,
+    ::testing::Combine(::testing::Values(Scenario::kConstrained, Scenario::kGeneralized),
+                       ::testing::Values(FeatureSet::kPaper, FeatureSet::kClearance)),
+    [](const auto& p) {
+      return std::string(ScenarioName(std::get<0>(p.param))) + "_" + std::string(FeatureSetName(std::get<1>(p.param)));
+    });
+
+TEST(FastEvaluator, ProbabilitiesAreTheBundlesSigmoids) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kPaper);
+  auto evaluator = FastEvaluator::Create(bundle);
+  ASSERT_TRUE(evaluator.ok());
+  for (double f : {-2.0, -0.1, 0.0, 0.7}) {
+    EXPECT_EQ((*evaluator)->Probability(3, f), bundle->model(3).platt.Probability(f));
+  }
+}
+
+TEST(FastEvaluator, RefusesModelsScaledFromDifferentRuns) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kPaper, /*same_runs=*/false);
+  auto evaluator = FastEvaluator::Create(bundle);
+  EXPECT_EQ(evaluator.status().code(), absl::StatusCode::kFailedPrecondition) << evaluator.status();
+  EXPECT_NE(evaluator.status().message().find("scales robot"), std::string::npos) << evaluator.status();
+}
+
+}  // namespace
+}  // namespace astroconv
