@@ -210,6 +210,7 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
         "bundle %s: format version %d; this astroconv reads versions 1 to %d", path, version, kBundleFormatVersion));
   }
   ModelBundle b;
+  b.format_version_ = version;
   BundleInfo& i = b.info_;
   std::string scenario;
   ASTROCONV_READ(r.GetString(i.layout, "layout"));

@@ -61,6 +61,8 @@ class ModelBundle {
   static absl::StatusOr<ModelBundle> Load(const std::string& path);
 
   const BundleInfo& info() const { return info_; }
+  // The format version of the file it was loaded from (kBundleFormatVersion when built).
+  std::uint32_t format_version() const { return format_version_; }
   int robots() const { return static_cast<int>(bases_.size()); }
   const std::vector<Vec2>& bases() const { return bases_; }
   const RobotModel& model(int robot) const { return models_[static_cast<size_t>(robot)]; }
@@ -86,6 +88,7 @@ class ModelBundle {
   }
 
   BundleInfo info_;
+  std::uint32_t format_version_ = kBundleFormatVersion;
   std::vector<Vec2> bases_;
   std::vector<std::int32_t> run_source_;
   std::vector<Vec2> run_targets_;

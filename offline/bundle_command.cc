@@ -33,7 +33,7 @@ int Inspect(const std::vector<std::string>& args) {
     JsonWriter w;
     w.BeginObject()
         .Key("bundle").String(path)
-        .Key("format_version").Int(kBundleFormatVersion)
+        .Key("format_version").Int(b->format_version())
         .Key("checksum").String(b->checksum())
         .Key("bytes").Int(static_cast<int64_t>(std::filesystem::file_size(path)))
         .Key("layout").String(i.layout)
@@ -62,7 +62,7 @@ int Inspect(const std::vector<std::string>& args) {
     std::printf("%s\n", w.str().c_str());
     return kExitOk;
   }
-  std::printf("%s: astroconv model bundle v%u, checksum %s\n", path.c_str(), kBundleFormatVersion, b->checksum().c_str());
+  std::printf("%s: astroconv model bundle v%u, checksum %s\n", path.c_str(), b->format_version(), b->checksum().c_str());
   std::printf("layout %s, %s scenario, %d robots, %ld support vectors over %d stored runs\n", i.layout.c_str(),
               std::string(ScenarioName(i.scenario)).c_str(), b->robots(), b->support_vectors(), b->stored_runs());
   std::printf("features: %s", std::string(FeatureSetName(i.features.set)).c_str());

@@ -35,6 +35,7 @@ std::vector<FlagSpec> Specs() {
       {"models", true, "model bundle to serve (ASTROCONV_MODELS)"},
       {"listen", true, "gRPC address, host:port (default 0.0.0.0:50051; port 0 picks a free one)"},
       {"threads", true, "evaluator threads (default: all cores)"},
+      {"query-threads", true, "cores one Predict may use while the others are idle (default 2)"},
       {"metrics-listen", true, "Prometheus /metrics address, host:port (default: none)"},
       {"tls-cert", true, "server certificate chain, PEM"},
       {"tls-key", true, "server private key, PEM"},
@@ -92,16 +93,18 @@ int main(int argc, char** argv) {
   auto max_bytes = flags.Int("max-message-bytes", o.max_message_bytes, 1024, 1LL << 30);
   auto max_candidates = flags.Int("max-candidates", o.max_candidates, 1, 1 << 20);
   auto max_queue = flags.Int("max-queue", o.max_queue, 1, 1 << 20);
+  auto query_threads = flags.Int("query-threads", o.query_threads, 1, 64);
   auto grace = flags.Double("shutdown-grace", 10.0, 0.0, 3600.0);
   auto watch = flags.Double("watch-interval", 1.0, 0.0, 3600.0);
   for (const absl::Status& s : {threads.status(), max_bytes.status(), max_candidates.status(), max_queue.status(),
-                                grace.status(), watch.status()}) {
+                                query_threads.status(), grace.status(), watch.status()}) {
     if (!s.ok()) return Fail(std::string(s.message()), 2);
   }
   o.threads = static_cast<int>(*threads);
   o.max_message_bytes = static_cast<int>(*max_bytes);
   o.max_candidates = static_cast<int>(*max_candidates);
   o.max_queue = static_cast<int>(*max_queue);
+  o.query_threads = static_cast<int>(*query_threads);
 
   auto server = srv::ConvergenceServer::Start(o);
   if (!server.ok()) {

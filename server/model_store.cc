@@ -17,13 +17,14 @@ std::string NowUtc() {
 
 }  // namespace
 
-absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path, int max_candidates) {
+absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path, int max_candidates,
+                                                                   int query_threads) {
   const auto start = std::chrono::steady_clock::now();
   auto bundle = ModelBundle::Load(path);
   if (!bundle.ok()) return bundle.status();
   auto model = std::make_shared<ServedModel>();
   model->bundle = std::make_shared<const ModelBundle>(*std::move(bundle));
-  auto evaluator = FastEvaluator::Create(model->bundle);
+  auto evaluator = FastEvaluator::Create(model->bundle, query_threads);
   if (!evaluator.ok()) return evaluator.status();
   model->evaluator = *std::move(evaluator);
   const ModelBundle& b = *model->bundle;
@@ -34,7 +35,7 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::st
   model->rules.constrained_parity = b.stored_runs() > 0 ? b.run_parity(0, 0) : Parity::kClockwise;
   model->rules.max_candidates = max_candidates;
   model->ref.set_bundle_id(b.checksum());
-  model->ref.set_format_version(kBundleFormatVersion);
+  model->ref.set_format_version(b.format_version());
   model->ref.set_path(path);
   model->loaded_utc = NowUtc();
   model->load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -70,7 +70,7 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
   auto credentials = Credentials(options);
   if (!credentials.ok()) return credentials.status();
   s->last_seen_ = Identify(options.models);
-  auto model = LoadServedModel(options.models, options.max_candidates);
+  auto model = LoadServedModel(options.models, options.max_candidates, options.query_threads);
   if (!model.ok()) return model.status();
   s->store_.Set(*model);
   s->metrics_.SetBundle((*model)->ref.bundle_id(), options.models, (*model)->load_seconds);
@@ -108,7 +108,7 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
 absl::Status ConvergenceServer::Reload(const std::string& reason) {
   std::lock_guard<std::mutex> lock(reload_mu_);
   last_seen_ = Identify(options_.models);
-  auto model = LoadServedModel(options_.models, options_.max_candidates);
+  auto model = LoadServedModel(options_.models, options_.max_candidates, options_.query_threads);
   if (!model.ok()) {
     metrics_.RecordReload(false);
     LogError("reload refused; the old bundle keeps serving",
@@ -134,6 +134,13 @@ bool ConvergenceServer::ReloadIfChanged() {
   }
   (void)Reload("bundle file changed");
   return true;
+}
+
+std::shared_ptr<grpc::Channel> ConvergenceServer::InProcessChannel() {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(options_.max_message_bytes);
+  args.SetMaxSendMessageSize(options_.max_message_bytes);
+  return server_->InProcessChannel(args);
 }
 
 void ConvergenceServer::Shutdown(double grace_seconds) {

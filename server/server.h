@@ -26,6 +26,7 @@ struct ServerOptions {
   int max_message_bytes = 32 << 20;    // per request and response
   int max_candidates = 1024;           // RankAssignments
   int max_queue = 256;                 // calls waiting for an evaluator thread
+  int query_threads = 2;               // cores one Predict may use when the others are idle
 };
 
 class ConvergenceServer {
@@ -39,6 +40,8 @@ class ConvergenceServer {
   const ServerOptions& options() const { return options_; }
   std::shared_ptr<const ServedModel> model() const { return store_.Get(); }
   Metrics& metrics() { return metrics_; }
+  // A channel to this server that bypasses the network (tests).
+  std::shared_ptr<grpc::Channel> InProcessChannel();
 
   // Loads the bundle file again beside the served one and swaps it in. On error the old bundle
   // keeps serving and the error is returned (and logged, and counted).

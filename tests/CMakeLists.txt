@@ -21,3 +21,16 @@ gtest_discover_tests(astroconv_unit_tests DISCOVERY_TIMEOUT 60)
 add_test(NAME cli_test
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE_DIR:astroconv> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_test PROPERTIES TIMEOUT 600)
+
+if(ASTROCONV_BUILD_SERVING)
+  # The server and clients: in-process and over loopback (reliability table, reloads, TLS).
+  add_executable(astroconv_server_tests server_test.cc)
+  target_link_libraries(astroconv_server_tests PRIVATE astroconv_server astroconv_client GTest::gtest_main astroconv_warnings)
+  target_compile_definitions(astroconv_server_tests PRIVATE ASTROCONV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(astroconv_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()
+if(ASTROCONV_BUILD_SERVING)
+  add_test(NAME serving_cli_test
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serving_cli_test.sh $<TARGET_FILE_DIR:astroconv> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(serving_cli_test PROPERTIES TIMEOUT 600)
+endif()

@@ -1,0 +1,509 @@
+// The server as its callers see it: a table of bad requests (over a loopback port and
+// in-process), hot reloads under load, a corrupt bundle on reload, TLS and mTLS.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "astroconv/v1/convergence.grpc.pb.h"
+#include "client/client_lib.h"
+#include "core/model_bundle.h"
+#include "core/trainer.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "grpcpp/generic/generic_stub.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "server/server.h"
+#include "tests/synthetic_dataset.h"
+#include "tests/test_paths.h"
+
+namespace astroconv {
+namespace {
+
+using server::ConvergenceServer;
+using server::ServerOptions;
+
+constexpr int kRobots = 19;
+
+// Trains and saves a small bundle (hex-19) for `scenario`; `seed` changes the data, hence the id.
+std::string MakeBundle(const std::string& dir, const std::string& name, Scenario scenario, std::uint64_t seed) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const Dataset data = SyntheticDataset(plane, 120, scenario, [&](const Assignment& a, int i) {
+    return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x;
+  }, seed);
+  const FeatureBuilder features(plane, scenario == Scenario::kGeneralized);
+  std::vector<int> train, calib;
+  for (int r = 0; r < 120; ++r) (r % 6 == 0 ? calib : train).push_back(r);
+  std::vector<RobotModel> models;
+  for (int i = 0; i < kRobots; ++i) models.push_back(*TrainRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, calib));
+  BundleInfo info;
+  info.layout = plane.name();
+  info.scenario = scenario;
+  info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
+  info.command = "server_test";
+  const std::string path = dir + "/" + name;
+  EXPECT_TRUE(ModelBundle::Build(info, data, std::move(models))->Save(path).ok());
+  return path;
+}
+
+v1::Assignment ValidAssignment(const ConvergenceServer& s, std::uint64_t seed) {
+  return *client::RandomAssignment(server::ModelInfoOf(*s.model()), seed);
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new std::string(testing::TempDir("server"));
+    gen_a_ = new std::string(MakeBundle(*dir_, "gen-a.bundle", Scenario::kGeneralized, 1));
+    gen_b_ = new std::string(MakeBundle(*dir_, "gen-b.bundle", Scenario::kGeneralized, 2));
+    cons_ = new std::string(MakeBundle(*dir_, "cons.bundle", Scenario::kConstrained, 3));
+  }
+  static void TearDownTestSuite() {
+    std::filesystem::remove_all(*dir_);
+    delete dir_;
+    delete gen_a_;
+    delete gen_b_;
+    delete cons_;
+  }
+  std::unique_ptr<ConvergenceServer> Start(const std::string& bundle, ServerOptions o = {}) {
+    o.models = bundle;
+    o.listen = "127.0.0.1:0";
+    o.threads = 2;
+    auto s = ConvergenceServer::Start(o);
+    EXPECT_TRUE(s.ok()) << s.status();
+    return s.ok() ? *std::move(s) : nullptr;
+  }
+  static std::shared_ptr<grpc::Channel> Loopback(const ConvergenceServer& s) {
+    return grpc::CreateChannel("127.0.0.1:" + std::to_string(s.port()), grpc::InsecureChannelCredentials());
+  }
+  static std::string* dir_;
+  static std::string* gen_a_;
+  static std::string* gen_b_;
+  static std::string* cons_;
+};
+std::string* ServerTest::dir_ = nullptr;
+std::string* ServerTest::gen_a_ = nullptr;
+std::string* ServerTest::gen_b_ = nullptr;
+std::string* ServerTest::cons_ = nullptr;
+
+// One row of the bad-request table: a call, the code it must get, and a part of its message.
+struct BadCall {
+  std::string name;
+  grpc::StatusCode code;
+  std::string message;
+  std::function<grpc::Status(v1::ConvergencePredictor::Stub&, const v1::Assignment&)> call;
+};
+
+grpc::Status CallPredict(v1::ConvergencePredictor::Stub& stub, const v1::PredictRequest& req,
+                         std::chrono::milliseconds deadline = std::chrono::milliseconds(5000)) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + deadline);
+  v1::PredictResponse resp;
+  return stub.Predict(&ctx, req, &resp);
+}
+
+grpc::Status CallRank(v1::ConvergencePredictor::Stub& stub, const v1::RankRequest& req) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  v1::RankResponse resp;
+  return stub.RankAssignments(&ctx, req, &resp);
+}
+
+// A PredictRequest from `a` changed by `edit`.
+BadCall Predict(std::string name, grpc::StatusCode code, std::string message, std::function<void(v1::PredictRequest&)> edit) {
+  return {std::move(name), code, std::move(message), [edit](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
+            v1::PredictRequest req;
+            *req.mutable_assignment() = a;
+            edit(req);
+            return CallPredict(stub, req);
+          }};
+}
+
+BadCall Rank(std::string name, grpc::StatusCode code, std::string message, std::function<void(v1::RankRequest&)> edit) {
+  return {std::move(name), code, std::move(message), [edit](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
+            v1::RankRequest req;
+            for (int k = 0; k < 3; ++k) *req.add_candidates() = a;
+            edit(req);
+            return CallRank(stub, req);
+          }};
+}
+
+v1::RobotTarget* Robot(v1::PredictRequest& r, int k) { return r.mutable_assignment()->mutable_targets(k); }
+
+std::vector<BadCall> BadCalls() {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  using C = grpc::StatusCode;
+  return {
+      Predict("no assignment", C::INVALID_ARGUMENT, "assignment: missing", [](auto& r) { r.clear_assignment(); }),
+      Predict("empty assignment", C::INVALID_ARGUMENT, "assignment.targets: empty", [](auto& r) { r.mutable_assignment()->clear_targets(); }),
+      Predict("one robot missing", C::INVALID_ARGUMENT, "robot 18 missing", [](auto& r) { r.mutable_assignment()->mutable_targets()->RemoveLast(); }),
+      Predict("robot given twice", C::INVALID_ARGUMENT, "robot 3 given twice", [](auto& r) { Robot(r, 5)->set_robot_id(3); }),
+      Predict("robot given twice, last", C::INVALID_ARGUMENT, "given twice", [](auto& r) { *r.mutable_assignment()->add_targets() = r.assignment().targets(0); }),
+      Predict("unknown robot id", C::INVALID_ARGUMENT, "unknown robot 19", [](auto& r) { Robot(r, 2)->set_robot_id(19); }),
+      Predict("huge robot id", C::INVALID_ARGUMENT, "unknown robot 2147483647", [](auto& r) { Robot(r, 2)->set_robot_id(2147483647); }),
+      Predict("negative robot id", C::INVALID_ARGUMENT, "unknown robot -1", [](auto& r) { Robot(r, 0)->set_robot_id(-1); }),
+      Predict("x NaN", C::INVALID_ARGUMENT, "(robot 4).x_mm: not a finite number", [=](auto& r) { Robot(r, 4)->set_x_mm(nan); }),
+      Predict("y NaN", C::INVALID_ARGUMENT, "(robot 7).y_mm: not a finite number", [=](auto& r) { Robot(r, 7)->set_y_mm(nan); }),
+      Predict("x +inf", C::INVALID_ARGUMENT, "(robot 1).x_mm", [=](auto& r) { Robot(r, 1)->set_x_mm(inf); }),
+      Predict("y -inf", C::INVALID_ARGUMENT, "(robot 9).y_mm", [=](auto& r) { Robot(r, 9)->set_y_mm(-inf); }),
+      Predict("last robot's y NaN", C::INVALID_ARGUMENT, "(robot 18).y_mm", [=](auto& r) { Robot(r, 18)->set_y_mm(nan); }),
+      Predict("target beyond reach", C::INVALID_ARGUMENT, "(robot 6): target", [](auto& r) { Robot(r, 6)->set_x_mm(Robot(r, 6)->x_mm() + 100); }),
+      Predict("target at the base (inside the annulus)", C::INVALID_ARGUMENT, "its reach is 7.6..22.4 mm",
+              [](auto& r) { Robot(r, 0)->set_x_mm(0.0); Robot(r, 0)->set_y_mm(0.0); }),
+      Predict("target far off the plane", C::INVALID_ARGUMENT, "(robot 2): target", [](auto& r) { Robot(r, 2)->set_y_mm(1e300); }),
+      Predict("parity missing (generalized)", C::INVALID_ARGUMENT, "(robot 3).parity: required",
+              [](auto& r) { Robot(r, 3)->set_parity(v1::PARITY_UNSPECIFIED); }),
+      Predict("parity invalid value", C::INVALID_ARGUMENT, "(robot 5).parity: invalid value 7",
+              [](auto& r) { Robot(r, 5)->set_parity(static_cast<v1::Parity>(7)); }),
+      Predict("parity negative value", C::INVALID_ARGUMENT, "parity: invalid value -2",
+              [](auto& r) { Robot(r, 5)->set_parity(static_cast<v1::Parity>(-2)); }),
+      Predict("threshold above 1", C::INVALID_ARGUMENT, "min_convergence_rate: 1.5", [](auto& r) { r.set_min_convergence_rate(1.5); }),
+      Predict("threshold negative", C::INVALID_ARGUMENT, "min_convergence_rate", [](auto& r) { r.set_min_convergence_rate(-0.01); }),
+      Predict("threshold NaN", C::INVALID_ARGUMENT, "min_convergence_rate", [=](auto& r) { r.set_min_convergence_rate(nan); }),
+      Predict("oversized message", C::RESOURCE_EXHAUSTED, "", [](auto& r) { r.mutable_assignment()->set_label(std::string(200000, 'x')); }),
+      Rank("no candidates", C::INVALID_ARGUMENT, "candidates: empty", [](auto& r) { r.clear_candidates(); }),
+      Rank("too many candidates", C::INVALID_ARGUMENT, "at most 8", [](auto& r) { while (r.candidates_size() < 9) *r.add_candidates() = r.candidates(0); }),
+      Rank("negative top_k", C::INVALID_ARGUMENT, "top_k: -1", [](auto& r) { r.set_top_k(-1); }),
+      Rank("threshold above 1", C::INVALID_ARGUMENT, "min_convergence_rate", [](auto& r) { r.set_min_convergence_rate(2.0); }),
+      Rank("a candidate with NaN", C::INVALID_ARGUMENT, "candidates[2].targets[4] (robot 4).x_mm",
+           [=](auto& r) { r.mutable_candidates(2)->mutable_targets(4)->set_x_mm(nan); }),
+      Rank("a candidate with a robot missing", C::INVALID_ARGUMENT, "candidates[1].targets: robot 18 missing",
+           [](auto& r) { r.mutable_candidates(1)->mutable_targets()->RemoveLast(); }),
+      Rank("an empty candidate", C::INVALID_ARGUMENT, "candidates[0].targets: empty", [](auto& r) { r.mutable_candidates(0)->clear_targets(); }),
+      Rank("oversized message", C::RESOURCE_EXHAUSTED, "", [](auto& r) { r.mutable_candidates(0)->set_label(std::string(200000, 'y')); }),
+      {"deadline already passed", C::DEADLINE_EXCEEDED, "",
+       [](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
+         v1::PredictRequest req;
+         *req.mutable_assignment() = a;
+         grpc::ClientContext ctx;
+         ctx.set_deadline(std::chrono::system_clock::now() - std::chrono::milliseconds(1));
+         v1::PredictResponse resp;
+         return stub.Predict(&ctx, req, &resp);
+       }},
+  };
+}
+
+// Runs the table against `channel`.
+void RunTable(const std::shared_ptr<grpc::Channel>& channel, const v1::Assignment& valid, const char* how) {
+  auto stub = v1::ConvergencePredictor::NewStub(channel);
+  const std::vector<BadCall> table = BadCalls();
+  ASSERT_GE(table.size(), 30u);
+  for (const BadCall& b : table) {
+    const grpc::Status s = b.call(*stub, valid);
+    EXPECT_EQ(s.error_code(), b.code) << how << ": " << b.name << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(b.message), std::string::npos) << how << ": " << b.name << ": " << s.error_message();
+  }
+  // A real unknown method, through the generic stub.
+  grpc::GenericStub generic(channel);
+  grpc::ClientContext ctx;
+  grpc::Slice empty("");
+  grpc::ByteBuffer request(&empty, 1), response;
+  grpc::Status status;
+  std::atomic<bool> done{false};
+  generic.UnaryCall(&ctx, "/astroconv.v1.ConvergencePredictor/Nope", grpc::StubOptions(), &request, &response,
+                    [&](grpc::Status s) {
+                      status = s;
+                      done = true;
+                    });
+  while (!done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::UNIMPLEMENTED) << how;
+  // And the server is still up and right.
+  v1::PredictRequest ok;
+  *ok.mutable_assignment() = valid;
+  EXPECT_TRUE(CallPredict(*stub, ok).ok()) << how;
+}
+
+TEST_F(ServerTest, BadRequestsGetClearErrorsOverLoopbackAndInProcess) {
+  ServerOptions o;
+  o.max_candidates = 8;
+  o.max_message_bytes = 64 * 1024;
+  auto s = Start(*gen_a_, o);
+  ASSERT_NE(s, nullptr);
+  const v1::Assignment valid = ValidAssignment(*s, 5);
+  RunTable(Loopback(*s), valid, "loopback");
+  RunTable(s->InProcessChannel(), valid, "in-process");
+}
+
+TEST_F(ServerTest, ConstrainedBundleRules) {
+  auto s = Start(*cons_);
+  ASSERT_NE(s, nullptr);
+  auto stub = v1::ConvergencePredictor::NewStub(Loopback(*s));
+  v1::PredictRequest req;
+  *req.mutable_assignment() = ValidAssignment(*s, 9);
+  EXPECT_TRUE(CallPredict(*stub, req).ok());  // parity unspecified: the bundle's
+  req.mutable_assignment()->mutable_targets(2)->set_parity(v1::PARITY_CLOCKWISE);
+  EXPECT_TRUE(CallPredict(*stub, req).ok());
+  req.mutable_assignment()->mutable_targets(2)->set_parity(v1::PARITY_COUNTER_CLOCKWISE);
+  const grpc::Status bad = CallPredict(*stub, req);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("trained with PARITY_CLOCKWISE"), std::string::npos) << bad.error_message();
+}
+
+TEST_F(ServerTest, AnswersMatchTheBundleAndRankOrdersBestFirst) {
+  auto s = Start(*gen_a_);
+  ASSERT_NE(s, nullptr);
+  auto stub = v1::ConvergencePredictor::NewStub(Loopback(*s));
+  const auto bundle = ModelBundle::Load(*gen_a_);
+  v1::RankRequest rank;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    v1::PredictRequest req;
+    *req.mutable_assignment() = ValidAssignment(*s, seed);
+    req.set_min_convergence_rate(0.5);
+    grpc::ClientContext ctx;
+    v1::PredictResponse resp;
+    ASSERT_TRUE(stub->Predict(&ctx, req, &resp).ok());
+    ASSERT_EQ(resp.robots_size(), kRobots);
+    std::vector<Vec2> t(kRobots);
+    std::vector<Parity> p(kRobots);
+    for (const auto& x : req.assignment().targets()) {
+      t[static_cast<size_t>(x.robot_id())] = {x.x_mm(), x.y_mm()};
+      p[static_cast<size_t>(x.robot_id())] = x.parity() == v1::PARITY_CLOCKWISE ? Parity::kClockwise : Parity::kCounterClockwise;
+    }
+    double sum = 0;
+    for (int i = 0; i < kRobots; ++i) {
+      const double reference = bundle->Decision(i, t.data(), p.data());
+      EXPECT_NEAR(resp.robots(i).decision_value(), reference, 1e-9 * std::max(1.0, std::abs(reference)));
+      EXPECT_EQ(resp.robots(i).converges(), resp.robots(i).decision_value() > 0);
+      sum += resp.robots(i).probability();
+    }
+    EXPECT_NEAR(resp.predicted_convergence_rate(), sum / kRobots, 1e-12);
+    EXPECT_EQ(resp.meets_threshold(), resp.predicted_convergence_rate() >= 0.5);
+    EXPECT_EQ(resp.bundle().bundle_id(), bundle->checksum());
+    *rank.add_candidates() = req.assignment();
+  }
+  rank.set_top_k(4);
+  grpc::ClientContext ctx;
+  v1::RankResponse ranked;
+  ASSERT_TRUE(stub->RankAssignments(&ctx, rank, &ranked).ok());
+  ASSERT_EQ(ranked.ranked_size(), 4);
+  EXPECT_EQ(ranked.candidates(), 6);
+  for (int k = 1; k < ranked.ranked_size(); ++k) {
+    EXPECT_GE(ranked.ranked(k - 1).predicted_convergence_rate(), ranked.ranked(k).predicted_convergence_rate());
+  }
+  grpc::ClientContext ictx;
+  v1::ModelInfo info;
+  ASSERT_TRUE(stub->GetModelInfo(&ictx, v1::ModelInfoRequest(), &info).ok());
+  EXPECT_EQ(info.robots(), kRobots);
+  EXPECT_EQ(info.scenario(), "generalized");
+  EXPECT_EQ(info.command(), "server_test");
+}
+
+// Reloads (alternating two bundles) while 4 clients call without pause: no call may fail, and
+// every answer names one of the two bundles.
+TEST_F(ServerTest, HotReloadUnderLoadFailsNoCall) {
+  const std::string live = *dir_ + "/live.bundle";
+  std::filesystem::copy_file(*gen_a_, live, std::filesystem::copy_options::overwrite_existing);
+  auto s = Start(live);
+  ASSERT_NE(s, nullptr);
+  const std::string id_a = ModelBundle::Load(*gen_a_)->checksum(), id_b = ModelBundle::Load(*gen_b_)->checksum();
+  ASSERT_NE(id_a, id_b);
+  const v1::Assignment valid = ValidAssignment(*s, 3);
+  std::atomic<bool> stop{false};
+  std::atomic<int> calls{0}, failures{0}, unknown_ids{0}, seen_b{0};
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 4; ++c) {
+    clients.emplace_back([&] {
+      auto stub = v1::ConvergencePredictor::NewStub(Loopback(*s));
+      v1::PredictRequest req;
+      *req.mutable_assignment() = valid;
+      while (!stop) {
+        grpc::ClientContext ctx;
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+        v1::PredictResponse resp;
+        const grpc::Status st = stub->Predict(&ctx, req, &resp);
+        ++calls;
+        if (!st.ok()) ++failures;
+        if (st.ok() && resp.bundle().bundle_id() != id_a && resp.bundle().bundle_id() != id_b) ++unknown_ids;
+        if (st.ok() && resp.bundle().bundle_id() == id_b) ++seen_b;
+      }
+    });
+  }
+  for (int k = 0; k < 10; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    // Replace the file atomically (as `astroconv train` does), then reload.
+    std::filesystem::copy_file(k % 2 == 0 ? *gen_b_ : *gen_a_, live + ".tmp", std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::rename(live + ".tmp", live);
+    if (k < 5) {
+      EXPECT_TRUE(s->Reload("test").ok());
+    } else {
+      EXPECT_TRUE(s->ReloadIfChanged());  // the file watch's path
+    }
+    EXPECT_EQ(s->model()->ref.bundle_id(), k % 2 == 0 ? id_b : id_a);
+  }
+  stop = true;
+  for (auto& t : clients) t.join();
+  EXPECT_GT(calls.load(), 40);
+  EXPECT_EQ(failures.load(), 0);
+  EXPECT_EQ(unknown_ids.load(), 0);
+  EXPECT_GT(seen_b.load(), 0);
+}
+
+TEST_F(ServerTest, CorruptBundleOnReloadKeepsTheOldOneServing) {
+  const std::string live = *dir_ + "/live2.bundle";
+  std::filesystem::copy_file(*gen_a_, live, std::filesystem::copy_options::overwrite_existing);
+  auto s = Start(live);
+  ASSERT_NE(s, nullptr);
+  const std::string old_id = s->model()->ref.bundle_id();
+  {
+    std::fstream f(live, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(200);
+    f.put('\x7f');
+  }
+  const absl::Status st = s->Reload("test");
+  EXPECT_EQ(st.code(), absl::StatusCode::kDataLoss) << st;
+  EXPECT_EQ(s->model()->ref.bundle_id(), old_id);
+  std::filesystem::resize_file(live, 1000);  // truncated
+  EXPECT_FALSE(s->Reload("test").ok());
+  std::filesystem::remove(live);  // gone: the watch keeps serving, Reload reports it
+  EXPECT_FALSE(s->ReloadIfChanged());
+  EXPECT_EQ(s->Reload("test").code(), absl::StatusCode::kNotFound);
+  auto stub = v1::ConvergencePredictor::NewStub(Loopback(*s));
+  v1::PredictRequest req;
+  *req.mutable_assignment() = ValidAssignment(*s, 4);
+  grpc::ClientContext ctx;
+  v1::PredictResponse resp;
+  ASSERT_TRUE(stub->Predict(&ctx, req, &resp).ok());
+  EXPECT_EQ(resp.bundle().bundle_id(), old_id);
+}
+
+TEST_F(ServerTest, HealthServingThenNotServingOnShutdown) {
+  auto s = Start(*gen_a_);
+  ASSERT_NE(s, nullptr);
+  auto channel = Loopback(*s);
+  auto health = grpc::health::v1::Health::NewStub(channel);
+  for (const std::string service : {"", "astroconv.v1.ConvergencePredictor"}) {
+    grpc::ClientContext ctx;
+    grpc::health::v1::HealthCheckRequest req;
+    req.set_service(service);
+    grpc::health::v1::HealthCheckResponse resp;
+    ASSERT_TRUE(health->Check(&ctx, req, &resp).ok());
+    EXPECT_EQ(resp.status(), grpc::health::v1::HealthCheckResponse::SERVING);
+  }
+  grpc::ClientContext ctx;
+  grpc::health::v1::HealthCheckRequest req;
+  req.set_service("no.such.Service");
+  grpc::health::v1::HealthCheckResponse resp;
+  EXPECT_EQ(health->Check(&ctx, req, &resp).error_code(), grpc::StatusCode::NOT_FOUND);
+  // Shut down while a call is in flight: it finishes; later calls are refused.
+  auto stub = v1::ConvergencePredictor::NewStub(channel);
+  v1::RankRequest rank;
+  for (int k = 0; k < 200; ++k) *rank.add_candidates() = ValidAssignment(*s, 10 + static_cast<std::uint64_t>(k % 5));
+  grpc::Status in_flight;
+  std::thread t([&] {
+    grpc::ClientContext c;
+    v1::RankResponse r;
+    in_flight = stub->RankAssignments(&c, rank, &r);
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  s->Shutdown(10.0);
+  t.join();
+  EXPECT_TRUE(in_flight.ok()) << in_flight.error_message();
+  v1::PredictRequest after;
+  *after.mutable_assignment() = rank.candidates(0);
+  EXPECT_FALSE(CallPredict(*stub, after, std::chrono::milliseconds(500)).ok());
+}
+
+// Certificates made with openssl: a CA, a server certificate for localhost, a client
+// certificate from the same CA, and one from another CA.
+class TlsTest : public ServerTest {
+ protected:
+  static void SetUpTestSuite() {
+    ServerTest::SetUpTestSuite();
+    tls_ = new std::string(*dir_ + "/tls");
+    std::filesystem::create_directories(*tls_);
+    const std::string d = *tls_;
+    const std::string script =
+        "cd '" + d + "' && "
+        "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=test-ca -keyout ca.key -out ca.pem && "
+        "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=other-ca -keyout other.key -out other.pem && "
+        "openssl req -newkey rsa:2048 -nodes -subj /CN=localhost -keyout server.key -out server.csr && "
+        "printf 'subjectAltName=DNS:localhost,IP:127.0.0.1\\n' > san.ext && "
+        "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 -extfile san.ext -out server.pem && "
+        "openssl req -newkey rsa:2048 -nodes -subj /CN=planner -keyout client.key -out client.csr && "
+        "openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 -out client.pem && "
+        "openssl req -newkey rsa:2048 -nodes -subj /CN=intruder -keyout bad.key -out bad.csr && "
+        "openssl x509 -req -in bad.csr -CA other.pem -CAkey other.key -CAcreateserial -days 2 -out bad.pem";
+    ok_ = std::system(("(" + script + ") >/dev/null 2>&1").c_str()) == 0;
+  }
+  static void TearDownTestSuite() {
+    delete tls_;
+    ServerTest::TearDownTestSuite();
+  }
+  grpc::StatusCode Call(int port, const client::ChannelOptions& base) {
+    client::ChannelOptions o = base;
+    o.target = "localhost:" + std::to_string(port);
+    auto channel = client::MakeChannel(o);
+    EXPECT_TRUE(channel.ok());
+    auto stub = v1::ConvergencePredictor::NewStub(*channel);
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(3));
+    v1::ModelInfo info;
+    return stub->GetModelInfo(&ctx, v1::ModelInfoRequest(), &info).error_code();
+  }
+  static std::string* tls_;
+  static bool ok_;
+};
+std::string* TlsTest::tls_ = nullptr;
+bool TlsTest::ok_ = false;
+
+TEST_F(TlsTest, TlsAcceptsVerifiedClientsAndRefusesOthers) {
+  ASSERT_TRUE(ok_) << "openssl could not make the test certificates";
+  const std::string d = *tls_;
+  ServerOptions o;
+  o.tls_cert = d + "/server.pem";
+  o.tls_key = d + "/server.key";
+  auto s = Start(*gen_a_, o);
+  ASSERT_NE(s, nullptr);
+  client::ChannelOptions good;
+  good.tls_ca = d + "/ca.pem";
+  EXPECT_EQ(Call(s->port(), good), grpc::StatusCode::OK);
+  client::ChannelOptions wrong_ca;
+  wrong_ca.tls_ca = d + "/other.pem";
+  EXPECT_EQ(Call(s->port(), wrong_ca), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_EQ(Call(s->port(), client::ChannelOptions{}), grpc::StatusCode::UNAVAILABLE);  // plaintext
+}
+
+TEST_F(TlsTest, MutualTlsRequiresAClientCertificateFromTheCa) {
+  ASSERT_TRUE(ok_) << "openssl could not make the test certificates";
+  const std::string d = *tls_;
+  ServerOptions o;
+  o.tls_cert = d + "/server.pem";
+  o.tls_key = d + "/server.key";
+  o.tls_client_ca = d + "/ca.pem";
+  auto s = Start(*gen_a_, o);
+  ASSERT_NE(s, nullptr);
+  client::ChannelOptions with_cert;
+  with_cert.tls_ca = d + "/ca.pem";
+  with_cert.tls_cert = d + "/client.pem";
+  with_cert.tls_key = d + "/client.key";
+  EXPECT_EQ(Call(s->port(), with_cert), grpc::StatusCode::OK);
+  client::ChannelOptions no_cert;
+  no_cert.tls_ca = d + "/ca.pem";
+  EXPECT_EQ(Call(s->port(), no_cert), grpc::StatusCode::UNAVAILABLE);
+  client::ChannelOptions other_ca = with_cert;
+  other_ca.tls_cert = d + "/bad.pem";
+  other_ca.tls_key = d + "/bad.key";
+  EXPECT_EQ(Call(s->port(), other_ca), grpc::StatusCode::UNAVAILABLE);
+}
+
+TEST_F(TlsTest, BadTlsOptionsAreRefusedAtStart) {
+  ServerOptions o;
+  o.models = *gen_a_;
+  o.listen = "127.0.0.1:0";
+  o.tls_cert = *tls_ + "/server.pem";  // no key
+  EXPECT_EQ(ConvergenceServer::Start(o).status().code(), absl::StatusCode::kInvalidArgument);
+  o.tls_key = *tls_ + "/missing.key";
+  EXPECT_EQ(ConvergenceServer::Start(o).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace astroconv

@@ -1,0 +1,159 @@
+#!/usr/bin/env bash
+# End-to-end tests of astroconv-server and astroconv-client as an operator and a planner use them:
+# environment configuration, health, predict/rank/info/bench outputs, assignment files, errors,
+# SIGHUP and file-change reloads, a corrupt bundle on reload, metrics, JSON logs, SIGTERM under
+# load, and the Python client's planner loop. Usage: serving_cli_test.sh BIN_DIR SOURCE_DIR
+set -u
+BIN="$1"
+SRC="$2"
+WORK=$(mktemp -d /tmp/astroconv-serving-XXXXXX)
+SERVER_PID=""
+cleanup() { [ -n "$SERVER_PID" ] && kill -9 "$SERVER_PID" 2>/dev/null; rm -rf "$WORK"; }
+trap cleanup EXIT
+PY=/usr/bin/python3
+passed=0
+failed=0
+pass() { passed=$((passed + 1)); echo "PASS $1"; }
+fail() { failed=$((failed + 1)); echo "FAIL $1"; }
+check() { local name="$1"; shift; if "$@"; then pass "$name"; else fail "$name"; fi; }
+json() { "$PY" -c "import json,sys; d=json.load(open(sys.argv[1])); print($2)" "$1"; }
+expect_error() {
+  local name="$1" code="$2" text="$3"; shift 3
+  "$@" >"$WORK/out" 2>"$WORK/err"
+  local got=$?
+  if [ "$got" -eq "$code" ] && grep -q -- "$text" "$WORK/err"; then pass "$name"; else
+    fail "$name (exit $got, stderr: $(head -c 300 "$WORK/err"))"; fi
+}
+C="$BIN/astroconv-client"
+
+# Two small bundles (different data, so different ids) and a generalized one.
+"$BIN/astroconv" simulate --runs 40 --seed 31 --out "$WORK/a.h5" --quiet >/dev/null
+"$BIN/astroconv" simulate --runs 40 --seed 32 --out "$WORK/b.h5" --quiet >/dev/null
+"$BIN/astroconv" train --data "$WORK/a.h5" --out "$WORK/a.bundle" --quiet >/dev/null
+"$BIN/astroconv" train --data "$WORK/b.h5" --out "$WORK/b.bundle" --quiet >/dev/null
+ID_A=$("$BIN/astroconv" bundle inspect "$WORK/a.bundle" --json | "$PY" -c "import json,sys; print(json.load(sys.stdin)['checksum'])")
+ID_B=$("$BIN/astroconv" bundle inspect "$WORK/b.bundle" --json | "$PY" -c "import json,sys; print(json.load(sys.stdin)['checksum'])")
+cp "$WORK/a.bundle" "$WORK/live.bundle"
+
+# start_server LOG [ARGS...]: configured by the environment (as in a container), flags added.
+start_server() {
+  local log="$1"; shift
+  rm -f "$WORK/port"
+  ASTROCONV_MODELS="$WORK/live.bundle" ASTROCONV_LISTEN=127.0.0.1:0 ASTROCONV_PORT_FILE="$WORK/port" \
+    "$BIN/astroconv-server" "$@" >"$log" 2>&1 &
+  SERVER_PID=$!
+  for _ in $(seq 100); do [ -s "$WORK/port" ] && break; sleep 0.1; done
+  T="127.0.0.1:$(cat "$WORK/port" 2>/dev/null)"
+}
+
+# ---- usage errors
+expect_error "server needs a bundle" 2 "--models (or ASTROCONV_MODELS) is required" "$BIN/astroconv-server" --listen 127.0.0.1:0
+expect_error "server bad log format" 2 "--log-format" "$BIN/astroconv-server" --models "$WORK/a.bundle" --log-format xml
+expect_error "server missing bundle" 1 "cannot open" "$BIN/astroconv-server" --models "$WORK/none.bundle" --listen 127.0.0.1:0
+expect_error "server unknown flag" 2 "unknown flag" "$BIN/astroconv-server" --modles x
+expect_error "server tls key without cert" 2 "--tls-cert and --tls-key go together" "$BIN/astroconv-server" --models "$WORK/a.bundle" --listen 127.0.0.1:0 --tls-key x
+
+# ---- a server from the environment, with metrics and JSON logs
+MPORT=$((20000 + RANDOM % 20000))
+start_server "$WORK/server.log" --metrics-listen "127.0.0.1:$MPORT" --log-format json --watch-interval 0.2
+check "server started from ASTROCONV_* variables" [ -s "$WORK/port" ]
+check "startup log names the environment" grep -q 'ASTROCONV_MODELS' "$WORK/server.log"
+check "health SERVING" [ "$("$C" --target "$T" health)" = "SERVING" ]
+ASTROCONV_TARGET="$T" "$C" info --json >"$WORK/info.json"
+check "client target from ASTROCONV_TARGET; info json" [ "$(json "$WORK/info.json" 'd["robots"], d["scenario"], d["bundle"]["bundle_id"]')" = "487 constrained $ID_A" ]
+"$C" --target "$T" predict --random --seed 4 --json >"$WORK/p.json"
+check "predict json" [ "$(json "$WORK/p.json" 'len(d["robots"]), 0 < d["predicted_convergence_rate"] < 1, d["robots_total"], d["bundle"]["bundle_id"], sorted(d["robots"][0])')" = "487 True 487 $ID_A ['converges', 'decision_value', 'probability', 'robot_id']" ]
+check "predict json rate is the mean probability" [ "$(json "$WORK/p.json" 'abs(sum(r["probability"] for r in d["robots"]) / 487 - d["predicted_convergence_rate"]) < 1e-9')" = "True" ]
+"$C" --target "$T" predict --random --seed 4 --threshold 0.5 --map "$WORK/map.svg" >"$WORK/p.txt"
+check "predict text" grep -q "^predicted swarm convergence rate 0\.[0-9]*: [0-9]* of 487 robots predicted to converge (threshold 0.500 met)" "$WORK/p.txt"
+check "predict table" [ "$(grep -c '^ *[0-9]* .* \(yes\|no\) ' "$WORK/p.txt")" -eq 487 ]
+check "predict map" grep -q "robot-486" "$WORK/map.svg"
+# The same assignment as a CSV and as a JSON file.
+"$BIN/astroconv" simulate --runs 1 --seed 77 --out "$WORK/one.h5" --quiet >/dev/null
+"$BIN/astroconv" dataset export --data "$WORK/one.h5" --csv "$WORK/one-run.csv" >/dev/null
+{ echo "robot_id,x_mm,y_mm,parity"; awk -F, 'NR > 1 { print $2 "," $3 "," $4 "," $5 }' "$WORK/one-run.csv"; } >"$WORK/assignment.csv"
+"$C" --target "$T" predict --assignment "$WORK/assignment.csv" --json >"$WORK/csv.json"
+check "predict --assignment CSV" [ "$(json "$WORK/csv.json" 'len(d["robots"])')" = "487" ]
+"$PY" -c "
+import csv, json, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+json.dump({'label': 'from-json', 'targets': [{'robot_id': int(r['robot_id']), 'x_mm': float(r['x_mm']), 'y_mm': float(r['y_mm'])} for r in rows]}, open(sys.argv[2], 'w'))
+" "$WORK/assignment.csv" "$WORK/assignment.json"
+"$C" --target "$T" predict --assignment "$WORK/assignment.json" --json >"$WORK/js.json"
+check "predict --assignment JSON equals CSV" [ "$(json "$WORK/js.json" 'd["predicted_convergence_rate"], d["label"]')" = "$(json "$WORK/csv.json" 'd["predicted_convergence_rate"]') from-json" ]
+sed '3s/^\([0-9]*\),[^,]*,/\1,1e9,/' "$WORK/assignment.csv" >"$WORK/far.csv"
+expect_error "server refuses an unreachable target" 1 "INVALID_ARGUMENT: assignment.targets\[1\] (robot 1): target" "$C" --target "$T" predict --assignment "$WORK/far.csv"
+printf 'robot_id,x_mm,y_mm\n0,abc,1\n' >"$WORK/bad.csv"
+expect_error "client reports a bad CSV line" 2 "bad.csv:2: x_mm 'abc' is not a number" "$C" --target "$T" predict --assignment "$WORK/bad.csv"
+printf '{"targets": [{"robot": 1}]}' >"$WORK/bad.json"
+expect_error "client reports bad JSON" 2 "not a valid Assignment in JSON" "$C" --target "$T" predict --assignment "$WORK/bad.json"
+expect_error "client unknown command" 2 "unknown command 'predcit'" "$C" --target "$T" predcit
+"$C" --target "$T" rank --random 12 --seed 3 --top 5 --threshold 0.6 --json >"$WORK/rank.json"
+check "rank json" [ "$(json "$WORK/rank.json" 'd["candidates"], len(d["ranked"]), all(d["ranked"][k]["predicted_convergence_rate"] >= d["ranked"][k+1]["predicted_convergence_rate"] for k in range(4))')" = "12 5 True" ]
+"$C" --target "$T" bench --requests 60 --concurrency 2 --json >"$WORK/bench.json"
+check "bench json" [ "$(json "$WORK/bench.json" 'sorted(k for k in ["requests","errors","p50_ms","p90_ms","p99_ms","qps"] if k in d) == sorted(["requests","errors","p50_ms","p90_ms","p99_ms","qps"]), d["requests"], d["errors"], d["p50_ms"] <= d["p90_ms"] <= d["p99_ms"], d["qps"] > 0')" = "True 60 0 True True" ]
+
+# ---- the Python client: the planner loop example, and a clear error
+export PYTHONPATH="$BIN/../python:$SRC/client/python"
+"$PY" "$SRC/client/python/examples/planner_loop.py" --target "$T" --threshold 0.0 --rounds 2 --candidates 3 >"$WORK/loop.txt"
+check "python planner loop meets a threshold" [ "$(tail -1 "$WORK/loop.txt" | "$PY" -c "import json,sys; d=json.load(sys.stdin); print(d['found'], d['best']['robots'], d['best']['bundle'])")" = "True 487 $ID_A" ]
+"$PY" "$SRC/client/python/examples/planner_loop.py" --target "$T" --threshold 1.0 --rounds 2 --candidates 2 >"$WORK/loop2.txt"
+check "python planner loop gives up after its rounds" [ $? -eq 1 ] && grep -q '"found": false' "$WORK/loop2.txt"
+check "python client gets INVALID_ARGUMENT for a missing robot" "$PY" -c "
+import grpc, sys, astroconv_client as ac
+c = ac.Client(sys.argv[1]); info = c.info()
+import random
+t = ac.random_targets(info, random.Random(1)); del t[5]
+try:
+    c.predict(t); sys.exit(1)
+except grpc.RpcError as e:
+    sys.exit(0 if e.code() == grpc.StatusCode.INVALID_ARGUMENT and 'robot 5 missing' in e.details() else 1)
+" "$T"
+
+# ---- reloads: SIGHUP, the file watch, a corrupt bundle
+cp "$WORK/b.bundle" "$WORK/live.tmp" && mv "$WORK/live.tmp" "$WORK/live.bundle"
+kill -HUP "$SERVER_PID"
+sleep 1
+check "SIGHUP (or the watch) loads the new bundle" [ "$("$C" --target "$T" info --json | "$PY" -c "import json,sys; print(json.load(sys.stdin)['bundle']['bundle_id'])")" = "$ID_B" ]
+cp "$WORK/a.bundle" "$WORK/live.tmp" && mv "$WORK/live.tmp" "$WORK/live.bundle"
+for _ in $(seq 30); do
+  [ "$("$C" --target "$T" info --json | "$PY" -c "import json,sys; print(json.load(sys.stdin)['bundle']['bundle_id'])")" = "$ID_A" ] && break; sleep 0.1
+done
+check "the file watch reloads a changed bundle" [ "$("$C" --target "$T" info --json | "$PY" -c "import json,sys; print(json.load(sys.stdin)['bundle']['bundle_id'])")" = "$ID_A" ]
+head -c 5000 "$WORK/b.bundle" >"$WORK/live.tmp" && mv "$WORK/live.tmp" "$WORK/live.bundle"
+kill -HUP "$SERVER_PID"
+sleep 1
+check "a corrupt bundle is refused and logged" grep -q '"msg":"reload refused; the old bundle keeps serving"' "$WORK/server.log"
+check "the old bundle keeps serving" [ "$("$C" --target "$T" predict --random --seed 2 --json | "$PY" -c "import json,sys; print(json.load(sys.stdin)['bundle']['bundle_id'])")" = "$ID_A" ]
+check "json logs: every line is one JSON object" "$PY" -c "
+import json, sys
+for line in open(sys.argv[1]):
+    d = json.loads(line); assert 'ts' in d and 'level' in d and 'msg' in d
+" "$WORK/server.log"
+if command -v curl >/dev/null; then
+  curl -s "127.0.0.1:$MPORT/metrics" >"$WORK/metrics.txt"
+  check "metrics: requests by method and code" grep -q '^astroconv_requests_total{code="OK",method="Predict"} [1-9]' "$WORK/metrics.txt"
+  check "metrics: invalid requests counted" grep -q '^astroconv_requests_total{code="INVALID_ARGUMENT",method="Predict"}' "$WORK/metrics.txt"
+  check "metrics: latency histogram" grep -q '^astroconv_request_duration_seconds_bucket{method="Predict",le="0.005"}' "$WORK/metrics.txt"
+  check "metrics: reloads" grep -q '^astroconv_bundle_reloads_total{result="failed"} [1-9]' "$WORK/metrics.txt"
+  check "metrics: served bundle" grep -q "^astroconv_bundle_info{bundle_id=\"$ID_A\"" "$WORK/metrics.txt"
+else
+  echo "SKIP metrics (curl not installed)"
+fi
+
+# ---- SIGTERM while under load: in-flight calls finish, exit 0
+cp "$WORK/a.bundle" "$WORK/live.tmp" && mv "$WORK/live.tmp" "$WORK/live.bundle"
+"$C" --target "$T" bench --requests 100000 --concurrency 4 --json >"$WORK/load.json" 2>/dev/null &
+LOAD=$!
+sleep 1
+kill -TERM "$SERVER_PID"
+wait "$SERVER_PID"
+code=$?
+SERVER_PID=""
+wait "$LOAD"
+check "SIGTERM under load exits 0" [ "$code" -eq 0 ]
+check "SIGTERM logged a graceful stop" grep -q '"msg":"stopped"' "$WORK/server.log"
+check "calls before the shutdown were answered" [ "$(json "$WORK/load.json" 'd["requests"] > d["errors"]')" = "True" ]
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
