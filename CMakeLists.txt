@@ -5,6 +5,7 @@ option(ASTROCONV_WERROR "Treat compiler warnings as errors" OFF)
 option(ASTROCONV_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ASTROCONV_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(ASTROCONV_BUILD_SERVING "Build the gRPC server and clients" ON)
+option(ASTROCONV_FUZZ "Build the libFuzzer targets with ASan and UBSan (clang; scripts/fuzz.sh)" OFF)
 set(ASTROCONV_EVALUATOR_ARCH "x86-64-v3" CACHE STRING
     "-march for core/fast_evaluator.cc only (empty: the compiler's default)")
 
@@ -23,6 +24,11 @@ find_package(ZLIB REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
 
+if(ASTROCONV_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fsanitize=fuzzer-no-link -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Warnings for the project's own targets only.
 add_library(astroconv_warnings INTERFACE)
 target_compile_options(astroconv_warnings INTERFACE -Wall -Wextra -Wshadow -Wconversion)
@@ -40,6 +46,9 @@ if(ASTROCONV_BUILD_SERVING)
   add_subdirectory(proto)
   add_subdirectory(server)
   add_subdirectory(client)
+endif()
+if(ASTROCONV_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 if(ASTROCONV_BUILD_TESTS)

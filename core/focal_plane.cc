@@ -44,6 +44,8 @@ class Grid {
   std::unordered_map<std::int64_t, std::vector<int>> cells_;
 };
 
+constexpr double kMaxCoordinateMm = 1e6;
+
 std::vector<Vec2> Bases(const std::vector<RobotSite>& robots) {
   std::vector<Vec2> bases;
   bases.reserve(robots.size());
@@ -63,14 +65,18 @@ absl::StatusOr<FocalPlane> FocalPlane::FromSites(std::string name, double pitch_
   for (size_t i = 0; i < robots.size(); ++i) {
     robots[i].id = static_cast<int>(i);
     robots[i].neighbours.clear();
-    if (!std::isfinite(robots[i].base.x) || !std::isfinite(robots[i].base.y)) {
-      return absl::InvalidArgumentError(absl::StrFormat("robot %d: base is not finite", i));
+    // Finite and within a kilometre (no focal plane is larger; the neighbour grid's integer
+    // cells need the bound).
+    if (!(std::abs(robots[i].base.x) <= kMaxCoordinateMm) || !(std::abs(robots[i].base.y) <= kMaxCoordinateMm)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("robot %d: base is not finite or beyond %g mm of the origin", i, kMaxCoordinateMm));
     }
   }
   for (size_t i = 0; i < fiducials.size(); ++i) {
     fiducials[i].id = static_cast<int>(i);
-    if (!std::isfinite(fiducials[i].position.x) || !std::isfinite(fiducials[i].position.y)) {
-      return absl::InvalidArgumentError(absl::StrFormat("fiducial %d: position is not finite", i));
+    if (!(std::abs(fiducials[i].position.x) <= kMaxCoordinateMm) || !(std::abs(fiducials[i].position.y) <= kMaxCoordinateMm)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("fiducial %d: position is not finite or beyond %g mm of the origin", i, kMaxCoordinateMm));
     }
   }
   const std::vector<Vec2> bases = Bases(robots);

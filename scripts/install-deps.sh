@@ -14,8 +14,9 @@ packages=(
   # serving
   libgrpc++-dev libgrpc-dev protobuf-compiler protobuf-compiler-grpc libprotobuf-dev prometheus-cpp-dev
   python3 python3-grpcio python3-protobuf python3-h5py python3-numpy
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # tests and benchmarks: TLS certificates (openssl), /metrics (curl), fuzzers (clang, libFuzzer
+  # and the sanitizers' runtimes)
+  libgtest-dev libgmock-dev libbenchmark-dev openssl curl clang libclang-rt-14-dev
 )
 
 missing=()

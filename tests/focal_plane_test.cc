@@ -170,3 +170,17 @@ TEST(FocalPlane, PairsWithinRange) {
 
 }  // namespace
 }  // namespace astroconv
+
+namespace astroconv {
+namespace {
+
+// Found by the bundle fuzzer: a base far beyond any focal plane overflowed the neighbour grid.
+TEST(FocalPlane, BasesMustBeFiniteAndWithinAKilometre) {
+  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}, {9e182, 0}}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}, {0, std::nan("")}}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}}, {{-2e6, 0}}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(FocalPlane::FromBases("x", {{0, 0}, {22.4, 0}}).ok());
+}
+
+}  // namespace
+}  // namespace astroconv

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets with clang, AddressSanitizer and UndefinedBehaviorSanitizer into
+# build-fuzz/, seeds them (a tiny valid bundle; valid and broken requests), and runs each for
+# FUZZ_SECONDS (default 30). Fails on any crash, leak or undefined behaviour; the reproducer is
+# left in build-fuzz/ (crash-*). CI runs it after the test suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECONDS_EACH="${FUZZ_SECONDS:-30}"
+cmake -S . -B build-fuzz -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DASTROCONV_FUZZ=ON -DASTROCONV_BUILD_TESTS=OFF \
+  -DASTROCONV_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build-fuzz --target validation_fuzzer bundle_fuzzer astroconv astroconv_python_stubs
+F=build-fuzz
+rm -rf "$F/corpus" && mkdir -p "$F/corpus/bundle" "$F/corpus/validation"
+# Seeds: a 7-robot bundle trained on 12 runs, and requests for the 19-robot layout the
+# validation fuzzer uses (valid, one robot off, NaN), as serialized protobuf.
+ASAN_OPTIONS=detect_leaks=0 "$F/bin/astroconv" simulate --robots 7 --runs 12 --seed 3 --out "$F/seed.h5" --overwrite --quiet >/dev/null
+ASAN_OPTIONS=detect_leaks=0 "$F/bin/astroconv" train --data "$F/seed.h5" --out "$F/corpus/bundle/seed.bundle" --quiet >/dev/null
+ASAN_OPTIONS=detect_leaks=0 "$F/bin/astroconv" layout --robots 19 --csv "$F/layout19.csv" >/dev/null
+/usr/bin/python3 - "$F" <<'PY'
+import csv, math, sys
+sys.path.insert(0, sys.argv[1] + "/python")
+from astroconv.v1 import convergence_pb2 as pb
+d = sys.argv[1]
+bases = [(int(r["robot_id"]), float(r["x_mm"]), float(r["y_mm"])) for r in csv.DictReader(open(d + "/layout19.csv"))]
+def req(edit=None, parity=pb.PARITY_CLOCKWISE):
+    r = pb.PredictRequest(min_convergence_rate=0.5)
+    for i, x, y in bases:
+        r.assignment.targets.add(robot_id=i, x_mm=x + 12.0 * math.cos(i), y_mm=y + 12.0 * math.sin(i), parity=parity)
+    if edit: edit(r)
+    return r
+seeds = {"valid": req(), "far": req(lambda r: setattr(r.assignment.targets[3], "x_mm", 1e9)),
+         "nan": req(lambda r: setattr(r.assignment.targets[5], "y_mm", float("nan"))),
+         "dup": req(lambda r: setattr(r.assignment.targets[2], "robot_id", 1))}
+for name, r in seeds.items():
+    for flag in (b"\x00", b"\x01"):
+        open(f"{d}/corpus/validation/{name}-{flag[0]}", "wb").write(flag + r.SerializeToString())
+    rank = pb.RankRequest(candidates=[r.assignment, r.assignment], top_k=1)
+    open(f"{d}/corpus/validation/rank-{name}", "wb").write(b"\x01" + rank.SerializeToString())
+PY
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+(cd "$F" && ./bin/validation_fuzzer -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 -print_final_stats=1 corpus/validation)
+(cd "$F" && ./bin/bundle_fuzzer -max_total_time="$SECONDS_EACH" -max_len=65536 -rss_limit_mb=2048 -print_final_stats=1 corpus/bundle)
+echo "fuzz: both targets ran ${SECONDS_EACH} s each without a finding"

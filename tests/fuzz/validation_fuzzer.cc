@@ -1,0 +1,77 @@
+// libFuzzer target: request validation (server/validation.h) on arbitrary bytes parsed as the
+// API's requests. Whatever the bytes, validation must return a status (no crash, no UB, no
+// leak) and accept only complete, finite, reachable assignments. Built by scripts/fuzz.sh.
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <vector>
+
+#include "astroconv/v1/convergence.pb.h"
+#include "google/protobuf/stubs/logging.h"
+#include "core/focal_plane.h"
+#include "server/validation.h"
+
+namespace {
+
+using astroconv::Parity;
+using astroconv::Vec2;
+using astroconv::server::LayoutRules;
+
+const LayoutRules& Rules(bool generalized) {
+  static const LayoutRules* rules[2] = {nullptr, nullptr};
+  if (rules[generalized] == nullptr) {
+    auto* r = new LayoutRules();
+    const astroconv::FocalPlane plane = *astroconv::FocalPlane::Hexagonal(19);
+    for (const auto& site : plane.robots()) r->bases.push_back(site.base);
+    r->scenario = generalized ? astroconv::Scenario::kGeneralized : astroconv::Scenario::kConstrained;
+    r->max_candidates = 16;
+    rules[generalized] = r;
+  }
+  return *rules[generalized];
+}
+
+void CheckAccepted(const astroconv::v1::Assignment& a, const LayoutRules& rules, const std::vector<Vec2>& targets) {
+  // Accepted: every robot exactly once, finite, reachable.
+  if (a.targets_size() != rules.robots()) std::abort();
+  for (int i = 0; i < rules.robots(); ++i) {
+    const Vec2 t = targets[static_cast<size_t>(i)];
+    if (!std::isfinite(t.x) || !std::isfinite(t.y) || !astroconv::IsReachable(rules.arms, rules.bases[static_cast<size_t>(i)], t)) {
+      std::abort();
+    }
+  }
+}
+
+}  // namespace
+
+// Protobuf logs every string field with invalid UTF-8 it parses: quiet, the fuzzer makes many.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size < 1) return 0;
+  const bool generalized = (data[0] & 1) != 0;
+  const LayoutRules& rules = Rules(generalized);
+  std::vector<Vec2> targets(static_cast<size_t>(rules.robots()));
+  std::vector<Parity> parity(static_cast<size_t>(rules.robots()));
+  astroconv::v1::RankRequest rank;
+  if (rank.ParseFromArray(data + 1, static_cast<int>(size - 1))) {
+    if (astroconv::server::ValidateRank(rank, rules).ok()) {
+      for (int k = 0; k < rank.candidates_size(); ++k) {
+        if (astroconv::server::ToTargets(rank.candidates(k), rules, "candidates", targets.data(), parity.data()).ok()) {
+          CheckAccepted(rank.candidates(k), rules, targets);
+        }
+      }
+    }
+  }
+  astroconv::v1::PredictRequest predict;
+  if (predict.ParseFromArray(data + 1, static_cast<int>(size - 1))) {
+    (void)astroconv::server::ValidateThreshold(predict.has_min_convergence_rate(), predict.min_convergence_rate());
+    if (astroconv::server::ToTargets(predict.assignment(), rules, "assignment", targets.data(), parity.data()).ok()) {
+      CheckAccepted(predict.assignment(), rules, targets);
+    }
+  }
+  return 0;
+}
