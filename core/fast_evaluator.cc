@@ -52,6 +52,11 @@ AC_INLINE __m256d Exp4(__m256d z) {
 }
 
 AC_INLINE __m256d LoadF4(const float* p) { return _mm256_cvtps_pd(_mm_loadu_ps(p)); }
+AC_INLINE __m256d LoadI16x4(const std::int16_t* p) {
+  std::int64_t four;
+  std::memcpy(&four, p, sizeof(four));
+  return _mm256_cvtepi32_pd(_mm_cvtepi16_epi32(_mm_cvtsi64_si128(four)));
+}
 
 AC_INLINE double Sum4(__m256d v) {
   const __m128d lo = _mm256_castpd256_pd128(v), hi = _mm256_extractf128_pd(v, 1);
@@ -60,10 +65,12 @@ AC_INLINE double Sum4(__m256d v) {
 }
 #endif
 
-// FeatureBuilder::Scale for one coordinate feature, then float.
-float ScaleValue(double value, double min, double span) {
-  return static_cast<float>(span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0);
-}
+// FeatureBuilder::Scale for one coordinate feature.
+double ScaleValue(double value, double min, double span) { return span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0; }
+// Queries and stored values in units of the feature quantum; squared distances in these units
+// times kUnits2 are the true ones, exactly.
+constexpr double kUnits = 16384.0;
+constexpr double kUnits2 = 1.0 / (16384.0 * 16384.0);
 
 }  // namespace
 
@@ -169,7 +176,7 @@ absl::Status FastEvaluator::Init() {
     const std::vector<int>& hood = m.neighbourhood;
     const int n = static_cast<int>(hood.size());
     Model& out = models_[static_cast<size_t>(i)];
-    out.neg_gamma = -m.svm.gamma;
+    out.neg_gamma = -m.svm.gamma * kUnits2;
     out.rho = m.svm.rho;
     out.has_support_vectors = !m.svm.sv_rows.empty();
     for (int k = 0; k < n; ++k) {
@@ -218,7 +225,7 @@ absl::Status FastEvaluator::Init() {
 
   // The support-vector runs' scaled values, component-major, and the dense coefficients.
   const size_t pr = static_cast<size_t>(padded_runs_);
-  values_.assign(components_.size() * pr, 0.0f);
+  values_.assign(components_.size() * pr, 0);
   std::vector<std::optional<Segment>> arms(static_cast<size_t>(robots_));
   for (int r = 0; r < runs_; ++r) {
     if (clearance_) {
@@ -226,19 +233,23 @@ absl::Status FastEvaluator::Init() {
     }
     for (size_t c = 0; c < components_.size(); ++c) {
       const Component& k = components_[c];
-      float v = 0.0f;
+      double v = 0.0;
       switch (k.kind) {
         case Component::kX: v = ScaleValue(b.run_target(r, k.robot).x, k.min, k.span); break;
         case Component::kY: v = ScaleValue(b.run_target(r, k.robot).y, k.min, k.span); break;
         case Component::kParity:
-          v = static_cast<float>(b.run_parity(r, k.robot) == Parity::kClockwise ? fb.encoding().clockwise
-                                                                               : fb.encoding().counter_clockwise);
+          v = b.run_parity(r, k.robot) == Parity::kClockwise ? fb.encoding().clockwise : fb.encoding().counter_clockwise;
           break;
         case Component::kClearance:
           v = ScaleValue(fb.ClippedClearance(arms[static_cast<size_t>(k.robot)], arms[static_cast<size_t>(k.other)]), k.min, k.span);
           break;
       }
-      values_[ValueIndex(c, r)] = v;
+      const double units = std::nearbyint(v * kUnits);  // == ServedFeature(v) * kUnits
+      if (!(std::abs(units) <= 32767.0)) {
+        return absl::FailedPreconditionError(absl::StrFormat(
+            "bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the bundle's scaling is broken", r, v));
+      }
+      values_[ValueIndex(c, r)] = static_cast<std::int16_t>(units);
     }
   }
   for (int i = 0; i < robots_; ++i) {
@@ -272,14 +283,14 @@ void FastEvaluator::ScaleQuery(const Vec2* targets, const Parity* parity, Worksp
     for (int j = 0; j < robots_; ++j) ws.arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
   }
   // The query is not rounded: it is computed in double exactly as FeatureBuilder::Scale does.
-  auto scale = [](double v, double min, double span) { return span > 0.0 ? 2.0 * (v - min) / span - 1.0 : 0.0; };
+  auto scale = [](double v, double min, double span) { return ScaleValue(v, min, span) * kUnits; };
   for (size_t c = 0; c < components_.size(); ++c) {
     const Component& k = components_[c];
     switch (k.kind) {
       case Component::kX: q[c] = scale(targets[k.robot].x, k.min, k.span); break;
       case Component::kY: q[c] = scale(targets[k.robot].y, k.min, k.span); break;
       case Component::kParity:
-        q[c] = parity[k.robot] == Parity::kClockwise ? fb.encoding().clockwise : fb.encoding().counter_clockwise;
+        q[c] = (parity[k.robot] == Parity::kClockwise ? fb.encoding().clockwise : fb.encoding().counter_clockwise) * kUnits;
         break;
       case Component::kClearance:
         q[c] = scale(fb.ClippedClearance(ws.arms[static_cast<size_t>(k.robot)], ws.arms[static_cast<size_t>(k.other)]),
@@ -361,7 +372,7 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const d
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
   for (int b = block_begin; b < block_end; ++b) {
-    const float* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
+    const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
     const float* coefs = &coef_[CoefIndex(0, b * kB)];       // this block: nr rows of kB
     for (int c = 0; c < count; ++c) {
       const double* q = queries + static_cast<size_t>(c) * nc;
@@ -375,7 +386,7 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const d
         for (int r = 0; r < kB; r += 4) {
           __m256d sum = _mm256_setzero_pd();
           for (size_t k = 0; k < static_cast<size_t>(so.components); ++k) {
-            const __m256d diff = _mm256_sub_pd(LoadF4(values + (c0 + k) * kB + r), _mm256_set1_pd(q[c0 + k]));
+            const __m256d diff = _mm256_sub_pd(LoadI16x4(values + (c0 + k) * kB + r), _mm256_set1_pd(q[c0 + k]));
             sum = _mm256_fmadd_pd(diff, diff, sum);
           }
           _mm256_storeu_pd(out + r, sum);
@@ -394,7 +405,7 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const d
         for (int r = 0; r < kB; ++r) {
           double sum = 0.0;
           for (size_t k = 0; k < static_cast<size_t>(so.components); ++k) {
-            const double diff = static_cast<double>(values[(c0 + k) * kB + r]) - q[c0 + k];
+            const double diff = static_cast<double>(values[(c0 + k) * kB + static_cast<size_t>(r)]) - q[c0 + k];
             sum += diff * diff;
           }
           d[src * kB + r] = sum;

@@ -12,9 +12,8 @@
 // over 8 runs at a time (no intermediate arrays). Runs are processed in blocks whose D values
 // stay in L2 cache.
 //
-// Precision. Stored values (the support vectors' scaled features and the coefficients) are the
-// bundle's float values (ServedPrecision in model_bundle.h), which the libsvm export writes
-// exactly; everything computed (D, the sums, exp, the accumulation) is double, with an exp
+// Precision. Stored values are the bundle's served precision (model_bundle.h): features as
+// int16 multiples of 2^-14, coefficients as float, both exactly what the libsvm export writes; everything computed (D, the sums, exp, the accumulation) is double, with an exp
 // accurate to ~1e-13 relative. So the result equals libsvm's svm_predict_values on the
 // exported model to rounding (tests/evaluator_test.cc).
 //
@@ -125,7 +124,10 @@ class FastEvaluator {
     return ((static_cast<size_t>(run / kBlockRuns) * static_cast<size_t>(robots_) + static_cast<size_t>(robot)) * kBlockRuns) +
            static_cast<size_t>(run % kBlockRuns);
   }
-  std::vector<float> values_;  // the support-vector runs' scaled values (ValueIndex)
+  // The support-vector runs' scaled values in units of kFeatureQuantum (ValueIndex): the
+  // bundle's served features exactly. Queries are scaled to the same units (x 16384) and the
+  // units' square folded into neg_gamma (a power of two: no rounding changes).
+  std::vector<std::int16_t> values_;
   std::vector<float> coef_;    // CoefIndex; 0 where run r is not one of the robot's support vectors
   std::vector<int> active_;    // models with support vectors
   std::unique_ptr<Helpers> helpers_;

@@ -342,7 +342,7 @@ std::vector<double> ModelBundle::SupportVectorFeatures(int robot) const {
     }
     fb.Raw(robot, targets.data(), parity.data(), &out[k * d]);
     fb.Scale(robot, m.scaling, &out[k * d]);
-    for (size_t j = 0; j < d; ++j) out[k * d + j] = ServedPrecision(out[k * d + j]);
+    for (size_t j = 0; j < d; ++j) out[k * d + j] = ServedFeature(out[k * d + j]);
   }
   return out;
 }

@@ -8,6 +8,7 @@
 #ifndef ASTROCONV_CORE_MODEL_BUNDLE_H_
 #define ASTROCONV_CORE_MODEL_BUNDLE_H_
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -42,11 +43,16 @@ struct BundleInfo {
   std::string created_utc;
 };
 
-// The served precision of a bundle's models: support-vector features and coefficients are float
-// values (a coordinate scaled to [-1, 1] to 6e-8, i.e. 3 nm on the focal plane), so that the
-// serving evaluator can keep them in float and still compute exactly what libsvm computes on the
-// exported model. Build and Load round the coefficients; SupportVectorFeatures rounds features.
+// The served precision of a bundle's models, so that the serving evaluator can store them
+// compactly and still compute exactly what libsvm computes on the exported model:
+// - coefficients are float values (relative 6e-8);
+// - support-vector features (scaled to [-1, 1]) are multiples of 2^-14, i.e. int16 / 16384: a
+//   target coordinate to 1.4 um (44.8 mm span / 32768), far below the fibre positioning error.
+// Build and Load round the coefficients; SupportVectorFeatures rounds the features. Queries are
+// never rounded.
 inline double ServedPrecision(double v) { return static_cast<double>(static_cast<float>(v)); }
+inline constexpr double kFeatureQuantum = 1.0 / 16384.0;
+inline double ServedFeature(double v) { return std::nearbyint(v * 16384.0) * kFeatureQuantum; }
 
 class ModelBundle {
  public:
