@@ -4,6 +4,7 @@ add_library(astroconv_core
   cross_validation.cc
   dataset.cc
   fast_evaluator.cc
+  internal/evaluator_avx512.cc
   features.cc
   focal_plane.cc
   geometry.cc
@@ -32,8 +33,12 @@ target_include_directories(astroconv_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(astroconv_core PRIVATE ${HDF5_C_DEFINITIONS})
 # Only the serving evaluator is built for AVX2/FMA (x86-64-v3: every x86 server since ~2015):
 # elsewhere FMA contraction would change the simulator's floating-point results and checksums.
+# Its AVX-512 inner loop is built for x86-64-v4 and used only where the CPU has AVX-512F.
 if(ASTROCONV_EVALUATOR_ARCH)
   set_source_files_properties(fast_evaluator.cc PROPERTIES COMPILE_OPTIONS "-march=${ASTROCONV_EVALUATOR_ARCH};-O3;-ffp-contract=fast;-Wno-psabi")
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+    set_source_files_properties(internal/evaluator_avx512.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v4;-O3;-ffp-contract=fast;-Wno-psabi;-Wno-maybe-uninitialized")
+  endif()
 endif()
 
 if(ASTROCONV_BUILD_BENCHMARKS)

@@ -97,8 +97,8 @@ struct Fixture {
         Rng rng(RunSeed(2024, static_cast<std::uint64_t>(q)));
         x->queries.push_back(*sampler.Sample(rng));
       }
-      std::fprintf(stderr, "bundle %s: %d robots, %ld support vectors, %d stored runs\n", path.c_str(),
-                   x->bundle->robots(), x->bundle->support_vectors(), x->bundle->stored_runs());
+      std::fprintf(stderr, "bundle %s: %d robots, %ld support vectors, %d stored runs; inner loop %s\n", path.c_str(),
+                   x->bundle->robots(), x->bundle->support_vectors(), x->bundle->stored_runs(), x->evaluator->isa());
       return x;
     }();
     return *f;
@@ -150,6 +150,39 @@ void BM_FastEvaluatorBatch(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * batch);
 }
 BENCHMARK(BM_FastEvaluatorBatch)->ArgNames({"batch", "threads"})->Args({16, 1})->Args({16, 2})->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime();
+
+// RankAssignments as a planner uses it: a base assignment and variants that each re-draw the
+// targets of 4 robots (the planner reassigning a few fibres). Models whose neighbourhoods did not
+// change are copied from the base (bit-identical), so a variant costs a fraction of a query.
+void BM_FastEvaluatorPlannerVariants(benchmark::State& state) {
+  Fixture& f = Fixture::Get();
+  const int n = f.bundle->robots();
+  const int batch = 16;
+  const FastEvaluator* e = state.range(0) == 2 ? f.evaluator2.get() : f.evaluator.get();
+  auto ws = e->NewWorkspace(batch);
+  std::vector<Vec2> targets;
+  std::vector<Parity> parity;
+  Rng rng(12);
+  const Assignment& base = f.queries[0];
+  for (int c = 0; c < batch; ++c) {
+    Assignment a = base;
+    const Assignment& other = f.queries[1 + static_cast<size_t>(c) % (f.queries.size() - 1)];
+    for (int k = 0; c > 0 && k < 4; ++k) {
+      const size_t r = static_cast<size_t>(rng.Below(static_cast<std::uint64_t>(n)));
+      a.targets[r] = other.targets[r];
+      a.parity[r] = other.parity[r];
+    }
+    targets.insert(targets.end(), a.targets.begin(), a.targets.end());
+    parity.insert(parity.end(), a.parity.begin(), a.parity.end());
+  }
+  std::vector<double> out(static_cast<size_t>(n * batch));
+  for (auto _ : state) {
+    e->Evaluate(targets.data(), parity.data(), batch, *ws, out.data());
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+}
+BENCHMARK(BM_FastEvaluatorPlannerVariants)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime();
 
 // The baseline: libsvm's svm_predict_values on each robot's model, features built per robot.
 double LibsvmQuery(Fixture& f, const Assignment& a, std::vector<double>& values) {

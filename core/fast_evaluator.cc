@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <condition_variable>
 #include <cmath>
+#include <cstdlib>
+#include <string>
 #include <cstring>
 #include <map>
 #include <mutex>
@@ -15,6 +17,7 @@
 #include <utility>
 
 #include "absl/strings/str_format.h"
+#include "core/internal/evaluator_avx512.h"
 
 namespace astroconv {
 namespace {
@@ -148,6 +151,10 @@ absl::StatusOr<std::unique_ptr<FastEvaluator>> FastEvaluator::Create(std::shared
   e->bundle_ = std::move(bundle);
   if (auto s = e->Init(); !s.ok()) return s;
   if (threads > 1) e->helpers_ = std::make_unique<Helpers>(threads - 1);
+  // The AVX-512 loop where the CPU has it, unless ASTROCONV_EVALUATOR_ISA=avx2 (benchmarks).
+  const char* isa = std::getenv("ASTROCONV_EVALUATOR_ISA");
+  e->avx512_ = internal::Avx512Built() && __builtin_cpu_supports("avx512f") &&
+               !(isa != nullptr && std::string(isa) == "avx2");
   return e;
 }
 
@@ -274,6 +281,13 @@ std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_ba
   ws->d.assign(t * sources_.size() * kB, 0.0);
   ws->acc.assign(t * static_cast<size_t>(ws->max_batch_) * static_cast<size_t>(robots_), 0.0);
   ws->arms.resize(static_cast<size_t>(robots_));
+  const size_t b = static_cast<size_t>(ws->max_batch_);
+  ws->copy_from.assign(b * static_cast<size_t>(robots_), 0);
+  ws->todo.assign(b * static_cast<size_t>(robots_), 0);
+  ws->todo_count.assign(b, 0);
+  ws->need.assign(b * sources_.size(), 0);
+  ws->need_count.assign(b, 0);
+  ws->mark.assign(sources_.size(), 0);
   return ws;
 }
 
@@ -302,6 +316,26 @@ void FastEvaluator::ScaleQuery(const Vec2* targets, const Parity* parity, Worksp
 
 #if defined(__AVX2__) && defined(__FMA__)
 namespace {
+
+// One source's squared distances over a block: NC components (rows kB apart, int16 units),
+// 8 runs a step.
+template <int NC>
+void SourceD(const std::int16_t* v, const double* q, double* out) {
+  __m256d qv[NC];
+  for (int k = 0; k < NC; ++k) qv[k] = _mm256_set1_pd(q[k]);
+  for (int r = 0; r < kB; r += 8) {
+    __m256d a0 = _mm256_setzero_pd(), a1 = _mm256_setzero_pd();
+    for (int k = 0; k < NC; ++k) {
+      const __m256i w = _mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(v + k * kB + r)));
+      const __m256d d0 = _mm256_sub_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(w)), qv[k]);
+      const __m256d d1 = _mm256_sub_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(w, 1)), qv[k]);
+      a0 = _mm256_fmadd_pd(d0, d0, a0);
+      a1 = _mm256_fmadd_pd(d1, d1, a1);
+    }
+    _mm256_storeu_pd(out + r, a0);
+    _mm256_storeu_pd(out + r + 4, a1);
+  }
+}
 
 // One model over one block with its source count NS known at compile time (the sum unrolled,
 // the source rows addressed by pointers computed once): 8 runs a step in two independent chains.
@@ -343,6 +377,7 @@ double FastEvaluator::ModelBlock(const Model& m, const double* d, const float* c
   const double* rows[32];
   if (ns <= 32) {
     for (int t = 0; t < ns; ++t) rows[t] = d + static_cast<size_t>(m.sources[static_cast<size_t>(t)]) * kB;
+    if (avx512_) return internal::ModelBlockAvx512(rows, ns, cf, m.neg_gamma, kB);
     switch (ns) {
       case 1: return ModelBlockN<1>(rows, cf, m.neg_gamma);
       case 2: return ModelBlockN<2>(rows, cf, m.neg_gamma);
@@ -367,39 +402,99 @@ double FastEvaluator::ModelBlock(const Model& m, const double* d, const float* c
   return sum;
 }
 
-void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const double* queries, double* d,
+void FastEvaluator::PlanBatch(int count, Workspace& ws) const {
+  const size_t nc = components_.size();
+  const size_t nr = static_cast<size_t>(robots_);
+  const size_t ns = sources_.size();
+  auto same = [&](int a, int b, const Model& m) {
+    const double* qa = &ws.query[static_cast<size_t>(a) * nc];
+    const double* qb = &ws.query[static_cast<size_t>(b) * nc];
+    for (int src : m.sources) {
+      const Source& so = sources_[static_cast<size_t>(src)];
+      for (int k = 0; k < so.components; ++k) {
+        const size_t c = static_cast<size_t>(so.first_component + k);
+        if (qa[c] != qb[c]) return false;
+      }
+    }
+    return true;
+  };
+  for (int c = 0; c < count; ++c) {
+    int* copy = &ws.copy_from[static_cast<size_t>(c) * nr];
+    int* todo = &ws.todo[static_cast<size_t>(c) * nr];
+    int* need = &ws.need[static_cast<size_t>(c) * ns];
+    int nt = 0, nn = 0;
+    std::fill(ws.mark.begin(), ws.mark.end(), 0);
+    for (int i : active_) {
+      const Model& m = models_[static_cast<size_t>(i)];
+      int from = c;
+      if (c > 0 && same(c, 0, m)) {
+        from = ws.copy_from[static_cast<size_t>(i)];
+      } else if (c > 1 && same(c, c - 1, m)) {
+        from = ws.copy_from[static_cast<size_t>(c - 1) * nr + static_cast<size_t>(i)];
+      }
+      copy[i] = from;
+      if (from != c) continue;
+      todo[nt++] = i;
+      for (int src : m.sources) {
+        if (!ws.mark[static_cast<size_t>(src)]) {
+          ws.mark[static_cast<size_t>(src)] = 1;
+          need[nn++] = src;
+        }
+      }
+    }
+    ws.todo_count[static_cast<size_t>(c)] = nt;
+    ws.need_count[static_cast<size_t>(c)] = nn;
+  }
+}
+
+void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const Workspace& ws, double* d,
                               double* acc) const {
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
+  const size_t ns = sources_.size();
+  const double* queries = ws.query.data();
   for (int b = block_begin; b < block_end; ++b) {
     const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
     const float* coefs = &coef_[CoefIndex(0, b * kB)];       // this block: nr rows of kB
     for (int c = 0; c < count; ++c) {
       const double* q = queries + static_cast<size_t>(c) * nc;
       double* a = acc + static_cast<size_t>(c) * nr;
+      const int* todo = &ws.todo[static_cast<size_t>(c) * nr];
+      const int nt = ws.todo_count[static_cast<size_t>(c)];
+      const int* need = &ws.need[static_cast<size_t>(c) * ns];
+      const int nn = ws.need_count[static_cast<size_t>(c)];
 #if defined(__AVX2__) && defined(__FMA__)
       // D_s over the block: each source's squared distance, once for all the models using it.
-      for (size_t src = 0; src < sources_.size(); ++src) {
+      for (int n = 0; n < nn; ++n) {
+        const size_t src = static_cast<size_t>(need[n]);
         const Source& so = sources_[src];
         const size_t c0 = static_cast<size_t>(so.first_component);
+        const std::int16_t* v = values + c0 * kB;
         double* out = d + src * kB;
-        for (int r = 0; r < kB; r += 4) {
-          __m256d sum = _mm256_setzero_pd();
-          for (size_t k = 0; k < static_cast<size_t>(so.components); ++k) {
-            const __m256d diff = _mm256_sub_pd(LoadI16x4(values + (c0 + k) * kB + r), _mm256_set1_pd(q[c0 + k]));
-            sum = _mm256_fmadd_pd(diff, diff, sum);
-          }
-          _mm256_storeu_pd(out + r, sum);
+        switch (so.components) {
+          case 1: SourceD<1>(v, q + c0, out); break;
+          case 2: SourceD<2>(v, q + c0, out); break;
+          case 3: SourceD<3>(v, q + c0, out); break;
+          default:
+            for (int r = 0; r < kB; ++r) {
+              double sum = 0.0;
+              for (int k = 0; k < so.components; ++k) {
+                const double diff = static_cast<double>(v[k * kB + r]) - q[c0 + static_cast<size_t>(k)];
+                sum += diff * diff;
+              }
+              out[r] = sum;
+            }
         }
       }
       // Every model: the sum of its sources' D, one exp, times the coefficient.
-      for (int i : active_) {
-        const Model& m = models_[static_cast<size_t>(i)];
-        a[i] += ModelBlock(m, d, coefs + static_cast<size_t>(i) * kB);
+      for (int n = 0; n < nt; ++n) {
+        const int i = todo[n];
+        a[i] += ModelBlock(models_[static_cast<size_t>(i)], d, coefs + static_cast<size_t>(i) * kB);
       }
 #else
       // Portable path (no AVX2/FMA): the same arithmetic, one run at a time.
-      for (size_t src = 0; src < sources_.size(); ++src) {
+      for (int n = 0; n < nn; ++n) {
+        const size_t src = static_cast<size_t>(need[n]);
         const Source& so = sources_[src];
         const size_t c0 = static_cast<size_t>(so.first_component);
         for (int r = 0; r < kB; ++r) {
@@ -411,7 +506,7 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const d
           d[src * kB + r] = sum;
         }
       }
-      for (int i : active_) a[i] += ModelBlock(models_[static_cast<size_t>(i)], d, coefs + static_cast<size_t>(i) * kB);
+      for (int n = 0; n < nt; ++n) a[todo[n]] += ModelBlock(models_[static_cast<size_t>(todo[n])], d, coefs + static_cast<size_t>(todo[n]) * kB);
 #endif
     }
   }
@@ -425,6 +520,7 @@ void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int coun
     ScaleQuery(targets + static_cast<size_t>(c) * nr, parity + static_cast<size_t>(c) * nr, ws,
                &ws.query[static_cast<size_t>(c) * nc]);
   }
+  PlanBatch(count, ws);
   const int blocks = padded_runs_ / kB;
   int parts = 1;
   if (helpers_ && ws.threads_ > 1 && blocks > 1 && helpers_->TryBegin()) parts = ws.threads_;
@@ -442,7 +538,7 @@ void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int coun
     const Args& x = *static_cast<const Args*>(raw);
     const int b0 = static_cast<int>(static_cast<long long>(x.blocks) * k / x.parts);
     const int b1 = static_cast<int>(static_cast<long long>(x.blocks) * (k + 1) / x.parts);
-    x.self->RunBlocks(b0, b1, x.count, x.ws->query.data(),
+    x.self->RunBlocks(b0, b1, x.count, *x.ws,
                       x.ws->d.data() + static_cast<size_t>(k) * x.self->sources_.size() * kB,
                       x.ws->acc.data() + static_cast<size_t>(k) * x.per_thread_acc);
   };
@@ -452,12 +548,23 @@ void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int coun
     part(&args, 0);
   }
   for (int c = 0; c < count; ++c) {
+    const int* copy = &ws.copy_from[static_cast<size_t>(c) * nr];
     for (size_t i = 0; i < nr; ++i) {
+      // Models without support vectors are not in any plan: their acc stays 0 in every candidate.
+      const size_t from = models_[i].has_support_vectors ? static_cast<size_t>(copy[i]) : static_cast<size_t>(c);
       double v = 0.0;
-      for (int p = 0; p < parts; ++p) v += ws.acc[static_cast<size_t>(p) * per_thread_acc + static_cast<size_t>(c) * nr + i];
+      for (int p = 0; p < parts; ++p) v += ws.acc[static_cast<size_t>(p) * per_thread_acc + from * nr + i];
       out[static_cast<size_t>(c) * nr + i] = v - models_[i].rho;
     }
   }
+}
+
+const char* FastEvaluator::isa() const {
+#if defined(__AVX2__) && defined(__FMA__)
+  return avx512_ ? "avx512" : "avx2";
+#else
+  return "portable";
+#endif
 }
 
 double FastEvaluator::Probability(int robot, double decision) const {

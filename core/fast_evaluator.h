@@ -17,6 +17,10 @@
 // accurate to ~1e-13 relative. So the result equals libsvm's svm_predict_values on the
 // exported model to rounding (tests/evaluator_test.cc).
 //
+// Batches (RankAssignments): a planner's candidates differ in a few robots' targets, and a
+// model's decision depends only on its neighbourhood, so a model whose neighbourhood is the same
+// as in the first or the previous candidate is not evaluated again but copied (bit-identical).
+//
 // Threads: a query may use up to `threads` cores (the blocks are split between them) when no
 // other query holds the helpers; Evaluate may be called concurrently on different Workspaces.
 // No allocation per query: a Workspace holds every buffer.
@@ -62,10 +66,20 @@ class FastEvaluator {
     std::vector<double> d;        // threads x sources x kBlockRuns
     std::vector<double> acc;      // threads x max_batch x robots
     std::vector<std::optional<Segment>> arms;  // robots (clearance features)
+    // Batches: the candidate whose result model i of candidate c copies (c: computed), and per
+    // candidate the models and sources to compute.
+    std::vector<int> copy_from;   // max_batch x robots
+    std::vector<int> todo;        // max_batch x robots (first todo_count[c] used)
+    std::vector<int> todo_count;  // max_batch
+    std::vector<int> need;        // max_batch x sources (first need_count[c] used)
+    std::vector<int> need_count;  // max_batch
+    std::vector<std::uint8_t> mark;  // sources
   };
   std::unique_ptr<Workspace> NewWorkspace(int max_batch) const;
 
   const ModelBundle& bundle() const { return *bundle_; }
+  // "avx512" or "avx2" (the inner loop chosen for this CPU), or "portable".
+  const char* isa() const;
   int robots() const { return robots_; }
 
   // Decision values of every robot for `count` assignments: targets[c * robots + j] and
@@ -81,8 +95,12 @@ class FastEvaluator {
   absl::Status Init();
   // Writes the scaled query components of one assignment.
   void ScaleQuery(const Vec2* targets, const Parity* parity, Workspace& ws, double* q) const;
-  // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc.
-  void RunBlocks(int block_begin, int block_end, int count, const double* queries, double* d, double* acc) const;
+  // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc: for
+  // candidate c, the ws.todo models, from the ws.need sources.
+  void RunBlocks(int block_begin, int block_end, int count, const Workspace& ws, double* d, double* acc) const;
+  // Fills ws.copy_from, todo and need: a model whose neighbourhood's values are the same in
+  // candidate c as in candidate 0 or c - 1 copies that result (exactly the same computation).
+  void PlanBatch(int count, Workspace& ws) const;
   class Helpers;
   struct Model;
   // One model's sum over one block of runs: sum_r coef[r] * exp(-gamma * sum_s D_s[r]).
@@ -131,6 +149,7 @@ class FastEvaluator {
   std::vector<float> coef_;    // CoefIndex; 0 where run r is not one of the robot's support vectors
   std::vector<int> active_;    // models with support vectors
   std::unique_ptr<Helpers> helpers_;
+  bool avx512_ = false;
 };
 
 }  // namespace astroconv

@@ -2,6 +2,7 @@
 #include <libsvm/svm.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -54,8 +55,14 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   const auto [scenario, set] = GetParam();
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   const auto bundle = TrainBundle(plane, scenario, set);
+  // The inner loop this CPU gets (AVX-512 where present), and the AVX2 one.
   auto evaluator = FastEvaluator::Create(bundle);
   ASSERT_TRUE(evaluator.ok()) << evaluator.status();
+  setenv("ASTROCONV_EVALUATOR_ISA", "avx2", 1);
+  auto evaluator_avx2 = FastEvaluator::Create(bundle, 2);
+  unsetenv("ASTROCONV_EVALUATOR_ISA");
+  ASSERT_TRUE(evaluator_avx2.ok()) << evaluator_avx2.status();
+  RecordProperty("isa", (*evaluator)->isa());
   const std::string dir = testing::TempDir("evaluator");
   std::vector<svm_model*> libsvm(kRobots);
   for (int i = 0; i < kRobots; ++i) {
@@ -71,9 +78,10 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   const FeatureBuilder& fb = bundle->features();
   constexpr int kBatch = 5;
   auto ws = (*evaluator)->NewWorkspace(kBatch);
+  auto ws2 = (*evaluator_avx2)->NewWorkspace(kBatch);
   std::vector<Vec2> targets(kBatch * kRobots);
   std::vector<Parity> parity(kBatch * kRobots);
-  std::vector<double> fast(kBatch * kRobots);
+  std::vector<double> fast(kBatch * kRobots), fast2(kBatch * kRobots);
   int compared = 0, near_zero = 0;
   double worst = 0.0;
   for (int q0 = 0; q0 < 10000; q0 += kBatch) {
@@ -84,6 +92,7 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
       std::copy(a.parity.begin(), a.parity.end(), parity.begin() + c * kRobots);
     }
     (*evaluator)->Evaluate(targets.data(), parity.data(), kBatch, *ws, fast.data());
+    (*evaluator_avx2)->Evaluate(targets.data(), parity.data(), kBatch, *ws2, fast2.data());
     for (int c = 0; c < kBatch; ++c) {
       for (int i = 0; i < kRobots; ++i) {
         const RobotModel& m = bundle->model(i);
@@ -98,6 +107,7 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
         const double ours = fast[static_cast<size_t>(c * kRobots + i)];
         const double tolerance = 1e-5 * std::max(1.0, std::abs(reference));
         ASSERT_LE(std::abs(ours - reference), tolerance) << "query " << q0 + c << " robot " << i;
+        ASSERT_LE(std::abs(fast2[static_cast<size_t>(c * kRobots + i)] - reference), tolerance) << "avx2, query " << q0 + c;
         worst = std::max(worst, std::abs(ours - reference) / std::max(1.0, std::abs(reference)));
         if (std::abs(reference) <= 1e-5) {
           ++near_zero;
@@ -122,6 +132,49 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& p) {
       return std::string(ScenarioName(std::get<0>(p.param))) + "_" + std::string(FeatureSetName(std::get<1>(p.param)));
     });
+
+// A batch whose candidates differ from the first in a few robots (a planner's variants) gives,
+// for every candidate, exactly what evaluating it alone gives.
+TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, Scenario::kGeneralized, FeatureSet::kClearance);
+  auto evaluator = FastEvaluator::Create(bundle, 2);
+  ASSERT_TRUE(evaluator.ok());
+  SamplerOptions so;
+  so.scenario = Scenario::kGeneralized;
+  so.decollide = false;
+  const TargetSampler sampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+  constexpr int kBatch = 8;
+  std::vector<Vec2> targets;
+  std::vector<Parity> parity;
+  Rng rng(3);
+  const Assignment base = *sampler.Sample(rng);
+  for (int c = 0; c < kBatch; ++c) {
+    Assignment a = base;
+    const Assignment other = *sampler.Sample(rng);
+    // Candidate c changes robots c and c + 7 (none for the first; the fourth repeats the third).
+    const int k = c == 4 ? 3 : c;
+    if (k > 0) {
+      for (int r : {k, (k + 7) % kRobots}) {
+        a.targets[static_cast<size_t>(r)] = other.targets[static_cast<size_t>(r)];
+        a.parity[static_cast<size_t>(r)] = other.parity[static_cast<size_t>(r)];
+      }
+    }
+    if (c == 4) a = Assignment{std::vector<Vec2>(targets.end() - kRobots, targets.end()),
+                              std::vector<Parity>(parity.end() - kRobots, parity.end())};
+    targets.insert(targets.end(), a.targets.begin(), a.targets.end());
+    parity.insert(parity.end(), a.parity.begin(), a.parity.end());
+  }
+  auto ws = (*evaluator)->NewWorkspace(kBatch);
+  std::vector<double> batch(kBatch * kRobots), single(kRobots);
+  (*evaluator)->Evaluate(targets.data(), parity.data(), kBatch, *ws, batch.data());
+  auto ws1 = (*evaluator)->NewWorkspace(1);
+  for (int c = 0; c < kBatch; ++c) {
+    (*evaluator)->Evaluate(&targets[static_cast<size_t>(c * kRobots)], &parity[static_cast<size_t>(c * kRobots)], 1, *ws1,
+                           single.data());
+    for (int i = 0; i < kRobots; ++i) EXPECT_EQ(batch[static_cast<size_t>(c * kRobots + i)], single[static_cast<size_t>(i)]) << c << " " << i;
+  }
+}
 
 TEST(FastEvaluator, ProbabilitiesAreTheBundlesSigmoids) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
