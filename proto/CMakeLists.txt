@@ -29,7 +29,14 @@ if(GRPC_PYTHON_PLUGIN)
             --python_out=${PY} --grpc_python_out=${PY} --plugin=protoc-gen-grpc_python=${GRPC_PYTHON_PLUGIN}
             ${CMAKE_CURRENT_SOURCE_DIR}/astroconv/v1/convergence.proto
     COMMAND ${CMAKE_COMMAND} -E touch ${PY}/astroconv/__init__.py ${PY}/astroconv/v1/__init__.py
+    # The reflection subset, for the tests, as top-level modules (a grpc/ package here would hide
+    # Python's own grpc).
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${PY}/testing
+    COMMAND ${Protobuf_PROTOC_EXECUTABLE} -I ${CMAKE_CURRENT_SOURCE_DIR}/grpc/reflection/v1alpha
+            --python_out=${PY}/testing --grpc_python_out=${PY}/testing --plugin=protoc-gen-grpc_python=${GRPC_PYTHON_PLUGIN}
+            ${CMAKE_CURRENT_SOURCE_DIR}/grpc/reflection/v1alpha/reflection.proto
     DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/astroconv/v1/convergence.proto
+            ${CMAKE_CURRENT_SOURCE_DIR}/grpc/reflection/v1alpha/reflection.proto
     COMMENT "protoc: astroconv/v1 (Python; Python's own grpc package has the health stubs' name)")
   add_custom_target(astroconv_python_stubs ALL
     DEPENDS ${PY}/astroconv/v1/convergence_pb2.py ${PY}/astroconv/v1/convergence_pb2_grpc.py)

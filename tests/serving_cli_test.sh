@@ -110,6 +110,16 @@ except grpc.RpcError as e:
     sys.exit(0 if e.code() == grpc.StatusCode.INVALID_ARGUMENT and 'robot 5 missing' in e.details() else 1)
 " "$T"
 
+check "server reflection lists the services" "$PY" -c "
+import sys, grpc
+sys.path.insert(0, sys.argv[2])
+import reflection_pb2 as pb, reflection_pb2_grpc as rpc
+stub = rpc.ServerReflectionStub(grpc.insecure_channel(sys.argv[1]))
+names = {s.name for r in stub.ServerReflectionInfo(iter([pb.ServerReflectionRequest(list_services='')]), timeout=5)
+         for s in r.list_services_response.service}
+sys.exit(0 if {'astroconv.v1.ConvergencePredictor', 'grpc.health.v1.Health'} <= names else 1)
+" "$T" "$BIN/../python/testing"
+
 # ---- reloads: SIGHUP, the file watch, a corrupt bundle
 cp "$WORK/b.bundle" "$WORK/live.tmp" && mv "$WORK/live.tmp" "$WORK/live.bundle"
 kill -HUP "$SERVER_PID"
