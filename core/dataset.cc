@@ -215,6 +215,9 @@ absl::Status WriteHeader(hid_t file, const DatasetHeader& header) {
                  WriteStringAttr(file, "header_checksum", HashHex(header.Checksum()))}) {
     if (!check(s).ok()) return s;
   }
+  if (header.first_run != 0) {
+    if (auto s = WriteScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, header.first_run); !s.ok()) return s;
+  }
   H5Id layout(H5Gcreate2(file, "layout", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
   if (!layout.valid()) return absl::InternalError("cannot create group layout");
   auto bases = CreateArray(layout.get(), "base_mm", H5T_IEEE_F64LE, {static_cast<hsize_t>(header.bases.size()), 2}, false);
@@ -266,6 +269,12 @@ absl::StatusOr<DatasetHeader> ReadHeader(hid_t file, const std::string& path) {
   h.sampler = *sampler;
   h.source = *source;
   h.created_by = *created;
+  if (H5Aexists(file, "first_run") > 0) {
+    auto first = ReadScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, path);
+    if (!first.ok()) return first.status();
+    if (*first < 0) return Corrupt(path, "bad first_run attribute");
+    h.first_run = *first;
+  }
   H5Id group(H5Gopen2(file, "layout", H5P_DEFAULT), H5Gclose);
   if (!group.valid()) return Corrupt(path, "missing group 'layout'");
   std::vector<double> bases;
@@ -301,6 +310,7 @@ std::uint64_t DatasetHeader::Checksum() const {
   h.UpdateValue(static_cast<std::uint8_t>(constrained_parity));
   h.UpdateValue(seed);
   h.UpdateValue(static_cast<std::int32_t>(runs));
+  if (first_run != 0) h.UpdateValue(static_cast<std::int32_t>(first_run));  // whole jobs hash as before
   h.UpdateValue(static_cast<std::int32_t>(robots()));
   for (const Vec2& b : bases) {
     h.UpdateValue(b.x);
@@ -329,6 +339,7 @@ absl::Status DatasetHeader::SameJob(const DatasetHeader& o) const {
   if (constrained_parity != o.constrained_parity) return differ("constrained parity");
   if (seed != o.seed) return differ("seed");
   if (runs != o.runs) return differ("run count");
+  if (first_run != o.first_run) return differ("first run");
   if (bases.size() != o.bases.size()) return differ("robot count");
   for (size_t i = 0; i < bases.size(); ++i) {
     if (bases[i].x != o.bases[i].x || bases[i].y != o.bases[i].y) return differ("robot bases");

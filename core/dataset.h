@@ -32,6 +32,9 @@ struct DatasetHeader {
   Parity constrained_parity = Parity::kClockwise;
   std::uint64_t seed = 0;
   int runs = 0;
+  // A shard of a larger job (deploy/slurm): this file's run k is run first_run + k of the job,
+  // simulated with RunSeed(seed, first_run + k). 0 for whole jobs (not written then).
+  int first_run = 0;
   std::vector<Vec2> bases;
   std::vector<Vec2> fiducials;
   // JSON objects describing how the runs were made (empty "{}" for imported outcomes).

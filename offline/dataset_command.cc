@@ -1,4 +1,5 @@
 // astroconv dataset summary|export|import: look into datasets and move outcomes in and out as CSV.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -16,7 +17,8 @@ namespace {
 constexpr char kUsage[] =
     "astroconv dataset summary FILE [--json]\n"
     "       astroconv dataset export --data FILE --csv OUT\n"
-    "       astroconv dataset import [--layout ...] --csv FILE --out DATASET [--overwrite]";
+    "       astroconv dataset import [--layout ...] --csv FILE --out DATASET [--overwrite]\n"
+    "       astroconv dataset merge --out DATASET [--overwrite] [--json] SHARD...";
 
 int Summary(const std::vector<std::string>& args) {
   Flags flags;
@@ -69,6 +71,78 @@ int Summary(const std::vector<std::string>& args) {
               d->MeanConvergence(), collisions, reasons[0], reasons[1], reasons[2]);
   std::printf("outcome checksum %s\n", d->OutcomeChecksum().c_str());
   std::printf("simulator %s\nsampler %s\nmade by: %s\n", h.simulator_params.c_str(), h.sampler.c_str(), h.created_by.c_str());
+  return kExitOk;
+}
+
+// Shards of one job (simulate --first-run, deploy/slurm) into the whole job's dataset: the same
+// runs in the same order, so the same outcome checksum as a single-process run.
+int Merge(const std::vector<std::string>& args) {
+  Flags flags;
+  int code = 0;
+  const std::string cmd = "dataset merge";
+  if (!ParseOrHelp(cmd, "astroconv dataset merge --out DATASET [--overwrite] [--json] SHARD...", args,
+                   {{"out", true, "dataset to write"}, {"overwrite", false, "replace --out"}, {"json", false, "print JSON"}},
+                   flags, code)) return code;
+  if (!flags.Has("out") || flags.positional().empty()) {
+    return ReportError(cmd, absl::InvalidArgumentError("give --out DATASET and at least one shard"));
+  }
+  // Headers first (cheap), to order the shards and check they are one job, complete and contiguous.
+  struct Shard {
+    std::string path;
+    DatasetHeader header;
+  };
+  std::vector<Shard> shards;
+  for (const std::string& path : flags.positional()) {
+    auto d = Dataset::Load(path);
+    if (!d.ok()) return ReportError(cmd, d.status());
+    shards.push_back({path, d->header()});
+  }
+  std::sort(shards.begin(), shards.end(), [](const Shard& a, const Shard& b) { return a.header.first_run < b.header.first_run; });
+  int next = 0;
+  for (const Shard& sh : shards) {
+    DatasetHeader h = sh.header;
+    h.runs = shards[0].header.runs;
+    h.first_run = shards[0].header.first_run;
+    if (auto st = h.SameJob(shards[0].header); !st.ok()) {
+      return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat(
+                                  "%s is not a shard of the same job as %s (%s)", sh.path, shards[0].path, st.message())));
+    }
+    if (sh.header.first_run != next) {
+      return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat(
+                                  "runs %d..%d are missing (the next shard, %s, starts at run %d)", next,
+                                  sh.header.first_run - 1, sh.path, sh.header.first_run)));
+    }
+    next += sh.header.runs;
+  }
+  DatasetHeader merged = shards[0].header;
+  merged.runs = next;
+  merged.first_run = 0;
+  merged.created_by = CommandLine();
+  auto writer = DatasetWriter::Create(flags.Get("out"), merged, flags.Has("overwrite"));
+  if (!writer.ok()) return ReportError(cmd, writer.status());
+  for (const Shard& sh : shards) {
+    auto d = Dataset::Load(sh.path);
+    if (!d.ok()) return ReportError(cmd, d.status());
+    for (int k = 0; k < d->runs(); ++k) {
+      if (auto st = (*writer)->Write(sh.header.first_run + k, d->Run(k)); !st.ok()) return ReportError(cmd, st);
+    }
+  }
+  if (auto st = (*writer)->Close(); !st.ok()) return ReportError(cmd, st);
+  auto out = Dataset::Load(flags.Get("out"));
+  if (!out.ok()) return ReportError(cmd, out.status());
+  if (flags.Has("json")) {
+    JsonWriter w;
+    w.BeginObject()
+        .Key("runs").Int(out->runs())
+        .Key("shards").Int(static_cast<int64_t>(shards.size()))
+        .Key("outcome_checksum").String(out->OutcomeChecksum())
+        .Key("out").String(flags.Get("out"))
+        .EndObject();
+    std::printf("%s\n", w.str().c_str());
+  } else {
+    std::printf("merged %zu shards into %s: %d runs, outcome checksum %s\n", shards.size(), flags.Get("out").c_str(),
+                out->runs(), out->OutcomeChecksum().c_str());
+  }
   return kExitOk;
 }
 
@@ -202,6 +276,7 @@ int DatasetCommand(const std::vector<std::string>& args) {
   if (args[0] == "summary") return Summary(rest);
   if (args[0] == "export") return Export(rest);
   if (args[0] == "import") return Import(rest);
+  if (args[0] == "merge") return Merge(rest);
   std::fprintf(stderr, "astroconv dataset: unknown action '%s'\nusage: %s\n", args[0].c_str(), kUsage);
   return kExitUsage;
 }

@@ -26,7 +26,7 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv simulate --scenario constrained|generalized --runs N --seed S [--out FILE "
-    "[--resume|--overwrite]] [--threads T] [--layout ...] [--json] [--trajectory FILE.csv]";
+    "[--resume|--overwrite]] [--first-run K] [--threads T] [--layout ...] [--json] [--trajectory FILE.csv]";
 
 std::atomic<bool> g_interrupted{false};
 
@@ -81,6 +81,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
   for (FlagSpec s : std::vector<FlagSpec>{
            {"runs", true, "number of runs (default 100)"},
            {"seed", true, "job seed; run k uses a seed derived from (seed, k) (default 1)"},
+           {"first-run", true, "simulate runs first-run .. first-run + runs - 1 of the job (a shard; default 0)"},
            {"out", true, "dataset file to write (HDF5); without it only the summary is printed"},
            {"resume", false, "continue an interrupted job in --out (same flags)"},
            {"overwrite", false, "replace an existing --out file"},
@@ -109,6 +110,8 @@ int SimulateCommand(const std::vector<std::string>& args) {
   auto runs = flags.Int("runs", 100, 1, 100'000'000);
   if (!runs.ok()) return ReportError(cmd, runs.status());
   auto seed = flags.UInt64("seed", 1);
+  auto first_run = flags.Int("first-run", 0, 0, 100'000'000);
+  if (!first_run.ok()) return ReportError(cmd, first_run.status());
   if (!seed.ok()) return ReportError(cmd, seed.status());
   auto threads = ThreadsFromFlags(flags);
   if (!threads.ok()) return ReportError(cmd, threads.status());
@@ -132,6 +135,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
   header.constrained_parity = sampler_options->constrained_parity;
   header.seed = *seed;
   header.runs = static_cast<int>(*runs);
+  header.first_run = static_cast<int>(*first_run);
   for (const auto& r : plane->robots()) header.bases.push_back(r.base);
   for (const auto& f : plane->fiducials()) header.fiducials.push_back(f.position);
   header.simulator_params = sim->ParamsJson();
@@ -172,7 +176,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
 
   absl::Status failure;
   if (flags.Has("trajectory")) {
-    Rng rng(RunSeed(*seed, 0));
+    Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(*first_run)));
     auto assignment = sampler.Sample(rng);
     if (!assignment.ok()) return ReportError(cmd, assignment.status());
     absl::StatusOr<RunResult> result = absl::UnknownError("not run");
@@ -202,7 +206,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
           const size_t k = next.fetch_add(1);
           if (k >= pending.size()) break;
           const int index = pending[k];
-          Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(index)));
+          Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(*first_run + index)));
           absl::StatusOr<RunRecord> record = absl::UnknownError("");
           auto assignment = sampler.Sample(rng);
           if (!assignment.ok()) {
@@ -302,6 +306,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
         .Key("outcome_checksum").String(checksum)
         .Key("layout").String(plane->name())
         .Key("seed").UInt(*seed)
+        .Key("first_run").Int(*first_run)
         .Key("threads").Int(*threads)
         .Key("runs_this_invocation").Int(static_cast<int64_t>(n_runs) - already)
         .Key("runs_per_second").Double(seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0)

@@ -17,6 +17,9 @@ packages=(
   # tests and benchmarks: TLS certificates (openssl), /metrics (curl), fuzzers (clang, libFuzzer
   # and the sanitizers' runtimes)
   libgtest-dev libgmock-dev libbenchmark-dev openssl curl clang libclang-rt-14-dev
+  # operations tests: the container image without a Docker engine, a single-node Slurm cluster,
+  # the Kubernetes manifests
+  buildah debootstrap slurm-wlm munge python3-yaml
 )
 
 missing=()

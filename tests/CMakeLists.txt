@@ -34,3 +34,9 @@ if(ASTROCONV_BUILD_SERVING)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serving_cli_test.sh $<TARGET_FILE_DIR:astroconv> ${PROJECT_SOURCE_DIR})
   set_tests_properties(serving_cli_test PROPERTIES TIMEOUT 600)
 endif()
+
+if(ASTROCONV_BUILD_SERVING)
+  # The Kubernetes manifests against the Dockerfile, the .proto and the server's flags.
+  add_test(NAME deploy_manifests_test
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_manifests_test.py ${PROJECT_SOURCE_DIR} $<TARGET_FILE_DIR:astroconv>)
+endif()

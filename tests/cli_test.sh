@@ -149,6 +149,16 @@ expect_error "import missing robot" 2 "has no row for robot" "$BIN" dataset impo
 awk -F, 'NR == 3 { $3 = 900 } { print }' OFS=, "$WORK/small.csv" >"$WORK/far.csv"
 expect_error "import unreachable" 2 "far.csv:3: target" "$BIN" dataset import --csv "$WORK/far.csv" --out "$WORK/far.h5"
 
+# ---- shards (deploy/slurm): runs K.. of a job, merged back into the single-process dataset
+"$BIN" simulate --runs 3 --first-run 0 --seed 11 --out "$WORK/shard-a.h5" --quiet --json >"$WORK/shard-a.json"
+"$BIN" simulate --runs 3 --first-run 3 --seed 11 --out "$WORK/shard-b.h5" --quiet >/dev/null
+check "simulate --first-run reports it" [ "$(json "$WORK/shard-a.json" 'd["first_run"], d["runs"]')" = "0 3" ]
+"$BIN" dataset merge --out "$WORK/merged.h5" --json "$WORK/shard-b.h5" "$WORK/shard-a.h5" >"$WORK/merge.json"
+check "merged shards equal the single-process job" [ "$(json "$WORK/merge.json" 'd["outcome_checksum"], d["runs"]')" = "$(json "$WORK/small.json" 'd["outcome_checksum"], d["runs"]')" ]
+expect_error "merge with a shard missing" 1 "runs 0..2 are missing" "$BIN" dataset merge --out "$WORK/m2.h5" "$WORK/shard-b.h5"
+"$BIN" simulate --runs 3 --first-run 3 --seed 12 --out "$WORK/shard-c.h5" --quiet >/dev/null
+expect_error "merge of different jobs" 1 "not a shard of the same job" "$BIN" dataset merge --out "$WORK/m3.h5" "$WORK/shard-a.h5" "$WORK/shard-c.h5"
+
 # ---- learning: train, bundle, evaluate, tune on a small dataset
 "$BIN" simulate --runs 60 --seed 21 --out "$WORK/learn.h5" --quiet >/dev/null
 "$BIN" train --data "$WORK/learn.h5" --out "$WORK/learn.bundle" --json --quiet >"$WORK/train.json"

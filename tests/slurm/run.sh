@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# A real single-node Slurm cluster on this machine (Debian's slurm-wlm and munge: munged,
+# slurmctld and slurmd on localhost, all state in a temporary directory, ports picked at
+# random), a sharded simulation submitted with deploy/slurm/submit.sh (an array job and its
+# dependent merge), and the merged dataset compared with a single-process run of the same job:
+# same outcome checksum. Stops what it started. Needs root. Usage: run.sh [SOURCE_DIR]
+set -euo pipefail
+SRC="$(cd "${1:-$(dirname "$0")/../..}" && pwd)"
+BIN="$SRC/build/bin"
+[ "$(id -u)" -eq 0 ] || { echo "slurm test: needs root (it starts munged, slurmctld and slurmd)"; exit 1; }
+for p in munged slurmctld slurmd sbatch squeue sinfo; do
+  command -v "$p" >/dev/null || { echo "slurm test: $p not installed (scripts/install-deps.sh)"; exit 1; }
+done
+W=$(mktemp -d /tmp/astroconv-slurm-XXXXXX)
+PIDS=()
+cleanup() {
+  for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
+  sleep 1
+  for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null || true; done
+  rm -rf "$W"
+}
+trap cleanup EXIT
+passed=0; failed=0
+check() { local name="$1"; shift; if "$@"; then passed=$((passed + 1)); echo "PASS $name"; else failed=$((failed + 1)); echo "FAIL $name"; fi; }
+
+# munge, with its own key and socket
+mkdir -p "$W/munge"
+dd if=/dev/urandom of="$W/munge/munge.key" bs=1024 count=1 status=none
+chmod 600 "$W/munge/munge.key"
+munged --force --foreground --key-file="$W/munge/munge.key" --socket="$W/munge/munge.socket" \
+  --pid-file="$W/munge/munged.pid" --log-file="$W/munge/munged.log" --seed-file="$W/munge/munged.seed" \
+  >"$W/munge/munged.out" 2>&1 &
+PIDS+=($!)
+for _ in $(seq 50); do [ -S "$W/munge/munge.socket" ] && break; sleep 0.1; done
+
+HOST=$(hostname -s)
+P=$((20000 + RANDOM % 20000))
+mkdir -p "$W/state" "$W/spool"
+cat >"$W/slurm.conf" <<CONF
+ClusterName=astroconv-test
+SlurmctldHost=$HOST(127.0.0.1)
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+AuthInfo=socket=$W/munge/munge.socket
+CredType=cred/munge
+SlurmctldPort=$P
+SlurmdPort=$((P + 1))
+StateSaveLocation=$W/state
+SlurmdSpoolDir=$W/spool
+SlurmctldPidFile=$W/slurmctld.pid
+SlurmdPidFile=$W/slurmd.pid
+SlurmctldLogFile=$W/slurmctld.log
+SlurmdLogFile=$W/slurmd.log
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+JobCompType=jobcomp/none
+SchedulerType=sched/backfill
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+ReturnToService=2
+MpiDefault=none
+NodeName=$HOST NodeAddr=127.0.0.1 CPUs=$(nproc) State=UNKNOWN
+PartitionName=test Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
+CONF
+export SLURM_CONF="$W/slurm.conf"
+slurmctld -D -f "$SLURM_CONF" >"$W/slurmctld.out" 2>&1 &
+PIDS+=($!)
+slurmd -D -f "$SLURM_CONF" >"$W/slurmd.out" 2>&1 &
+PIDS+=($!)
+for _ in $(seq 100); do sinfo -h -o %T 2>/dev/null | grep -q idle && break; sleep 0.2; done
+check "the cluster is up (sinfo: idle)" bash -c "sinfo -h -o %T | grep -q idle"
+if ! sinfo -h -o %T 2>/dev/null | grep -q idle; then
+  tail -5 "$W/slurmctld.log" "$W/slurmd.log" 2>/dev/null || true
+  echo "$passed passed, $((failed)) failed"; exit 1
+fi
+
+# The job: 24 constrained runs of a 61-robot layout in 4 shards, merged and trained.
+cd "$W"
+ids=$(RUNS=24 SEED=5 SHARDS=4 OUT="$W/shards" DATASET="$W/merged.h5" BUNDLE="$W/merged.bundle" BIN="$BIN" \
+      LAYOUT_ARGS="--robots 61" "$SRC/deploy/slurm/submit.sh")
+echo "submitted: $ids"
+for _ in $(seq 600); do [ -z "$(squeue -h 2>/dev/null)" ] && break; sleep 0.5; done
+check "every job finished" [ -z "$(squeue -h)" ]
+check "4 shards written" [ "$(ls "$W"/shards/shard-*.h5 | wc -l)" -eq 4 ]
+check "the merge ran after the array" [ -s "$W/merged.h5" ]
+"$BIN/astroconv" simulate --runs 24 --seed 5 --robots 61 --out "$W/single.h5" --quiet >/dev/null
+single=$("$BIN/astroconv" dataset summary "$W/single.h5" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['outcome_checksum'])")
+merged=$("$BIN/astroconv" dataset summary "$W/merged.h5" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['outcome_checksum'])")
+check "the merged dataset equals the single-process run ($merged)" [ "$single" = "$merged" ]
+"$BIN/astroconv" train --data "$W/single.h5" --out "$W/single.bundle" --quiet >/dev/null
+"$BIN/astroconv" bundle export-libsvm "$W/merged.bundle" --robot 30 --out "$W/merged-30.model" >/dev/null
+"$BIN/astroconv" bundle export-libsvm "$W/single.bundle" --robot 30 --out "$W/single-30.model" >/dev/null
+check "the bundle trained on the merged dataset is the single-process one (robot 30's model)" cmp -s "$W/merged-30.model" "$W/single-30.model"
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
