@@ -21,6 +21,8 @@ struct Hyper {
   double sigma = 1.0;
   // The k-NN baseline's K tuned beside the SVM (0: not given).
   int knn_k = 0;
+
+  bool operator==(const Hyper&) const = default;
 };
 
 class HyperTable {

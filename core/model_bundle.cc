@@ -84,45 +84,49 @@ class Reader {
     if (auto s_ = (expr); !s_.ok()) return s_; \
   } while (false)
 
-}  // namespace
 
-absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const Dataset& training,
-                                               std::vector<RobotModel> models) {
-  if (static_cast<int>(models.size()) != training.robots()) {
-    return absl::InvalidArgumentError(absl::StrFormat("%d models for %d robots", models.size(), training.robots()));
+// Appends the checksum and writes to a temporary name, then renames: a reader (the server's
+// reload) never sees half a file.
+absl::Status WriteWithChecksum(Writer& w, const std::string& path) {
+  Fnv1a64 h;
+  h.Update(w.bytes());
+  w.Put<std::uint64_t>(h.value());
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", tmp));
+    out.write(w.bytes().data(), static_cast<std::streamsize>(w.bytes().size()));
+    if (!out) return absl::DataLossError(absl::StrFormat("%s: write failed", tmp));
   }
-  ModelBundle b;
-  b.info_ = std::move(info);
-  b.bases_ = training.header().bases;
-  // The runs any model refers to, in increasing order, and each model's rows remapped.
-  std::map<int, int> compact;
-  for (size_t i = 0; i < models.size(); ++i) {
-    if (models[i].robot != static_cast<int>(i)) return absl::InvalidArgumentError(absl::StrFormat("model %d is robot %d's", i, models[i].robot));
-    for (int run : models[i].svm.sv_rows) compact.emplace(run, 0);
-  }
-  int next = 0;
-  for (auto& [run, idx] : compact) {
-    idx = next++;
-    b.run_source_.push_back(run);
-    for (int k = 0; k < training.robots(); ++k) {
-      b.run_targets_.push_back(training.target(run, k));
-      b.run_parity_.push_back(static_cast<std::uint8_t>(training.parity(run, k)));
-    }
-  }
-  for (auto& m : models) {
-    for (int& run : m.svm.sv_rows) run = compact[run];
-    for (double& c : m.svm.coef) c = ServedPrecision(c);
-  }
-  b.models_ = std::move(models);
-  if (auto s = b.InitFeatures(); !s.ok()) return s;
-  return b;
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return absl::PermissionDeniedError(absl::StrFormat("%s: %s", path, ec.message()));
+  return absl::OkStatus();
 }
 
-absl::Status ModelBundle::Save(const std::string& path) const {
-  Writer w;
-  w.PutArray(kMagic, 8);
-  w.Put<std::uint32_t>(kBundleFormatVersion);
-  const BundleInfo& i = info_;
+// Reads a whole file and verifies its magic and checksum trailer.
+absl::StatusOr<std::string> ReadVerified(const std::string& path, const char magic[8], const char* what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrFormat("%s %s: cannot open", what, path));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string bytes = ss.str();
+  if (bytes.size() < 8 + 4 + 8 || std::memcmp(bytes.data(), magic, 8) != 0) {
+    return absl::DataLossError(absl::StrFormat("%s %s: not an astroconv %s (bad magic)", what, path, what));
+  }
+  std::uint64_t stored = 0;
+  std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
+  Fnv1a64 h;
+  h.Update(bytes.data(), bytes.size() - 8);
+  if (h.value() != stored) {
+    return absl::DataLossError(absl::StrFormat("%s %s: checksum mismatch (truncated or corrupt file)", what, path));
+  }
+  return bytes;
+}
+
+constexpr char kShardMagic[8] = {'A', 'C', 'M', 'O', 'D', 'E', 'L', 'S'};
+
+void PutInfo(Writer& w, const BundleInfo& i) {
   w.PutString(i.layout);
   w.PutString(std::string(ScenarioName(i.scenario)));
   w.Put<double>(i.encoding.clockwise);
@@ -143,75 +147,10 @@ absl::Status ModelBundle::Save(const std::string& path) const {
   w.Put<std::int32_t>(i.calibration_runs);
   w.PutString(i.command);
   w.PutString(i.created_utc);
-  w.Put<std::uint32_t>(static_cast<std::uint32_t>(bases_.size()));
-  w.PutArray(bases_.data(), bases_.size());
-  w.Put<std::uint32_t>(static_cast<std::uint32_t>(run_source_.size()));
-  w.PutArray(run_source_.data(), run_source_.size());
-  w.PutArray(run_targets_.data(), run_targets_.size());
-  w.PutArray(run_parity_.data(), run_parity_.size());
-  for (const RobotModel& m : models_) {
-    w.Put<std::int32_t>(m.robot);
-    w.Put<std::int32_t>(m.neighbourhood_type);
-    w.Put<double>(m.hyper.omega1);
-    w.Put<double>(m.hyper.sigma);
-    w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.neighbourhood.size()));
-    w.PutArray(m.neighbourhood.data(), m.neighbourhood.size());
-    w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.svm.dimension));
-    w.PutArray(m.scaling.min.data(), m.scaling.min.size());
-    w.PutArray(m.scaling.max.data(), m.scaling.max.size());
-    w.Put<double>(m.svm.gamma);
-    w.Put<double>(m.svm.rho);
-    w.Put<double>(m.platt.a);
-    w.Put<double>(m.platt.b);
-    w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.svm.sv_rows.size()));
-    w.PutArray(m.svm.sv_rows.data(), m.svm.sv_rows.size());
-    w.PutArray(m.svm.coef.data(), m.svm.coef.size());
-  }
-  Fnv1a64 h;
-  h.Update(w.bytes());
-  w.Put<std::uint64_t>(h.value());
-  // Write to a temporary name and rename: a reader (the server's reload) never sees half a file.
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", tmp));
-    out.write(w.bytes().data(), static_cast<std::streamsize>(w.bytes().size()));
-    if (!out) return absl::DataLossError(absl::StrFormat("%s: write failed", tmp));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return absl::PermissionDeniedError(absl::StrFormat("%s: %s", path, ec.message()));
-  return absl::OkStatus();
 }
 
-absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrFormat("bundle %s: cannot open", path));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string bytes = ss.str();
-  if (bytes.size() < 8 + 4 + 8 || std::memcmp(bytes.data(), kMagic, 8) != 0) {
-    return absl::DataLossError(absl::StrFormat("bundle %s: not an astroconv model bundle (bad magic)", path));
-  }
-  std::uint64_t stored = 0;
-  std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
-  Fnv1a64 h;
-  h.Update(bytes.data(), bytes.size() - 8);
-  if (h.value() != stored) {
-    return absl::DataLossError(absl::StrFormat("bundle %s: checksum mismatch (truncated or corrupt file)", path));
-  }
-  Reader r(bytes, bytes.size() - 8, path);
-  char magic[8];
-  for (char& c : magic) ASTROCONV_READ(r.Get(c, "magic"));
-  std::uint32_t version = 0;
-  ASTROCONV_READ(r.Get(version, "format_version"));
-  if (version != 1 && version != kBundleFormatVersion) {
-    return absl::FailedPreconditionError(absl::StrFormat(
-        "bundle %s: format version %d; this astroconv reads versions 1 to %d", path, version, kBundleFormatVersion));
-  }
-  ModelBundle b;
-  b.format_version_ = version;
-  BundleInfo& i = b.info_;
+// The fields of BundleInfo in file order (version 1 files have no feature set).
+absl::Status GetInfo(Reader& r, std::uint32_t version, BundleInfo& i) {
   std::string scenario;
   ASTROCONV_READ(r.GetString(i.layout, "layout"));
   ASTROCONV_READ(r.GetString(scenario, "scenario"));
@@ -251,6 +190,135 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   ASTROCONV_READ(r.Get(i.calibration_runs, "calibration_runs"));
   ASTROCONV_READ(r.GetString(i.command, "command"));
   ASTROCONV_READ(r.GetString(i.created_utc, "created_utc"));
+  return absl::OkStatus();
+}
+
+void PutModel(Writer& w, const RobotModel& m) {
+  w.Put<std::int32_t>(m.robot);
+  w.Put<std::int32_t>(m.neighbourhood_type);
+  w.Put<double>(m.hyper.omega1);
+  w.Put<double>(m.hyper.sigma);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.neighbourhood.size()));
+  w.PutArray(m.neighbourhood.data(), m.neighbourhood.size());
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.svm.dimension));
+  w.PutArray(m.scaling.min.data(), m.scaling.min.size());
+  w.PutArray(m.scaling.max.data(), m.scaling.max.size());
+  w.Put<double>(m.svm.gamma);
+  w.Put<double>(m.svm.rho);
+  w.Put<double>(m.platt.a);
+  w.Put<double>(m.platt.b);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(m.svm.sv_rows.size()));
+  w.PutArray(m.svm.sv_rows.data(), m.svm.sv_rows.size());
+  w.PutArray(m.svm.coef.data(), m.svm.coef.size());
+}
+
+// One model, robot `k` of `robots`, its support vectors indexing `runs` runs.
+absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robots, std::uint32_t runs, RobotModel& m) {
+  std::uint32_t hood = 0, dim = 0, nsv = 0;
+  const std::string where = absl::StrFormat("model %d", k);
+  ASTROCONV_READ(r.Get(m.robot, "model.robot"));
+  if (m.robot != k) return r.Bad(where + ": robot id out of order");
+  ASTROCONV_READ(r.Get(m.neighbourhood_type, "model.neighbourhood_type"));
+  ASTROCONV_READ(r.Get(m.hyper.omega1, "model.omega1"));
+  ASTROCONV_READ(r.Get(m.hyper.sigma, "model.sigma"));
+  ASTROCONV_READ(r.Get(hood, "model.neighbourhood"));
+  if (hood == 0 || hood > 64) return r.Bad(where + ": bad neighbourhood size");
+  ASTROCONV_READ(r.GetArray(m.neighbourhood, hood, "model.neighbourhood"));
+  for (int id : m.neighbourhood) {
+    if (id < 0 || id >= static_cast<int>(robots)) return r.Bad(where + ": neighbour id out of range");
+  }
+  ASTROCONV_READ(r.Get(dim, "model.dimension"));
+  const std::uint32_t per_robot = i.scenario == Scenario::kGeneralized ? 3 : 2;
+  const std::uint32_t extra = i.features.set == FeatureSet::kClearance ? hood - 1 : 0;
+  if (dim != per_robot * hood + extra) return r.Bad(where + ": dimension does not match the neighbourhood");
+  m.svm.dimension = static_cast<int>(dim);
+  ASTROCONV_READ(r.GetArray(m.scaling.min, dim, "model.scaling_min"));
+  ASTROCONV_READ(r.GetArray(m.scaling.max, dim, "model.scaling_max"));
+  ASTROCONV_READ(r.Get(m.svm.gamma, "model.gamma"));
+  ASTROCONV_READ(r.Get(m.svm.rho, "model.rho"));
+  ASTROCONV_READ(r.Get(m.platt.a, "model.platt_a"));
+  ASTROCONV_READ(r.Get(m.platt.b, "model.platt_b"));
+  if (!(m.svm.gamma > 0) || !std::isfinite(m.svm.rho) || !std::isfinite(m.platt.a) || !std::isfinite(m.platt.b)) {
+    return r.Bad(where + ": gamma, rho or calibration is not a finite number");
+  }
+  ASTROCONV_READ(r.Get(nsv, "model.support_vectors"));
+  ASTROCONV_READ(r.GetArray(m.svm.sv_rows, nsv, "model.support_vector_runs"));
+  ASTROCONV_READ(r.GetArray(m.svm.coef, nsv, "model.coefficients"));
+  for (double& c : m.svm.coef) c = ServedPrecision(c);
+  for (int run : m.svm.sv_rows) {
+    if (run < 0 || run >= static_cast<int>(runs)) return r.Bad(where + ": support vector run out of range");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const Dataset& training,
+                                               std::vector<RobotModel> models) {
+  if (static_cast<int>(models.size()) != training.robots()) {
+    return absl::InvalidArgumentError(absl::StrFormat("%d models for %d robots", models.size(), training.robots()));
+  }
+  ModelBundle b;
+  b.info_ = std::move(info);
+  b.bases_ = training.header().bases;
+  // The runs any model refers to, in increasing order, and each model's rows remapped.
+  std::map<int, int> compact;
+  for (size_t i = 0; i < models.size(); ++i) {
+    if (models[i].robot != static_cast<int>(i)) return absl::InvalidArgumentError(absl::StrFormat("model %d is robot %d's", i, models[i].robot));
+    for (int run : models[i].svm.sv_rows) compact.emplace(run, 0);
+  }
+  int next = 0;
+  for (auto& [run, idx] : compact) {
+    idx = next++;
+    b.run_source_.push_back(run);
+    for (int k = 0; k < training.robots(); ++k) {
+      b.run_targets_.push_back(training.target(run, k));
+      b.run_parity_.push_back(static_cast<std::uint8_t>(training.parity(run, k)));
+    }
+  }
+  for (auto& m : models) {
+    for (int& run : m.svm.sv_rows) run = compact[run];
+    for (double& c : m.svm.coef) c = ServedPrecision(c);
+  }
+  b.models_ = std::move(models);
+  if (auto s = b.InitFeatures(); !s.ok()) return s;
+  return b;
+}
+
+absl::Status ModelBundle::Save(const std::string& path) const {
+  Writer w;
+  w.PutArray(kMagic, 8);
+  w.Put<std::uint32_t>(kBundleFormatVersion);
+  PutInfo(w, info_);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(bases_.size()));
+  w.PutArray(bases_.data(), bases_.size());
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(run_source_.size()));
+  w.PutArray(run_source_.data(), run_source_.size());
+  w.PutArray(run_targets_.data(), run_targets_.size());
+  w.PutArray(run_parity_.data(), run_parity_.size());
+  for (const RobotModel& m : models_) PutModel(w, m);
+  return WriteWithChecksum(w, path);
+}
+
+absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
+  auto read = ReadVerified(path, kMagic, "bundle");
+  if (!read.ok()) return read.status();
+  const std::string& bytes = *read;
+  std::uint64_t stored = 0;
+  std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
+  Reader r(bytes, bytes.size() - 8, path);
+  char magic[8];
+  for (char& c : magic) ASTROCONV_READ(r.Get(c, "magic"));
+  std::uint32_t version = 0;
+  ASTROCONV_READ(r.Get(version, "format_version"));
+  if (version != 1 && version != kBundleFormatVersion) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "bundle %s: format version %d; this astroconv reads versions 1 to %d", path, version, kBundleFormatVersion));
+  }
+  ModelBundle b;
+  b.format_version_ = version;
+  ASTROCONV_READ(GetInfo(r, version, b.info_));
+  const BundleInfo& i = b.info_;
   std::uint32_t robots = 0;
   ASTROCONV_READ(r.Get(robots, "robots"));
   if (robots == 0 || robots > 1'000'000) return r.Bad("bad robot count");
@@ -265,41 +333,7 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   }
   b.models_.resize(robots);
   for (std::uint32_t k = 0; k < robots; ++k) {
-    RobotModel& m = b.models_[k];
-    const std::string where = absl::StrFormat("model %d", k);
-    std::uint32_t hood = 0, dim = 0, nsv = 0;
-    ASTROCONV_READ(r.Get(m.robot, "model.robot"));
-    if (m.robot != static_cast<std::int32_t>(k)) return r.Bad(where + ": robot id out of order");
-    ASTROCONV_READ(r.Get(m.neighbourhood_type, "model.neighbourhood_type"));
-    ASTROCONV_READ(r.Get(m.hyper.omega1, "model.omega1"));
-    ASTROCONV_READ(r.Get(m.hyper.sigma, "model.sigma"));
-    ASTROCONV_READ(r.Get(hood, "model.neighbourhood"));
-    if (hood == 0 || hood > 64) return r.Bad(where + ": bad neighbourhood size");
-    ASTROCONV_READ(r.GetArray(m.neighbourhood, hood, "model.neighbourhood"));
-    for (int id : m.neighbourhood) {
-      if (id < 0 || id >= static_cast<int>(robots)) return r.Bad(where + ": neighbour id out of range");
-    }
-    ASTROCONV_READ(r.Get(dim, "model.dimension"));
-    const std::uint32_t per_robot = i.scenario == Scenario::kGeneralized ? 3 : 2;
-    const std::uint32_t extra = i.features.set == FeatureSet::kClearance ? hood - 1 : 0;
-    if (dim != per_robot * hood + extra) return r.Bad(where + ": dimension does not match the neighbourhood");
-    m.svm.dimension = static_cast<int>(dim);
-    ASTROCONV_READ(r.GetArray(m.scaling.min, dim, "model.scaling_min"));
-    ASTROCONV_READ(r.GetArray(m.scaling.max, dim, "model.scaling_max"));
-    ASTROCONV_READ(r.Get(m.svm.gamma, "model.gamma"));
-    ASTROCONV_READ(r.Get(m.svm.rho, "model.rho"));
-    ASTROCONV_READ(r.Get(m.platt.a, "model.platt_a"));
-    ASTROCONV_READ(r.Get(m.platt.b, "model.platt_b"));
-    if (!(m.svm.gamma > 0) || !std::isfinite(m.svm.rho) || !std::isfinite(m.platt.a) || !std::isfinite(m.platt.b)) {
-      return r.Bad(where + ": gamma, rho or calibration is not a finite number");
-    }
-    ASTROCONV_READ(r.Get(nsv, "model.support_vectors"));
-    ASTROCONV_READ(r.GetArray(m.svm.sv_rows, nsv, "model.support_vector_runs"));
-    ASTROCONV_READ(r.GetArray(m.svm.coef, nsv, "model.coefficients"));
-    for (double& c : m.svm.coef) c = ServedPrecision(c);
-    for (int run : m.svm.sv_rows) {
-      if (run < 0 || run >= static_cast<int>(runs)) return r.Bad(where + ": support vector run out of range");
-    }
+    ASTROCONV_READ(GetModel(r, i, static_cast<int>(k), robots, runs, b.models_[k]));
   }
   if (!r.AtEnd()) return r.Bad("unexpected bytes after the last model");
   b.checksum_ = HashHex(stored);
@@ -355,6 +389,49 @@ double ModelBundle::Decision(int robot, const Vec2* targets, const Parity* parit
   fb.Scale(robot, m.scaling, x.data());
   const std::vector<double> sv = SupportVectorFeatures(robot);
   return DecisionValue(m.svm, sv.data(), x.data());
+}
+
+absl::Status SaveModelShard(const ModelShard& shard, const std::string& path) {
+  Writer w;
+  w.PutArray(kShardMagic, 8);
+  w.Put<std::uint32_t>(1);
+  PutInfo(w, shard.info);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.robots));
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.first_robot));
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.models.size()));
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.dataset_runs));
+  for (const RobotModel& m : shard.models) PutModel(w, m);
+  return WriteWithChecksum(w, path);
+}
+
+absl::StatusOr<ModelShard> LoadModelShard(const std::string& path) {
+  auto bytes = ReadVerified(path, kShardMagic, "model shard");
+  if (!bytes.ok()) return bytes.status();
+  Reader r(*bytes, bytes->size() - 8, path);
+  char magic[8];
+  for (char& c : magic) ASTROCONV_READ(r.Get(c, "magic"));
+  std::uint32_t version = 0;
+  ASTROCONV_READ(r.Get(version, "format_version"));
+  if (version != 1) {
+    return absl::FailedPreconditionError(absl::StrFormat("model shard %s: format version %d; this astroconv reads version 1", path, version));
+  }
+  ModelShard shard;
+  ASTROCONV_READ(GetInfo(r, kBundleFormatVersion, shard.info));
+  std::uint32_t robots = 0, first = 0, count = 0, runs = 0;
+  ASTROCONV_READ(r.Get(robots, "robots"));
+  ASTROCONV_READ(r.Get(first, "first_robot"));
+  ASTROCONV_READ(r.Get(count, "models"));
+  ASTROCONV_READ(r.Get(runs, "dataset_runs"));
+  if (robots == 0 || robots > 1'000'000 || first >= robots || count > robots - first) return r.Bad("bad robot range");
+  shard.robots = static_cast<int>(robots);
+  shard.first_robot = static_cast<int>(first);
+  shard.dataset_runs = static_cast<int>(runs);
+  shard.models.resize(count);
+  for (std::uint32_t k = 0; k < count; ++k) {
+    ASTROCONV_READ(GetModel(r, shard.info, static_cast<int>(first + k), robots, runs, shard.models[k]));
+  }
+  if (!r.AtEnd()) return r.Bad("unexpected bytes after the last model");
+  return shard;
 }
 
 }  // namespace astroconv

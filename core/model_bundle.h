@@ -107,6 +107,23 @@ class ModelBundle {
   absl::Status InitFeatures();
 };
 
+// A part of a bundle, trained on one node of a cluster (`astroconv train --shard K/N`,
+// deploy/slurm): the models of robots [first_robot, first_robot + models.size()), their support
+// vectors as run indices of the training dataset. `astroconv bundle merge` assembles the parts
+// into the bundle one `train` would have made (the same models, the same decision values).
+// File: "ACMODELS", u32 version 1, the BundleInfo fields as in a bundle, u32 robots,
+// u32 first_robot, u32 model count, u32 dataset runs, the models as in a bundle, FNV-1a trailer.
+struct ModelShard {
+  BundleInfo info;
+  int robots = 0;        // of the layout
+  int first_robot = 0;
+  int dataset_runs = 0;  // runs of the training dataset (support vectors index them)
+  std::vector<RobotModel> models;
+};
+absl::Status SaveModelShard(const ModelShard& shard, const std::string& path);
+// Errors: NOT_FOUND; DATA_LOSS naming what is wrong (checksum first).
+absl::StatusOr<ModelShard> LoadModelShard(const std::string& path);
+
 }  // namespace astroconv
 
 #endif  // ASTROCONV_CORE_MODEL_BUNDLE_H_

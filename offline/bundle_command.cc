@@ -1,5 +1,6 @@
 // astroconv bundle inspect|export-libsvm: look into a model bundle.
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <map>
 
@@ -15,6 +16,7 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv bundle inspect BUNDLE [--json]\n"
+    "       astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...\n"
     "       astroconv bundle export-libsvm BUNDLE --robot ID --out FILE";
 
 int Inspect(const std::vector<std::string>& args) {
@@ -95,6 +97,89 @@ int ExportLibsvm(const std::vector<std::string>& args) {
 
 }  // namespace
 
+// Model shards (train --shard) into the bundle one `train` would have made: every robot exactly
+// once, all trained on this dataset with the same split, hyperparameters and features.
+int Merge(const std::vector<std::string>& args) {
+  Flags flags;
+  int code = 0;
+  const std::string cmd = "bundle merge";
+  if (!ParseOrHelp(cmd, "astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...", args,
+                   {{"data", true, "the dataset the shards were trained on"}, {"out", true, "bundle to write"},
+                    {"json", false, "print JSON"}}, flags, code)) return code;
+  if (!flags.Has("data") || !flags.Has("out") || flags.positional().empty()) {
+    return ReportError(cmd, absl::InvalidArgumentError("give --data DATASET, --out BUNDLE and the model shards"));
+  }
+  auto data = Dataset::Load(flags.Get("data"));
+  if (!data.ok()) return ReportError(cmd, data.status());
+  std::vector<RobotModel> models(static_cast<size_t>(data->robots()));
+  std::vector<std::string> from(models.size());
+  BundleInfo info;
+  bool first = true;
+  for (const std::string& path : flags.positional()) {
+    auto shard = LoadModelShard(path);
+    if (!shard.ok()) return ReportError(cmd, shard.status());
+    const BundleInfo& i = shard->info;
+    auto mismatch = [&](const char* what) {
+      return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat("%s: its %s differs from %s's", path, what,
+                                                                            flags.positional()[0])));
+    };
+    if (i.training_checksum != data->OutcomeChecksum() || shard->dataset_runs != data->runs() || shard->robots != data->robots()) {
+      return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat(
+                                  "%s was not trained on %s (outcome checksum %s, not %s)", path, flags.Get("data"),
+                                  i.training_checksum, data->OutcomeChecksum())));
+    }
+    if (first) {
+      info = i;
+      first = false;
+    } else if (i.hyper.entries() != info.hyper.entries()) {
+      return mismatch("hyperparameter table");
+    } else if (i.features.set != info.features.set || i.features.clearance_clip_mm != info.features.clearance_clip_mm) {
+      return mismatch("feature set");
+    } else if (i.training_runs != info.training_runs || i.calibration_runs != info.calibration_runs) {
+      return mismatch("calibration split");
+    }
+    for (size_t k = 0; k < shard->models.size(); ++k) {
+      const size_t r = static_cast<size_t>(shard->first_robot) + k;
+      if (!from[r].empty()) {
+        return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat("robot %d is in %s and in %s", r, from[r], path)));
+      }
+      from[r] = path;
+      models[r] = std::move(shard->models[k]);
+    }
+  }
+  for (size_t r = 0; r < from.size(); ++r) {
+    if (from[r].empty()) {
+      return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat("robot %d is in none of the shards", r)));
+    }
+  }
+  info.training_data = std::filesystem::absolute(flags.Get("data")).string();
+  info.command = CommandLine();
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  info.created_utc = buf;
+  auto bundle = ModelBundle::Build(info, *data, std::move(models));
+  if (!bundle.ok()) return ReportError(cmd, bundle.status());
+  if (auto s = bundle->Save(flags.Get("out")); !s.ok()) return ReportError(cmd, s);
+  auto reloaded = ModelBundle::Load(flags.Get("out"));
+  if (!reloaded.ok()) return ReportError(cmd, reloaded.status());
+  if (flags.Has("json")) {
+    JsonWriter w;
+    w.BeginObject()
+        .Key("robots").Int(reloaded->robots())
+        .Key("shards").Int(static_cast<int64_t>(flags.positional().size()))
+        .Key("support_vectors").Int(reloaded->support_vectors())
+        .Key("bundle").String(flags.Get("out"))
+        .Key("bundle_checksum").String(reloaded->checksum())
+        .EndObject();
+    std::printf("%s\n", w.str().c_str());
+  } else {
+    std::printf("merged %zu shards into %s: %d robots, %ld support vectors (%s)\n", flags.positional().size(),
+                flags.Get("out").c_str(), reloaded->robots(), reloaded->support_vectors(), reloaded->checksum().c_str());
+  }
+  return kExitOk;
+}
+
 int BundleCommand(const std::vector<std::string>& args) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::printf("usage: %s\n", kUsage);
@@ -103,6 +188,7 @@ int BundleCommand(const std::vector<std::string>& args) {
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   if (args[0] == "inspect") return Inspect(rest);
   if (args[0] == "export-libsvm") return ExportLibsvm(rest);
+  if (args[0] == "merge") return Merge(rest);
   std::fprintf(stderr, "astroconv bundle: unknown action '%s'\nusage: %s\n", args[0].c_str(), kUsage);
   return kExitUsage;
 }

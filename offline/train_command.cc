@@ -20,7 +20,7 @@ namespace astroconv::cli {
 namespace {
 
 constexpr char kUsage[] =
-    "astroconv train --data FILE --out BUNDLE [--hyper FILE] [--features paper|clearance] [--threads T] [--json]";
+    "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] [--shard K/N] [--threads T] [--json]";
 
 std::string NowUtc() {
   const std::time_t t = std::time(nullptr);
@@ -50,6 +50,8 @@ int TrainCommand(const std::vector<std::string>& args) {
       {"hyper", true, "hyperparameter CSV (astroconv tune); default: the paper's Table 1/2 case I"},
       {"calibration-fraction", true, "runs held out to calibrate the probabilities (default 0.1)"},
       {"seed", true, "seed of the calibration split (default 1)"},
+      {"shard", true, "K/N: train only the K-th of N contiguous robot ranges and write a model shard to --out "
+                      "(astroconv bundle merge assembles the shards; deploy/slurm)"},
   };
   for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
@@ -78,10 +80,23 @@ int TrainCommand(const std::vector<std::string>& args) {
 
   SilenceLibsvm();
   const int robots = data->robots();
-  std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(robots), absl::UnknownError(""));
-  Progress progress("train", robots, 0, !flags.Has("quiet"));
-  ParallelFor(robots, *threads, [&](int i) {
-    models[static_cast<size_t>(i)] = TrainRobot(*data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
+  int first = 0, last = robots;  // the robots trained here
+  int shard_k = 0, shard_n = 0;
+  if (flags.Has("shard")) {
+    const std::string spec = flags.Get("shard");
+    if (std::sscanf(spec.c_str(), "%d/%d", &shard_k, &shard_n) != 2 || shard_n < 1 || shard_k < 0 || shard_k >= shard_n ||
+        spec != absl::StrFormat("%d/%d", shard_k, shard_n)) {
+      return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat("--shard: '%s' is not K/N with 0 <= K < N", spec)));
+    }
+    first = static_cast<int>(static_cast<long long>(robots) * shard_k / shard_n);
+    last = static_cast<int>(static_cast<long long>(robots) * (shard_k + 1) / shard_n);
+  }
+  const int count = last - first;
+  std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(count), absl::UnknownError(""));
+  Progress progress("train", count, 0, !flags.Has("quiet"));
+  ParallelFor(count, *threads, [&](int k) {
+    const int i = first + k;
+    models[static_cast<size_t>(k)] = TrainRobot(*data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
   }, &progress);
   std::vector<RobotModel> trained;
   for (auto& m : models) {
@@ -99,6 +114,34 @@ int TrainCommand(const std::vector<std::string>& args) {
   info.calibration_runs = static_cast<int>(calib_runs.size());
   info.command = CommandLine();
   info.created_utc = NowUtc();
+  if (flags.Has("shard")) {
+    ModelShard shard;
+    shard.info = info;
+    shard.robots = robots;
+    shard.first_robot = first;
+    shard.dataset_runs = data->runs();
+    shard.models = std::move(trained);
+    long svs = 0;
+    for (const RobotModel& m : shard.models) svs += static_cast<long>(m.svm.sv_rows.size());
+    if (auto s = SaveModelShard(shard, flags.Get("out")); !s.ok()) return ReportError(cmd, s);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (flags.Has("json")) {
+      JsonWriter w;
+      w.BeginObject()
+          .Key("robots").Int(count)
+          .Key("first_robot").Int(first)
+          .Key("shard").String(flags.Get("shard"))
+          .Key("seconds").Double(secs)
+          .Key("support_vectors").Int(svs)
+          .Key("models").String(flags.Get("out"))
+          .EndObject();
+      std::printf("%s\n", w.str().c_str());
+    } else {
+      std::printf("trained robots %d..%d (shard %s) in %.1f s: %ld support vectors, model shard %s\n", first, last - 1,
+                  flags.Get("shard").c_str(), secs, svs, flags.Get("out").c_str());
+    }
+    return kExitOk;
+  }
   auto bundle = ModelBundle::Build(info, *data, std::move(trained));
   if (!bundle.ok()) return ReportError(cmd, bundle.status());
   if (auto s = bundle->Save(flags.Get("out")); !s.ok()) return ReportError(cmd, s);

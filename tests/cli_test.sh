@@ -184,6 +184,17 @@ check "evaluate report" grep -q "Swarm averages" "$WORK/report/report.md"
 expect_error "evaluate bad robot" 2 "--robots: '600'" "$BIN" evaluate --data "$WORK/learn.h5" --robots 1,600 --report "$WORK/r2"
 "$BIN" tune --data "$WORK/learn.h5" --folds 3 --sample-per-type 1 --omega 0.5,1 --sigma 1 --knn-k 5,11 --out "$WORK/tuned.csv" --json --quiet >"$WORK/tune.json"
 check "tune writes a hyper file train accepts" bash -c "head -1 '$WORK/tuned.csv' | grep -q '^neighbourhood_type,omega1,sigma,knn_k$' && '$BIN' train --data '$WORK/learn.h5' --out '$WORK/tuned.bundle' --hyper '$WORK/tuned.csv' --quiet >/dev/null"
+# Sharded training (deploy/slurm): the merged bundle holds the single-process models.
+for k in 0 1; do "$BIN" train --data "$WORK/learn.h5" --shard $k/2 --out "$WORK/part$k.models" --quiet >/dev/null; done
+"$BIN" bundle merge --data "$WORK/learn.h5" --out "$WORK/merged.bundle" --json "$WORK/part1.models" "$WORK/part0.models" >"$WORK/bmerge.json"
+check "bundle merge json" [ "$(json "$WORK/bmerge.json" 'd["robots"], d["shards"], d["support_vectors"]')" = "487 2 $(json "$WORK/train.json" 'd["support_vectors"]')" ]
+"$BIN" bundle export-libsvm "$WORK/merged.bundle" --robot 243 --out "$WORK/m243.model" >/dev/null
+"$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 243 --out "$WORK/s243.model" >/dev/null
+check "merged shards' model equals the single-process one" cmp -s "$WORK/m243.model" "$WORK/s243.model"
+expect_error "bundle merge with a shard missing" 1 "is in none of the shards" "$BIN" bundle merge --data "$WORK/learn.h5" --out "$WORK/x.bundle" "$WORK/part0.models"
+expect_error "bad --shard" 2 "--shard: '2/2'" "$BIN" train --data "$WORK/learn.h5" --shard 2/2 --out "$WORK/x.models" --quiet
+expect_error "a shard of another dataset" 1 "was not trained on" "$BIN" bundle merge --data "$WORK/small.h5" --out "$WORK/x.bundle" "$WORK/part0.models" "$WORK/part1.models"
+
 # The clearance feature set: recorded in the bundle, reported by evaluate; a bad name is refused.
 "$BIN" train --data "$WORK/learn.h5" --out "$WORK/clear.bundle" --features clearance --json --quiet >"$WORK/clear.json"
 check "train --features clearance" [ "$(json "$WORK/clear.json" 'd["features"]')" = "clearance" ]

@@ -77,22 +77,29 @@ if ! sinfo -h -o %T 2>/dev/null | grep -q idle; then
   echo "$passed passed, $((failed)) failed"; exit 1
 fi
 
-# The job: 24 constrained runs of a 61-robot layout in 4 shards, merged and trained.
+# The job: 24 constrained runs of a 61-robot layout in 4 simulation shards, merged, trained
+# in 3 robot shards, assembled into a bundle.
 cd "$W"
 ids=$(RUNS=24 SEED=5 SHARDS=4 OUT="$W/shards" DATASET="$W/merged.h5" BUNDLE="$W/merged.bundle" BIN="$BIN" \
-      LAYOUT_ARGS="--robots 61" "$SRC/deploy/slurm/submit.sh")
+      MODELS="$W/model-shards" TRAIN_SHARDS=3 LAYOUT_ARGS="--robots 61" "$SRC/deploy/slurm/submit.sh")
 echo "submitted: $ids"
 for _ in $(seq 600); do [ -z "$(squeue -h 2>/dev/null)" ] && break; sleep 0.5; done
 check "every job finished" [ -z "$(squeue -h)" ]
 check "4 shards written" [ "$(ls "$W"/shards/shard-*.h5 | wc -l)" -eq 4 ]
 check "the merge ran after the array" [ -s "$W/merged.h5" ]
+check "3 model shards trained" [ "$(ls "$W"/model-shards/part-*.models | wc -l)" -eq 3 ]
+check "the bundle was assembled" [ -s "$W/merged.bundle" ]
 "$BIN/astroconv" simulate --runs 24 --seed 5 --robots 61 --out "$W/single.h5" --quiet >/dev/null
 single=$("$BIN/astroconv" dataset summary "$W/single.h5" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['outcome_checksum'])")
 merged=$("$BIN/astroconv" dataset summary "$W/merged.h5" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['outcome_checksum'])")
 check "the merged dataset equals the single-process run ($merged)" [ "$single" = "$merged" ]
 "$BIN/astroconv" train --data "$W/single.h5" --out "$W/single.bundle" --quiet >/dev/null
-"$BIN/astroconv" bundle export-libsvm "$W/merged.bundle" --robot 30 --out "$W/merged-30.model" >/dev/null
-"$BIN/astroconv" bundle export-libsvm "$W/single.bundle" --robot 30 --out "$W/single-30.model" >/dev/null
-check "the bundle trained on the merged dataset is the single-process one (robot 30's model)" cmp -s "$W/merged-30.model" "$W/single-30.model"
+same=0
+for r in 0 19 20 40 41 60; do  # both sides of each robot-shard boundary
+  "$BIN/astroconv" bundle export-libsvm "$W/merged.bundle" --robot $r --out "$W/merged-$r.model" >/dev/null
+  "$BIN/astroconv" bundle export-libsvm "$W/single.bundle" --robot $r --out "$W/single-$r.model" >/dev/null
+  cmp -s "$W/merged-$r.model" "$W/single-$r.model" && same=$((same + 1))
+done
+check "the sharded bundle's models are the single-process ones (6 robots, both sides of each shard boundary)" [ "$same" -eq 6 ]
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
