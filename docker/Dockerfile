@@ -13,10 +13,9 @@ ARG BASE=debian:12
 FROM ${BASE} AS builder
 WORKDIR /src
 COPY . /src
-# No tests or benchmarks in the image build: CI runs them (scripts/test.sh) on the same sources.
+# The README's install and build commands; the tests run in CI (scripts/test.sh), not here.
 RUN bash scripts/install-deps.sh \
- && cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DASTROCONV_BUILD_TESTS=OFF -DASTROCONV_BUILD_BENCHMARKS=OFF \
- && cmake --build build --target astroconv astroconv-server astroconv-client \
+ && bash scripts/build.sh \
  && bash scripts/make-default-bundle.sh \
  && strip build/bin/astroconv build/bin/astroconv-server build/bin/astroconv-client
 

@@ -104,5 +104,22 @@ for sub in re.findall(r"astroconv (\w+)", script):
     r = subprocess.run([os.path.join(BIN, "astroconv"), sub, "--help"], capture_output=True, text=True)
     check(f"the Job's `astroconv {sub}` exists", r.returncode == 0)
 
+# docker/compose.yaml: the predictor beside the stand-in scheduler.
+compose = yaml.safe_load(open(os.path.join(SRC, "docker", "compose.yaml")))
+svcs = compose["services"]
+pred, sched = svcs["predictor"], svcs["scheduler"]
+check("compose: predictor health check is the client's health call",
+      pred["healthcheck"]["test"][:2] == ["CMD", "astroconv-client"] and pred["healthcheck"]["test"][-1] == "health")
+check("compose: restart policy and read-only root for every long-running service",
+      all(svcs[n].get("restart") in ("unless-stopped", "always") and svcs[n].get("read_only") is True for n in ("predictor", "scheduler")))
+check("compose: the bundle comes from a volume, read-only",
+      any(v.startswith("models:/models") and v.endswith(":ro") for v in pred["volumes"]) and "models" in compose["volumes"])
+check("compose: the predictor serves the volume's bundle", pred["environment"]["ASTROCONV_MODELS"].startswith("/models/"))
+check("compose: the ports are the Dockerfile's EXPOSE", sorted(int(p.split(":")[1]) for p in pred["ports"]) == exposed)
+check("compose: the scheduler waits for a healthy predictor and calls it through the client",
+      sched["depends_on"]["predictor"]["condition"] == "service_healthy"
+      and sched["environment"]["ASTROCONV_TARGET"] == "predictor:" + str(ports["grpc"])
+      and "astroconv-client predict" in " ".join(sched["command"]))
+
 print(f"{checks - len(failures)} passed, {len(failures)} failed")
 sys.exit(1 if failures else 0)

@@ -75,6 +75,20 @@ kill -TERM "$(pgrep -f "astroconv-server" -n)"
 wait "$SERVER" || true
 SERVER=""
 check "graceful stop logged" grep -q '"msg":"stopped"' "$CACHE/server.log"
+# ASTROCONV_MODELS selects a bundle mounted at /models instead of the baked-in one.
+"$SRC/build/bin/astroconv" simulate --runs 12 --seed 3 --out "$CACHE/mounted.h5" --overwrite --quiet >/dev/null
+"$SRC/build/bin/astroconv" train --data "$CACHE/mounted.h5" --out "$CACHE/mounted.bundle" --quiet >/dev/null
+chmod 644 "$CACHE/mounted.bundle"
+MOUNTED_ID=$("$SRC/build/bin/astroconv" bundle inspect "$CACHE/mounted.bundle" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['checksum'])")
+"${B[@]}" run --isolation chroot -v "$CACHE/mounted.bundle:/models/current.bundle:ro" --env ASTROCONV_MODELS=/models/current.bundle \
+  --env ASTROCONV_LISTEN="127.0.0.1:$PORT" --env ASTROCONV_METRICS_LISTEN="127.0.0.1:$((PORT + 1))" \
+  "$ctr" -- astroconv-server >"$CACHE/server2.log" 2>&1 &
+SERVER=$!
+for _ in $(seq 100); do "$C" --target "127.0.0.1:$PORT" --deadline-ms 500 health >/dev/null 2>&1 && break; sleep 0.2; done
+check "ASTROCONV_MODELS serves a bundle mounted at /models" [ "$("$C" --target "127.0.0.1:$PORT" info --json | /usr/bin/python3 -c "import json,sys; d=json.load(sys.stdin); print(d['bundle']['bundle_id'], d['bundle']['path'])")" = "$MOUNTED_ID /models/current.bundle" ]
+kill -TERM "$(pgrep -f "astroconv-server" -n)"
+wait "$SERVER" || true
+SERVER=""
 t3=$(date +%s)
 say "base image $((t1 - t0)) s, image build $((t2 - t1)) s, run checks $((t3 - t2)) s; image size ${size}"
 echo "$passed passed, $failed failed"
