@@ -278,6 +278,17 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     w.EndObject();
   }
   w.EndObject();
+  // Each robot's fold means (null where a metric is undefined, e.g. TNR without a non-converged
+  // test run), so that reports of robot subsets (deploy/slurm/cv-array) combine exactly.
+  w.Key("per_robot").BeginArray();
+  for (size_t r = 0; r < nr; ++r) {
+    w.BeginObject().Key("robot").Int(robots[r]).Key("nt").Int(plane->NeighbourhoodType(robots[r])).Key("svm");
+    WriteMetrics(w, svm_robot[r]);
+    w.Key("knn");
+    WriteMetrics(w, knn_robot[r]);
+    w.EndObject();
+  }
+  w.EndArray();
   w.Key("knn_k").Int(k_neighbours).Key("runs").Int(data->runs()).Key("data").String(flags.Get("data")).Key("seconds").Double(seconds).EndObject();
   std::ofstream(dir + "/metrics.json") << w.str() << "\n";
 

@@ -1,7 +1,7 @@
 #!/bin/bash
 # Cross-validation across robots: array task K of N evaluates every N-th robot from K
-# (astroconv evaluate --robots), each into its own report directory; the per-robot figures are
-# in each REPORTS/task-K/metrics.json. (Combining them into one swarm table is not automated yet.)
+# (astroconv evaluate --robots), each into its own report directory REPORTS/task-K; then
+# deploy/slurm/cv-combine.py REPORTS gives the swarm figures of all of them (weighted by robots).
 #   sbatch --array=0-15 --export=ALL,DATASET=data/constrained-10100.h5,HYPER=models/constrained-case1.csv cv-array.sbatch
 #SBATCH --job-name=astroconv-cv
 #SBATCH --cpus-per-task=2

@@ -101,5 +101,18 @@ for r in 0 19 20 40 41 60; do  # both sides of each robot-shard boundary
   cmp -s "$W/merged-$r.model" "$W/single-$r.model" && same=$((same + 1))
 done
 check "the sharded bundle's models are the single-process ones (6 robots, both sides of each shard boundary)" [ "$same" -eq 6 ]
+# Cross-validation across robots: 2 array tasks over the merged dataset, combined; against one
+# evaluate of all the same robots.
+cv=$(sbatch --parsable --array=0-1 --export=ALL,DATASET="$W/merged.h5",REPORTS="$W/cv",FOLDS=3,BIN="$BIN" "$SRC/deploy/slurm/cv-array.sbatch")
+for _ in $(seq 600); do [ -z "$(squeue -h 2>/dev/null)" ] && break; sleep 0.5; done
+check "cv array: 2 task reports" [ "$(ls "$W"/cv/task-*/metrics.json 2>/dev/null | wc -l)" -eq 2 ]
+/usr/bin/python3 "$SRC/deploy/slurm/cv-combine.py" "$W/cv" >"$W/cv.json"
+"$BIN/astroconv" evaluate --data "$W/merged.h5" --folds 3 --robots "$(seq -s, 0 60)" --no-rate --report "$W/cv-all" --json --quiet >"$W/cv-all.json"
+check "combined CV equals one evaluate over all robots (job $cv)" /usr/bin/python3 -c "
+import json, sys
+a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+ok = a['robots_evaluated'] == b['robots_evaluated'] == 61 and all(abs(a[m][k] - b[m][k]) < 1e-9 for m in ('svm', 'knn') for k in a[m])
+sys.exit(0 if ok else 1)
+" "$W/cv.json" "$W/cv-all.json"
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
