@@ -13,7 +13,18 @@
 set -euo pipefail
 SRC="$(cd "${1:-$(dirname "$0")/../..}" && pwd)"
 CACHE="${ASTROCONV_CONTAINER_CACHE:-/var/tmp/astroconv-container}"
-MIRROR="${ASTROCONV_DEBIAN_MIRROR:-http://deb.debian.org/debian}"
+# The Debian archive this machine's apt uses (CI reaches only that), else deb.debian.org.
+apt_mirror() {
+  local m=""
+  if [ -f /etc/apt/sources.list.d/debian.sources ]; then
+    m=$(awk '/^URIs:/ && $2 !~ /security/ {print $2; exit}' /etc/apt/sources.list.d/debian.sources)
+  fi
+  if [ -z "$m" ] && [ -f /etc/apt/sources.list ]; then
+    m=$(awk '$1 == "deb" && $0 !~ /security/ {for (i = 2; i <= NF; i++) if ($i ~ /^https?:/) {print $i; exit}}' /etc/apt/sources.list)
+  fi
+  echo "${m:-http://deb.debian.org/debian}"
+}
+MIRROR="${ASTROCONV_DEBIAN_MIRROR:-$(apt_mirror)}"
 B=(buildah --storage-driver vfs)
 PORT=$((30000 + RANDOM % 20000))
 mkdir -p "$CACHE"
