@@ -1,6 +1,5 @@
 // astroconv bundle inspect|export-libsvm: look into a model bundle.
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <map>
 
@@ -8,6 +7,7 @@
 #include "core/json_writer.h"
 #include "core/libsvm_export.h"
 #include "core/model_bundle.h"
+#include "core/utc_time.h"
 #include "offline/commands.h"
 #include "offline/common.h"
 
@@ -154,10 +154,7 @@ int Merge(const std::vector<std::string>& args) {
   }
   info.training_data = std::filesystem::absolute(flags.Get("data")).string();
   info.command = CommandLine();
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  info.created_utc = buf;
+  info.created_utc = UtcTimestamp();
   auto bundle = ModelBundle::Build(info, *data, std::move(models));
   if (!bundle.ok()) return ReportError(cmd, bundle.status());
   if (auto s = bundle->Save(flags.Get("out")); !s.ok()) return ReportError(cmd, s);

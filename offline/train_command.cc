@@ -1,7 +1,6 @@
 // astroconv train: one RBF SVM per robot from a dataset, calibrated, into a model bundle.
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <numeric>
 #include <thread>
@@ -9,6 +8,7 @@
 #include "absl/strings/str_format.h"
 #include "core/json_writer.h"
 #include "core/model_bundle.h"
+#include "core/utc_time.h"
 #include "core/random.h"
 #include "core/svm.h"
 #include "core/trainer.h"
@@ -22,12 +22,6 @@ namespace {
 constexpr char kUsage[] =
     "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] [--shard K/N] [--threads T] [--json]";
 
-std::string NowUtc() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
 
 }  // namespace
 
@@ -113,7 +107,7 @@ int TrainCommand(const std::vector<std::string>& args) {
   info.training_runs = static_cast<int>(train_runs.size());
   info.calibration_runs = static_cast<int>(calib_runs.size());
   info.command = CommandLine();
-  info.created_utc = NowUtc();
+  info.created_utc = UtcTimestamp();
   if (flags.Has("shard")) {
     ModelShard shard;
     shard.info = info;

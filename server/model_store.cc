@@ -1,21 +1,11 @@
 #include "server/model_store.h"
 
 #include <chrono>
-#include <ctime>
 
 #include "core/focal_plane.h"
+#include "core/utc_time.h"
 
 namespace astroconv::server {
-namespace {
-
-std::string NowUtc() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
-
-}  // namespace
 
 absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path, int max_candidates,
                                                                    int query_threads) {
@@ -37,7 +27,7 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::st
   model->ref.set_bundle_id(b.checksum());
   model->ref.set_format_version(b.format_version());
   model->ref.set_path(path);
-  model->loaded_utc = NowUtc();
+  model->loaded_utc = UtcTimestamp();
   model->load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return std::shared_ptr<const ServedModel>(std::move(model));
 }
