@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "absl/strings/str_format.h"
 #include "astroconv/v1/convergence.grpc.pb.h"
 #include "client/client_lib.h"
@@ -47,17 +48,14 @@ int Usage(const std::string& message) {
   return kExitUsage;
 }
 
-const char* CodeName(grpc::StatusCode c) {
-  static const char* names[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-                                "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION",
-                                "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
-                                "UNAUTHENTICATED"};
-  const int i = static_cast<int>(c);
-  return i >= 0 && i < 17 ? names[i] : "UNKNOWN";
+// "INVALID_ARGUMENT", ...: gRPC's codes are the canonical codes absl::StatusCode numbers alike.
+std::string CodeName(grpc::StatusCode c) {
+  const std::string name = absl::StatusCodeToString(static_cast<absl::StatusCode>(c));
+  return name.empty() ? "UNKNOWN" : name;
 }
 
 int Failed(const char* what, const grpc::Status& s) {
-  std::fprintf(stderr, "astroconv-client: %s failed: %s: %s\n", what, CodeName(s.error_code()), s.error_message().c_str());
+  std::fprintf(stderr, "astroconv-client: %s failed: %s: %s\n", what, CodeName(s.error_code()).c_str(), s.error_message().c_str());
   return kExitFailure;
 }
 
@@ -351,7 +349,7 @@ int Bench(const Context& c, const std::vector<std::string>& args) {
     std::printf("%d requests (%d robots each), concurrency %d, %.2f s: %.1f queries/s, %d errors\n", n, info->robots(), conc,
                 wall, qps, errors.load());
     std::printf("latency ms: p50 %.3f  p90 %.3f  p99 %.3f  max %.3f\n", pct(0.5), pct(0.9), pct(0.99), sorted.back());
-    if (errors > 0) std::printf("first error: %s\n", CodeName(static_cast<grpc::StatusCode>(first_error_code.load())));
+    if (errors > 0) std::printf("first error: %s\n", CodeName(static_cast<grpc::StatusCode>(first_error_code.load())).c_str());
   }
   return errors > 0 ? kExitFailure : kExitOk;
 }

@@ -4,6 +4,7 @@
 #include <exception>
 
 #include "absl/strings/str_format.h"
+#include "core/json_writer.h"
 #include "spdlog/sinks/stdout_sinks.h"
 #include "spdlog/spdlog.h"
 
@@ -11,27 +12,6 @@ namespace astroconv::server {
 namespace {
 
 std::atomic<LogFormat> g_format{LogFormat::kText};
-
-std::string JsonEscape(const std::string& s) {
-  std::string out;
-  out.reserve(s.size() + 2);
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (c < 0x20) {
-          out += absl::StrFormat("\\u%04x", c);
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -50,8 +30,14 @@ void InitLogging(LogFormat format) {
 void Log(int level, const std::string& message, const std::vector<std::pair<std::string, std::string>>& fields) {
   std::string line;
   if (g_format == LogFormat::kJson) {
-    line = "\"msg\":\"" + JsonEscape(message) + "\"";
-    for (const auto& [k, v] : fields) line += ",\"" + JsonEscape(k) + "\":\"" + JsonEscape(v) + "\"";
+    line = "\"msg\":";
+    line += JsonEscape(message);
+    for (const auto& [k, v] : fields) {
+      line += ',';
+      line += JsonEscape(k);
+      line += ':';
+      line += JsonEscape(v);
+    }
   } else {
     line = message;
     for (const auto& [k, v] : fields) line += " " + k + "=" + v;

@@ -9,6 +9,7 @@
 #include <deque>
 #include <functional>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -74,7 +75,7 @@ class ConvergenceService final : public v1::ConvergencePredictor::CallbackServic
 };
 
 // "OK", "INVALID_ARGUMENT", ... (metric labels and logs).
-const char* StatusCodeName(grpc::StatusCode code);
+std::string StatusCodeName(grpc::StatusCode code);
 
 }  // namespace astroconv::server
 
