@@ -68,8 +68,6 @@ AC_INLINE double Sum4(__m256d v) {
 }
 #endif
 
-// FeatureBuilder::Scale for one coordinate feature.
-double ScaleValue(double value, double min, double span) { return span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0; }
 // Queries and stored values in units of the feature quantum; squared distances in these units
 // times kUnits2 are the true ones, exactly.
 constexpr double kUnits = 16384.0;
@@ -234,27 +232,20 @@ absl::Status FastEvaluator::Init() {
   const size_t pr = static_cast<size_t>(padded_runs_);
   values_.assign(components_.size() * pr, 0);
   std::vector<std::optional<Segment>> arms(static_cast<size_t>(robots_));
+  std::vector<Vec2> targets(static_cast<size_t>(robots_));
+  std::vector<Parity> parities(static_cast<size_t>(robots_));
+  std::vector<double> v(components_.size());
   for (int r = 0; r < runs_; ++r) {
-    if (clearance_) {
-      for (int j = 0; j < robots_; ++j) arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, b.run_target(r, j), b.run_parity(r, j));
+    for (int j = 0; j < robots_; ++j) {
+      targets[static_cast<size_t>(j)] = b.run_target(r, j);
+      parities[static_cast<size_t>(j)] = b.run_parity(r, j);
     }
+    ComponentValues(targets.data(), parities.data(), arms, v.data());
     for (size_t c = 0; c < components_.size(); ++c) {
-      const Component& k = components_[c];
-      double v = 0.0;
-      switch (k.kind) {
-        case Component::kX: v = ScaleValue(b.run_target(r, k.robot).x, k.min, k.span); break;
-        case Component::kY: v = ScaleValue(b.run_target(r, k.robot).y, k.min, k.span); break;
-        case Component::kParity:
-          v = b.run_parity(r, k.robot) == Parity::kClockwise ? fb.encoding().clockwise : fb.encoding().counter_clockwise;
-          break;
-        case Component::kClearance:
-          v = ScaleValue(fb.ClippedClearance(arms[static_cast<size_t>(k.robot)], arms[static_cast<size_t>(k.other)]), k.min, k.span);
-          break;
-      }
-      const double units = std::nearbyint(v * kUnits);  // == ServedFeature(v) * kUnits
+      const double units = std::nearbyint(v[c] * kUnits);  // == ServedFeature(v) * kUnits
       if (!(std::abs(units) <= 32767.0)) {
         return absl::FailedPreconditionError(absl::StrFormat(
-            "bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the bundle's scaling is broken", r, v));
+            "bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the bundle's scaling is broken", r, v[c]));
       }
       values_[ValueIndex(c, r)] = static_cast<std::int16_t>(units);
     }
@@ -291,27 +282,30 @@ std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_ba
   return ws;
 }
 
-void FastEvaluator::ScaleQuery(const Vec2* targets, const Parity* parity, Workspace& ws, double* q) const {
+void FastEvaluator::ComponentValues(const Vec2* targets, const Parity* parity, std::vector<std::optional<Segment>>& arms,
+                                    double* out) const {
   const FeatureBuilder& fb = bundle_->features();
   if (clearance_) {
-    for (int j = 0; j < robots_; ++j) ws.arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
+    for (int j = 0; j < robots_; ++j) arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
   }
-  // The query is not rounded: it is computed in double exactly as FeatureBuilder::Scale does.
-  auto scale = [](double v, double min, double span) { return ScaleValue(v, min, span) * kUnits; };
   for (size_t c = 0; c < components_.size(); ++c) {
     const Component& k = components_[c];
     switch (k.kind) {
-      case Component::kX: q[c] = scale(targets[k.robot].x, k.min, k.span); break;
-      case Component::kY: q[c] = scale(targets[k.robot].y, k.min, k.span); break;
-      case Component::kParity:
-        q[c] = (parity[k.robot] == Parity::kClockwise ? fb.encoding().clockwise : fb.encoding().counter_clockwise) * kUnits;
-        break;
+      case Component::kX: out[c] = MinMaxScale(targets[k.robot].x, k.min, k.span); break;
+      case Component::kY: out[c] = MinMaxScale(targets[k.robot].y, k.min, k.span); break;
+      case Component::kParity: out[c] = fb.encoding().Value(parity[k.robot]); break;
       case Component::kClearance:
-        q[c] = scale(fb.ClippedClearance(ws.arms[static_cast<size_t>(k.robot)], ws.arms[static_cast<size_t>(k.other)]),
-                     k.min, k.span);
+        out[c] = MinMaxScale(fb.ClippedClearance(arms[static_cast<size_t>(k.robot)], arms[static_cast<size_t>(k.other)]),
+                             k.min, k.span);
         break;
     }
   }
+}
+
+void FastEvaluator::ScaleQuery(const Vec2* targets, const Parity* parity, Workspace& ws, double* q) const {
+  // The query is not rounded: the values FeatureBuilder::Scale gives, in units of the quantum.
+  ComponentValues(targets, parity, ws.arms, q);
+  for (size_t c = 0; c < components_.size(); ++c) q[c] *= kUnits;
 }
 
 #if defined(__AVX2__) && defined(__FMA__)
@@ -370,6 +364,31 @@ double ModelBlockAny(const double* const* rows, int ns, const float* cf, double 
 
 }  // namespace
 #endif
+
+namespace {
+
+// One source's squared distances over a block: `components` rows kB apart (int16 units) against
+// the query's q[0..components).
+void SourceBlock(const std::int16_t* v, int components, const double* q, double* out) {
+#if defined(__AVX2__) && defined(__FMA__)
+  switch (components) {
+    case 1: return SourceD<1>(v, q, out);
+    case 2: return SourceD<2>(v, q, out);
+    case 3: return SourceD<3>(v, q, out);
+    default: break;
+  }
+#endif
+  for (int r = 0; r < kB; ++r) {
+    double sum = 0.0;
+    for (int k = 0; k < components; ++k) {
+      const double diff = static_cast<double>(v[k * kB + r]) - q[k];
+      sum += diff * diff;
+    }
+    out[r] = sum;
+  }
+}
+
+}  // namespace
 
 double FastEvaluator::ModelBlock(const Model& m, const double* d, const float* cf) const {
   const int ns = static_cast<int>(m.sources.size());
@@ -463,51 +482,18 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
       const int nt = ws.todo_count[static_cast<size_t>(c)];
       const int* need = &ws.need[static_cast<size_t>(c) * ns];
       const int nn = ws.need_count[static_cast<size_t>(c)];
-#if defined(__AVX2__) && defined(__FMA__)
       // D_s over the block: each source's squared distance, once for all the models using it.
       for (int n = 0; n < nn; ++n) {
         const size_t src = static_cast<size_t>(need[n]);
         const Source& so = sources_[src];
         const size_t c0 = static_cast<size_t>(so.first_component);
-        const std::int16_t* v = values + c0 * kB;
-        double* out = d + src * kB;
-        switch (so.components) {
-          case 1: SourceD<1>(v, q + c0, out); break;
-          case 2: SourceD<2>(v, q + c0, out); break;
-          case 3: SourceD<3>(v, q + c0, out); break;
-          default:
-            for (int r = 0; r < kB; ++r) {
-              double sum = 0.0;
-              for (int k = 0; k < so.components; ++k) {
-                const double diff = static_cast<double>(v[k * kB + r]) - q[c0 + static_cast<size_t>(k)];
-                sum += diff * diff;
-              }
-              out[r] = sum;
-            }
-        }
+        SourceBlock(values + c0 * kB, so.components, q + c0, d + src * kB);
       }
       // Every model: the sum of its sources' D, one exp, times the coefficient.
       for (int n = 0; n < nt; ++n) {
         const int i = todo[n];
         a[i] += ModelBlock(models_[static_cast<size_t>(i)], d, coefs + static_cast<size_t>(i) * kB);
       }
-#else
-      // Portable path (no AVX2/FMA): the same arithmetic, one run at a time.
-      for (int n = 0; n < nn; ++n) {
-        const size_t src = static_cast<size_t>(need[n]);
-        const Source& so = sources_[src];
-        const size_t c0 = static_cast<size_t>(so.first_component);
-        for (int r = 0; r < kB; ++r) {
-          double sum = 0.0;
-          for (size_t k = 0; k < static_cast<size_t>(so.components); ++k) {
-            const double diff = static_cast<double>(values[(c0 + k) * kB + static_cast<size_t>(r)]) - q[c0 + k];
-            sum += diff * diff;
-          }
-          d[src * kB + r] = sum;
-        }
-      }
-      for (int n = 0; n < nt; ++n) a[todo[n]] += ModelBlock(models_[static_cast<size_t>(todo[n])], d, coefs + static_cast<size_t>(todo[n]) * kB);
-#endif
     }
   }
 }

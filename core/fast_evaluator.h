@@ -93,7 +93,10 @@ class FastEvaluator {
  private:
   FastEvaluator() = default;
   absl::Status Init();
-  // Writes the scaled query components of one assignment.
+  // The scaled value of every component for one assignment (`arms`: robots entries, scratch).
+  void ComponentValues(const Vec2* targets, const Parity* parity, std::vector<std::optional<Segment>>& arms,
+                       double* out) const;
+  // Writes the scaled query components of one assignment, in units of the feature quantum.
   void ScaleQuery(const Vec2* targets, const Parity* parity, Workspace& ws, double* q) const;
   // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc: for
   // candidate c, the ws.todo models, from the ws.need sources.

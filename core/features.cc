@@ -87,11 +87,10 @@ void FeatureBuilder::Scale(int robot, const FeatureScaling& scaling, double* f) 
   for (int k = 0; k < d; ++k) {
     const size_t kk = static_cast<size_t>(k);
     if (IsParity(robot, k)) {
-      f[k] = f[k] < 0.5 ? encoding_.clockwise : encoding_.counter_clockwise;
+      f[k] = encoding_.Value(f[k] < 0.5 ? Parity::kClockwise : Parity::kCounterClockwise);
       continue;
     }
-    const double span = scaling.max[kk] - scaling.min[kk];
-    f[k] = span > 0.0 ? 2.0 * (f[k] - scaling.min[kk]) / span - 1.0 : 0.0;
+    f[k] = MinMaxScale(f[k], scaling.min[kk], scaling.max[kk] - scaling.min[kk]);
   }
 }
 

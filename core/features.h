@@ -30,7 +30,15 @@ namespace astroconv {
 struct ParityEncoding {
   double clockwise = -0.5;         // parity 0
   double counter_clockwise = 0.5;  // parity 1
+
+  double Value(Parity p) const { return p == Parity::kClockwise ? clockwise : counter_clockwise; }
 };
+
+// Min-max scaling of one coordinate feature to [-1, 1] (0 where the range is empty): the one
+// formula training, the bundle and the serving evaluator all use, so their values agree bit for bit.
+inline double MinMaxScale(double value, double min, double span) {
+  return span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0;
+}
 
 enum class FeatureSet { kPaper = 0, kClearance = 1 };
 
