@@ -22,6 +22,7 @@ struct Scratch {
   std::vector<Vec2> targets;
   std::vector<Parity> parity;
   std::vector<double> decisions;
+  std::vector<double> probabilities;
 };
 
 Scratch& ScratchFor(const std::shared_ptr<const ServedModel>& model, int batch) {
@@ -34,6 +35,7 @@ Scratch& ScratchFor(const std::shared_ptr<const ServedModel>& model, int batch) 
     s.targets.assign(n, Vec2{});
     s.parity.assign(n, Parity::kClockwise);
     s.decisions.assign(n, 0.0);
+    s.probabilities.assign(static_cast<size_t>(model->rules.robots()), 0.0);
   }
   return s;
 }
@@ -53,12 +55,16 @@ struct Score {
   int converging = 0;
 };
 
-Score Summarize(const ServedModel& m, const double* decisions) {
+// The swarm rate (mean probability) and converging count; each robot's probability also goes to
+// `probabilities` when given.
+Score Summarize(const ServedModel& m, const double* decisions, double* probabilities = nullptr) {
   Score s;
   const int n = m.rules.robots();
   double sum = 0.0;
   for (int i = 0; i < n; ++i) {
-    sum += m.evaluator->Probability(i, decisions[i]);
+    const double p = m.evaluator->Probability(i, decisions[i]);
+    if (probabilities != nullptr) probabilities[i] = p;
+    sum += p;
     if (decisions[i] > 0.0) ++s.converging;
   }
   s.rate = sum / n;
@@ -178,7 +184,7 @@ grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* context,
   }
   model->evaluator->Evaluate(s.targets.data(), s.parity.data(), 1, *s.workspace, s.decisions.data());
   const int n = model->rules.robots();
-  const Score score = Summarize(*model, s.decisions.data());
+  const Score score = Summarize(*model, s.decisions.data(), s.probabilities.data());
   if (!request.omit_robots()) {
     response.mutable_robots()->Reserve(n);
     for (int i = 0; i < n; ++i) {
@@ -187,7 +193,7 @@ grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* context,
       p->set_robot_id(i);
       p->set_converges(f > 0.0);
       p->set_decision_value(f);
-      p->set_probability(model->evaluator->Probability(i, f));
+      p->set_probability(s.probabilities[static_cast<size_t>(i)]);
     }
   }
   response.set_predicted_convergence_rate(score.rate);
