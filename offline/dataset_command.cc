@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
 
 #include "absl/strings/str_format.h"
 #include "core/dataset.h"
@@ -86,16 +87,18 @@ int Merge(const std::vector<std::string>& args) {
   if (!flags.Has("out") || flags.positional().empty()) {
     return ReportError(cmd, absl::InvalidArgumentError("give --out DATASET and at least one shard"));
   }
-  // Headers first (cheap), to order the shards and check they are one job, complete and contiguous.
+  // Every shard once (complete, or Load refuses it), ordered, checked to be one contiguous job.
+  // Together they hold what the merged file will: the whole job, as `train` loads it.
   struct Shard {
     std::string path;
     DatasetHeader header;
+    std::unique_ptr<Dataset> data;
   };
   std::vector<Shard> shards;
   for (const std::string& path : flags.positional()) {
     auto d = Dataset::Load(path);
     if (!d.ok()) return ReportError(cmd, d.status());
-    shards.push_back({path, d->header()});
+    shards.push_back({path, d->header(), std::make_unique<Dataset>(*std::move(d))});
   }
   std::sort(shards.begin(), shards.end(), [](const Shard& a, const Shard& b) { return a.header.first_run < b.header.first_run; });
   int next = 0;
@@ -121,10 +124,8 @@ int Merge(const std::vector<std::string>& args) {
   auto writer = DatasetWriter::Create(flags.Get("out"), merged, flags.Has("overwrite"));
   if (!writer.ok()) return ReportError(cmd, writer.status());
   for (const Shard& sh : shards) {
-    auto d = Dataset::Load(sh.path);
-    if (!d.ok()) return ReportError(cmd, d.status());
-    for (int k = 0; k < d->runs(); ++k) {
-      if (auto st = (*writer)->Write(sh.header.first_run + k, d->Run(k)); !st.ok()) return ReportError(cmd, st);
+    for (int k = 0; k < sh.data->runs(); ++k) {
+      if (auto st = (*writer)->Write(sh.header.first_run + k, sh.data->Run(k)); !st.ok()) return ReportError(cmd, st);
     }
   }
   if (auto st = (*writer)->Close(); !st.ok()) return ReportError(cmd, st);
