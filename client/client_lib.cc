@@ -5,10 +5,10 @@
 #include <vector>
 
 #include "absl/strings/ascii.h"
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_split.h"
 #include "core/focal_plane.h"
+#include "core/internal/csv.h"
+#include "core/robot.h"
 #include "core/random.h"
 #include "core/target_sampler.h"
 #include "google/protobuf/util/json_util.h"
@@ -37,51 +37,38 @@ absl::Status JsonInto(const std::string& text, const std::string& path, google::
   return absl::OkStatus();
 }
 
-absl::StatusOr<v1::Assignment> ParseCsv(const std::string& text, const std::string& path) {
+// The CSV form, read with the project's table reader (as `dataset import` reads its rows);
+// parity with the robot.h parser (0/1/cw/ccw; an empty field leaves it unspecified).
+absl::StatusOr<v1::Assignment> ParseCsv(const std::string& path) {
+  auto table = internal::ReadCsv(path);
+  if (!table.ok()) return absl::InvalidArgumentError(table.status().message());
+  auto id_col = table->Column("robot_id");
+  auto x_col = table->Column("x_mm");
+  auto y_col = table->Column("y_mm");
+  for (const auto& c : {id_col, x_col, y_col}) {
+    if (!c.ok()) return absl::InvalidArgumentError(absl::StrFormat("%s (expected the header robot_id,x_mm,y_mm[,parity])", c.status().message()));
+  }
+  auto parity_col = table->Column("parity");
   v1::Assignment a;
-  int line_no = 0;
-  bool header = false;
-  bool has_parity = false;
-  for (absl::string_view raw : absl::StrSplit(text, '\n')) {
-    ++line_no;
-    const std::string line(absl::StripAsciiWhitespace(raw));
-    if (line.empty() || line[0] == '#') continue;
-    const std::vector<std::string> cols = absl::StrSplit(line, ',');
-    if (!header) {
-      header = true;
-      if (cols.size() < 3 || cols[0] != "robot_id" || cols[1] != "x_mm" || cols[2] != "y_mm" ||
-          (cols.size() == 4 && cols[3] != "parity") || cols.size() > 4) {
-        return absl::InvalidArgumentError(
-            absl::StrFormat("%s:%d: expected the header robot_id,x_mm,y_mm[,parity]", path, line_no));
-      }
-      has_parity = cols.size() == 4;
-      continue;
-    }
-    if (cols.size() != (has_parity ? 4u : 3u)) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: %d columns, expected %d", path, line_no, cols.size(),
-                                                        has_parity ? 4 : 3));
-    }
-    int id = 0;
-    double x = 0, y = 0;
-    if (!absl::SimpleAtoi(cols[0], &id)) return absl::InvalidArgumentError(absl::StrFormat("%s:%d: robot_id '%s' is not an integer", path, line_no, cols[0]));
-    if (!absl::SimpleAtod(cols[1], &x)) return absl::InvalidArgumentError(absl::StrFormat("%s:%d: x_mm '%s' is not a number", path, line_no, cols[1]));
-    if (!absl::SimpleAtod(cols[2], &y)) return absl::InvalidArgumentError(absl::StrFormat("%s:%d: y_mm '%s' is not a number", path, line_no, cols[2]));
+  for (size_t row = 0; row < table->rows.size(); ++row) {
+    auto id = table->Integer(row, *id_col);
+    if (!id.ok()) return id.status();
+    auto x = table->Number(row, *x_col);
+    if (!x.ok()) return x.status();
+    auto y = table->Number(row, *y_col);
+    if (!y.ok()) return y.status();
     v1::RobotTarget* t = a.add_targets();
-    t->set_robot_id(id);
-    t->set_x_mm(x);
-    t->set_y_mm(y);
-    if (has_parity) {
-      const std::string p = absl::AsciiStrToLower(cols[3]);
-      if (p == "0" || p == "cw") {
-        t->set_parity(v1::PARITY_CLOCKWISE);
-      } else if (p == "1" || p == "ccw") {
-        t->set_parity(v1::PARITY_COUNTER_CLOCKWISE);
-      } else if (!p.empty()) {
-        return absl::InvalidArgumentError(absl::StrFormat("%s:%d: parity '%s' (expected 0, 1, cw or ccw)", path, line_no, cols[3]));
+    t->set_robot_id(static_cast<int>(*id));
+    t->set_x_mm(*x);
+    t->set_y_mm(*y);
+    if (parity_col.ok() && !table->rows[row][static_cast<size_t>(*parity_col)].empty()) {
+      auto p = ParseParity(table->rows[row][static_cast<size_t>(*parity_col)]);
+      if (!p.ok()) {
+        return absl::InvalidArgumentError(absl::StrFormat("%s:%d: column 'parity': %s", path, table->line_numbers[row], p.status().message()));
       }
+      t->set_parity(*p == Parity::kClockwise ? v1::PARITY_CLOCKWISE : v1::PARITY_COUNTER_CLOCKWISE);
     }
   }
-  if (!header) return absl::InvalidArgumentError(absl::StrFormat("%s: empty", path));
   return a;
 }
 
@@ -126,7 +113,7 @@ absl::StatusOr<v1::Assignment> ReadAssignmentFile(const std::string& path) {
     if (auto s = JsonInto(*text, path, &a); !s.ok()) return s;
     return a;
   }
-  return ParseCsv(*text, path);
+  return ParseCsv(path);
 }
 
 absl::StatusOr<v1::RankRequest> ReadCandidatesFile(const std::string& path) {

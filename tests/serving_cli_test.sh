@@ -84,7 +84,7 @@ check "predict --assignment JSON equals CSV" [ "$(json "$WORK/js.json" 'd["predi
 sed '3s/^\([0-9]*\),[^,]*,/\1,1e9,/' "$WORK/assignment.csv" >"$WORK/far.csv"
 expect_error "server refuses an unreachable target" 1 "INVALID_ARGUMENT: assignment.targets\[1\] (robot 1): target" "$C" --target "$T" predict --assignment "$WORK/far.csv"
 printf 'robot_id,x_mm,y_mm\n0,abc,1\n' >"$WORK/bad.csv"
-expect_error "client reports a bad CSV line" 2 "bad.csv:2: x_mm 'abc' is not a number" "$C" --target "$T" predict --assignment "$WORK/bad.csv"
+expect_error "client reports a bad CSV line" 2 "bad.csv:2: column 'x_mm': 'abc' is not a finite number" "$C" --target "$T" predict --assignment "$WORK/bad.csv"
 printf '{"targets": [{"robot": 1}]}' >"$WORK/bad.json"
 expect_error "client reports bad JSON" 2 "not a valid Assignment in JSON" "$C" --target "$T" predict --assignment "$WORK/bad.json"
 expect_error "client unknown command" 2 "unknown command 'predcit'" "$C" --target "$T" predcit
