@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 #include <libsvm/svm.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -102,6 +103,17 @@ struct Fixture {
       return x;
     }();
     return *f;
+  }
+
+  // Query q: the first 64 are the benchmark's, the rest drawn as they are.
+  Assignment Query(int q) const {
+    if (q < static_cast<int>(queries.size())) return queries[static_cast<size_t>(q)];
+    auto plane = FocalPlane::FromBases(bundle->info().layout, bundle->bases());
+    SamplerOptions so;
+    so.scenario = bundle->info().scenario;
+    const TargetSampler sampler(*plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+    Rng rng(RunSeed(2024, static_cast<std::uint64_t>(q)));
+    return *sampler.Sample(rng);
   }
 
   void BuildLibsvm() {
@@ -210,12 +222,15 @@ void BM_LibsvmQuery(benchmark::State& state) {
   f.BuildLibsvm();
   const int n = f.bundle->robots();
   std::vector<double> reference(static_cast<size_t>(n)), fast(static_cast<size_t>(n));
-  // Exactness on the real models first: the largest |fast - libsvm| / max(1, |libsvm|).
+  // Exactness on the real models first: the largest |fast - libsvm| / max(1, |libsvm|) over
+  // ASTROCONV_BENCH_EXACT_QUERIES queries (default 16; ~0.1 s each for libsvm).
   auto ws = f.evaluator->NewWorkspace(1);
   double worst = 0.0;
   int disagreements = 0;
-  for (size_t q = 0; q < 16; ++q) {
-    const Assignment& a = f.queries[q];
+  const char* env = std::getenv("ASTROCONV_BENCH_EXACT_QUERIES");
+  const int exact_queries = env != nullptr ? std::max(1, std::atoi(env)) : 16;
+  for (int q = 0; q < exact_queries; ++q) {
+    const Assignment a = f.Query(q);
     LibsvmQuery(f, a, reference);
     f.evaluator->Evaluate(a.targets.data(), a.parity.data(), 1, *ws, fast.data());
     for (size_t i = 0; i < reference.size(); ++i) {

@@ -28,43 +28,31 @@ static_assert(kB % 16 == 0, "blocks are processed 16 runs at a time");
 #define AC_INLINE inline __attribute__((always_inline))
 
 #if defined(__AVX2__) && defined(__FMA__)
-// exp(z) for 4 lanes, z <= 0, relative error ~1e-11: z = n ln2 + r with |r| <= ln2 / 2
-// (Cody-Waite split of ln2), exp(r) by its Taylor series to degree 9 (remainder < 8e-12),
-// 2^n put into the exponent bits. Below -700 (exp < 1e-304: nothing to any sum) z is clamped.
-AC_INLINE __m256d Exp4(__m256d z) {
-  z = _mm256_max_pd(z, _mm256_set1_pd(-700.0));
-  const __m256d shifter = _mm256_set1_pd(6755399441055744.0);  // 1.5 * 2^52: adding it rounds to an integer
-  const __m256d big = _mm256_fmadd_pd(z, _mm256_set1_pd(1.4426950408889634), shifter);
-  const __m256d n = _mm256_sub_pd(big, shifter);
-  __m256d r = _mm256_fnmadd_pd(n, _mm256_set1_pd(0.693145751953125), z);
-  r = _mm256_fnmadd_pd(n, _mm256_set1_pd(1.42860682030941723212e-6), r);
-  __m256d p = _mm256_set1_pd(1.0 / 362880.0);
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 40320.0));
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 5040.0));
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 720.0));
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 120.0));
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 24.0));
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0 / 6.0));
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(0.5));
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0));
-  p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(1.0));
-  // The low bits of `big` hold n + the shifter's: subtract them, add the exponent bias.
-  const __m256i e = _mm256_slli_epi64(
-      _mm256_sub_epi64(_mm256_castpd_si256(big), _mm256_set1_epi64x(0x4338000000000000LL - 1023)), 52);
-  return _mm256_mul_pd(p, _mm256_castsi256_pd(e));
+// 2^f for |f| <= 1/2 (internal::kExp2Poly, the AVX-512 loop's polynomial).
+AC_INLINE __m256 Exp2Reduced(__m256 f) {
+  __m256 p = _mm256_set1_ps(internal::kExp2Poly[6]);
+  for (int k = 5; k >= 0; --k) p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(internal::kExp2Poly[k]));
+  return p;
 }
 
-AC_INLINE __m256d LoadF4(const float* p) { return _mm256_cvtps_pd(_mm_loadu_ps(p)); }
-AC_INLINE __m256d LoadI16x4(const std::int16_t* p) {
-  std::int64_t four;
-  std::memcpy(&four, p, sizeof(four));
-  return _mm256_cvtepi32_pd(_mm_cvtepi16_epi32(_mm_cvtsi64_si128(four)));
-}
+// For an 8-bit mask m, the lane permutation that puts the first popcount(m) floats of a
+// register on m's lanes (AVX2 has no vexpandps).
+struct ExpandTable {
+  alignas(32) std::int32_t index[256][8];
+  constexpr ExpandTable() : index{} {
+    for (int m = 0; m < 256; ++m) {
+      int k = 0;
+      for (int lane = 0; lane < 8; ++lane) index[m][lane] = ((m >> lane) & 1) ? k++ : 0;
+    }
+  }
+};
+constexpr ExpandTable kExpand;
 
-AC_INLINE double Sum4(__m256d v) {
-  const __m128d lo = _mm256_castpd256_pd128(v), hi = _mm256_extractf128_pd(v, 1);
-  const __m128d s = _mm_add_pd(lo, hi);
-  return _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)));
+// The lanes of an 8-bit mask, as a float mask.
+AC_INLINE __m256 LaneMask(unsigned bits) {
+  const __m256i bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+  const __m256i b = _mm256_and_si256(_mm256_set1_epi32(static_cast<int>(bits)), bit);
+  return _mm256_castsi256_ps(_mm256_cmpeq_epi32(b, bit));
 }
 #endif
 
@@ -149,10 +137,15 @@ absl::StatusOr<std::unique_ptr<FastEvaluator>> FastEvaluator::Create(std::shared
   e->bundle_ = std::move(bundle);
   if (auto s = e->Init(); !s.ok()) return s;
   if (threads > 1) e->helpers_ = std::make_unique<Helpers>(threads - 1);
-  // The AVX-512 loop where the CPU has it, unless ASTROCONV_EVALUATOR_ISA=avx2 (benchmarks).
-  const char* isa = std::getenv("ASTROCONV_EVALUATOR_ISA");
-  e->avx512_ = internal::Avx512Built() && __builtin_cpu_supports("avx512f") &&
-               !(isa != nullptr && std::string(isa) == "avx2");
+  // The AVX-512 loops where the CPU has them, unless ASTROCONV_EVALUATOR_ISA says "avx2" or
+  // "portable" (tests and benchmarks compare the loops).
+  const char* env = std::getenv("ASTROCONV_EVALUATOR_ISA");
+  const std::string isa = env != nullptr ? env : "";
+#if defined(__AVX2__) && defined(__FMA__)
+  e->isa_ = internal::Avx512Built() && __builtin_cpu_supports("avx512f") ? Isa::kAvx512 : Isa::kAvx2;
+  if (isa == "avx2") e->isa_ = Isa::kAvx2;
+#endif
+  if (isa == "portable") e->isa_ = Isa::kPortable;
   return e;
 }
 
@@ -253,13 +246,86 @@ absl::Status FastEvaluator::Init() {
   for (int i = 0; i < robots_; ++i) {
     if (models_[static_cast<size_t>(i)].has_support_vectors) active_.push_back(i);
   }
-  coef_.assign(static_cast<size_t>(robots_) * pr, 0.0f);
-  for (int i = 0; i < robots_; ++i) {
-    const RbfSvm& svm = b.model(i).svm;
-    for (size_t k = 0; k < svm.sv_rows.size(); ++k) {
-      coef_[CoefIndex(i, svm.sv_rows[k])] += static_cast<float>(svm.coef[k]);
+
+  // The fixed-point unit of D: the largest 2^-k (k <= 24 and even, in the scaled space) with
+  // which the model with the most sources cannot overflow int32 for queries within 1.25 of the
+  // scaled range; queries that could are evaluated in double (FitsFixedPoint).
+  max_abs_value_.assign(components_.size(), 0.0);
+  for (int r = 0; r < runs_; ++r) {
+    for (size_t c = 0; c < components_.size(); ++c) {
+      max_abs_value_[c] = std::max(max_abs_value_[c], std::abs(static_cast<double>(values_[ValueIndex(c, r)])));
     }
   }
+  size_t max_sources = 1;
+  for (const Model& m : models_) max_sources = std::max(max_sources, m.sources.size());
+  double widest = 0.0;  // the largest D of a source for such queries, in squared quanta
+  for (const Source& so : sources_) {
+    double bound = 0.0;
+    for (int k = 0; k < so.components; ++k) {
+      const double reach = 1.25 * kUnits + max_abs_value_[static_cast<size_t>(so.first_component + k)];
+      bound += reach * reach;
+    }
+    widest = std::max(widest, bound);
+  }
+  d_limit_ = 2147483647.0 / static_cast<double>(max_sources) * (1.0 - 1e-5);  // fixed-point units
+  int k = 24;
+  while (k > 0 && widest * std::ldexp(kUnits2, k) > d_limit_) k -= 2;
+  fixed_point_ = k >= 20;  // a unit of 2^-20 or finer keeps the sums' rounding below float's
+  d_unit_ = std::ldexp(kUnits2, k);
+  d_root_unit_ = static_cast<float>(std::ldexp(1.0 / kUnits, k / 2));
+
+  // Coefficients: a dense row per model first (a run that is a support vector twice has the sum),
+  // then each model's two most common values, and per block the masks and the list of the rest.
+  const int blocks = padded_runs_ / kB;
+  std::vector<float> dense(static_cast<size_t>(robots_) * pr, 0.0f);
+  for (int i = 0; i < robots_; ++i) {
+    const RbfSvm& svm = b.model(i).svm;
+    float* row = &dense[static_cast<size_t>(i) * pr];
+    for (size_t j = 0; j < svm.sv_rows.size(); ++j) row[svm.sv_rows[j]] += static_cast<float>(svm.coef[j]);
+    std::map<float, int> count;
+    for (size_t r = 0; r < pr; ++r) {
+      if (row[r] != 0.0f) ++count[row[r]];
+    }
+    Model& m = models_[static_cast<size_t>(i)];
+    int best_pos = 0, best_neg = 0;
+    for (const auto& [value, n] : count) {
+      if (value > 0 && n > best_pos) best_pos = n, m.pos_value = value;
+      if (value < 0 && n > best_neg) best_neg = n, m.neg_value = value;
+    }
+    // 2^(scale * s) = exp(-gamma * D) for s in fixed-point units; split as ModelArgs says.
+    m.neg_gamma_fixed = m.neg_gamma / d_unit_;
+    const double scale = m.neg_gamma_fixed * 1.4426950408889634;  // log2(e)
+    const double high = scale * 4096.0;
+    m.high_hi = static_cast<float>(high);
+    m.high_lo = static_cast<float>(high - static_cast<double>(m.high_hi));
+    m.low = static_cast<float>(scale);
+  }
+  coef_blocks_.assign(static_cast<size_t>(blocks) * static_cast<size_t>(robots_), internal::CoefBlock{});
+  other_coefs_.clear();
+  for (int blk = 0; blk < blocks; ++blk) {
+    for (int i = 0; i < robots_; ++i) {
+      if (other_coefs_.size() > size_t{0xFFFF0000u}) {
+        return absl::FailedPreconditionError("bundle: too many distinct coefficients for the evaluator's 32-bit index");
+      }
+      const Model& m = models_[static_cast<size_t>(i)];
+      const float* row = &dense[static_cast<size_t>(i) * pr + static_cast<size_t>(blk) * kB];
+      internal::CoefBlock& cb = coef_blocks_[static_cast<size_t>(blk) * static_cast<size_t>(robots_) + static_cast<size_t>(i)];
+      cb.first_other = static_cast<std::uint32_t>(other_coefs_.size());
+      for (int r = 0; r < kB; ++r) {
+        const std::uint64_t bit = std::uint64_t{1} << r;
+        if (row[r] == 0.0f) continue;
+        if (row[r] == m.pos_value) {
+          cb.pos |= bit;
+        } else if (row[r] == m.neg_value) {
+          cb.neg |= bit;
+        } else {
+          cb.other |= bit;
+          other_coefs_.push_back(row[r]);
+        }
+      }
+    }
+  }
+  other_coefs_.resize(other_coefs_.size() + 16, 0.0f);
   return absl::OkStatus();
 }
 
@@ -269,7 +335,9 @@ std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_ba
   ws->threads_ = 1 + (helpers_ ? helpers_->size() : 0);
   const size_t t = static_cast<size_t>(ws->threads_);
   ws->query.assign(static_cast<size_t>(ws->max_batch_) * components_.size(), 0.0);
-  ws->d.assign(t * sources_.size() * kB, 0.0);
+  ws->d.assign(t * sources_.size() * kB, 0);
+  ws->exact_d.assign(sources_.size() * kB, 0.0);
+  ws->exact.assign(static_cast<size_t>(ws->max_batch_), 0);
   ws->acc.assign(t * static_cast<size_t>(ws->max_batch_) * static_cast<size_t>(robots_), 0.0);
   ws->arms.resize(static_cast<size_t>(robots_));
   const size_t b = static_cast<size_t>(ws->max_batch_);
@@ -311,55 +379,69 @@ void FastEvaluator::ScaleQuery(const Vec2* targets, const Parity* parity, Worksp
 #if defined(__AVX2__) && defined(__FMA__)
 namespace {
 
-// One source's squared distances over a block: NC components (rows kB apart, int16 units),
-// 8 runs a step.
+// One source's squared distances over a block, 8 runs a step (SourceBlockAvx512's arithmetic).
 template <int NC>
-void SourceD(const std::int16_t* v, const double* q, double* out) {
-  __m256d qv[NC];
-  for (int k = 0; k < NC; ++k) qv[k] = _mm256_set1_pd(q[k]);
+void SourceD(const std::int16_t* v, const double* q, float root_unit, std::int32_t* out) {
+  const __m256 ru = _mm256_set1_ps(root_unit);
+  __m256 qv[NC];
+  for (int k = 0; k < NC; ++k) qv[k] = _mm256_set1_ps(static_cast<float>(q[k] * static_cast<double>(root_unit)));
   for (int r = 0; r < kB; r += 8) {
-    __m256d a0 = _mm256_setzero_pd(), a1 = _mm256_setzero_pd();
+    __m256 acc = _mm256_setzero_ps();
     for (int k = 0; k < NC; ++k) {
       const __m256i w = _mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(v + k * kB + r)));
-      const __m256d d0 = _mm256_sub_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(w)), qv[k]);
-      const __m256d d1 = _mm256_sub_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(w, 1)), qv[k]);
-      a0 = _mm256_fmadd_pd(d0, d0, a0);
-      a1 = _mm256_fmadd_pd(d1, d1, a1);
+      const __m256 d = _mm256_fmsub_ps(_mm256_cvtepi32_ps(w), ru, qv[k]);
+      acc = _mm256_fmadd_ps(d, d, acc);
     }
-    _mm256_storeu_pd(out + r, a0);
-    _mm256_storeu_pd(out + r + 4, a1);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + r), _mm256_cvtps_epi32(acc));
   }
 }
 
-// One model over one block with its source count NS known at compile time (the sum unrolled,
-// the source rows addressed by pointers computed once): 8 runs a step in two independent chains.
+// One model over one block with its source count NS known at compile time (0: any, a.ns),
+// 8 runs a step: ModelBlockAvx512's arithmetic, with 2^n put into the exponent bits (n clamped
+// at -125, where 2^n is below anything a sum can hold) and the listed coefficients spread by a
+// permutation.
 template <int NS>
-double ModelBlockN(const double* const* rows, const float* cf, double neg_gamma) {
-  const __m256d ng = _mm256_set1_pd(neg_gamma);
-  __m256d sum0 = _mm256_setzero_pd(), sum1 = _mm256_setzero_pd();
-  for (int r = 0; r < kB; r += 8) {
-    __m256d s0 = _mm256_loadu_pd(rows[0] + r), s1 = _mm256_loadu_pd(rows[0] + r + 4);
+double ModelBlockN(const internal::ModelArgs& a) {
+  const __m256 hh = _mm256_set1_ps(a.high_hi), hl = _mm256_set1_ps(a.high_lo), lw = _mm256_set1_ps(a.low);
+  const __m256 pos = _mm256_set1_ps(a.pos_value), neg = _mm256_set1_ps(a.neg_value);
+  const internal::CoefBlock& cb = *a.coef;
+  const float* others = a.others + cb.first_other;
+  const std::int32_t* const* rows = a.rows;
+  auto step = [&](int r, __m256& sum) __attribute__((always_inline)) {
+    __m256i s = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[0] + r));
+    if constexpr (NS > 0) {
 #pragma GCC unroll 16
-    for (int t = 1; t < NS; ++t) {
-      s0 = _mm256_add_pd(s0, _mm256_loadu_pd(rows[t] + r));
-      s1 = _mm256_add_pd(s1, _mm256_loadu_pd(rows[t] + r + 4));
+      for (int t = 1; t < NS; ++t) s = _mm256_add_epi32(s, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
+    } else {
+      for (int t = 1; t < a.ns; ++t) s = _mm256_add_epi32(s, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
     }
-    sum0 = _mm256_fmadd_pd(LoadF4(cf + r), Exp4(_mm256_mul_pd(s0, ng)), sum0);
-    sum1 = _mm256_fmadd_pd(LoadF4(cf + r + 4), Exp4(_mm256_mul_pd(s1, ng)), sum1);
+    const __m256 high = _mm256_cvtepi32_ps(_mm256_srai_epi32(s, 12));
+    const __m256 low = _mm256_cvtepi32_ps(_mm256_and_si256(s, _mm256_set1_epi32(4095)));
+    const __m256 n = _mm256_max_ps(_mm256_round_ps(_mm256_mul_ps(high, hh), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC),
+                                   _mm256_set1_ps(-125.0f));
+    __m256 f = _mm256_fmsub_ps(high, hh, n);
+    f = _mm256_fmadd_ps(high, hl, f);
+    f = _mm256_fmadd_ps(low, lw, f);
+    const __m256i k = _mm256_add_epi32(_mm256_castps_si256(Exp2Reduced(f)), _mm256_slli_epi32(_mm256_cvtps_epi32(n), 23));
+    const unsigned mp = static_cast<unsigned>(cb.pos >> r) & 0xFFu;
+    const unsigned mn = static_cast<unsigned>(cb.neg >> r) & 0xFFu;
+    const unsigned mo = static_cast<unsigned>(cb.other >> r) & 0xFFu;
+    __m256 c = _mm256_or_ps(_mm256_and_ps(LaneMask(mp), pos), _mm256_and_ps(LaneMask(mn), neg));
+    const __m256 spread = _mm256_permutevar8x32_ps(_mm256_loadu_ps(others),
+                                                   _mm256_load_si256(reinterpret_cast<const __m256i*>(kExpand.index[mo])));
+    c = _mm256_blendv_ps(c, spread, LaneMask(mo));
+    others += __builtin_popcount(mo);
+    sum = _mm256_fmadd_ps(c, _mm256_castsi256_ps(k), sum);
+  };
+  __m256 sum0 = _mm256_setzero_ps(), sum1 = _mm256_setzero_ps();
+  for (int r = 0; r < kB; r += 16) {
+    step(r, sum0);
+    step(r + 8, sum1);
   }
-  return Sum4(_mm256_add_pd(sum0, sum1));
-}
-
-// Any source count (none of SDSS-V's: the paper's features have 4-7, the clearance ones 7-13).
-double ModelBlockAny(const double* const* rows, int ns, const float* cf, double neg_gamma) {
-  const __m256d ng = _mm256_set1_pd(neg_gamma);
-  __m256d sum0 = _mm256_setzero_pd();
-  for (int r = 0; r < kB; r += 4) {
-    __m256d s0 = _mm256_loadu_pd(rows[0] + r);
-    for (int t = 1; t < ns; ++t) s0 = _mm256_add_pd(s0, _mm256_loadu_pd(rows[t] + r));
-    sum0 = _mm256_fmadd_pd(LoadF4(cf + r), Exp4(_mm256_mul_pd(s0, ng)), sum0);
-  }
-  return Sum4(sum0);
+  const __m256d wide = _mm256_add_pd(_mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum0)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum0, 1))),
+                                     _mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum1)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum1, 1))));
+  const __m128d h = _mm_add_pd(_mm256_castpd256_pd128(wide), _mm256_extractf128_pd(wide, 1));
+  return _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
 }
 
 }  // namespace
@@ -367,17 +449,35 @@ double ModelBlockAny(const double* const* rows, int ns, const float* cf, double 
 
 namespace {
 
-// One source's squared distances over a block: `components` rows kB apart (int16 units) against
-// the query's q[0..components).
-void SourceBlock(const std::int16_t* v, int components, const double* q, double* out) {
+// One source's squared distances over a block: `components` rows kB apart (int16 quanta)
+// against the query's q[0..components), in the fixed point (SourceBlockAvx512).
+void SourceBlock(FastEvaluator::Isa isa, const std::int16_t* v, int components, const double* q, float root_unit,
+                 std::int32_t* out) {
 #if defined(__AVX2__) && defined(__FMA__)
-  switch (components) {
-    case 1: return SourceD<1>(v, q, out);
-    case 2: return SourceD<2>(v, q, out);
-    case 3: return SourceD<3>(v, q, out);
-    default: break;
+  if (components >= 1 && components <= 3 && isa != FastEvaluator::Isa::kPortable) {
+    if (isa == FastEvaluator::Isa::kAvx512) return internal::SourceBlockAvx512(v, components, q, root_unit, out);
+    switch (components) {
+      case 1: return SourceD<1>(v, q, root_unit, out);
+      case 2: return SourceD<2>(v, q, root_unit, out);
+      default: return SourceD<3>(v, q, root_unit, out);
+    }
   }
+#else
+  (void)isa;
 #endif
+  const double unit = static_cast<double>(root_unit) * static_cast<double>(root_unit);
+  for (int r = 0; r < kB; ++r) {
+    double sum = 0.0;
+    for (int k = 0; k < components; ++k) {
+      const double diff = static_cast<double>(v[k * kB + r]) - q[k];
+      sum += diff * diff;
+    }
+    out[r] = static_cast<std::int32_t>(std::nearbyint(sum * unit));
+  }
+}
+
+// One source's squared distances over a block in double, squared quanta.
+void SourceBlockExact(const std::int16_t* v, int components, const double* q, double* out) {
   for (int r = 0; r < kB; ++r) {
     double sum = 0.0;
     for (int k = 0; k < components; ++k) {
@@ -388,37 +488,95 @@ void SourceBlock(const std::int16_t* v, int components, const double* q, double*
   }
 }
 
+// Run r's coefficient in a block (`others` advanced past it when it is listed).
+float CoefAt(const internal::CoefBlock& cb, int r, float pos, float neg, const float*& others) {
+  const std::uint64_t bit = std::uint64_t{1} << r;
+  if (cb.pos & bit) return pos;
+  if (cb.neg & bit) return neg;
+  if (cb.other & bit) return *others++;
+  return 0.0f;
+}
+
 }  // namespace
 
-double FastEvaluator::ModelBlock(const Model& m, const double* d, const float* cf) const {
+double FastEvaluator::ModelBlock(const Model& m, const std::int32_t* d, const internal::CoefBlock& cb) const {
   const int ns = static_cast<int>(m.sources.size());
 #if defined(__AVX2__) && defined(__FMA__)
-  const double* rows[32];
-  if (ns <= 32) {
+  if (isa_ != Isa::kPortable && ns <= 64) {
+    const std::int32_t* rows[64];
     for (int t = 0; t < ns; ++t) rows[t] = d + static_cast<size_t>(m.sources[static_cast<size_t>(t)]) * kB;
-    if (avx512_) return internal::ModelBlockAvx512(rows, ns, cf, m.neg_gamma, kB);
+    const internal::ModelArgs args{rows, ns, &cb, other_coefs_.data(), m.pos_value, m.neg_value, m.high_hi, m.high_lo, m.low};
+    if (isa_ == Isa::kAvx512) return internal::ModelBlockAvx512(args);
     switch (ns) {
-      case 1: return ModelBlockN<1>(rows, cf, m.neg_gamma);
-      case 2: return ModelBlockN<2>(rows, cf, m.neg_gamma);
-      case 3: return ModelBlockN<3>(rows, cf, m.neg_gamma);
-      case 4: return ModelBlockN<4>(rows, cf, m.neg_gamma);
-      case 5: return ModelBlockN<5>(rows, cf, m.neg_gamma);
-      case 6: return ModelBlockN<6>(rows, cf, m.neg_gamma);
-      case 7: return ModelBlockN<7>(rows, cf, m.neg_gamma);
-      case 9: return ModelBlockN<9>(rows, cf, m.neg_gamma);
-      case 11: return ModelBlockN<11>(rows, cf, m.neg_gamma);
-      case 13: return ModelBlockN<13>(rows, cf, m.neg_gamma);
-      default: return ModelBlockAny(rows, ns, cf, m.neg_gamma);
+      case 1: return ModelBlockN<1>(args);
+      case 2: return ModelBlockN<2>(args);
+      case 3: return ModelBlockN<3>(args);
+      case 4: return ModelBlockN<4>(args);
+      case 5: return ModelBlockN<5>(args);
+      case 6: return ModelBlockN<6>(args);
+      case 7: return ModelBlockN<7>(args);
+      case 9: return ModelBlockN<9>(args);
+      case 11: return ModelBlockN<11>(args);
+      case 13: return ModelBlockN<13>(args);
+      default: return ModelBlockN<0>(args);
     }
   }
 #endif
+  // Portable: the same exact sums, exp in double.
+  const float* others = other_coefs_.data() + cb.first_other;
   double sum = 0.0;
   for (int r = 0; r < kB; ++r) {
-    double s = 0.0;
+    const float coef = CoefAt(cb, r, m.pos_value, m.neg_value, others);
+    if (coef == 0.0f) continue;
+    std::int32_t s = 0;
     for (int src : m.sources) s += d[static_cast<size_t>(src) * kB + static_cast<size_t>(r)];
-    sum += static_cast<double>(cf[r]) * std::exp(s * m.neg_gamma);
+    sum += static_cast<double>(coef) * std::exp(static_cast<double>(s) * m.neg_gamma_fixed);
   }
   return sum;
+}
+
+bool FastEvaluator::FitsFixedPoint(const double* q) const {
+  if (!fixed_point_) return false;
+  // The largest D a source can give over the stored runs (d_limit_ leaves room for rounding).
+  const double limit = d_limit_ / d_unit_;
+  for (const Source& so : sources_) {
+    double bound = 0.0;
+    for (int k = 0; k < so.components; ++k) {
+      const size_t c = static_cast<size_t>(so.first_component + k);
+      const double reach = std::abs(q[c]) + max_abs_value_[c];
+      bound += reach * reach;
+    }
+    if (!(bound <= limit)) return false;  // also NaN
+  }
+  return true;
+}
+
+void FastEvaluator::EvaluateExactly(const double* q, Workspace& ws, double* out) const {
+  std::fill(out, out + robots_, 0.0);
+  double* d = ws.exact_d.data();
+  const size_t nr = static_cast<size_t>(robots_);
+  for (int b = 0; b < padded_runs_ / kB; ++b) {
+    const std::int16_t* values = &values_[ValueIndex(0, b * kB)];
+    for (size_t src = 0; src < sources_.size(); ++src) {
+      const size_t c0 = static_cast<size_t>(sources_[src].first_component);
+      SourceBlockExact(values + c0 * kB, sources_[src].components, q + c0, d + src * kB);
+    }
+    for (int i : active_) {
+      const Model& m = models_[static_cast<size_t>(i)];
+      const internal::CoefBlock& cb = coef_blocks_[static_cast<size_t>(b) * nr + static_cast<size_t>(i)];
+      const float* others = other_coefs_.data() + cb.first_other;
+      double sum = 0.0;
+      for (int r = 0; r < kB; ++r) {
+        const float coef = CoefAt(cb, r, m.pos_value, m.neg_value, others);
+        if (coef == 0.0f) continue;
+        double s = 0.0;
+        for (int src : m.sources) s += d[static_cast<size_t>(src) * kB + static_cast<size_t>(r)];
+        sum += static_cast<double>(coef) * std::exp(s * m.neg_gamma);
+      }
+      out[i] += sum;
+    }
+  }
+  for (size_t i = 0; i < nr; ++i) out[i] -= models_[i].rho;
 }
 
 void FastEvaluator::PlanBatch(int count, Workspace& ws) const {
@@ -443,12 +601,18 @@ void FastEvaluator::PlanBatch(int count, Workspace& ws) const {
     int* need = &ws.need[static_cast<size_t>(c) * ns];
     int nt = 0, nn = 0;
     std::fill(ws.mark.begin(), ws.mark.end(), 0);
+    if (ws.exact[static_cast<size_t>(c)]) {  // all of it in EvaluateExactly
+      for (int i : active_) copy[i] = c;
+      ws.todo_count[static_cast<size_t>(c)] = 0;
+      ws.need_count[static_cast<size_t>(c)] = 0;
+      continue;
+    }
     for (int i : active_) {
       const Model& m = models_[static_cast<size_t>(i)];
       int from = c;
-      if (c > 0 && same(c, 0, m)) {
+      if (c > 0 && !ws.exact[0] && same(c, 0, m)) {
         from = ws.copy_from[static_cast<size_t>(i)];
-      } else if (c > 1 && same(c, c - 1, m)) {
+      } else if (c > 1 && !ws.exact[static_cast<size_t>(c - 1)] && same(c, c - 1, m)) {
         from = ws.copy_from[static_cast<size_t>(c - 1) * nr + static_cast<size_t>(i)];
       }
       copy[i] = from;
@@ -466,7 +630,7 @@ void FastEvaluator::PlanBatch(int count, Workspace& ws) const {
   }
 }
 
-void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const Workspace& ws, double* d,
+void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const Workspace& ws, std::int32_t* d,
                               double* acc) const {
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
@@ -474,7 +638,7 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
   const double* queries = ws.query.data();
   for (int b = block_begin; b < block_end; ++b) {
     const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
-    const float* coefs = &coef_[CoefIndex(0, b * kB)];       // this block: nr rows of kB
+    const internal::CoefBlock* coefs = &coef_blocks_[static_cast<size_t>(b) * nr];  // this block: nr models
     for (int c = 0; c < count; ++c) {
       const double* q = queries + static_cast<size_t>(c) * nc;
       double* a = acc + static_cast<size_t>(c) * nr;
@@ -487,12 +651,12 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
         const size_t src = static_cast<size_t>(need[n]);
         const Source& so = sources_[src];
         const size_t c0 = static_cast<size_t>(so.first_component);
-        SourceBlock(values + c0 * kB, so.components, q + c0, d + src * kB);
+        SourceBlock(isa_, values + c0 * kB, so.components, q + c0, d_root_unit_, d + src * kB);
       }
       // Every model: the sum of its sources' D, one exp, times the coefficient.
       for (int n = 0; n < nt; ++n) {
         const int i = todo[n];
-        a[i] += ModelBlock(models_[static_cast<size_t>(i)], d, coefs + static_cast<size_t>(i) * kB);
+        a[i] += ModelBlock(models_[static_cast<size_t>(i)], d, coefs[i]);
       }
     }
   }
@@ -503,8 +667,9 @@ void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int coun
   const size_t nr = static_cast<size_t>(robots_);
   const size_t per_thread_acc = static_cast<size_t>(ws.max_batch_) * nr;
   for (int c = 0; c < count; ++c) {
-    ScaleQuery(targets + static_cast<size_t>(c) * nr, parity + static_cast<size_t>(c) * nr, ws,
-               &ws.query[static_cast<size_t>(c) * nc]);
+    double* q = &ws.query[static_cast<size_t>(c) * nc];
+    ScaleQuery(targets + static_cast<size_t>(c) * nr, parity + static_cast<size_t>(c) * nr, ws, q);
+    ws.exact[static_cast<size_t>(c)] = FitsFixedPoint(q) ? 0 : 1;
   }
   PlanBatch(count, ws);
   const int blocks = padded_runs_ / kB;
@@ -534,6 +699,10 @@ void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int coun
     part(&args, 0);
   }
   for (int c = 0; c < count; ++c) {
+    if (ws.exact[static_cast<size_t>(c)]) {
+      EvaluateExactly(&ws.query[static_cast<size_t>(c) * nc], ws, out + static_cast<size_t>(c) * nr);
+      continue;
+    }
     const int* copy = &ws.copy_from[static_cast<size_t>(c) * nr];
     for (size_t i = 0; i < nr; ++i) {
       // Models without support vectors are not in any plan: their acc stays 0 in every candidate.
@@ -546,11 +715,12 @@ void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int coun
 }
 
 const char* FastEvaluator::isa() const {
-#if defined(__AVX2__) && defined(__FMA__)
-  return avx512_ ? "avx512" : "avx2";
-#else
+  switch (isa_) {
+    case Isa::kAvx512: return "avx512";
+    case Isa::kAvx2: return "avx2";
+    case Isa::kPortable: break;
+  }
   return "portable";
-#endif
 }
 
 double FastEvaluator::Probability(int robot, double decision) const {

@@ -9,13 +9,23 @@
 // where a source is one robot's (x, y[, parity]) or one pair's clearance feature. A query
 // computes each D_s[r] once (not once per model: a robot is in ~7 neighbourhoods), then every
 // model adds its ~7 terms, takes one exp and multiplies by its coefficient, in one fused pass
-// over 8 runs at a time (no intermediate arrays). Runs are processed in blocks whose D values
-// stay in L2 cache.
+// over 16 runs at a time (no intermediate arrays). Runs are processed in blocks of 64 whose D
+// values stay in L2 cache. Coefficients are stored as two values per model plus, per block, masks
+// of the runs that have them (most sit at a bound of the C-SVC) and a list of the others: the
+// bytes a query reads are the stored runs' features (int16) and 1/8 of the dense coefficients.
 //
 // Precision. Stored values are the bundle's served precision (model_bundle.h): features as
-// int16 multiples of 2^-14, coefficients as float, both exactly what the libsvm export writes; everything computed (D, the sums, exp, the accumulation) is double, with an exp
-// accurate to ~1e-13 relative. So the result equals libsvm's svm_predict_values on the
-// exported model to rounding (tests/evaluator_test.cc).
+// int16 multiples of 2^-14, coefficients as float, both exactly what the libsvm export writes.
+// The per-run arithmetic is 16 lanes a register: each D is computed in float and rounded to a
+// fixed-point int32 (unit 2^-24 of the scaled feature space for SDSS-V's bundles), so that every
+// model's sum of its ~7 terms is exact; the exp is 2^(n + f) with f formed from that sum by FMA
+// against a two-float scale and 2^f by a polynomial accurate to 2.5e-9; every block's sum is
+// accumulated in double. Each term is so right to a few float roundings, and the roundings do
+// not share a sign. The tolerance is the issue's, 1e-5 * max(1, |value|) against libsvm's
+// svm_predict_values on the exported model (tests/evaluator_test.cc; docs/BENCHMARKS.md has the
+// worst difference on the real 10,100-run bundle). A query whose scaled values are so far out of
+// the training range that a D could overflow the fixed point is evaluated in double instead
+// (slower, never seen with reachable targets).
 //
 // Batches (RankAssignments): a planner's candidates differ in a few robots' targets, and a
 // model's decision depends only on its neighbourhood, so a model whose neighbourhood is the same
@@ -34,6 +44,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/geometry.h"
+#include "core/internal/evaluator_avx512.h"
 #include "core/model_bundle.h"
 #include "core/robot.h"
 
@@ -41,9 +52,9 @@ namespace astroconv {
 
 class FastEvaluator {
  public:
-  // Runs per block: the block's D values (sources x 64 runs x 8 bytes, ~250 KB for 487 robots)
+  // Runs per block: the block's D values (sources x 64 runs x 4 bytes, ~125 KB for 487 robots)
   // stay in L2 while every model reads them.
-  static constexpr int kBlockRuns = 64;
+  static constexpr int kBlockRuns = internal::kBlockRuns;
 
   // Errors: FAILED_PRECONDITION when two models scale the same robot's coordinates differently
   // (models trained on different runs cannot share terms; `astroconv train` never makes such a
@@ -63,7 +74,9 @@ class FastEvaluator {
     int max_batch_ = 0;
     int threads_ = 1;
     std::vector<double> query;    // max_batch x components
-    std::vector<double> d;        // threads x sources x kBlockRuns
+    std::vector<std::int32_t> d;  // threads x sources x kBlockRuns
+    std::vector<double> exact_d;  // sources x kBlockRuns (queries evaluated in double)
+    std::vector<std::uint8_t> exact;  // max_batch: candidate c is evaluated in double
     std::vector<double> acc;      // threads x max_batch x robots
     std::vector<std::optional<Segment>> arms;  // robots (clearance features)
     // Batches: the candidate whose result model i of candidate c copies (c: computed), and per
@@ -78,7 +91,10 @@ class FastEvaluator {
   std::unique_ptr<Workspace> NewWorkspace(int max_batch) const;
 
   const ModelBundle& bundle() const { return *bundle_; }
-  // "avx512" or "avx2" (the inner loop chosen for this CPU), or "portable".
+  // The inner loops: AVX-512 where the CPU has it, else AVX2 (x86-64-v3 builds), else portable
+  // C++; ASTROCONV_EVALUATOR_ISA=avx2|portable at Create chooses a lesser one (tests, benchmarks).
+  enum class Isa { kAvx512, kAvx2, kPortable };
+  // "avx512", "avx2" or "portable".
   const char* isa() const;
   int robots() const { return robots_; }
 
@@ -100,21 +116,28 @@ class FastEvaluator {
   void ScaleQuery(const Vec2* targets, const Parity* parity, Workspace& ws, double* q) const;
   // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc: for
   // candidate c, the ws.todo models, from the ws.need sources.
-  void RunBlocks(int block_begin, int block_end, int count, const Workspace& ws, double* d, double* acc) const;
+  void RunBlocks(int block_begin, int block_end, int count, const Workspace& ws, std::int32_t* d, double* acc) const;
+  // Whether scaled query q's squared distances all fit the fixed point (else EvaluateExactly).
+  bool FitsFixedPoint(const double* q) const;
+  // Every robot's decision value for scaled query q, in double throughout.
+  void EvaluateExactly(const double* q, Workspace& ws, double* out) const;
   // Fills ws.copy_from, todo and need: a model whose neighbourhood's values are the same in
   // candidate c as in candidate 0 or c - 1 copies that result (exactly the same computation).
   void PlanBatch(int count, Workspace& ws) const;
   class Helpers;
   struct Model;
   // One model's sum over one block of runs: sum_r coef[r] * exp(-gamma * sum_s D_s[r]).
-  double ModelBlock(const Model& m, const double* d, const float* cf) const;
+  double ModelBlock(const Model& m, const std::int32_t* d, const internal::CoefBlock& cb) const;
 
   struct Source {
     int first_component = 0;
     int components = 0;
   };
   struct Model {
-    double neg_gamma = 0.0;
+    double neg_gamma = 0.0;        // -gamma in the squared feature quantum (EvaluateExactly)
+    double neg_gamma_fixed = 0.0;  // -gamma in the fixed-point D unit
+    float high_hi = 0.0f, high_lo = 0.0f, low = 0.0f;  // internal::ModelArgs
+    float pos_value = 0.0f, neg_value = 0.0f;  // the model's most common coefficients (CoefBlock)
     double rho = 0.0;
     bool has_support_vectors = false;
     std::vector<int> sources;
@@ -137,22 +160,30 @@ class FastEvaluator {
   std::vector<Component> components_;
   std::vector<Model> models_;
   // Block-major, so that one block's data is contiguous: value of component c in run r at
-  // [(r / kBlockRuns) * components + c] * kBlockRuns + r % kBlockRuns; coefficients likewise.
+  // [(r / kBlockRuns) * components + c] * kBlockRuns + r % kBlockRuns.
   size_t ValueIndex(size_t c, int run) const {
     return ((static_cast<size_t>(run / kBlockRuns) * components_.size() + c) * kBlockRuns) + static_cast<size_t>(run % kBlockRuns);
-  }
-  size_t CoefIndex(int robot, int run) const {
-    return ((static_cast<size_t>(run / kBlockRuns) * static_cast<size_t>(robots_) + static_cast<size_t>(robot)) * kBlockRuns) +
-           static_cast<size_t>(run % kBlockRuns);
   }
   // The support-vector runs' scaled values in units of kFeatureQuantum (ValueIndex): the
   // bundle's served features exactly. Queries are scaled to the same units (x 16384) and the
   // units' square folded into neg_gamma (a power of two: no rounding changes).
   std::vector<std::int16_t> values_;
-  std::vector<float> coef_;    // CoefIndex; 0 where run r is not one of the robot's support vectors
+  // Coefficients: coef_blocks_[block * robots + robot], and the coefficients the blocks list
+  // (block-major, then robot, then run; 16 zeros after the last, for whole-register loads).
+  std::vector<internal::CoefBlock> coef_blocks_;
+  std::vector<float> other_coefs_;
   std::vector<int> active_;    // models with support vectors
+  std::vector<double> max_abs_value_;  // components: the largest |stored value|, in quanta
+  // The fixed-point D: D (squared quanta) * d_unit_ (a power of four; d_root_unit_ its root),
+  // below d_limit_ / d_unit_ for every query FitsFixedPoint admits, so that the largest model's
+  // sum of its sources stays below 2^31; fixed_point_ is false when that unit would be too
+  // coarse (a bundle with very many sources per model), and every query goes in double.
+  double d_unit_ = 1.0;
+  double d_limit_ = 0.0;
+  float d_root_unit_ = 1.0f;
+  bool fixed_point_ = false;
   std::unique_ptr<Helpers> helpers_;
-  bool avx512_ = false;
+  Isa isa_ = Isa::kPortable;
 };
 
 }  // namespace astroconv

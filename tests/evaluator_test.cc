@@ -2,6 +2,7 @@
 #include <libsvm/svm.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
@@ -55,13 +56,17 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   const auto [scenario, set] = GetParam();
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   const auto bundle = TrainBundle(plane, scenario, set);
-  // The inner loop this CPU gets (AVX-512 where present), and the AVX2 one.
+  // The inner loops this CPU gets (AVX-512 where present), the AVX2 one and the portable one.
   auto evaluator = FastEvaluator::Create(bundle);
   ASSERT_TRUE(evaluator.ok()) << evaluator.status();
   setenv("ASTROCONV_EVALUATOR_ISA", "avx2", 1);
   auto evaluator_avx2 = FastEvaluator::Create(bundle, 2);
+  setenv("ASTROCONV_EVALUATOR_ISA", "portable", 1);
+  auto evaluator_portable = FastEvaluator::Create(bundle);
   unsetenv("ASTROCONV_EVALUATOR_ISA");
   ASSERT_TRUE(evaluator_avx2.ok()) << evaluator_avx2.status();
+  ASSERT_TRUE(evaluator_portable.ok()) << evaluator_portable.status();
+  EXPECT_STREQ((*evaluator_portable)->isa(), "portable");
   RecordProperty("isa", (*evaluator)->isa());
   const std::string dir = testing::TempDir("evaluator");
   std::vector<svm_model*> libsvm(kRobots);
@@ -79,9 +84,10 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   constexpr int kBatch = 5;
   auto ws = (*evaluator)->NewWorkspace(kBatch);
   auto ws2 = (*evaluator_avx2)->NewWorkspace(kBatch);
+  auto ws3 = (*evaluator_portable)->NewWorkspace(kBatch);
   std::vector<Vec2> targets(kBatch * kRobots);
   std::vector<Parity> parity(kBatch * kRobots);
-  std::vector<double> fast(kBatch * kRobots), fast2(kBatch * kRobots);
+  std::vector<double> fast(kBatch * kRobots), fast2(kBatch * kRobots), fast3(kBatch * kRobots);
   int compared = 0, near_zero = 0;
   double worst = 0.0;
   for (int q0 = 0; q0 < 10000; q0 += kBatch) {
@@ -93,6 +99,7 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
     }
     (*evaluator)->Evaluate(targets.data(), parity.data(), kBatch, *ws, fast.data());
     (*evaluator_avx2)->Evaluate(targets.data(), parity.data(), kBatch, *ws2, fast2.data());
+    (*evaluator_portable)->Evaluate(targets.data(), parity.data(), kBatch, *ws3, fast3.data());
     for (int c = 0; c < kBatch; ++c) {
       for (int i = 0; i < kRobots; ++i) {
         const RobotModel& m = bundle->model(i);
@@ -108,6 +115,7 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
         const double tolerance = 1e-5 * std::max(1.0, std::abs(reference));
         ASSERT_LE(std::abs(ours - reference), tolerance) << "query " << q0 + c << " robot " << i;
         ASSERT_LE(std::abs(fast2[static_cast<size_t>(c * kRobots + i)] - reference), tolerance) << "avx2, query " << q0 + c;
+        ASSERT_LE(std::abs(fast3[static_cast<size_t>(c * kRobots + i)] - reference), tolerance) << "portable, query " << q0 + c;
         worst = std::max(worst, std::abs(ours - reference) / std::max(1.0, std::abs(reference)));
         if (std::abs(reference) <= 1e-5) {
           ++near_zero;
@@ -120,7 +128,9 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   }
   EXPECT_EQ(compared, 10000 * kRobots);
   EXPECT_LT(near_zero, compared / 100);
-  RecordProperty("worst_relative_difference", std::to_string(worst));
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.3g", worst);
+  RecordProperty("worst_relative_difference", text);
   for (svm_model*& m : libsvm) svm_free_and_destroy_model(&m);
   std::filesystem::remove_all(dir);
 }
@@ -132,6 +142,23 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& p) {
       return std::string(ScenarioName(std::get<0>(p.param))) + "_" + std::string(FeatureSetName(std::get<1>(p.param)));
     });
+
+// Evaluates `count` candidates in one batch, checks that each equals evaluating it alone, bit
+// for bit, and returns the batch's values.
+std::vector<double> BatchEqualToSingles(const FastEvaluator& e, const std::vector<Vec2>& targets,
+                                        const std::vector<Parity>& parity, int count, const std::string& label) {
+  auto ws = e.NewWorkspace(count);
+  std::vector<double> batch(static_cast<size_t>(count * kRobots)), single(kRobots);
+  e.Evaluate(targets.data(), parity.data(), count, *ws, batch.data());
+  auto ws1 = e.NewWorkspace(1);
+  for (int c = 0; c < count; ++c) {
+    e.Evaluate(&targets[static_cast<size_t>(c * kRobots)], &parity[static_cast<size_t>(c * kRobots)], 1, *ws1, single.data());
+    for (int i = 0; i < kRobots; ++i) {
+      EXPECT_EQ(batch[static_cast<size_t>(c * kRobots + i)], single[static_cast<size_t>(i)]) << label << " " << c << " " << i;
+    }
+  }
+  return batch;
+}
 
 // A batch whose candidates differ from the first in a few robots (a planner's variants) gives,
 // for every candidate, exactly what evaluating it alone gives.
@@ -165,14 +192,55 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
     targets.insert(targets.end(), a.targets.begin(), a.targets.end());
     parity.insert(parity.end(), a.parity.begin(), a.parity.end());
   }
-  auto ws = (*evaluator)->NewWorkspace(kBatch);
-  std::vector<double> batch(kBatch * kRobots), single(kRobots);
-  (*evaluator)->Evaluate(targets.data(), parity.data(), kBatch, *ws, batch.data());
-  auto ws1 = (*evaluator)->NewWorkspace(1);
-  for (int c = 0; c < kBatch; ++c) {
-    (*evaluator)->Evaluate(&targets[static_cast<size_t>(c * kRobots)], &parity[static_cast<size_t>(c * kRobots)], 1, *ws1,
-                           single.data());
-    for (int i = 0; i < kRobots; ++i) EXPECT_EQ(batch[static_cast<size_t>(c * kRobots + i)], single[static_cast<size_t>(i)]) << c << " " << i;
+  BatchEqualToSingles(**evaluator, targets, parity, kBatch, "variants");
+}
+
+// A query whose scaled values lie far outside the training range (an unreachable target: the
+// evaluator does not validate) cannot use the fixed-point sums without overflow; it is evaluated
+// in double, to libsvm's values within 1e-9, also inside a batch of ordinary candidates (which
+// keep their own results, bit for bit).
+TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, Scenario::kGeneralized, FeatureSet::kPaper);
+  for (const char* isa : {"", "avx2", "portable"}) {
+    if (*isa != '\0') setenv("ASTROCONV_EVALUATOR_ISA", isa, 1);
+    auto evaluator = FastEvaluator::Create(bundle, 2);
+    unsetenv("ASTROCONV_EVALUATOR_ISA");
+    ASSERT_TRUE(evaluator.ok()) << evaluator.status();
+    SamplerOptions so;
+    so.scenario = Scenario::kGeneralized;
+    so.decollide = false;
+    const TargetSampler sampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+    constexpr int kBatch = 3;
+    std::vector<Vec2> targets;
+    std::vector<Parity> parity;
+    Rng rng(5);
+    for (int c = 0; c < kBatch; ++c) {
+      Assignment a = *sampler.Sample(rng);
+      // The middle candidate puts robot 4 300 mm from its base (about 14 in the scaled space).
+      if (c == 1) a.targets[4] = plane.robot(4).base + Vec2{300.0, -40.0};
+      targets.insert(targets.end(), a.targets.begin(), a.targets.end());
+      parity.insert(parity.end(), a.parity.begin(), a.parity.end());
+    }
+    const std::vector<double> batch = BatchEqualToSingles(**evaluator, targets, parity, kBatch, isa);
+    const FeatureBuilder& fb = bundle->features();
+    const std::string path = testing::TempDir("evaluator-far") + "/m.model";
+    for (int i = 0; i < kRobots; ++i) {
+      ASSERT_TRUE(WriteLibsvmModel(*bundle, i, path).ok());
+      svm_model* model = svm_load_model(path.c_str());
+      ASSERT_NE(model, nullptr);
+      const RobotModel& m = bundle->model(i);
+      std::vector<double> x(static_cast<size_t>(m.svm.dimension));
+      fb.Raw(i, &targets[kRobots], &parity[kRobots], x.data());
+      fb.Scale(i, m.scaling, x.data());
+      std::vector<svm_node> nodes(x.size() + 1);
+      for (size_t j = 0; j < x.size(); ++j) nodes[j] = {static_cast<int>(j + 1), x[j]};
+      nodes[x.size()] = {-1, 0.0};
+      double reference = 0.0;
+      svm_predict_values(model, nodes.data(), &reference);
+      svm_free_and_destroy_model(&model);
+      EXPECT_NEAR(batch[static_cast<size_t>(kRobots + i)], reference, 1e-9 * std::max(1.0, std::abs(reference))) << isa << " robot " << i;
+    }
   }
 }
 

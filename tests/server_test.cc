@@ -271,7 +271,8 @@ TEST_F(ServerTest, AnswersMatchTheBundleAndRankOrdersBestFirst) {
     double sum = 0;
     for (int i = 0; i < kRobots; ++i) {
       const double reference = bundle->Decision(i, t.data(), p.data());
-      EXPECT_NEAR(resp.robots(i).decision_value(), reference, 1e-9 * std::max(1.0, std::abs(reference)));
+      // The fast evaluator's tolerance (core/fast_evaluator.h; tests/evaluator_test.cc).
+      EXPECT_NEAR(resp.robots(i).decision_value(), reference, 1e-5 * std::max(1.0, std::abs(reference)));
       EXPECT_EQ(resp.robots(i).converges(), resp.robots(i).decision_value() > 0);
       sum += resp.robots(i).probability();
     }

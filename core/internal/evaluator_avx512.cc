@@ -1,6 +1,6 @@
-// The fast evaluator's inner loop in AVX-512 (8 doubles a register, vscalefpd for 2^n), built
-// with -march=x86-64-v4 and chosen at run time when the CPU has AVX-512F (core/fast_evaluator.cc).
-// Same arithmetic as the AVX2 loop there: one model over one block of runs.
+// The fast evaluator's inner loops in AVX-512 (16 lanes a register, vscalefps for 2^n,
+// vexpandps for the listed coefficients), built with -march=x86-64-v4 and chosen at run time
+// when the CPU has AVX-512F (core/fast_evaluator.cc). The same arithmetic as the AVX2 loops there.
 #include "core/internal/evaluator_avx512.h"
 
 #if defined(__AVX512F__)
@@ -11,74 +11,107 @@ namespace {
 
 #define AC_INLINE inline __attribute__((always_inline))
 
-// exp(z), z <= 0, relative error ~1e-11 (the AVX2 version's range reduction and degree-9
-// Taylor polynomial; 2^n applied by vscalefpd).
-AC_INLINE __m512d Exp8(__m512d z) {
-  z = _mm512_max_pd(z, _mm512_set1_pd(-700.0));
-  const __m512d shifter = _mm512_set1_pd(6755399441055744.0);
-  const __m512d n = _mm512_sub_pd(_mm512_fmadd_pd(z, _mm512_set1_pd(1.4426950408889634), shifter), shifter);
-  __m512d r = _mm512_fnmadd_pd(n, _mm512_set1_pd(0.693145751953125), z);
-  r = _mm512_fnmadd_pd(n, _mm512_set1_pd(1.42860682030941723212e-6), r);
-  __m512d p = _mm512_set1_pd(1.0 / 362880.0);
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(1.0 / 40320.0));
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(1.0 / 5040.0));
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(1.0 / 720.0));
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(1.0 / 120.0));
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(1.0 / 24.0));
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(1.0 / 6.0));
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(0.5));
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(1.0));
-  p = _mm512_fmadd_pd(p, r, _mm512_set1_pd(1.0));
-  return _mm512_scalef_pd(p, n);
+static_assert(kBlockRuns == 64, "a block is four registers of 16 runs");
+
+AC_INLINE __m512 Exp2Reduced(__m512 f) {
+  __m512 p = _mm512_set1_ps(kExp2Poly[6]);
+  for (int k = 5; k >= 0; --k) p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(kExp2Poly[k]));
+  return p;
 }
 
-AC_INLINE __m512d LoadF8(const float* p) { return _mm512_cvtps_pd(_mm256_loadu_ps(p)); }
+// The coefficients of 16 runs (bits `shift`..shift+15 of the block's masks).
+AC_INLINE __m512 Coefs(const CoefBlock& cb, int shift, __m512 pos, __m512 neg, const float*& others) {
+  const __mmask16 mp = static_cast<__mmask16>(cb.pos >> shift);
+  const __mmask16 mn = static_cast<__mmask16>(cb.neg >> shift);
+  const __mmask16 mo = static_cast<__mmask16>(cb.other >> shift);
+  __m512 c = _mm512_mask_mov_ps(_mm512_maskz_mov_ps(mp, pos), mn, neg);
+  c = _mm512_mask_expand_ps(c, mo, _mm512_loadu_ps(others));
+  others += __builtin_popcount(static_cast<unsigned>(mo));
+  return c;
+}
+
+// coef * 2^(scale * s) for the 16 runs from r.
+template <int NS>
+AC_INLINE __m512 Group(const ModelArgs& a, int r, __m512 coef) {
+  const std::int32_t* const* rows = a.rows;
+  __m512i s = _mm512_loadu_si512(rows[0] + r);
+  if constexpr (NS > 0) {
+#pragma GCC unroll 16
+    for (int t = 1; t < NS; ++t) s = _mm512_add_epi32(s, _mm512_loadu_si512(rows[t] + r));
+  } else {
+    for (int t = 1; t < a.ns; ++t) s = _mm512_add_epi32(s, _mm512_loadu_si512(rows[t] + r));
+  }
+  const __m512 high = _mm512_cvtepi32_ps(_mm512_srai_epi32(s, 12));  // exact: < 2^19
+  const __m512 low = _mm512_cvtepi32_ps(_mm512_and_si512(s, _mm512_set1_epi32(4095)));
+  const __m512 hh = _mm512_set1_ps(a.high_hi);
+  const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(high, hh), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  __m512 f = _mm512_fmsub_ps(high, hh, n);  // exact product minus n, one rounding
+  f = _mm512_fmadd_ps(high, _mm512_set1_ps(a.high_lo), f);
+  f = _mm512_fmadd_ps(low, _mm512_set1_ps(a.low), f);
+  return _mm512_mul_ps(coef, _mm512_scalef_ps(Exp2Reduced(f), n));
+}
+
+AC_INLINE __m512d Widen(__m512 v) {
+  return _mm512_add_pd(_mm512_cvtps_pd(_mm512_castps512_ps256(v)),
+                       _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(v), 1))));
+}
 
 template <int NS>
-double BlockN(const double* const* rows, const float* cf, double neg_gamma, int runs) {
-  const __m512d ng = _mm512_set1_pd(neg_gamma);
-  __m512d sum0 = _mm512_setzero_pd(), sum1 = _mm512_setzero_pd();
-  for (int r = 0; r < runs; r += 16) {
-    __m512d s0 = _mm512_loadu_pd(rows[0] + r), s1 = _mm512_loadu_pd(rows[0] + r + 8);
-#pragma GCC unroll 16
-    for (int t = 1; t < NS; ++t) {
-      s0 = _mm512_add_pd(s0, _mm512_loadu_pd(rows[t] + r));
-      s1 = _mm512_add_pd(s1, _mm512_loadu_pd(rows[t] + r + 8));
-    }
-    sum0 = _mm512_fmadd_pd(LoadF8(cf + r), Exp8(_mm512_mul_pd(s0, ng)), sum0);
-    sum1 = _mm512_fmadd_pd(LoadF8(cf + r + 8), Exp8(_mm512_mul_pd(s1, ng)), sum1);
-  }
-  return _mm512_reduce_add_pd(_mm512_add_pd(sum0, sum1));
+double Block(const ModelArgs& a) {
+  const __m512 pos = _mm512_set1_ps(a.pos_value), neg = _mm512_set1_ps(a.neg_value);
+  const CoefBlock& cb = *a.coef;
+  const float* others = a.others + cb.first_other;
+  const __m512 c0 = Coefs(cb, 0, pos, neg, others);
+  const __m512 c1 = Coefs(cb, 16, pos, neg, others);
+  const __m512 c2 = Coefs(cb, 32, pos, neg, others);
+  const __m512 c3 = Coefs(cb, 48, pos, neg, others);
+  // Two products a lane summed in float, then double.
+  const __m512 t01 = _mm512_add_ps(Group<NS>(a, 0, c0), Group<NS>(a, 16, c1));
+  const __m512 t23 = _mm512_add_ps(Group<NS>(a, 32, c2), Group<NS>(a, 48, c3));
+  return _mm512_reduce_add_pd(_mm512_add_pd(Widen(t01), Widen(t23)));
 }
 
-double BlockAny(const double* const* rows, int ns, const float* cf, double neg_gamma, int runs) {
-  const __m512d ng = _mm512_set1_pd(neg_gamma);
-  __m512d sum = _mm512_setzero_pd();
-  for (int r = 0; r < runs; r += 8) {
-    __m512d s = _mm512_loadu_pd(rows[0] + r);
-    for (int t = 1; t < ns; ++t) s = _mm512_add_pd(s, _mm512_loadu_pd(rows[t] + r));
-    sum = _mm512_fmadd_pd(LoadF8(cf + r), Exp8(_mm512_mul_pd(s, ng)), sum);
+template <int NC>
+void SourceD(const std::int16_t* v, const double* q, float root_unit, std::int32_t* out) {
+  const __m512 ru = _mm512_set1_ps(root_unit);
+  __m512 qv[NC];
+  for (int k = 0; k < NC; ++k) qv[k] = _mm512_set1_ps(static_cast<float>(q[k] * static_cast<double>(root_unit)));
+  for (int r = 0; r < kBlockRuns; r += 16) {
+    __m512 acc = _mm512_setzero_ps();
+    for (int k = 0; k < NC; ++k) {
+      const __m512i w = _mm512_cvtepi16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(v + k * kBlockRuns + r)));
+      const __m512 d = _mm512_fmsub_ps(_mm512_cvtepi32_ps(w), ru, qv[k]);
+      acc = _mm512_fmadd_ps(d, d, acc);
+    }
+    _mm512_storeu_si512(out + r, _mm512_cvtps_epi32(acc));
   }
-  return _mm512_reduce_add_pd(sum);
 }
 
 }  // namespace
 
 bool Avx512Built() { return true; }
 
-double ModelBlockAvx512(const double* const* rows, int ns, const float* cf, double neg_gamma, int runs) {
-  switch (ns) {
-    case 1: return BlockN<1>(rows, cf, neg_gamma, runs);
-    case 2: return BlockN<2>(rows, cf, neg_gamma, runs);
-    case 3: return BlockN<3>(rows, cf, neg_gamma, runs);
-    case 4: return BlockN<4>(rows, cf, neg_gamma, runs);
-    case 5: return BlockN<5>(rows, cf, neg_gamma, runs);
-    case 6: return BlockN<6>(rows, cf, neg_gamma, runs);
-    case 7: return BlockN<7>(rows, cf, neg_gamma, runs);
-    case 9: return BlockN<9>(rows, cf, neg_gamma, runs);
-    case 11: return BlockN<11>(rows, cf, neg_gamma, runs);
-    case 13: return BlockN<13>(rows, cf, neg_gamma, runs);
-    default: return BlockAny(rows, ns, cf, neg_gamma, runs);
+double ModelBlockAvx512(const ModelArgs& a) {
+  switch (a.ns) {
+    case 1: return Block<1>(a);
+    case 2: return Block<2>(a);
+    case 3: return Block<3>(a);
+    case 4: return Block<4>(a);
+    case 5: return Block<5>(a);
+    case 6: return Block<6>(a);
+    case 7: return Block<7>(a);
+    case 9: return Block<9>(a);
+    case 11: return Block<11>(a);
+    case 13: return Block<13>(a);
+    default: return Block<0>(a);
+  }
+}
+
+void SourceBlockAvx512(const std::int16_t* v, int components, const double* q, float root_unit, std::int32_t* out) {
+  switch (components) {
+    case 1: return SourceD<1>(v, q, root_unit, out);
+    case 2: return SourceD<2>(v, q, root_unit, out);
+    default: return SourceD<3>(v, q, root_unit, out);
   }
 }
 
@@ -88,7 +121,8 @@ double ModelBlockAvx512(const double* const* rows, int ns, const float* cf, doub
 
 namespace astroconv::internal {
 bool Avx512Built() { return false; }
-double ModelBlockAvx512(const double* const*, int, const float*, double, int) { return 0.0; }
+double ModelBlockAvx512(const ModelArgs&) { return 0.0; }
+void SourceBlockAvx512(const std::int16_t*, int, const double*, float, std::int32_t*) {}
 }  // namespace astroconv::internal
 
 #endif
