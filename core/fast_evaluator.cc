@@ -294,6 +294,8 @@ absl::Status FastEvaluator::Init() {
     }
     // 2^(scale * s) = exp(-gamma * D) for s in fixed-point units; split as ModelArgs says.
     m.neg_gamma_fixed = m.neg_gamma / d_unit_;
+    m.offsets.clear();
+    for (int src : m.sources) m.offsets.push_back(src * kB);
     const double scale = m.neg_gamma_fixed * 1.4426950408889634;  // log2(e)
     const double high = scale * 4096.0;
     m.high_hi = static_cast<float>(high);
@@ -335,7 +337,11 @@ std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_ba
   ws->threads_ = 1 + (helpers_ ? helpers_->size() : 0);
   const size_t t = static_cast<size_t>(ws->threads_);
   ws->query.assign(static_cast<size_t>(ws->max_batch_) * components_.size(), 0.0);
-  ws->d.assign(t * sources_.size() * kB, 0);
+  // As many candidates together as keep their D buffers within ~512 KB of L2.
+  const size_t d_bytes = sources_.size() * kB * sizeof(std::int32_t);
+  ws->group_ = static_cast<int>(std::clamp<size_t>(512 * 1024 / std::max<size_t>(d_bytes, 1), 1, internal::kMaxGroup));
+  ws->group_ = std::min(ws->group_, ws->max_batch_);
+  ws->d.assign(t * static_cast<size_t>(ws->group_) * sources_.size() * kB, 0);
   ws->exact_d.assign(sources_.size() * kB, 0.0);
   ws->exact.assign(static_cast<size_t>(ws->max_batch_), 0);
   ws->acc.assign(t * static_cast<size_t>(ws->max_batch_) * static_cast<size_t>(robots_), 0.0);
@@ -347,6 +353,13 @@ std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_ba
   ws->need.assign(b * sources_.size(), 0);
   ws->need_count.assign(b, 0);
   ws->mark.assign(sources_.size(), 0);
+  ws->group_need.assign(b * sources_.size(), 0);
+  ws->group_need_mask.assign(b * sources_.size(), 0);
+  ws->group_need_count.assign(b, 0);
+  ws->group_todo.assign(b * static_cast<size_t>(robots_), 0);
+  ws->group_todo_mask.assign(b * static_cast<size_t>(robots_), 0);
+  ws->group_todo_count.assign(b, 0);
+  ws->model_mark.assign(static_cast<size_t>(robots_), 0);
   return ws;
 }
 
@@ -379,69 +392,86 @@ void FastEvaluator::ScaleQuery(const Vec2* targets, const Parity* parity, Worksp
 #if defined(__AVX2__) && defined(__FMA__)
 namespace {
 
-// One source's squared distances over a block, 8 runs a step (SourceBlockAvx512's arithmetic).
+// SourceBlocksAvx512's arithmetic, 8 runs a step.
 template <int NC>
-void SourceD(const std::int16_t* v, const double* q, float root_unit, std::int32_t* out) {
+void SourceD(const std::int16_t* v, int count, const double* const* q, float root_unit, std::int32_t* const* out) {
   const __m256 ru = _mm256_set1_ps(root_unit);
-  __m256 qv[NC];
-  for (int k = 0; k < NC; ++k) qv[k] = _mm256_set1_ps(static_cast<float>(q[k] * static_cast<double>(root_unit)));
+  __m256 qv[internal::kMaxGroup][NC];
+  for (int j = 0; j < count; ++j) {
+    for (int k = 0; k < NC; ++k) qv[j][k] = _mm256_set1_ps(static_cast<float>(q[j][k] * static_cast<double>(root_unit)));
+  }
   for (int r = 0; r < kB; r += 8) {
-    __m256 acc = _mm256_setzero_ps();
+    __m256 x[NC];
     for (int k = 0; k < NC; ++k) {
       const __m256i w = _mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(v + k * kB + r)));
-      const __m256 d = _mm256_fmsub_ps(_mm256_cvtepi32_ps(w), ru, qv[k]);
-      acc = _mm256_fmadd_ps(d, d, acc);
+      x[k] = _mm256_mul_ps(_mm256_cvtepi32_ps(w), ru);
     }
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + r), _mm256_cvtps_epi32(acc));
+    for (int j = 0; j < count; ++j) {
+      __m256 acc = _mm256_setzero_ps();
+      for (int k = 0; k < NC; ++k) {
+        const __m256 d = _mm256_sub_ps(x[k], qv[j][k]);
+        acc = _mm256_fmadd_ps(d, d, acc);
+      }
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[j] + r), _mm256_cvtps_epi32(acc));
+    }
   }
 }
 
-// One model over one block with its source count NS known at compile time (0: any, a.ns),
-// 8 runs a step: ModelBlockAvx512's arithmetic, with 2^n put into the exponent bits (n clamped
+// ModelBlocksAvx512's arithmetic, 8 runs a step, with 2^n put into the exponent bits (n clamped
 // at -125, where 2^n is below anything a sum can hold) and the listed coefficients spread by a
-// permutation.
+// permutation; NS the source count known at compile time (0: any, a.ns).
 template <int NS>
-double ModelBlockN(const internal::ModelArgs& a) {
+void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* const* bases, double* out) {
   const __m256 hh = _mm256_set1_ps(a.high_hi), hl = _mm256_set1_ps(a.high_lo), lw = _mm256_set1_ps(a.low);
   const __m256 pos = _mm256_set1_ps(a.pos_value), neg = _mm256_set1_ps(a.neg_value);
   const internal::CoefBlock& cb = *a.coef;
+  // The block's coefficients, decoded once for all the candidates.
+  __m256 coef[kB / 8];
   const float* others = a.others + cb.first_other;
-  const std::int32_t* const* rows = a.rows;
-  auto step = [&](int r, __m256& sum) __attribute__((always_inline)) {
-    __m256i s = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[0] + r));
-    if constexpr (NS > 0) {
-#pragma GCC unroll 16
-      for (int t = 1; t < NS; ++t) s = _mm256_add_epi32(s, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
-    } else {
-      for (int t = 1; t < a.ns; ++t) s = _mm256_add_epi32(s, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
-    }
-    const __m256 high = _mm256_cvtepi32_ps(_mm256_srai_epi32(s, 12));
-    const __m256 low = _mm256_cvtepi32_ps(_mm256_and_si256(s, _mm256_set1_epi32(4095)));
-    const __m256 n = _mm256_max_ps(_mm256_round_ps(_mm256_mul_ps(high, hh), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC),
-                                   _mm256_set1_ps(-125.0f));
-    __m256 f = _mm256_fmsub_ps(high, hh, n);
-    f = _mm256_fmadd_ps(high, hl, f);
-    f = _mm256_fmadd_ps(low, lw, f);
-    const __m256i k = _mm256_add_epi32(_mm256_castps_si256(Exp2Reduced(f)), _mm256_slli_epi32(_mm256_cvtps_epi32(n), 23));
-    const unsigned mp = static_cast<unsigned>(cb.pos >> r) & 0xFFu;
-    const unsigned mn = static_cast<unsigned>(cb.neg >> r) & 0xFFu;
-    const unsigned mo = static_cast<unsigned>(cb.other >> r) & 0xFFu;
-    __m256 c = _mm256_or_ps(_mm256_and_ps(LaneMask(mp), pos), _mm256_and_ps(LaneMask(mn), neg));
+  for (int g = 0; g < kB / 8; ++g) {
+    const unsigned mp = static_cast<unsigned>(cb.pos >> (8 * g)) & 0xFFu;
+    const unsigned mn = static_cast<unsigned>(cb.neg >> (8 * g)) & 0xFFu;
+    const unsigned mo = static_cast<unsigned>(cb.other >> (8 * g)) & 0xFFu;
+    const __m256 c = _mm256_or_ps(_mm256_and_ps(LaneMask(mp), pos), _mm256_and_ps(LaneMask(mn), neg));
     const __m256 spread = _mm256_permutevar8x32_ps(_mm256_loadu_ps(others),
                                                    _mm256_load_si256(reinterpret_cast<const __m256i*>(kExpand.index[mo])));
-    c = _mm256_blendv_ps(c, spread, LaneMask(mo));
+    coef[g] = _mm256_blendv_ps(c, spread, LaneMask(mo));
     others += __builtin_popcount(mo);
-    sum = _mm256_fmadd_ps(c, _mm256_castsi256_ps(k), sum);
-  };
-  __m256 sum0 = _mm256_setzero_ps(), sum1 = _mm256_setzero_ps();
-  for (int r = 0; r < kB; r += 16) {
-    step(r, sum0);
-    step(r + 8, sum1);
   }
-  const __m256d wide = _mm256_add_pd(_mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum0)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum0, 1))),
-                                     _mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum1)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum1, 1))));
-  const __m128d h = _mm_add_pd(_mm256_castpd256_pd128(wide), _mm256_extractf128_pd(wide, 1));
-  return _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
+  const int ns = NS > 0 ? NS : a.ns;
+  for (int j = 0; j < count; ++j) {
+    const std::int32_t* rows[64];
+    for (int t = 0; t < ns; ++t) rows[t] = bases[j] + a.offsets[t];
+    auto step = [&](int g, __m256& sum) __attribute__((always_inline)) {
+      const int r = 8 * g;
+      __m256i s = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[0] + r));
+      if constexpr (NS > 0) {
+#pragma GCC unroll 16
+        for (int t = 1; t < NS; ++t) s = _mm256_add_epi32(s, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
+      } else {
+        for (int t = 1; t < ns; ++t) s = _mm256_add_epi32(s, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
+      }
+      const __m256 high = _mm256_cvtepi32_ps(_mm256_srai_epi32(s, 12));
+      const __m256 low = _mm256_cvtepi32_ps(_mm256_and_si256(s, _mm256_set1_epi32(4095)));
+      const __m256 n = _mm256_max_ps(_mm256_round_ps(_mm256_mul_ps(high, hh), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC),
+                                     _mm256_set1_ps(-125.0f));
+      __m256 f = _mm256_fmsub_ps(high, hh, n);
+      f = _mm256_fmadd_ps(high, hl, f);
+      f = _mm256_fmadd_ps(low, lw, f);
+      const __m256i k = _mm256_add_epi32(_mm256_castps_si256(Exp2Reduced(f)), _mm256_slli_epi32(_mm256_cvtps_epi32(n), 23));
+      sum = _mm256_fmadd_ps(coef[g], _mm256_castsi256_ps(k), sum);
+    };
+    __m256 sum0 = _mm256_setzero_ps(), sum1 = _mm256_setzero_ps();
+    for (int g = 0; g < kB / 8; g += 2) {
+      step(g, sum0);
+      step(g + 1, sum1);
+    }
+    const __m256d wide =
+        _mm256_add_pd(_mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum0)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum0, 1))),
+                      _mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum1)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum1, 1))));
+    const __m128d h = _mm_add_pd(_mm256_castpd256_pd128(wide), _mm256_extractf128_pd(wide, 1));
+    out[j] = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
+  }
 }
 
 }  // namespace
@@ -449,30 +479,33 @@ double ModelBlockN(const internal::ModelArgs& a) {
 
 namespace {
 
-// One source's squared distances over a block: `components` rows kB apart (int16 quanta)
-// against the query's q[0..components), in the fixed point (SourceBlockAvx512).
-void SourceBlock(FastEvaluator::Isa isa, const std::int16_t* v, int components, const double* q, float root_unit,
-                 std::int32_t* out) {
+// One source's squared distances over a block for `count` candidates: `components` rows kB
+// apart (int16 quanta) against each candidate's q[j][0..components), in the fixed point
+// (SourceBlocksAvx512).
+void SourceBlocks(FastEvaluator::Isa isa, const std::int16_t* v, int components, int count, const double* const* q,
+                  float root_unit, std::int32_t* const* out) {
 #if defined(__AVX2__) && defined(__FMA__)
   if (components >= 1 && components <= 3 && isa != FastEvaluator::Isa::kPortable) {
-    if (isa == FastEvaluator::Isa::kAvx512) return internal::SourceBlockAvx512(v, components, q, root_unit, out);
+    if (isa == FastEvaluator::Isa::kAvx512) return internal::SourceBlocksAvx512(v, components, count, q, root_unit, out);
     switch (components) {
-      case 1: return SourceD<1>(v, q, root_unit, out);
-      case 2: return SourceD<2>(v, q, root_unit, out);
-      default: return SourceD<3>(v, q, root_unit, out);
+      case 1: return SourceD<1>(v, count, q, root_unit, out);
+      case 2: return SourceD<2>(v, count, q, root_unit, out);
+      default: return SourceD<3>(v, count, q, root_unit, out);
     }
   }
 #else
   (void)isa;
 #endif
   const double unit = static_cast<double>(root_unit) * static_cast<double>(root_unit);
-  for (int r = 0; r < kB; ++r) {
-    double sum = 0.0;
-    for (int k = 0; k < components; ++k) {
-      const double diff = static_cast<double>(v[k * kB + r]) - q[k];
-      sum += diff * diff;
+  for (int j = 0; j < count; ++j) {
+    for (int r = 0; r < kB; ++r) {
+      double sum = 0.0;
+      for (int k = 0; k < components; ++k) {
+        const double diff = static_cast<double>(v[k * kB + r]) - q[j][k];
+        sum += diff * diff;
+      }
+      out[j][r] = static_cast<std::int32_t>(std::nearbyint(sum * unit));
     }
-    out[r] = static_cast<std::int32_t>(std::nearbyint(sum * unit));
   }
 }
 
@@ -499,40 +532,42 @@ float CoefAt(const internal::CoefBlock& cb, int r, float pos, float neg, const f
 
 }  // namespace
 
-double FastEvaluator::ModelBlock(const Model& m, const std::int32_t* d, const internal::CoefBlock& cb) const {
-  const int ns = static_cast<int>(m.sources.size());
+void FastEvaluator::ModelBlocks(const Model& m, int count, const std::int32_t* const* bases, const internal::CoefBlock& cb,
+                                double* out) const {
+  const int ns = static_cast<int>(m.offsets.size());
 #if defined(__AVX2__) && defined(__FMA__)
   if (isa_ != Isa::kPortable && ns <= 64) {
-    const std::int32_t* rows[64];
-    for (int t = 0; t < ns; ++t) rows[t] = d + static_cast<size_t>(m.sources[static_cast<size_t>(t)]) * kB;
-    const internal::ModelArgs args{rows, ns, &cb, other_coefs_.data(), m.pos_value, m.neg_value, m.high_hi, m.high_lo, m.low};
-    if (isa_ == Isa::kAvx512) return internal::ModelBlockAvx512(args);
+    const internal::ModelArgs args{m.offsets.data(), ns, &cb, other_coefs_.data(), m.pos_value, m.neg_value,
+                                   m.high_hi,        m.high_lo, m.low};
+    if (isa_ == Isa::kAvx512) return internal::ModelBlocksAvx512(args, count, bases, out);
     switch (ns) {
-      case 1: return ModelBlockN<1>(args);
-      case 2: return ModelBlockN<2>(args);
-      case 3: return ModelBlockN<3>(args);
-      case 4: return ModelBlockN<4>(args);
-      case 5: return ModelBlockN<5>(args);
-      case 6: return ModelBlockN<6>(args);
-      case 7: return ModelBlockN<7>(args);
-      case 9: return ModelBlockN<9>(args);
-      case 11: return ModelBlockN<11>(args);
-      case 13: return ModelBlockN<13>(args);
-      default: return ModelBlockN<0>(args);
+      case 1: return ModelBlocksN<1>(args, count, bases, out);
+      case 2: return ModelBlocksN<2>(args, count, bases, out);
+      case 3: return ModelBlocksN<3>(args, count, bases, out);
+      case 4: return ModelBlocksN<4>(args, count, bases, out);
+      case 5: return ModelBlocksN<5>(args, count, bases, out);
+      case 6: return ModelBlocksN<6>(args, count, bases, out);
+      case 7: return ModelBlocksN<7>(args, count, bases, out);
+      case 9: return ModelBlocksN<9>(args, count, bases, out);
+      case 11: return ModelBlocksN<11>(args, count, bases, out);
+      case 13: return ModelBlocksN<13>(args, count, bases, out);
+      default: return ModelBlocksN<0>(args, count, bases, out);
     }
   }
 #endif
   // Portable: the same exact sums, exp in double.
-  const float* others = other_coefs_.data() + cb.first_other;
-  double sum = 0.0;
-  for (int r = 0; r < kB; ++r) {
-    const float coef = CoefAt(cb, r, m.pos_value, m.neg_value, others);
-    if (coef == 0.0f) continue;
-    std::int32_t s = 0;
-    for (int src : m.sources) s += d[static_cast<size_t>(src) * kB + static_cast<size_t>(r)];
-    sum += static_cast<double>(coef) * std::exp(static_cast<double>(s) * m.neg_gamma_fixed);
+  for (int j = 0; j < count; ++j) {
+    const float* others = other_coefs_.data() + cb.first_other;
+    double sum = 0.0;
+    for (int r = 0; r < kB; ++r) {
+      const float coef = CoefAt(cb, r, m.pos_value, m.neg_value, others);
+      if (coef == 0.0f) continue;
+      std::int32_t s = 0;
+      for (int off : m.offsets) s += bases[j][off + r];
+      sum += static_cast<double>(coef) * std::exp(static_cast<double>(s) * m.neg_gamma_fixed);
+    }
+    out[j] = sum;
   }
-  return sum;
 }
 
 bool FastEvaluator::FitsFixedPoint(const double* q) const {
@@ -628,6 +663,34 @@ void FastEvaluator::PlanBatch(int count, Workspace& ws) const {
     ws.todo_count[static_cast<size_t>(c)] = nt;
     ws.need_count[static_cast<size_t>(c)] = nn;
   }
+  // The groups' unions of those lists, with the mask of the candidates that need each entry.
+  const int gs = ws.group_;
+  for (int g = 0; g * gs < count; ++g) {
+    const int c0 = g * gs, n = std::min(gs, count - c0);
+    std::fill(ws.mark.begin(), ws.mark.end(), 0);
+    std::fill(ws.model_mark.begin(), ws.model_mark.end(), 0);
+    int* need = &ws.group_need[static_cast<size_t>(g) * ns];
+    int* todo = &ws.group_todo[static_cast<size_t>(g) * nr];
+    int nn = 0, nt = 0;
+    for (int j = 0; j < n; ++j) {
+      const size_t c = static_cast<size_t>(c0 + j);
+      const std::uint8_t bit = static_cast<std::uint8_t>(1u << j);
+      for (int k = 0; k < ws.need_count[c]; ++k) {
+        const int src = ws.need[c * ns + static_cast<size_t>(k)];
+        if (ws.mark[static_cast<size_t>(src)] == 0) need[nn++] = src;
+        ws.mark[static_cast<size_t>(src)] |= bit;
+      }
+      for (int k = 0; k < ws.todo_count[c]; ++k) {
+        const int i = ws.todo[c * nr + static_cast<size_t>(k)];
+        if (ws.model_mark[static_cast<size_t>(i)] == 0) todo[nt++] = i;
+        ws.model_mark[static_cast<size_t>(i)] |= bit;
+      }
+    }
+    for (int k = 0; k < nn; ++k) ws.group_need_mask[static_cast<size_t>(g) * ns + static_cast<size_t>(k)] = ws.mark[static_cast<size_t>(need[k])];
+    for (int k = 0; k < nt; ++k) ws.group_todo_mask[static_cast<size_t>(g) * nr + static_cast<size_t>(k)] = ws.model_mark[static_cast<size_t>(todo[k])];
+    ws.group_need_count[static_cast<size_t>(g)] = nn;
+    ws.group_todo_count[static_cast<size_t>(g)] = nt;
+  }
 }
 
 void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const Workspace& ws, std::int32_t* d,
@@ -635,28 +698,46 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
   const size_t ns = sources_.size();
+  const size_t per_candidate = ns * kB;  // a candidate's D buffer
   const double* queries = ws.query.data();
+  const int gs = ws.group_;
   for (int b = block_begin; b < block_end; ++b) {
     const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
     const internal::CoefBlock* coefs = &coef_blocks_[static_cast<size_t>(b) * nr];  // this block: nr models
-    for (int c = 0; c < count; ++c) {
-      const double* q = queries + static_cast<size_t>(c) * nc;
-      double* a = acc + static_cast<size_t>(c) * nr;
-      const int* todo = &ws.todo[static_cast<size_t>(c) * nr];
-      const int nt = ws.todo_count[static_cast<size_t>(c)];
-      const int* need = &ws.need[static_cast<size_t>(c) * ns];
-      const int nn = ws.need_count[static_cast<size_t>(c)];
-      // D_s over the block: each source's squared distance, once for all the models using it.
-      for (int n = 0; n < nn; ++n) {
-        const size_t src = static_cast<size_t>(need[n]);
+    for (int g = 0; g * gs < count; ++g) {
+      const int c0 = g * gs, n = std::min(gs, count - c0);
+      // D_s over the block: each source's squared distances, once for all the models using it,
+      // for the group's candidates that need it (the stored values read once for all of them).
+      const double* q[internal::kMaxGroup];
+      std::int32_t* out[internal::kMaxGroup];
+      for (int k = 0; k < ws.group_need_count[static_cast<size_t>(g)]; ++k) {
+        const size_t src = static_cast<size_t>(ws.group_need[static_cast<size_t>(g) * ns + static_cast<size_t>(k)]);
+        const unsigned mask = ws.group_need_mask[static_cast<size_t>(g) * ns + static_cast<size_t>(k)];
         const Source& so = sources_[src];
-        const size_t c0 = static_cast<size_t>(so.first_component);
-        SourceBlock(isa_, values + c0 * kB, so.components, q + c0, d_root_unit_, d + src * kB);
+        const size_t first = static_cast<size_t>(so.first_component);
+        int m = 0;
+        for (int j = 0; j < n; ++j) {
+          if (((mask >> j) & 1u) == 0) continue;
+          q[m] = queries + static_cast<size_t>(c0 + j) * nc + first;
+          out[m++] = d + static_cast<size_t>(j) * per_candidate + src * kB;
+        }
+        SourceBlocks(isa_, values + first * kB, so.components, m, q, d_root_unit_, out);
       }
       // Every model: the sum of its sources' D, one exp, times the coefficient.
-      for (int n = 0; n < nt; ++n) {
-        const int i = todo[n];
-        a[i] += ModelBlock(models_[static_cast<size_t>(i)], d, coefs[i]);
+      const std::int32_t* bases[internal::kMaxGroup];
+      double* target[internal::kMaxGroup];
+      double sums[internal::kMaxGroup];
+      for (int k = 0; k < ws.group_todo_count[static_cast<size_t>(g)]; ++k) {
+        const int i = ws.group_todo[static_cast<size_t>(g) * nr + static_cast<size_t>(k)];
+        const unsigned mask = ws.group_todo_mask[static_cast<size_t>(g) * nr + static_cast<size_t>(k)];
+        int m = 0;
+        for (int j = 0; j < n; ++j) {
+          if (((mask >> j) & 1u) == 0) continue;
+          bases[m] = d + static_cast<size_t>(j) * per_candidate;
+          target[m++] = acc + static_cast<size_t>(c0 + j) * nr + static_cast<size_t>(i);
+        }
+        ModelBlocks(models_[static_cast<size_t>(i)], m, bases, coefs[i], sums);
+        for (int j = 0; j < m; ++j) *target[j] += sums[j];
       }
     }
   }
@@ -690,7 +771,7 @@ void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int coun
     const int b0 = static_cast<int>(static_cast<long long>(x.blocks) * k / x.parts);
     const int b1 = static_cast<int>(static_cast<long long>(x.blocks) * (k + 1) / x.parts);
     x.self->RunBlocks(b0, b1, x.count, *x.ws,
-                      x.ws->d.data() + static_cast<size_t>(k) * x.self->sources_.size() * kB,
+                      x.ws->d.data() + static_cast<size_t>(k) * static_cast<size_t>(x.ws->group_) * x.self->sources_.size() * kB,
                       x.ws->acc.data() + static_cast<size_t>(k) * x.per_thread_acc);
   };
   if (parts > 1) {

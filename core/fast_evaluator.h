@@ -74,7 +74,8 @@ class FastEvaluator {
     int max_batch_ = 0;
     int threads_ = 1;
     std::vector<double> query;    // max_batch x components
-    std::vector<std::int32_t> d;  // threads x sources x kBlockRuns
+    int group_ = 1;  // candidates evaluated together (internal::kMaxGroup at most)
+    std::vector<std::int32_t> d;  // threads x group_ x sources x kBlockRuns
     std::vector<double> exact_d;  // sources x kBlockRuns (queries evaluated in double)
     std::vector<std::uint8_t> exact;  // max_batch: candidate c is evaluated in double
     std::vector<double> acc;      // threads x max_batch x robots
@@ -87,6 +88,15 @@ class FastEvaluator {
     std::vector<int> need;        // max_batch x sources (first need_count[c] used)
     std::vector<int> need_count;  // max_batch
     std::vector<std::uint8_t> mark;  // sources
+    // Per group of candidates (g = c / group_): the sources and models any of them needs, each
+    // with the mask of those that do (bit c % group_), the first *_count[g] of g's rows used.
+    std::vector<int> group_need;            // groups x sources
+    std::vector<std::uint8_t> group_need_mask;
+    std::vector<int> group_need_count;      // groups
+    std::vector<int> group_todo;            // groups x robots
+    std::vector<std::uint8_t> group_todo_mask;
+    std::vector<int> group_todo_count;      // groups
+    std::vector<std::uint8_t> model_mark;   // robots
   };
   std::unique_ptr<Workspace> NewWorkspace(int max_batch) const;
 
@@ -126,8 +136,10 @@ class FastEvaluator {
   void PlanBatch(int count, Workspace& ws) const;
   class Helpers;
   struct Model;
-  // One model's sum over one block of runs: sum_r coef[r] * exp(-gamma * sum_s D_s[r]).
-  double ModelBlock(const Model& m, const std::int32_t* d, const internal::CoefBlock& cb) const;
+  // One model's sum over one block of runs, sum_r coef[r] * exp(-gamma * sum_s D_s[r]), for
+  // `count` candidates whose D buffers are at bases[j], into out[j].
+  void ModelBlocks(const Model& m, int count, const std::int32_t* const* bases, const internal::CoefBlock& cb,
+                   double* out) const;
 
   struct Source {
     int first_component = 0;
@@ -141,6 +153,7 @@ class FastEvaluator {
     double rho = 0.0;
     bool has_support_vectors = false;
     std::vector<int> sources;
+    std::vector<int> offsets;  // sources[t] * kBlockRuns: the rows in a candidate's D buffer
   };
   // How a query component is made from the assignment.
   struct Component {

@@ -30,10 +30,9 @@ AC_INLINE __m512 Coefs(const CoefBlock& cb, int shift, __m512 pos, __m512 neg, c
   return c;
 }
 
-// coef * 2^(scale * s) for the 16 runs from r.
+// coef * 2^(scale * s) for the 16 runs from r, the model's source rows at rows[0..ns).
 template <int NS>
-AC_INLINE __m512 Group(const ModelArgs& a, int r, __m512 coef) {
-  const std::int32_t* const* rows = a.rows;
+AC_INLINE __m512 Group(const ModelArgs& a, const std::int32_t* const* rows, int r, __m512 coef) {
   __m512i s = _mm512_loadu_si512(rows[0] + r);
   if constexpr (NS > 0) {
 #pragma GCC unroll 16
@@ -57,7 +56,7 @@ AC_INLINE __m512d Widen(__m512 v) {
 }
 
 template <int NS>
-double Block(const ModelArgs& a) {
+void Blocks(const ModelArgs& a, int count, const std::int32_t* const* bases, double* out) {
   const __m512 pos = _mm512_set1_ps(a.pos_value), neg = _mm512_set1_ps(a.neg_value);
   const CoefBlock& cb = *a.coef;
   const float* others = a.others + cb.first_other;
@@ -65,25 +64,38 @@ double Block(const ModelArgs& a) {
   const __m512 c1 = Coefs(cb, 16, pos, neg, others);
   const __m512 c2 = Coefs(cb, 32, pos, neg, others);
   const __m512 c3 = Coefs(cb, 48, pos, neg, others);
-  // Two products a lane summed in float, then double.
-  const __m512 t01 = _mm512_add_ps(Group<NS>(a, 0, c0), Group<NS>(a, 16, c1));
-  const __m512 t23 = _mm512_add_ps(Group<NS>(a, 32, c2), Group<NS>(a, 48, c3));
-  return _mm512_reduce_add_pd(_mm512_add_pd(Widen(t01), Widen(t23)));
+  const int ns = NS > 0 ? NS : a.ns;
+  for (int j = 0; j < count; ++j) {
+    const std::int32_t* rows[64];
+    for (int t = 0; t < ns; ++t) rows[t] = bases[j] + a.offsets[t];
+    // Two products a lane summed in float, then double.
+    const __m512 t01 = _mm512_add_ps(Group<NS>(a, rows, 0, c0), Group<NS>(a, rows, 16, c1));
+    const __m512 t23 = _mm512_add_ps(Group<NS>(a, rows, 32, c2), Group<NS>(a, rows, 48, c3));
+    out[j] = _mm512_reduce_add_pd(_mm512_add_pd(Widen(t01), Widen(t23)));
+  }
 }
 
 template <int NC>
-void SourceD(const std::int16_t* v, const double* q, float root_unit, std::int32_t* out) {
+void SourceD(const std::int16_t* v, int count, const double* const* q, float root_unit, std::int32_t* const* out) {
   const __m512 ru = _mm512_set1_ps(root_unit);
-  __m512 qv[NC];
-  for (int k = 0; k < NC; ++k) qv[k] = _mm512_set1_ps(static_cast<float>(q[k] * static_cast<double>(root_unit)));
+  __m512 qv[kMaxGroup][NC];
+  for (int j = 0; j < count; ++j) {
+    for (int k = 0; k < NC; ++k) qv[j][k] = _mm512_set1_ps(static_cast<float>(q[j][k] * static_cast<double>(root_unit)));
+  }
   for (int r = 0; r < kBlockRuns; r += 16) {
-    __m512 acc = _mm512_setzero_ps();
+    __m512 x[NC];
     for (int k = 0; k < NC; ++k) {
       const __m512i w = _mm512_cvtepi16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(v + k * kBlockRuns + r)));
-      const __m512 d = _mm512_fmsub_ps(_mm512_cvtepi32_ps(w), ru, qv[k]);
-      acc = _mm512_fmadd_ps(d, d, acc);
+      x[k] = _mm512_mul_ps(_mm512_cvtepi32_ps(w), ru);  // exact: a power of two
     }
-    _mm512_storeu_si512(out + r, _mm512_cvtps_epi32(acc));
+    for (int j = 0; j < count; ++j) {
+      __m512 acc = _mm512_setzero_ps();
+      for (int k = 0; k < NC; ++k) {
+        const __m512 d = _mm512_sub_ps(x[k], qv[j][k]);
+        acc = _mm512_fmadd_ps(d, d, acc);
+      }
+      _mm512_storeu_si512(out[j] + r, _mm512_cvtps_epi32(acc));
+    }
   }
 }
 
@@ -91,27 +103,28 @@ void SourceD(const std::int16_t* v, const double* q, float root_unit, std::int32
 
 bool Avx512Built() { return true; }
 
-double ModelBlockAvx512(const ModelArgs& a) {
+void ModelBlocksAvx512(const ModelArgs& a, int count, const std::int32_t* const* bases, double* out) {
   switch (a.ns) {
-    case 1: return Block<1>(a);
-    case 2: return Block<2>(a);
-    case 3: return Block<3>(a);
-    case 4: return Block<4>(a);
-    case 5: return Block<5>(a);
-    case 6: return Block<6>(a);
-    case 7: return Block<7>(a);
-    case 9: return Block<9>(a);
-    case 11: return Block<11>(a);
-    case 13: return Block<13>(a);
-    default: return Block<0>(a);
+    case 1: return Blocks<1>(a, count, bases, out);
+    case 2: return Blocks<2>(a, count, bases, out);
+    case 3: return Blocks<3>(a, count, bases, out);
+    case 4: return Blocks<4>(a, count, bases, out);
+    case 5: return Blocks<5>(a, count, bases, out);
+    case 6: return Blocks<6>(a, count, bases, out);
+    case 7: return Blocks<7>(a, count, bases, out);
+    case 9: return Blocks<9>(a, count, bases, out);
+    case 11: return Blocks<11>(a, count, bases, out);
+    case 13: return Blocks<13>(a, count, bases, out);
+    default: return Blocks<0>(a, count, bases, out);
   }
 }
 
-void SourceBlockAvx512(const std::int16_t* v, int components, const double* q, float root_unit, std::int32_t* out) {
+void SourceBlocksAvx512(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
+                        std::int32_t* const* out) {
   switch (components) {
-    case 1: return SourceD<1>(v, q, root_unit, out);
-    case 2: return SourceD<2>(v, q, root_unit, out);
-    default: return SourceD<3>(v, q, root_unit, out);
+    case 1: return SourceD<1>(v, count, q, root_unit, out);
+    case 2: return SourceD<2>(v, count, q, root_unit, out);
+    default: return SourceD<3>(v, count, q, root_unit, out);
   }
 }
 
@@ -121,8 +134,8 @@ void SourceBlockAvx512(const std::int16_t* v, int components, const double* q, f
 
 namespace astroconv::internal {
 bool Avx512Built() { return false; }
-double ModelBlockAvx512(const ModelArgs&) { return 0.0; }
-void SourceBlockAvx512(const std::int16_t*, int, const double*, float, std::int32_t*) {}
+void ModelBlocksAvx512(const ModelArgs&, int, const std::int32_t* const*, double*) {}
+void SourceBlocksAvx512(const std::int16_t*, int, int, const double* const*, float, std::int32_t* const*) {}
 }  // namespace astroconv::internal
 
 #endif

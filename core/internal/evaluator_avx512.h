@@ -32,7 +32,7 @@ static_assert(sizeof(CoefBlock) == 32);
 // s_r's high and low parts, (s_r >> 12) * (scale * 2^12) + (s_r & 4095) * scale, with the first
 // factor a sum of two floats, so that it is exact to a float rounding of its fractional part.
 struct ModelArgs {
-  const std::int32_t* const* rows;  // ns rows of kBlockRuns squared distances
+  const int* offsets;  // ns: where the model's source rows start in a candidate's D buffer
   int ns;
   const CoefBlock* coef;
   const float* others;  // the bundle's list of other coefficients (padded by 16 zeros)
@@ -54,13 +54,20 @@ inline constexpr float kExp2Poly[7] = {1.0f,
 // Whether the AVX-512 loops were compiled in (x86-64 builds); the CPU must also have AVX-512F.
 bool Avx512Built();
 
-double ModelBlockAvx512(const ModelArgs& a);
+// The block's sum for `count` candidates at once (their D buffers at bases[j]; the coefficients
+// decoded once), into out[j].
+void ModelBlocksAvx512(const ModelArgs& a, int count, const std::int32_t* const* bases, double* out);
 
-// One source's squared distances over a block, in the fixed point: `components` (1 to 3) rows
-// of kBlockRuns int16 quanta against q[0..components) (quanta), each difference times
-// root_unit (a power of two: the fixed-point unit is its square), rounded to int32 into
-// out[0..kBlockRuns). The caller makes sure that no sum can overflow (FastEvaluator::FitsFixedPoint).
-void SourceBlockAvx512(const std::int16_t* v, int components, const double* q, float root_unit, std::int32_t* out);
+// One source's squared distances over a block, in the fixed point, for `count` candidates: the
+// source's `components` (1 to 3) rows of kBlockRuns int16 quanta (read once) against each
+// candidate's q[j][0..components) (quanta), each difference times root_unit (a power of two:
+// the fixed-point unit is its square), rounded to int32 into out[j][0..kBlockRuns). The caller
+// makes sure that no sum can overflow (FastEvaluator::FitsFixedPoint).
+void SourceBlocksAvx512(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
+                        std::int32_t* const* out);
+
+// Candidates evaluated together (D buffers and decoded coefficients shared).
+inline constexpr int kMaxGroup = 4;
 
 }  // namespace astroconv::internal
 
