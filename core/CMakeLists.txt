@@ -37,7 +37,7 @@ target_compile_definitions(astroconv_core PRIVATE ${HDF5_C_DEFINITIONS})
 if(ASTROCONV_EVALUATOR_ARCH)
   set_source_files_properties(fast_evaluator.cc PROPERTIES COMPILE_OPTIONS "-march=${ASTROCONV_EVALUATOR_ARCH};-O3;-ffp-contract=fast;-Wno-psabi")
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-    set_source_files_properties(internal/evaluator_avx512.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v4;-O3;-ffp-contract=fast;-Wno-psabi;-Wno-maybe-uninitialized")
+    set_source_files_properties(internal/evaluator_avx512.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v4;-O3;-ffp-contract=fast;-Wno-psabi;-Wno-maybe-uninitialized;-Wno-uninitialized")
   endif()
 endif()
 

@@ -403,9 +403,18 @@ void SourceD(const std::int16_t* v, int count, const double* const* q, float roo
   for (int r = 0; r < kB; r += 8) {
     __m256 x[NC];
     for (int k = 0; k < NC; ++k) {
-      const __m256i w = _mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(v + k * kB + r)));
-      x[k] = _mm256_mul_ps(_mm256_cvtepi32_ps(w), ru);
+      x[k] = _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(v + k * kB + r))));
     }
+    if (count == 1) {  // as SourceBlocksAvx512: the same differences, one op fewer
+      __m256 acc = _mm256_setzero_ps();
+      for (int k = 0; k < NC; ++k) {
+        const __m256 d = _mm256_fmsub_ps(x[k], ru, qv[0][k]);
+        acc = _mm256_fmadd_ps(d, d, acc);
+      }
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[0] + r), _mm256_cvtps_epi32(acc));
+      continue;
+    }
+    for (int k = 0; k < NC; ++k) x[k] = _mm256_mul_ps(x[k], ru);
     for (int j = 0; j < count; ++j) {
       __m256 acc = _mm256_setzero_ps();
       for (int k = 0; k < NC; ++k) {
@@ -705,7 +714,7 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
     const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
     const internal::CoefBlock* coefs = &coef_blocks_[static_cast<size_t>(b) * nr];  // this block: nr models
     for (int g = 0; g * gs < count; ++g) {
-      const int c0 = g * gs, n = std::min(gs, count - c0);
+      const int c0 = g * gs;
       // D_s over the block: each source's squared distances, once for all the models using it,
       // for the group's candidates that need it (the stored values read once for all of them).
       const double* q[internal::kMaxGroup];
@@ -716,8 +725,8 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
         const Source& so = sources_[src];
         const size_t first = static_cast<size_t>(so.first_component);
         int m = 0;
-        for (int j = 0; j < n; ++j) {
-          if (((mask >> j) & 1u) == 0) continue;
+        for (unsigned rest = mask; rest != 0; rest &= rest - 1) {
+          const int j = __builtin_ctz(rest);
           q[m] = queries + static_cast<size_t>(c0 + j) * nc + first;
           out[m++] = d + static_cast<size_t>(j) * per_candidate + src * kB;
         }
@@ -731,8 +740,8 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
         const int i = ws.group_todo[static_cast<size_t>(g) * nr + static_cast<size_t>(k)];
         const unsigned mask = ws.group_todo_mask[static_cast<size_t>(g) * nr + static_cast<size_t>(k)];
         int m = 0;
-        for (int j = 0; j < n; ++j) {
-          if (((mask >> j) & 1u) == 0) continue;
+        for (unsigned rest = mask; rest != 0; rest &= rest - 1) {
+          const int j = __builtin_ctz(rest);
           bases[m] = d + static_cast<size_t>(j) * per_candidate;
           target[m++] = acc + static_cast<size_t>(c0 + j) * nr + static_cast<size_t>(i);
         }

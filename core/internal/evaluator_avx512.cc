@@ -85,9 +85,18 @@ void SourceD(const std::int16_t* v, int count, const double* const* q, float roo
   for (int r = 0; r < kBlockRuns; r += 16) {
     __m512 x[NC];
     for (int k = 0; k < NC; ++k) {
-      const __m512i w = _mm512_cvtepi16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(v + k * kBlockRuns + r)));
-      x[k] = _mm512_mul_ps(_mm512_cvtepi32_ps(w), ru);  // exact: a power of two
+      x[k] = _mm512_cvtepi32_ps(_mm512_cvtepi16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(v + k * kBlockRuns + r))));
     }
+    if (count == 1) {  // v * ru is exact (a power of two): the same differences as below, one op fewer
+      __m512 acc = _mm512_setzero_ps();
+      for (int k = 0; k < NC; ++k) {
+        const __m512 d = _mm512_fmsub_ps(x[k], ru, qv[0][k]);
+        acc = _mm512_fmadd_ps(d, d, acc);
+      }
+      _mm512_storeu_si512(out[0] + r, _mm512_cvtps_epi32(acc));
+      continue;
+    }
+    for (int k = 0; k < NC; ++k) x[k] = _mm512_mul_ps(x[k], ru);
     for (int j = 0; j < count; ++j) {
       __m512 acc = _mm512_setzero_ps();
       for (int k = 0; k < NC; ++k) {
