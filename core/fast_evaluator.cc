@@ -334,8 +334,8 @@ absl::Status FastEvaluator::Init() {
 std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_batch) const {
   auto ws = std::make_unique<Workspace>();
   ws->max_batch_ = std::max(1, max_batch);
-  ws->threads_ = 1 + (helpers_ ? helpers_->size() : 0);
-  const size_t t = static_cast<size_t>(ws->threads_);
+  ws->max_threads_ = ws->threads_ = 1 + (helpers_ ? helpers_->size() : 0);
+  const size_t t = static_cast<size_t>(ws->max_threads_);
   ws->query.assign(static_cast<size_t>(ws->max_batch_) * components_.size(), 0.0);
   // As many candidates together as keep their D buffers within ~512 KB of L2.
   const size_t d_bytes = sources_.size() * kB * sizeof(std::int32_t);
@@ -430,7 +430,7 @@ void SourceD(const std::int16_t* v, int count, const double* const* q, float roo
 // at -125, where 2^n is below anything a sum can hold) and the listed coefficients spread by a
 // permutation; NS the source count known at compile time (0: any, a.ns).
 template <int NS>
-void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* const* bases, double* out) {
+void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out) {
   const __m256 hh = _mm256_set1_ps(a.high_hi), hl = _mm256_set1_ps(a.high_lo), lw = _mm256_set1_ps(a.low);
   const __m256 pos = _mm256_set1_ps(a.pos_value), neg = _mm256_set1_ps(a.neg_value);
   const internal::CoefBlock& cb = *a.coef;
@@ -479,7 +479,7 @@ void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* c
         _mm256_add_pd(_mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum0)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum0, 1))),
                       _mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum1)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum1, 1))));
     const __m128d h = _mm_add_pd(_mm256_castpd256_pd128(wide), _mm256_extractf128_pd(wide, 1));
-    out[j] = _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
+    *out[j] += _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
   }
 }
 
@@ -542,7 +542,7 @@ float CoefAt(const internal::CoefBlock& cb, int r, float pos, float neg, const f
 }  // namespace
 
 void FastEvaluator::ModelBlocks(const Model& m, int count, const std::int32_t* const* bases, const internal::CoefBlock& cb,
-                                double* out) const {
+                                double* const* out) const {
   const int ns = static_cast<int>(m.offsets.size());
 #if defined(__AVX2__) && defined(__FMA__)
   if (isa_ != Isa::kPortable && ns <= 64) {
@@ -575,7 +575,7 @@ void FastEvaluator::ModelBlocks(const Model& m, int count, const std::int32_t* c
       for (int off : m.offsets) s += bases[j][off + r];
       sum += static_cast<double>(coef) * std::exp(static_cast<double>(s) * m.neg_gamma_fixed);
     }
-    out[j] = sum;
+    *out[j] += sum;
   }
 }
 
@@ -713,6 +713,27 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
   for (int b = block_begin; b < block_end; ++b) {
     const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
     const internal::CoefBlock* coefs = &coef_blocks_[static_cast<size_t>(b) * nr];  // this block: nr models
+    if (gs == 1) {  // one candidate at a time: its own lists, no masks
+      for (int c = 0; c < count; ++c) {
+        const double* qc = queries + static_cast<size_t>(c) * nc;
+        double* ac = acc + static_cast<size_t>(c) * nr;
+        for (int k = 0; k < ws.need_count[static_cast<size_t>(c)]; ++k) {
+          const size_t src = static_cast<size_t>(ws.need[static_cast<size_t>(c) * ns + static_cast<size_t>(k)]);
+          const Source& so = sources_[src];
+          const size_t first = static_cast<size_t>(so.first_component);
+          const double* q1 = qc + first;
+          std::int32_t* out1 = d + src * kB;
+          SourceBlocks(isa_, values + first * kB, so.components, 1, &q1, d_root_unit_, &out1);
+        }
+        const std::int32_t* base = d;
+        for (int k = 0; k < ws.todo_count[static_cast<size_t>(c)]; ++k) {
+          const int i = ws.todo[static_cast<size_t>(c) * nr + static_cast<size_t>(k)];
+          double* target1 = ac + i;
+          ModelBlocks(models_[static_cast<size_t>(i)], 1, &base, coefs[i], &target1);
+        }
+      }
+      continue;
+    }
     for (int g = 0; g * gs < count; ++g) {
       const int c0 = g * gs;
       // D_s over the block: each source's squared distances, once for all the models using it,
@@ -735,7 +756,6 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
       // Every model: the sum of its sources' D, one exp, times the coefficient.
       const std::int32_t* bases[internal::kMaxGroup];
       double* target[internal::kMaxGroup];
-      double sums[internal::kMaxGroup];
       for (int k = 0; k < ws.group_todo_count[static_cast<size_t>(g)]; ++k) {
         const int i = ws.group_todo[static_cast<size_t>(g) * nr + static_cast<size_t>(k)];
         const unsigned mask = ws.group_todo_mask[static_cast<size_t>(g) * nr + static_cast<size_t>(k)];
@@ -745,8 +765,7 @@ void FastEvaluator::RunBlocks(int block_begin, int block_end, int count, const W
           bases[m] = d + static_cast<size_t>(j) * per_candidate;
           target[m++] = acc + static_cast<size_t>(c0 + j) * nr + static_cast<size_t>(i);
         }
-        ModelBlocks(models_[static_cast<size_t>(i)], m, bases, coefs[i], sums);
-        for (int j = 0; j < m; ++j) *target[j] += sums[j];
+        ModelBlocks(models_[static_cast<size_t>(i)], m, bases, coefs[i], target);
       }
     }
   }

@@ -68,10 +68,15 @@ class FastEvaluator {
   class Workspace {
    public:
     int max_batch() const { return max_batch_; }
+    // The cores the next Evaluate calls may use, 1 to what the evaluator was created with (the
+    // default): a server whose other workers are busy gives 1, so that a query's helper does not
+    // compete with them for the cores.
+    void set_threads(int n) { threads_ = n < 1 ? 1 : (n > max_threads_ ? max_threads_ : n); }
 
    private:
     friend class FastEvaluator;
     int max_batch_ = 0;
+    int max_threads_ = 1;
     int threads_ = 1;
     std::vector<double> query;    // max_batch x components
     int group_ = 1;  // candidates evaluated together (internal::kMaxGroup at most)
@@ -137,9 +142,9 @@ class FastEvaluator {
   class Helpers;
   struct Model;
   // One model's sum over one block of runs, sum_r coef[r] * exp(-gamma * sum_s D_s[r]), for
-  // `count` candidates whose D buffers are at bases[j], into out[j].
+  // `count` candidates whose D buffers are at bases[j], added to *out[j].
   void ModelBlocks(const Model& m, int count, const std::int32_t* const* bases, const internal::CoefBlock& cb,
-                   double* out) const;
+                   double* const* out) const;
 
   struct Source {
     int first_component = 0;

@@ -90,6 +90,7 @@ bool WorkerPool::TrySubmit(std::function<void()> task) {
     std::lock_guard<std::mutex> lock(mu_);
     if (stopping_ || queue_.size() >= max_queue_) return false;
     queue_.push_back(std::move(task));
+    busy_.fetch_add(1, std::memory_order_relaxed);
   }
   cv_.notify_one();
   return true;
@@ -119,6 +120,7 @@ void WorkerPool::Run() {
       queue_.pop_front();
     }
     task();
+    busy_.fetch_sub(1, std::memory_order_relaxed);
   }
 }
 
@@ -182,6 +184,7 @@ grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* context,
   if (grpc::Status v = ToTargets(request.assignment(), model->rules, "assignment", s.targets.data(), s.parity.data()); !v.ok()) {
     return v;
   }
+  s.workspace->set_threads(QueryThreads());
   model->evaluator->Evaluate(s.targets.data(), s.parity.data(), 1, *s.workspace, s.decisions.data());
   const int n = model->rules.robots();
   const Score score = Summarize(*model, s.decisions.data(), s.probabilities.data());
@@ -229,6 +232,7 @@ grpc::Status ConvergenceService::DoRank(grpc::CallbackServerContext* context, co
         return v;
       }
     }
+    s.workspace->set_threads(QueryThreads());
     model->evaluator->Evaluate(s.targets.data(), s.parity.data(), count, *s.workspace, s.decisions.data());
     for (int c = 0; c < count; ++c) {
       scores[static_cast<size_t>(c0 + c)] = Summarize(*model, &s.decisions[static_cast<size_t>(c) * static_cast<size_t>(n)]);

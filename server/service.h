@@ -5,6 +5,7 @@
 #ifndef ASTROCONV_SERVER_SERVICE_H_
 #define ASTROCONV_SERVER_SERVICE_H_
 
+#include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -32,6 +33,8 @@ class WorkerPool {
   // Runs what is queued, then joins the threads.
   void Stop();
   int threads() const { return static_cast<int>(threads_.size()); }
+  // Tasks queued or running (a task that asks counts itself).
+  int busy() const { return busy_.load(std::memory_order_relaxed); }
 
  private:
   void Run();
@@ -41,6 +44,7 @@ class WorkerPool {
   std::condition_variable cv_;
   std::deque<std::function<void()>> queue_;
   bool stopping_ = false;
+  std::atomic<int> busy_{0};
   std::vector<std::thread> threads_;
 };
 
@@ -64,6 +68,9 @@ class ConvergenceService final : public v1::ConvergencePredictor::CallbackServic
   grpc::Status DoPredict(grpc::CallbackServerContext* context, const v1::PredictRequest& request,
                          v1::PredictResponse& response);
   grpc::Status DoRank(grpc::CallbackServerContext* context, const v1::RankRequest& request, v1::RankResponse& response);
+  // The cores an evaluation may use now: all of its evaluator's while this is the pool's only
+  // task, else 1 (each busy worker keeps its own core; no helper threads competing with them).
+  int QueryThreads() const { return pool_.busy() <= 1 ? 1 << 20 : 1; }
   // Queues `work` on the pool; answers the call with its status and records the metrics.
   grpc::ServerUnaryReactor* Dispatch(grpc::CallbackServerContext* context, const char* method,
                                      std::function<grpc::Status()> work);

@@ -55,8 +55,9 @@ AC_INLINE __m512d Widen(__m512 v) {
                        _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(v), 1))));
 }
 
-template <int NS>
-void Blocks(const ModelArgs& a, int count, const std::int32_t* const* bases, double* out) {
+template <int NS, bool kSingle>
+void Blocks(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out) {
+  if constexpr (kSingle) count = 1;
   const __m512 pos = _mm512_set1_ps(a.pos_value), neg = _mm512_set1_ps(a.neg_value);
   const CoefBlock& cb = *a.coef;
   const float* others = a.others + cb.first_other;
@@ -71,12 +72,13 @@ void Blocks(const ModelArgs& a, int count, const std::int32_t* const* bases, dou
     // Two products a lane summed in float, then double.
     const __m512 t01 = _mm512_add_ps(Group<NS>(a, rows, 0, c0), Group<NS>(a, rows, 16, c1));
     const __m512 t23 = _mm512_add_ps(Group<NS>(a, rows, 32, c2), Group<NS>(a, rows, 48, c3));
-    out[j] = _mm512_reduce_add_pd(_mm512_add_pd(Widen(t01), Widen(t23)));
+    *out[j] += _mm512_reduce_add_pd(_mm512_add_pd(Widen(t01), Widen(t23)));
   }
 }
 
-template <int NC>
+template <int NC, bool kSingle>
 void SourceD(const std::int16_t* v, int count, const double* const* q, float root_unit, std::int32_t* const* out) {
+  if constexpr (kSingle) count = 1;
   const __m512 ru = _mm512_set1_ps(root_unit);
   __m512 qv[kMaxGroup][NC];
   for (int j = 0; j < count; ++j) {
@@ -87,23 +89,23 @@ void SourceD(const std::int16_t* v, int count, const double* const* q, float roo
     for (int k = 0; k < NC; ++k) {
       x[k] = _mm512_cvtepi32_ps(_mm512_cvtepi16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(v + k * kBlockRuns + r))));
     }
-    if (count == 1) {  // v * ru is exact (a power of two): the same differences as below, one op fewer
+    if constexpr (kSingle) {  // v * ru is exact (a power of two): the same differences as below, one op fewer
       __m512 acc = _mm512_setzero_ps();
       for (int k = 0; k < NC; ++k) {
         const __m512 d = _mm512_fmsub_ps(x[k], ru, qv[0][k]);
         acc = _mm512_fmadd_ps(d, d, acc);
       }
       _mm512_storeu_si512(out[0] + r, _mm512_cvtps_epi32(acc));
-      continue;
-    }
-    for (int k = 0; k < NC; ++k) x[k] = _mm512_mul_ps(x[k], ru);
-    for (int j = 0; j < count; ++j) {
-      __m512 acc = _mm512_setzero_ps();
-      for (int k = 0; k < NC; ++k) {
-        const __m512 d = _mm512_sub_ps(x[k], qv[j][k]);
-        acc = _mm512_fmadd_ps(d, d, acc);
+    } else {
+      for (int k = 0; k < NC; ++k) x[k] = _mm512_mul_ps(x[k], ru);
+      for (int j = 0; j < count; ++j) {
+        __m512 acc = _mm512_setzero_ps();
+        for (int k = 0; k < NC; ++k) {
+          const __m512 d = _mm512_sub_ps(x[k], qv[j][k]);
+          acc = _mm512_fmadd_ps(d, d, acc);
+        }
+        _mm512_storeu_si512(out[j] + r, _mm512_cvtps_epi32(acc));
       }
-      _mm512_storeu_si512(out[j] + r, _mm512_cvtps_epi32(acc));
     }
   }
 }
@@ -112,28 +114,42 @@ void SourceD(const std::int16_t* v, int count, const double* const* q, float roo
 
 bool Avx512Built() { return true; }
 
-void ModelBlocksAvx512(const ModelArgs& a, int count, const std::int32_t* const* bases, double* out) {
+template <bool kSingle>
+void ModelBlocksFor(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out) {
   switch (a.ns) {
-    case 1: return Blocks<1>(a, count, bases, out);
-    case 2: return Blocks<2>(a, count, bases, out);
-    case 3: return Blocks<3>(a, count, bases, out);
-    case 4: return Blocks<4>(a, count, bases, out);
-    case 5: return Blocks<5>(a, count, bases, out);
-    case 6: return Blocks<6>(a, count, bases, out);
-    case 7: return Blocks<7>(a, count, bases, out);
-    case 9: return Blocks<9>(a, count, bases, out);
-    case 11: return Blocks<11>(a, count, bases, out);
-    case 13: return Blocks<13>(a, count, bases, out);
-    default: return Blocks<0>(a, count, bases, out);
+    case 1: return Blocks<1, kSingle>(a, count, bases, out);
+    case 2: return Blocks<2, kSingle>(a, count, bases, out);
+    case 3: return Blocks<3, kSingle>(a, count, bases, out);
+    case 4: return Blocks<4, kSingle>(a, count, bases, out);
+    case 5: return Blocks<5, kSingle>(a, count, bases, out);
+    case 6: return Blocks<6, kSingle>(a, count, bases, out);
+    case 7: return Blocks<7, kSingle>(a, count, bases, out);
+    case 9: return Blocks<9, kSingle>(a, count, bases, out);
+    case 11: return Blocks<11, kSingle>(a, count, bases, out);
+    case 13: return Blocks<13, kSingle>(a, count, bases, out);
+    default: return Blocks<0, kSingle>(a, count, bases, out);
   }
+}
+
+void ModelBlocksAvx512(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out) {
+  // One candidate (every single query) gets loops compiled for one.
+  if (count == 1) return ModelBlocksFor<true>(a, count, bases, out);
+  ModelBlocksFor<false>(a, count, bases, out);
 }
 
 void SourceBlocksAvx512(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
                         std::int32_t* const* out) {
+  if (count == 1) {
+    switch (components) {
+      case 1: return SourceD<1, true>(v, count, q, root_unit, out);
+      case 2: return SourceD<2, true>(v, count, q, root_unit, out);
+      default: return SourceD<3, true>(v, count, q, root_unit, out);
+    }
+  }
   switch (components) {
-    case 1: return SourceD<1>(v, count, q, root_unit, out);
-    case 2: return SourceD<2>(v, count, q, root_unit, out);
-    default: return SourceD<3>(v, count, q, root_unit, out);
+    case 1: return SourceD<1, false>(v, count, q, root_unit, out);
+    case 2: return SourceD<2, false>(v, count, q, root_unit, out);
+    default: return SourceD<3, false>(v, count, q, root_unit, out);
   }
 }
 
@@ -143,7 +159,7 @@ void SourceBlocksAvx512(const std::int16_t* v, int components, int count, const 
 
 namespace astroconv::internal {
 bool Avx512Built() { return false; }
-void ModelBlocksAvx512(const ModelArgs&, int, const std::int32_t* const*, double*) {}
+void ModelBlocksAvx512(const ModelArgs&, int, const std::int32_t* const*, double* const*) {}
 void SourceBlocksAvx512(const std::int16_t*, int, int, const double* const*, float, std::int32_t* const*) {}
 }  // namespace astroconv::internal
 

@@ -55,8 +55,8 @@ inline constexpr float kExp2Poly[7] = {1.0f,
 bool Avx512Built();
 
 // The block's sum for `count` candidates at once (their D buffers at bases[j]; the coefficients
-// decoded once), into out[j].
-void ModelBlocksAvx512(const ModelArgs& a, int count, const std::int32_t* const* bases, double* out);
+// decoded once), added to *out[j].
+void ModelBlocksAvx512(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out);
 
 // One source's squared distances over a block, in the fixed point, for `count` candidates: the
 // source's `components` (1 to 3) rows of kBlockRuns int16 quanta (read once) against each
