@@ -30,6 +30,7 @@ namespace {
 
 using server::ConvergenceServer;
 using server::ServerOptions;
+using server::WorkerPool;
 
 constexpr int kRobots = 19;
 
@@ -220,6 +221,24 @@ void RunTable(const std::shared_ptr<grpc::Channel>& channel, const v1::Assignmen
   v1::PredictRequest ok;
   *ok.mutable_assignment() = valid;
   EXPECT_TRUE(CallPredict(*stub, ok).ok()) << how;
+}
+
+// busy() counts the tasks queued and running, the one asking included: the service gives a
+// query its helper core only while busy() is 1.
+TEST(WorkerPool, BusyCountsQueuedAndRunningTasks) {
+  WorkerPool pool(1, 8);
+  EXPECT_EQ(pool.busy(), 0);
+  std::atomic<bool> release{false};
+  std::atomic<int> seen{-1};
+  ASSERT_TRUE(pool.TrySubmit([&] {
+    while (!release.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }));
+  ASSERT_TRUE(pool.TrySubmit([&] { seen = pool.busy(); }));
+  EXPECT_EQ(pool.busy(), 2);
+  release = true;
+  pool.Stop();
+  EXPECT_EQ(seen.load(), 1);  // the second task, alone by then
+  EXPECT_EQ(pool.busy(), 0);
 }
 
 TEST_F(ServerTest, BadRequestsGetClearErrorsOverLoopbackAndInProcess) {
