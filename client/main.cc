@@ -48,6 +48,16 @@ int Usage(const std::string& message) {
   return kExitUsage;
 }
 
+// --threshold R, when given, as the request's min_convergence_rate (Predict and Rank alike).
+template <typename Request>
+absl::Status ApplyThreshold(const Flags& f, Request& req) {
+  if (!f.Has("threshold")) return absl::OkStatus();
+  auto t = f.Double("threshold", 0, 0, 1);
+  if (!t.ok()) return t.status();
+  req.set_min_convergence_rate(*t);
+  return absl::OkStatus();
+}
+
 // "INVALID_ARGUMENT", ...: gRPC's codes are the canonical codes absl::StatusCode numbers alike.
 std::string CodeName(grpc::StatusCode c) {
   const std::string name = absl::StatusCodeToString(static_cast<absl::StatusCode>(c));
@@ -140,11 +150,7 @@ int Predict(const Context& c, const std::vector<std::string>& args) {
     if (!a.ok()) return Usage(std::string(a.status().message()));
     *req.mutable_assignment() = *std::move(a);
   }
-  if (f->Has("threshold")) {
-    auto t = f->Double("threshold", 0, 0, 1);
-    if (!t.ok()) return Usage(std::string(t.status().message()));
-    req.set_min_convergence_rate(*t);
-  }
+  if (absl::Status t = ApplyThreshold(*f, req); !t.ok()) return Usage(std::string(t.message()));
   auto stub = v1::ConvergencePredictor::NewStub(c.channel);
   grpc::ClientContext ctx;
   c.Prepare(ctx);
@@ -206,11 +212,7 @@ int Rank(const Context& c, const std::vector<std::string>& args) {
     if (!k.ok()) return Usage(std::string(k.status().message()));
     req.set_top_k(static_cast<int>(*k));
   }
-  if (f->Has("threshold")) {
-    auto t = f->Double("threshold", 0, 0, 1);
-    if (!t.ok()) return Usage(std::string(t.status().message()));
-    req.set_min_convergence_rate(*t);
-  }
+  if (absl::Status t = ApplyThreshold(*f, req); !t.ok()) return Usage(std::string(t.message()));
   auto stub = v1::ConvergencePredictor::NewStub(c.channel);
   grpc::ClientContext ctx;
   c.Prepare(ctx);
