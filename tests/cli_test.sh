@@ -7,26 +7,7 @@ SRC="$2"
 WORK=$(mktemp -d /tmp/astroconv-cli-XXXXXX)
 trap 'rm -rf "$WORK"' EXIT
 PY=/usr/bin/python3
-passed=0
-failed=0
-
-pass() { passed=$((passed + 1)); echo "PASS $1"; }
-fail() { failed=$((failed + 1)); echo "FAIL $1"; }
-check() {  # check NAME COMMAND...: passes when the command succeeds
-  local name="$1"; shift
-  if "$@"; then pass "$name"; else fail "$name"; fi
-}
-json() {  # json FILE EXPR: evaluates a Python expression over the parsed object `d`
-  "$PY" -c "import json,sys; d=json.load(open(sys.argv[1])); print($2)" "$1"
-}
-# expect_error NAME WANT_CODE WANT_TEXT COMMAND...: the command fails with that code and says WANT_TEXT
-expect_error() {
-  local name="$1" code="$2" text="$3"; shift 3
-  "$@" >"$WORK/out" 2>"$WORK/err"
-  local got=$?
-  if [ "$got" -eq "$code" ] && grep -q -- "$text" "$WORK/err"; then pass "$name"; else
-    fail "$name (exit $got, stderr: $(head -c 300 "$WORK/err"))"; fi
-}
+. "$SRC/tests/lib/checks.sh"
 
 # ---- layout
 "$BIN" layout --json >"$WORK/layout.json"
@@ -211,5 +192,4 @@ else
   echo "SKIP h5py (python3-h5py not installed)"
 fi
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

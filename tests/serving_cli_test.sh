@@ -11,19 +11,7 @@ SERVER_PID=""
 cleanup() { [ -n "$SERVER_PID" ] && kill -9 "$SERVER_PID" 2>/dev/null; rm -rf "$WORK"; }
 trap cleanup EXIT
 PY=/usr/bin/python3
-passed=0
-failed=0
-pass() { passed=$((passed + 1)); echo "PASS $1"; }
-fail() { failed=$((failed + 1)); echo "FAIL $1"; }
-check() { local name="$1"; shift; if "$@"; then pass "$name"; else fail "$name"; fi; }
-json() { "$PY" -c "import json,sys; d=json.load(open(sys.argv[1])); print($2)" "$1"; }
-expect_error() {
-  local name="$1" code="$2" text="$3"; shift 3
-  "$@" >"$WORK/out" 2>"$WORK/err"
-  local got=$?
-  if [ "$got" -eq "$code" ] && grep -q -- "$text" "$WORK/err"; then pass "$name"; else
-    fail "$name (exit $got, stderr: $(head -c 300 "$WORK/err"))"; fi
-}
+. "$SRC/tests/lib/checks.sh"
 C="$BIN/astroconv-client"
 
 # Two small bundles (different data, so different ids) and a generalized one.
@@ -165,5 +153,4 @@ check "SIGTERM under load exits 0" [ "$code" -eq 0 ]
 check "SIGTERM logged a graceful stop" grep -q '"msg":"stopped"' "$WORK/server.log"
 check "calls before the shutdown were answered" [ "$(json "$WORK/load.json" 'd["requests"] > d["errors"]')" = "True" ]
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

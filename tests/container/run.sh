@@ -29,8 +29,7 @@ B=(buildah --storage-driver vfs)
 PORT=$((30000 + RANDOM % 20000))
 mkdir -p "$CACHE"
 say() { echo "container: $*"; }
-passed=0; failed=0
-check() { local name="$1"; shift; if "$@"; then passed=$((passed + 1)); echo "PASS $name"; else failed=$((failed + 1)); echo "FAIL $name"; fi; }
+. "$SRC/tests/lib/checks.sh"
 
 t0=$(date +%s)
 if ! "${B[@]}" inspect --type image localhost/astroconv-base:debian12 >/dev/null 2>&1; then
@@ -102,5 +101,4 @@ wait "$SERVER" || true
 SERVER=""
 t3=$(date +%s)
 say "base image $((t1 - t0)) s, image build $((t2 - t1)) s, run checks $((t3 - t2)) s; image size ${size}"
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary

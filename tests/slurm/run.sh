@@ -20,8 +20,7 @@ cleanup() {
   rm -rf "$W"
 }
 trap cleanup EXIT
-passed=0; failed=0
-check() { local name="$1"; shift; if "$@"; then passed=$((passed + 1)); echo "PASS $name"; else failed=$((failed + 1)); echo "FAIL $name"; fi; }
+. "$SRC/tests/lib/checks.sh"
 
 # munge, with its own key and socket
 mkdir -p "$W/munge"
@@ -114,5 +113,4 @@ a, b = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
 ok = a['robots_evaluated'] == b['robots_evaluated'] == 61 and all(abs(a[m][k] - b[m][k]) < 1e-9 for m in ('svm', 'knn') for k in a[m])
 sys.exit(0 if ok else 1)
 " "$W/cv.json" "$W/cv-all.json"
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+summary
