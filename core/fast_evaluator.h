@@ -130,7 +130,8 @@ class FastEvaluator {
   // Writes the scaled query components of one assignment, in units of the feature quantum.
   void ScaleQuery(const Vec2* targets, const Parity* parity, Workspace& ws, double* q) const;
   // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc: for
-  // candidate c, the ws.todo models, from the ws.need sources.
+  // candidate c, the ws.todo models, from the ws.need sources, ws.group_ candidates at a time
+  // (the ws.group_* lists) so that they share each block's stored values and coefficients.
   void RunBlocks(int block_begin, int block_end, int count, const Workspace& ws, std::int32_t* d, double* acc) const;
   // Whether scaled query q's squared distances all fit the fixed point (else EvaluateExactly).
   bool FitsFixedPoint(const double* q) const;
