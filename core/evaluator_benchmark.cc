@@ -71,6 +71,8 @@ struct Fixture {
   std::unique_ptr<FastEvaluator> evaluator2;   // two cores per query
   std::vector<std::unique_ptr<LibsvmModel>> libsvm;
   std::vector<Assignment> queries;
+  std::unique_ptr<FocalPlane> plane;
+  std::unique_ptr<TargetSampler> sampler;
 
   static Fixture& Get() {
     static Fixture* f = [] {
@@ -90,14 +92,11 @@ struct Fixture {
       }
       x->evaluator = *std::move(e);
       x->evaluator2 = *FastEvaluator::Create(x->bundle, 2);
-      auto plane = FocalPlane::FromBases(x->bundle->info().layout, x->bundle->bases());
+      x->plane = std::make_unique<FocalPlane>(*FocalPlane::FromBases(x->bundle->info().layout, x->bundle->bases()));
       SamplerOptions so;
       so.scenario = x->bundle->info().scenario;
-      const TargetSampler sampler(*plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
-      for (int q = 0; q < 64; ++q) {
-        Rng rng(RunSeed(2024, static_cast<std::uint64_t>(q)));
-        x->queries.push_back(*sampler.Sample(rng));
-      }
+      x->sampler = std::make_unique<TargetSampler>(*x->plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+      for (int q = 0; q < 64; ++q) x->queries.push_back(x->Query(q));
       std::fprintf(stderr, "bundle %s: %d robots, %ld support vectors, %d stored runs; inner loop %s\n", path.c_str(),
                    x->bundle->robots(), x->bundle->support_vectors(), x->bundle->stored_runs(), x->evaluator->isa());
       return x;
@@ -105,15 +104,11 @@ struct Fixture {
     return *f;
   }
 
-  // Query q: the first 64 are the benchmark's, the rest drawn as they are.
+  // Query q, the same assignment in every run (the benchmark loops over the first 64).
   Assignment Query(int q) const {
     if (q < static_cast<int>(queries.size())) return queries[static_cast<size_t>(q)];
-    auto plane = FocalPlane::FromBases(bundle->info().layout, bundle->bases());
-    SamplerOptions so;
-    so.scenario = bundle->info().scenario;
-    const TargetSampler sampler(*plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
     Rng rng(RunSeed(2024, static_cast<std::uint64_t>(q)));
-    return *sampler.Sample(rng);
+    return *sampler->Sample(rng);
   }
 
   void BuildLibsvm() {
