@@ -228,6 +228,7 @@ absl::Status FastEvaluator::Init() {
   std::vector<Vec2> targets(static_cast<size_t>(robots_));
   std::vector<Parity> parities(static_cast<size_t>(robots_));
   std::vector<double> v(components_.size());
+  max_abs_value_.assign(components_.size(), 0.0);  // for the fixed-point bound below
   for (int r = 0; r < runs_; ++r) {
     for (int j = 0; j < robots_; ++j) {
       targets[static_cast<size_t>(j)] = b.run_target(r, j);
@@ -241,6 +242,7 @@ absl::Status FastEvaluator::Init() {
             "bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the bundle's scaling is broken", r, v[c]));
       }
       values_[ValueIndex(c, r)] = static_cast<std::int16_t>(units);
+      max_abs_value_[c] = std::max(max_abs_value_[c], std::abs(units));
     }
   }
   for (int i = 0; i < robots_; ++i) {
@@ -250,12 +252,6 @@ absl::Status FastEvaluator::Init() {
   // The fixed-point unit of D: the largest 2^-k (k <= 24 and even, in the scaled space) with
   // which the model with the most sources cannot overflow int32 for queries within 1.25 of the
   // scaled range; queries that could are evaluated in double (FitsFixedPoint).
-  max_abs_value_.assign(components_.size(), 0.0);
-  for (int r = 0; r < runs_; ++r) {
-    for (size_t c = 0; c < components_.size(); ++c) {
-      max_abs_value_[c] = std::max(max_abs_value_[c], std::abs(static_cast<double>(values_[ValueIndex(c, r)])));
-    }
-  }
   size_t max_sources = 1;
   for (const Model& m : models_) max_sources = std::max(max_sources, m.sources.size());
   double widest = 0.0;  // the largest D of a source for such queries, in squared quanta
@@ -488,6 +484,16 @@ void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* c
 
 namespace {
 
+// Run r's squared distance in double, squared quanta: `components` rows kB apart against q.
+double SquaredDistance(const std::int16_t* v, int components, const double* q, int r) {
+  double sum = 0.0;
+  for (int k = 0; k < components; ++k) {
+    const double diff = static_cast<double>(v[k * kB + r]) - q[k];
+    sum += diff * diff;
+  }
+  return sum;
+}
+
 // One source's squared distances over a block for `count` candidates: `components` rows kB
 // apart (int16 quanta) against each candidate's q[j][0..components), in the fixed point
 // (SourceBlocksAvx512).
@@ -507,27 +513,13 @@ void SourceBlocks(FastEvaluator::Isa isa, const std::int16_t* v, int components,
 #endif
   const double unit = static_cast<double>(root_unit) * static_cast<double>(root_unit);
   for (int j = 0; j < count; ++j) {
-    for (int r = 0; r < kB; ++r) {
-      double sum = 0.0;
-      for (int k = 0; k < components; ++k) {
-        const double diff = static_cast<double>(v[k * kB + r]) - q[j][k];
-        sum += diff * diff;
-      }
-      out[j][r] = static_cast<std::int32_t>(std::nearbyint(sum * unit));
-    }
+    for (int r = 0; r < kB; ++r) out[j][r] = static_cast<std::int32_t>(std::nearbyint(SquaredDistance(v, components, q[j], r) * unit));
   }
 }
 
 // One source's squared distances over a block in double, squared quanta.
 void SourceBlockExact(const std::int16_t* v, int components, const double* q, double* out) {
-  for (int r = 0; r < kB; ++r) {
-    double sum = 0.0;
-    for (int k = 0; k < components; ++k) {
-      const double diff = static_cast<double>(v[k * kB + r]) - q[k];
-      sum += diff * diff;
-    }
-    out[r] = sum;
-  }
+  for (int r = 0; r < kB; ++r) out[r] = SquaredDistance(v, components, q, r);
 }
 
 // Run r's coefficient in a block (`others` advanced past it when it is listed).
