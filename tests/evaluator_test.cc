@@ -50,6 +50,14 @@ std::shared_ptr<const ModelBundle> TrainBundle(const FocalPlane& plane, Scenario
   return std::make_shared<const ModelBundle>(*ModelBundle::Build(info, data, std::move(models)));
 }
 
+// Random assignments to query with (targets as drawn, not decollided).
+TargetSampler QuerySampler(const FocalPlane& plane, Scenario scenario) {
+  SamplerOptions so;
+  so.scenario = scenario;
+  so.decollide = false;
+  return TargetSampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+}
+
 class EvaluatorVsLibsvm : public ::testing::TestWithParam<std::tuple<Scenario, FeatureSet>> {};
 
 TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
@@ -76,10 +84,7 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
     libsvm[static_cast<size_t>(i)] = svm_load_model(path.c_str());
     ASSERT_NE(libsvm[static_cast<size_t>(i)], nullptr);
   }
-  SamplerOptions so;
-  so.scenario = scenario;
-  so.decollide = false;
-  const TargetSampler sampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+  const TargetSampler sampler = QuerySampler(plane, scenario);
   const FeatureBuilder& fb = bundle->features();
   constexpr int kBatch = 5;
   auto ws = (*evaluator)->NewWorkspace(kBatch);
@@ -167,10 +172,7 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
   const auto bundle = TrainBundle(plane, Scenario::kGeneralized, FeatureSet::kClearance);
   auto evaluator = FastEvaluator::Create(bundle, 2);
   ASSERT_TRUE(evaluator.ok());
-  SamplerOptions so;
-  so.scenario = Scenario::kGeneralized;
-  so.decollide = false;
-  const TargetSampler sampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+  const TargetSampler sampler = QuerySampler(plane, Scenario::kGeneralized);
   constexpr int kBatch = 8;
   std::vector<Vec2> targets;
   std::vector<Parity> parity;
@@ -207,10 +209,7 @@ TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
     auto evaluator = FastEvaluator::Create(bundle, 2);
     unsetenv("ASTROCONV_EVALUATOR_ISA");
     ASSERT_TRUE(evaluator.ok()) << evaluator.status();
-    SamplerOptions so;
-    so.scenario = Scenario::kGeneralized;
-    so.decollide = false;
-    const TargetSampler sampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+    const TargetSampler sampler = QuerySampler(plane, Scenario::kGeneralized);
     constexpr int kBatch = 3;
     std::vector<Vec2> targets;
     std::vector<Parity> parity;
