@@ -229,8 +229,9 @@ int SimulateCommand(const std::vector<std::string>& args) {
     workers_left = 0;
   }
 
-  Progress progress("simulate", static_cast<long>(n_runs), already, !flags.Has("quiet") && !pending.empty());
-  long done_count = already;
+  // Runs already in the file and the trajectory's run (done above) count as done.
+  long done_count = static_cast<long>(n_runs - pending.size());
+  Progress progress("simulate", static_cast<long>(n_runs), done_count, !flags.Has("quiet") && !pending.empty());
   while (true) {
     std::unique_lock<std::mutex> lock(mu);
     cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return !finished.empty() || workers_left == 0; });

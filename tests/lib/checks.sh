@@ -17,5 +17,17 @@ expect_error() {
   if [ "$got" -eq "$code" ] && grep -q -- "$text" "$WORK/err"; then pass "$name"; else
     fail "$name (exit $got, stderr: $(head -c 300 "$WORK/err"))"; fi
 }
-# summary: prints the counts; fails when a check failed
-summary() { echo "$passed passed, $failed failed"; [ "$failed" -eq 0 ]; }
+# Every command's exit status counts. A command that fails outside a check (check, expect_error,
+# an if or a ||) is a failed check, named by its line: a test whose commands may fail unseen is a
+# test that cannot fail (issue 11: `simulate --trajectory` exited 130 under a green suite). A
+# command expected to fail is written `cmd || code=$?` and its code checked. Pipelines fail when
+# any of their commands does.
+set -o pipefail
+trap 'fail "line $LINENO: exit status $? of: $BASH_COMMAND"' ERR
+# summary: prints the counts and ends the test: exit 0, or 1 when a check failed (the last line
+# of every test)
+summary() {
+  echo "$passed passed, $failed failed"
+  if [ "$failed" -eq 0 ]; then exit 0; fi
+  exit 1
+}
