@@ -49,7 +49,11 @@ void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, d
   const std::vector<int>& hood = Neighbourhood(robot);
   const std::optional<Segment> own = TargetBetaArm(robot, targets[robot], parity[robot]);
   for (size_t j = 1; j < hood.size(); ++j) {
-    *out++ = ClippedClearance(own, TargetBetaArm(hood[j], targets[hood[j]], parity[hood[j]]));
+    const std::optional<Segment> other = TargetBetaArm(hood[j], targets[hood[j]], parity[hood[j]]);
+    // The lower id's arm first, as the fast evaluator does: a segment distance can differ in its
+    // last bit with the arguments swapped, and the two robots' models must see the same value
+    // (their scalings are one component when served).
+    *out++ = robot < hood[j] ? ClippedClearance(own, other) : ClippedClearance(other, own);
   }
 }
 

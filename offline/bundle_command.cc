@@ -26,8 +26,9 @@ int Inspect(const std::vector<std::string>& args) {
   if (!ParseOrHelp(cmd, "astroconv bundle inspect BUNDLE [--json]", args, {{"json", false, "print JSON"}}, flags, code)) return code;
   if (flags.positional().size() != 1) return ReportError(cmd, absl::InvalidArgumentError("give exactly one BUNDLE"));
   const std::string path = flags.positional()[0];
-  auto b = ModelBundle::Load(path);
-  if (!b.ok()) return ReportError(cmd, b.status());
+  auto servable = LoadServableBundle(path);  // the server's checks too
+  if (!servable.ok()) return ReportError(cmd, servable.status());
+  const ModelBundle* b = servable->get();
   const BundleInfo& i = b->info();
   std::map<int, int> nt;
   for (int r = 0; r < b->robots(); ++r) ++nt[b->model(r).neighbourhood_type];
@@ -157,22 +158,21 @@ int Merge(const std::vector<std::string>& args) {
   info.created_utc = UtcTimestamp();
   auto bundle = ModelBundle::Build(info, *data, std::move(models));
   if (!bundle.ok()) return ReportError(cmd, bundle.status());
-  if (auto s = bundle->Save(flags.Get("out")); !s.ok()) return ReportError(cmd, s);
-  auto reloaded = ModelBundle::Load(flags.Get("out"));
+  auto reloaded = SaveServableBundle(*bundle, flags.Get("out"));
   if (!reloaded.ok()) return ReportError(cmd, reloaded.status());
   if (flags.Has("json")) {
     JsonWriter w;
     w.BeginObject()
-        .Key("robots").Int(reloaded->robots())
+        .Key("robots").Int((*reloaded)->robots())
         .Key("shards").Int(static_cast<int64_t>(flags.positional().size()))
-        .Key("support_vectors").Int(reloaded->support_vectors())
+        .Key("support_vectors").Int((*reloaded)->support_vectors())
         .Key("bundle").String(flags.Get("out"))
-        .Key("bundle_checksum").String(reloaded->checksum())
+        .Key("bundle_checksum").String((*reloaded)->checksum())
         .EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
     std::printf("merged %zu shards into %s: %d robots, %ld support vectors (%s)\n", flags.positional().size(),
-                flags.Get("out").c_str(), reloaded->robots(), reloaded->support_vectors(), reloaded->checksum().c_str());
+                flags.Get("out").c_str(), (*reloaded)->robots(), (*reloaded)->support_vectors(), (*reloaded)->checksum().c_str());
   }
   return kExitOk;
 }

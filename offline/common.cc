@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
+#include <system_error>
 #include <thread>
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "core/fast_evaluator.h"
 #include "core/json_writer.h"
 
 namespace astroconv::cli {
@@ -156,6 +159,30 @@ absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
     in.hyper = *std::move(hyper);
   }
   return in;
+}
+
+absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std::string& path) {
+  auto loaded = ModelBundle::Load(path);
+  if (!loaded.ok()) return loaded.status();
+  auto bundle = std::make_shared<const ModelBundle>(*std::move(loaded));
+  auto evaluator = FastEvaluator::Create(bundle);
+  if (!evaluator.ok()) {
+    return absl::Status(evaluator.status().code(),
+                        absl::StrFormat("%s cannot be served: %s", path, evaluator.status().message()));
+  }
+  return bundle;
+}
+
+absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const ModelBundle& bundle,
+                                                                      const std::string& path) {
+  if (auto s = bundle.Save(path); !s.ok()) return s;
+  auto servable = LoadServableBundle(path);
+  if (!servable.ok()) {
+    std::error_code ignored;
+    std::filesystem::remove(path, ignored);
+    return absl::Status(servable.status().code(), absl::StrFormat("%s (the file was removed)", servable.status().message()));
+  }
+  return servable;
 }
 
 int ReportError(const std::string& command, const absl::Status& status) {

@@ -13,6 +13,7 @@
 #include "core/features.h"
 #include "core/focal_plane.h"
 #include "core/hyperparameters.h"
+#include "core/model_bundle.h"
 #include "core/simulator.h"
 #include "core/target_sampler.h"
 #include "offline/flags.h"
@@ -58,6 +59,16 @@ struct LearningInput {
   HyperTable hyper;
 };
 absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags);
+
+// Loads the bundle at `path` and makes the checks the server makes before it serves one (the
+// fast evaluator's set-up), so that `bundle inspect`, `train` and `bundle merge` accept exactly
+// the bundles astroconv-server accepts. Errors: the load error, or FAILED_PRECONDITION saying
+// why the bundle cannot be served.
+absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std::string& path);
+// Saves `bundle` to `path`, then LoadServableBundle(path); a bundle that fails the checks is
+// removed, and the error says so (no unservable file is left behind).
+absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const ModelBundle& bundle,
+                                                                      const std::string& path);
 
 // Prints "astroconv <command>: <message>" on stderr and returns the exit code for `status`
 // (kExitUsage for INVALID_ARGUMENT, kExitFailure otherwise).

@@ -138,8 +138,8 @@ int TrainCommand(const std::vector<std::string>& args) {
   }
   auto bundle = ModelBundle::Build(info, *data, std::move(trained));
   if (!bundle.ok()) return ReportError(cmd, bundle.status());
-  if (auto s = bundle->Save(flags.Get("out")); !s.ok()) return ReportError(cmd, s);
-  auto reloaded = ModelBundle::Load(flags.Get("out"));  // verifies what was written
+  // Verifies what was written, with the server's checks.
+  auto reloaded = SaveServableBundle(*bundle, flags.Get("out"));
   if (!reloaded.ok()) return ReportError(cmd, reloaded.status());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (flags.Has("json")) {
@@ -147,21 +147,21 @@ int TrainCommand(const std::vector<std::string>& args) {
     w.BeginObject()
         .Key("robots").Int(robots)
         .Key("seconds").Double(seconds)
-        .Key("support_vectors").Int(reloaded->support_vectors())
+        .Key("support_vectors").Int((*reloaded)->support_vectors())
         .Key("bundle").String(flags.Get("out"))
-        .Key("bundle_checksum").String(reloaded->checksum())
+        .Key("bundle_checksum").String((*reloaded)->checksum())
         .Key("bundle_bytes").Int(static_cast<int64_t>(std::filesystem::file_size(flags.Get("out"))))
         .Key("scenario").String(ScenarioName(scenario))
         .Key("features").String(FeatureSetName(info.features.set))
         .Key("training_runs").Int(info.training_runs)
         .Key("calibration_runs").Int(info.calibration_runs)
-        .Key("stored_runs").Int(reloaded->stored_runs())
+        .Key("stored_runs").Int((*reloaded)->stored_runs())
         .EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
     std::printf("trained %d robots on %d runs (%d held out for calibration) in %.1f s: %ld support vectors, bundle %s (%s)\n",
-                robots, info.training_runs, info.calibration_runs, seconds, reloaded->support_vectors(),
-                flags.Get("out").c_str(), reloaded->checksum().c_str());
+                robots, info.training_runs, info.calibration_runs, seconds, (*reloaded)->support_vectors(),
+                flags.Get("out").c_str(), (*reloaded)->checksum().c_str());
   }
   return kExitOk;
 }

@@ -25,8 +25,8 @@ namespace {
 constexpr int kRobots = 19;
 
 std::shared_ptr<const ModelBundle> TrainBundle(const FocalPlane& plane, Scenario scenario, FeatureSet set,
-                                               bool same_runs = true) {
-  const Dataset data = SyntheticDataset(plane, 300, scenario, [&](const Assignment& a, int i) {
+                                               bool same_runs = true, int runs = 300, double clip_mm = 1.0) {
+  const Dataset data = SyntheticDataset(plane, runs, scenario, [&](const Assignment& a, int i) {
     const Vec2 t = a.targets[static_cast<size_t>(i)], b = plane.robot(i).base;
     // A noisy, non-linear rule of the robot's and a neighbour's targets.
     const Vec2 n = a.targets[static_cast<size_t>((i + 1) % kRobots)];
@@ -35,11 +35,12 @@ std::shared_ptr<const ModelBundle> TrainBundle(const FocalPlane& plane, Scenario
   }, 11);
   FeatureOptions options;
   options.set = set;
+  options.clearance_clip_mm = clip_mm;
   const FeatureBuilder features(plane, scenario == Scenario::kGeneralized, ParityEncoding{}, options);
   std::vector<RobotModel> models;
   for (int i = 0; i < kRobots; ++i) {
     std::vector<int> train, calib;
-    for (int r = 0; r < 300; ++r) (r % 6 == (same_runs ? 0 : i % 6) ? calib : train).push_back(r);
+    for (int r = 0; r < runs; ++r) (r % 6 == (same_runs ? 0 : i % 6) ? calib : train).push_back(r);
     models.push_back(*TrainRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, calib));
   }
   BundleInfo info;
@@ -274,6 +275,24 @@ TEST(FastEvaluator, RefusesModelsScaledFromDifferentRuns) {
   auto evaluator = FastEvaluator::Create(bundle);
   EXPECT_EQ(evaluator.status().code(), absl::StatusCode::kFailedPrecondition) << evaluator.status();
   EXPECT_NE(evaluator.status().message().find("scales robot"), std::string::npos) << evaluator.status();
+}
+
+// Issue 11 §2: a bundle trained on few runs, where a pair's clearance stays below the clip in
+// every run, was refused ("models 9 and 4 scale their clearance differently"): the two robots'
+// models computed the pair's clearance with the arms in opposite orders, and a segment distance
+// can differ in its last bit. Every clearance bundle that training makes must be servable.
+TEST(FastEvaluator, ClearanceBundlesOfFewRunsAreServable) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  for (Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
+    for (int runs : {3, 7, 12, 40}) {
+      for (double clip_mm : {1.0, 30.0}) {  // 30 mm: no clearance ever reaches the clip
+        const auto bundle = TrainBundle(plane, scenario, FeatureSet::kClearance, true, runs, clip_mm);
+        auto evaluator = FastEvaluator::Create(bundle);
+        EXPECT_TRUE(evaluator.ok()) << ScenarioName(scenario) << ", " << runs << " runs, clip " << clip_mm
+                                    << ": " << evaluator.status();
+      }
+    }
+  }
 }
 
 }  // namespace
