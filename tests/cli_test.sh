@@ -8,6 +8,7 @@ WORK=$(mktemp -d /tmp/astroconv-cli-XXXXXX)
 trap 'rm -rf "$WORK"' EXIT
 PY=/usr/bin/python3
 . "$SRC/tests/lib/checks.sh"
+quiet() { "$@" >/dev/null; }
 
 # ---- layout
 "$BIN" layout --json >"$WORK/layout.json"
@@ -79,8 +80,8 @@ REF=$(json "$WORK/ref.json" 'd["outcome_checksum"]')
 pid=$!
 sleep 1.5
 kill -INT $pid
-wait $pid
-code=$?
+code=0
+wait $pid || code=$?
 check "SIGINT exits 130" [ $code -eq 130 ]
 check "SIGINT says how to resume" grep -q -- "--resume" "$WORK/int.err"
 cp "$WORK/int.h5" "$WORK/part.h5"
@@ -94,7 +95,9 @@ check "resume ran only the missing runs" [ "$(json "$WORK/res.json" 'd["runs_thi
 pid=$!
 sleep 1.5
 kill -KILL $pid
-wait $pid 2>/dev/null
+code=0
+wait $pid 2>/dev/null || code=$?
+check "SIGKILL ends the job (exit 137)" [ $code -eq 137 ]
 killed=$(json <("$BIN" dataset summary "$WORK/kill.h5" --json) 'd["completed_runs"]')
 check "SIGKILL kept finished runs" [ "$killed" -gt 0 ]
 "$BIN" simulate --robots 91 --runs 400 --seed 5 --threads 2 --out "$WORK/kill.h5" --resume --json --quiet >"$WORK/kres.json"
@@ -107,6 +110,16 @@ truncate -s 50000 "$WORK/trunc.h5"
 expect_error "truncated dataset" 1 "truncated or corrupt" "$BIN" dataset summary "$WORK/trunc.h5"
 
 # ---- trajectory and pictures
+# The trajectory's run is the job's one run: exit 0 and its summary, not "interrupted" (issue 11).
+for extra in "" "--scenario generalized" "--robots 19" "--out $WORK/traj.h5"; do
+  code=0
+  # shellcheck disable=SC2086
+  "$BIN" simulate --runs 1 --seed 4 --trajectory "$WORK/traj.csv" --json --quiet $extra >"$WORK/traj.json" 2>"$WORK/traj.err" || code=$?
+  check "simulate --trajectory $extra exits 0 (got $code)" [ "$code" -eq 0 ]
+  check "simulate --trajectory $extra says nothing of an interruption" bash -c "! grep -q interrupted '$WORK/traj.err'"
+  check "simulate --trajectory $extra summarises its one run" [ "$(json "$WORK/traj.json" 'd["runs"], d["runs_this_invocation"]')" = "1 1" ]
+done
+check "simulate --trajectory --out stores the run" [ "$(json <("$BIN" dataset summary "$WORK/traj.h5" --json) 'd["completed_runs"]')" = "1" ]
 "$BIN" simulate --runs 1 --seed 4 --trajectory "$WORK/traj.csv" --quiet >/dev/null
 check "trajectory header" [ "$(head -1 "$WORK/traj.csv")" = "step,robot_id,alpha_deg,beta_deg" ]
 check "trajectory starts folded" [ "$(awk -F, '$1 == 0 && ($3 != "0.0" || $4 != "180.0")' "$WORK/traj.csv" | wc -l)" -eq 0 ]
@@ -183,6 +196,25 @@ check "bundle records the feature set" [ "$(json <("$BIN" bundle inspect "$WORK/
 "$BIN" evaluate --data "$WORK/learn.h5" --folds 3 --robots 0,5 --features clearance --report "$WORK/report-c" --json --quiet >"$WORK/eval-c.json"
 check "evaluate --features clearance" [ "$(json "$WORK/eval-c.json" 'd["features"], d["robots_evaluated"]')" = "clearance 2" ]
 check "evaluate report names the feature set" grep -q "SVM features: \*\*clearance\*\*" "$WORK/report-c/report.md"
+# Issue 11 §2: whatever the dataset, train writes a bundle the server serves (bundle inspect makes
+# the server's checks), or fails. Few runs, so that some pair's clearance never reaches the clip.
+for runs in 10 13; do
+  for scenario in constrained generalized; do
+    check "simulate $runs $scenario runs" quiet "$BIN" simulate --runs "$runs" --seed 5 --scenario "$scenario" --out "$WORK/tiny-$runs-$scenario.h5" --quiet
+    for features in paper clearance clearance-30; do
+      set -- --features "${features%-30}"
+      [ "$features" = clearance-30 ] && set -- "$@" --clearance-clip 30
+      check "train on $runs $scenario runs ($features) writes a servable bundle" quiet "$BIN" train --data "$WORK/tiny-$runs-$scenario.h5" "$@" --out "$WORK/tiny.bundle" --quiet
+      check "bundle inspect accepts it ($runs $scenario, $features)" quiet "$BIN" bundle inspect "$WORK/tiny.bundle"
+    done
+  done
+done
+# Shards trained with different calibration splits cannot share terms: merge refuses, and leaves
+# no file behind.
+check "a shard with calibration seed 1" quiet "$BIN" train --data "$WORK/learn.h5" --shard 0/2 --seed 1 --out "$WORK/split1.models" --quiet
+check "a shard with calibration seed 2" quiet "$BIN" train --data "$WORK/learn.h5" --shard 1/2 --seed 2 --out "$WORK/split2.models" --quiet
+expect_error "bundle merge refuses an unservable bundle" 1 "cannot be served: bundle: model 243 scales robot" "$BIN" bundle merge --data "$WORK/learn.h5" --out "$WORK/split.bundle" "$WORK/split1.models" "$WORK/split2.models"
+check "the unservable bundle was removed" [ ! -e "$WORK/split.bundle" ]
 expect_error "unknown feature set" 2 "unknown feature set 'poses'" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --features poses --quiet
 
 # ---- the file is standard HDF5: h5py reads it and recomputes the outcome checksum

@@ -85,8 +85,10 @@ check "bench json" [ "$(json "$WORK/bench.json" 'sorted(k for k in ["requests","
 export PYTHONPATH="$BIN/../python:$SRC/client/python"
 "$PY" "$SRC/client/python/examples/planner_loop.py" --target "$T" --threshold 0.0 --rounds 2 --candidates 3 >"$WORK/loop.txt"
 check "python planner loop meets a threshold" [ "$(tail -1 "$WORK/loop.txt" | "$PY" -c "import json,sys; d=json.load(sys.stdin); print(d['found'], d['best']['robots'], d['best']['bundle'])")" = "True 487 $ID_A" ]
-"$PY" "$SRC/client/python/examples/planner_loop.py" --target "$T" --threshold 1.0 --rounds 2 --candidates 2 >"$WORK/loop2.txt"
-check "python planner loop gives up after its rounds" [ $? -eq 1 ] && grep -q '"found": false' "$WORK/loop2.txt"
+code=0
+"$PY" "$SRC/client/python/examples/planner_loop.py" --target "$T" --threshold 1.0 --rounds 2 --candidates 2 >"$WORK/loop2.txt" || code=$?
+check "python planner loop gives up after its rounds (exit 1, got $code)" [ "$code" -eq 1 ]
+check "python planner loop says it found none" grep -q '"found": false' "$WORK/loop2.txt"
 check "python client gets INVALID_ARGUMENT for a missing robot" "$PY" -c "
 import grpc, sys, astroconv_client as ac
 c = ac.Client(sys.argv[1]); info = c.info()
@@ -107,6 +109,24 @@ names = {s.name for r in stub.ServerReflectionInfo(iter([pb.ServerReflectionRequ
          for s in r.list_services_response.service}
 sys.exit(0 if {'astroconv.v1.ConvergencePredictor', 'grpc.health.v1.Health'} <= names else 1)
 " "$T" "$BIN/../python/testing"
+
+# ---- request bodies that are not valid messages (issue 11 §3): INVALID_ARGUMENT naming the type,
+# counted in the metrics, logged in the server's format (the JSON log check below).
+check "bad bodies get INVALID_ARGUMENT naming the request type" "$PY" -c "
+import sys, grpc
+ch = grpc.insecure_channel(sys.argv[1])
+bodies = [bytes([0, 0xff, 0x13, 0x77]), bytes([0x0a, 0x7f, 1, 2]), bytes([0x18] + [0xff] * 10 + [1]),
+          bytes([0x0a, 4, 0x12, 2, 0xff, 0xfe])]  # the last: a label that is not UTF-8
+for method, kind in [('Predict', 'PredictRequest'), ('RankAssignments', 'RankRequest')]:
+    call = ch.unary_unary('/astroconv.v1.ConvergencePredictor/' + method)
+    for b in bodies:
+        try:
+            call(b, timeout=5); sys.exit('%s accepted %r' % (method, b))
+        except grpc.RpcError as e:
+            if e.code() != grpc.StatusCode.INVALID_ARGUMENT or 'astroconv.v1.' + kind not in e.details():
+                sys.exit('%s %r: %s %s' % (method, b, e.code(), e.details()))
+" "$T"
+check "a label that is not UTF-8 is not a raw libprotobuf line" bash -c "! grep -q 'libprotobuf ERROR' '$WORK/server.log'"
 
 # ---- reloads: SIGHUP, the file watch, a corrupt bundle
 cp "$WORK/b.bundle" "$WORK/live.tmp" && mv "$WORK/live.tmp" "$WORK/live.bundle"
@@ -132,6 +152,7 @@ if command -v curl >/dev/null; then
   curl -s "127.0.0.1:$MPORT/metrics" >"$WORK/metrics.txt"
   check "metrics: requests by method and code" grep -q '^astroconv_requests_total{code="OK",method="Predict"} [1-9]' "$WORK/metrics.txt"
   check "metrics: invalid requests counted" grep -q '^astroconv_requests_total{code="INVALID_ARGUMENT",method="Predict"}' "$WORK/metrics.txt"
+  check "metrics: unparsable RankAssignments bodies counted" grep -q '^astroconv_requests_total{code="INVALID_ARGUMENT",method="RankAssignments"} [4-9]' "$WORK/metrics.txt"
   check "metrics: latency histogram" grep -q '^astroconv_request_duration_seconds_bucket{method="Predict",le="0.005"}' "$WORK/metrics.txt"
   check "metrics: reloads" grep -q '^astroconv_bundle_reloads_total{result="failed"} [1-9]' "$WORK/metrics.txt"
   check "metrics: served bundle" grep -q "^astroconv_bundle_info{bundle_id=\"$ID_A\"" "$WORK/metrics.txt"
@@ -145,12 +166,40 @@ cp "$WORK/a.bundle" "$WORK/live.tmp" && mv "$WORK/live.tmp" "$WORK/live.bundle"
 LOAD=$!
 sleep 1
 kill -TERM "$SERVER_PID"
-wait "$SERVER_PID"
-code=$?
+code=0
+wait "$SERVER_PID" || code=$?
 SERVER_PID=""
-wait "$LOAD"
+load_code=0
+wait "$LOAD" || load_code=$?
+# The bench exits 1 when some calls failed, as those after the shutdown must.
+check "the load's bench ran to its end (exit 0 or 1, got $load_code)" [ "$load_code" -le 1 ]
 check "SIGTERM under load exits 0" [ "$code" -eq 0 ]
 check "SIGTERM logged a graceful stop" grep -q '"msg":"stopped"' "$WORK/server.log"
 check "calls before the shutdown were answered" [ "$(json "$WORK/load.json" 'd["requests"] > d["errors"]')" = "True" ]
+
+# ---- SIGTERM with an idle client connection open (issue 11 §6): the server ends the connection
+# at once instead of waiting out the grace period (10 s; it took 6-12 s).
+start_server "$WORK/server2.log" --metrics-listen "127.0.0.1:$((MPORT + 1))" --shutdown-grace 10
+"$PY" -c "
+import sys, time, grpc
+ch = grpc.insecure_channel(sys.argv[1])
+ch.unary_unary('/astroconv.v1.ConvergencePredictor/GetModelInfo')(b'', timeout=5)
+open(sys.argv[2], 'w').write('connected')
+time.sleep(30)
+" "$T" "$WORK/idle.ready" &
+IDLE=$!
+for _ in $(seq 100); do [ -s "$WORK/idle.ready" ] && break; sleep 0.1; done
+check "an idle client is connected" [ -s "$WORK/idle.ready" ]
+t0=$(date +%s%N)
+kill -TERM "$SERVER_PID"
+code=0
+wait "$SERVER_PID" || code=$?
+t1=$(date +%s%N)
+SERVER_PID=""
+kill "$IDLE"
+wait "$IDLE" 2>/dev/null || true  # killed on purpose: its status is the signal's
+ms=$(( (t1 - t0) / 1000000 ))
+check "SIGTERM with an idle connection exits 0 (got $code)" [ "$code" -eq 0 ]
+check "SIGTERM with an idle connection exits within 2 s (took $ms ms)" [ "$ms" -lt 2000 ]
 
 summary
