@@ -6,6 +6,7 @@
 #include <signal.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -16,6 +17,7 @@
 #include "absl/strings/str_join.h"
 #include "offline/flags.h"
 #include "server/server.h"
+#include "spdlog/spdlog.h"
 
 namespace {
 
@@ -41,7 +43,7 @@ std::vector<FlagSpec> Specs() {
       {"tls-key", true, "server private key, PEM"},
       {"tls-client-ca", true, "CA bundle, PEM: require and verify client certificates (mTLS)"},
       {"log-format", true, "text (default) or json"},
-      {"max-message-bytes", true, "largest request or response (default 33554432); larger: RESOURCE_EXHAUSTED"},
+      {"max-message-bytes", true, "largest request (default: the largest legitimate request for the bundle's robots and --max-candidates, 12.8 MB for 487 robots); larger: RESOURCE_EXHAUSTED"},
       {"max-candidates", true, "most candidates per RankAssignments call (default 1024)"},
       {"max-queue", true, "calls waiting for an evaluator thread before RESOURCE_EXHAUSTED (default 256)"},
       {"shutdown-grace", true, "seconds in-flight calls get to finish on SIGTERM (default 10)"},
@@ -121,6 +123,7 @@ int main(int argc, char** argv) {
                            {"metrics", o.metrics_listen.empty() ? "off" : o.metrics_listen},
                            {"load_seconds", absl::StrFormat("%.3f", model->load_seconds)},
                            {"startup_seconds", absl::StrFormat("%.3f", startup)},
+                           {"max_message_bytes", std::to_string((*server)->options().max_message_bytes)},
                            {"env", absl::StrJoin(from_env, ",")}});
   if (flags.Has("port-file")) {
     const std::string tmp = flags.Get("port-file") + ".tmp";
@@ -139,7 +142,12 @@ int main(int argc, char** argv) {
                                      {"grace_seconds", absl::StrFormat("%g", *grace)}});
       (*server)->Shutdown(*grace);
       srv::LogInfo("stopped");
-      return 0;
+      // Every call is answered and the log flushed: exit without running the destructors. The
+      // metrics endpoint's web server (civetweb) would take another 1-2 s to notice its stop
+      // flag (it polls its socket on a 2 s quantum), and a scheduler restarts this server often.
+      spdlog::shutdown();
+      std::fflush(nullptr);
+      std::_Exit(0);
     } else if (*watch > 0) {
       (*server)->ReloadIfChanged();
     }

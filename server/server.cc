@@ -1,15 +1,19 @@
 #include "server/server.h"
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <fstream>
 #include <sstream>
 #include <thread>
 
 #include "absl/strings/str_format.h"
+#include "grpc/grpc.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/grpcpp.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/security/server_credentials.h"
+#include "server/validation.h"
 
 namespace astroconv::server {
 namespace {
@@ -50,6 +54,20 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const Serve
 
 }  // namespace
 
+int DefaultMessageLimit(int robots, int max_candidates) {
+  // The largest legitimate request and a little room (a gRPC frame's own bytes are not counted
+  // in the limit, but round up anyway); at most what gRPC's int limit holds.
+  const long long limit = MaxLegitimateRequestBytes(robots, max_candidates) + 4096;
+  return static_cast<int>(std::min<long long>(limit, std::numeric_limits<int>::max()));
+}
+
+int SendLimit(int receive_limit, int robots) {
+  // Responses are the server's own: a Predict answer is ~26 bytes a robot, GetModelInfo ~40,
+  // RankAssignments ~300 a candidate; never below the request limit.
+  const long long floor = (4LL << 20) + 64LL * robots;
+  return static_cast<int>(std::min<long long>(std::max<long long>(receive_limit, floor), std::numeric_limits<int>::max()));
+}
+
 ConvergenceServer::ConvergenceServer(ServerOptions options) : options_(std::move(options)) {}
 
 ConvergenceServer::~ConvergenceServer() { Shutdown(0.0); }
@@ -73,6 +91,9 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
   auto model = LoadServedModel(options.models, options.max_candidates, options.query_threads);
   if (!model.ok()) return model.status();
   s->store_.Set(*model);
+  if (s->options_.max_message_bytes <= 0) {
+    s->options_.max_message_bytes = DefaultMessageLimit((*model)->rules.robots(), options.max_candidates);
+  }
   s->metrics_.SetBundle((*model)->ref.bundle_id(), options.models, (*model)->load_seconds);
   if (!options.metrics_listen.empty()) {
     if (auto st = s->metrics_.Expose(options.metrics_listen); !st.ok()) return st;
@@ -86,8 +107,8 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options.listen, *credentials, &s->port_);
   builder.RegisterService(s->service_.get());
-  builder.SetMaxReceiveMessageSize(options.max_message_bytes);
-  builder.SetMaxSendMessageSize(options.max_message_bytes);
+  builder.SetMaxReceiveMessageSize(s->options_.max_message_bytes);
+  builder.SetMaxSendMessageSize(SendLimit(s->options_.max_message_bytes, (*model)->rules.robots()));
   // Keepalive: ping idle connections every 60 s (drop them after 20 s without an answer), and
   // accept clients' pings no more often than every 10 s, with or without calls in flight.
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60000);
@@ -116,6 +137,12 @@ absl::Status ConvergenceServer::Reload(const std::string& reason) {
               {"serving_bundle", store_.Get()->ref.bundle_id()}});
     return model.status();
   }
+  const long long needed = MaxLegitimateRequestBytes((*model)->rules.robots(), options_.max_candidates);
+  if (needed > options_.max_message_bytes) {
+    LogWarn("the new bundle's largest request exceeds the message limit set at start; restart to raise it",
+            {{"largest_request_bytes", std::to_string(needed)},
+             {"max_message_bytes", std::to_string(options_.max_message_bytes)}});
+  }
   const std::string old_id = store_.Get()->ref.bundle_id();
   store_.Set(*model);
   metrics_.RecordReload(true);
@@ -138,9 +165,21 @@ bool ConvergenceServer::ReloadIfChanged() {
 
 std::shared_ptr<grpc::Channel> ConvergenceServer::InProcessChannel() {
   grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(options_.max_message_bytes);
+  args.SetMaxReceiveMessageSize(SendLimit(options_.max_message_bytes, store_.Get()->rules.robots()));
   args.SetMaxSendMessageSize(options_.max_message_bytes);
   return server_->InProcessChannel(args);
+}
+
+void ConvergenceServer::WaitForCallsInFlight(std::chrono::system_clock::time_point deadline) const {
+  // A call gRPC has taken but not yet handed to the service is not counted: ask twice, 20 ms
+  // apart, before calling the server idle.
+  int idle_checks = 0;
+  while (std::chrono::system_clock::now() < deadline) {
+    const bool idle = service_->in_flight() == 0 && pool_->busy() == 0;
+    idle_checks = idle ? idle_checks + 1 : 0;
+    if (idle_checks >= 2) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(idle ? 20 : 5));
+  }
 }
 
 void ConvergenceServer::Shutdown(double grace_seconds) {
@@ -152,7 +191,14 @@ void ConvergenceServer::Shutdown(double grace_seconds) {
     server_->GetHealthCheckService()->SetServingStatus(kServiceName, false);
     const auto deadline = std::chrono::system_clock::now() +
                           std::chrono::milliseconds(static_cast<long long>(grace_seconds * 1000));
-    server_->Shutdown(deadline);
+    // gRPC's Shutdown refuses new calls (GOAWAY), then waits until every client connection has
+    // closed: an idle client that keeps its connection open held the server for the whole grace
+    // period. So it runs beside a wait for the calls in flight, after which what is left (idle
+    // connections, health watches) is closed at once.
+    std::thread stopper([this, deadline] { server_->Shutdown(deadline); });
+    WaitForCallsInFlight(deadline);
+    grpc_server_cancel_all_calls(server_->c_server());
+    stopper.join();
   }
   if (pool_) pool_->Stop();
   if (server_) server_->Wait();

@@ -4,6 +4,7 @@
 #ifndef ASTROCONV_SERVER_SERVER_H_
 #define ASTROCONV_SERVER_SERVER_H_
 
+#include <chrono>
 #include <memory>
 #include <string>
 #include <sys/stat.h>
@@ -23,11 +24,20 @@ struct ServerOptions {
   std::string metrics_listen;          // empty: no /metrics endpoint
   std::string tls_cert, tls_key;       // PEM files; both or neither
   std::string tls_client_ca;           // PEM; requires and verifies client certificates (mTLS)
-  int max_message_bytes = 32 << 20;    // per request and response
+  // Largest request (0: DefaultMessageLimit of the bundle loaded at start); responses may be
+  // up to SendLimit of it.
+  int max_message_bytes = 0;
   int max_candidates = 1024;           // RankAssignments
   int max_queue = 256;                 // calls waiting for an evaluator thread
   int query_threads = 2;               // cores one Predict may use when the others are idle
 };
+
+// The default request size limit: the largest legitimate request for `robots` robots and
+// `max_candidates` candidates (MaxLegitimateRequestBytes) plus 4 KiB; 12.8 MB for 487 robots and
+// 1024 candidates.
+int DefaultMessageLimit(int robots, int max_candidates);
+// The response size limit for a request limit: at least 4 MiB + 64 bytes a robot.
+int SendLimit(int receive_limit, int robots);
 
 class ConvergenceServer {
  public:
@@ -64,6 +74,8 @@ class ConvergenceServer {
     bool operator==(const FileId&) const = default;
   };
   static FileId Identify(const std::string& path);
+  // Returns when no call is in flight or queued, or at `deadline`.
+  void WaitForCallsInFlight(std::chrono::system_clock::time_point deadline) const;
 
   ServerOptions options_;
   Metrics metrics_;

@@ -9,6 +9,10 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
+#include "google/protobuf/stubs/logging.h"
+#include "grpcpp/support/proto_buffer_reader.h"
+#include "grpcpp/support/proto_buffer_writer.h"
+#include "spdlog/spdlog.h"
 
 namespace astroconv::server {
 namespace {
@@ -40,12 +44,45 @@ Scratch& ScratchFor(const std::shared_ptr<const ServedModel>& model, int batch) 
   return s;
 }
 
+// A call whose deadline passed, or that its caller cancelled, gets that status whatever was
+// computed for it: it is what the caller sees, and so what the metrics count.
 grpc::Status CheckAlive(grpc::CallbackServerContext* context) {
-  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled");
-  if (context->deadline() < std::chrono::system_clock::now()) {
+  if (context->deadline() <= std::chrono::system_clock::now()) {
     return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "the call's deadline passed before it was answered");
   }
+  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled");
   return grpc::Status::OK;
+}
+
+// libprotobuf reports some parse errors (a string field that is not UTF-8) through its log.
+// While a request is parsed on this thread, they go to the request's error message; any other
+// libprotobuf message goes to the server's log in its format instead of a raw line on stderr.
+thread_local std::string* t_parse_errors = nullptr;
+
+void ProtobufLog(google::protobuf::LogLevel level, const char* file, int line, const std::string& message) {
+  if (t_parse_errors != nullptr) {
+    if (!t_parse_errors->empty()) *t_parse_errors += "; ";
+    *t_parse_errors += message;
+    return;
+  }
+  Log(level >= google::protobuf::LOGLEVEL_ERROR ? spdlog::level::err : spdlog::level::warn, "libprotobuf: " + message,
+      {{"source", absl::StrFormat("%s:%d", file, line)}});
+}
+
+// Parses a raw request body. A body that is not a valid encoding of the request type gets
+// INVALID_ARGUMENT naming the type and, where libprotobuf says, the field.
+template <class Message>
+grpc::Status ParseRequest(const grpc::ByteBuffer& bytes, Message& message) {
+  grpc::ByteBuffer copy(bytes);  // the reader needs a mutable buffer; this shares the slices
+  grpc::ProtoBufferReader reader(&copy);
+  std::string errors;
+  t_parse_errors = &errors;
+  const bool parsed = message.ParseFromZeroCopyStream(&reader) && reader.status().ok();
+  t_parse_errors = nullptr;
+  if (parsed) return grpc::Status::OK;
+  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                      absl::StrFormat("could not parse the request as %s: %s", Message::descriptor()->full_name(),
+                                      errors.empty() ? "not a valid protocol buffer encoding of it" : errors));
 }
 
 grpc::Status NoModel() { return grpc::Status(grpc::StatusCode::UNAVAILABLE, "no bundle is loaded"); }
@@ -124,58 +161,140 @@ void WorkerPool::Run() {
   }
 }
 
-ConvergenceService::ConvergenceService(ModelStore& store, WorkerPool& pool, Metrics* metrics, ServiceOptions options)
-    : store_(store), pool_(pool), metrics_(metrics), options_(options) {}
-
-grpc::ServerUnaryReactor* ConvergenceService::Dispatch(grpc::CallbackServerContext* context, const char* method,
-                                                       std::function<grpc::Status()> work) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  const auto start = std::chrono::steady_clock::now();
-  auto finish = [this, reactor, method, start](const grpc::Status& status) {
-    if (metrics_ != nullptr) {
-      metrics_->RecordRequest(method, StatusCodeName(status.error_code()),
-                              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-    }
-    reactor->Finish(status);
-  };
-  if (!pool_.TrySubmit([work = std::move(work), finish] { finish(work()); })) {
-    finish(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, "server busy: the request queue is full; retry with backoff"));
+// One call: answered once with the status its caller gets, counted in flight until gRPC is done
+// with it (its response sent, or the call cancelled), so that shutdown knows when none is left.
+// One call: answered once, counted in flight until gRPC is done with it (its status sent, or
+// the call cancelled), so that shutdown knows when none is left. The metrics count the status
+// the caller got: one that gRPC could not deliver (the caller's deadline passed, or it
+// cancelled) counts as DEADLINE_EXCEEDED or CANCELLED, whatever was computed.
+class ConvergenceService::Call final : public grpc::ServerUnaryReactor {
+ public:
+  Call(ConvergenceService& service, grpc::CallbackServerContext* context, const char* method)
+      : service_(service), context_(context), method_(method), start_(std::chrono::steady_clock::now()) {
+    service_.in_flight_.fetch_add(1);
   }
-  return reactor;
+
+  void Answer(const grpc::Status& computed) {
+    const grpc::Status alive = CheckAlive(context_);
+    code_ = alive.ok() ? computed.error_code() : alive.error_code();
+    Finish(alive.ok() ? computed : alive);
+  }
+
+  void OnDone() override {
+    if (context_->IsCancelled()) {  // the status was not delivered
+      code_ = context_->deadline() <= std::chrono::system_clock::now() ? grpc::StatusCode::DEADLINE_EXCEEDED
+                                                                     : grpc::StatusCode::CANCELLED;
+    }
+    if (service_.metrics_ != nullptr) {
+      service_.metrics_->RecordRequest(method_, StatusCodeName(code_),
+                                       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count());
+    }
+    service_.in_flight_.fetch_sub(1);
+    delete this;
+  }
+
+ private:
+  ConvergenceService& service_;
+  grpc::CallbackServerContext* context_;
+  const char* method_;
+  std::chrono::steady_clock::time_point start_;
+  grpc::StatusCode code_ = grpc::StatusCode::OK;
+};
+
+ConvergenceService::ConvergenceService(ModelStore& store, WorkerPool& pool, Metrics* metrics, ServiceOptions options)
+    : store_(store), pool_(pool), metrics_(metrics), options_(options) {
+  static std::once_flag once;
+  std::call_once(once, [] { google::protobuf::SetLogHandler(&ProtobufLog); });
 }
 
-grpc::ServerUnaryReactor* ConvergenceService::Predict(grpc::CallbackServerContext* context,
-                                                      const v1::PredictRequest* request, v1::PredictResponse* response) {
-  return Dispatch(context, "Predict", [this, context, request, response] { return DoPredict(context, *request, *response); });
+grpc::ServerUnaryReactor* ConvergenceService::Dispatch(grpc::CallbackServerContext* context, const char* method,
+                                                       bool inline_work, std::function<grpc::Status()> work) {
+  Call* call = new Call(*this, context, method);
+  if (inline_work) {
+    call->Answer(work());
+  } else if (!pool_.TrySubmit([work = std::move(work), call] { call->Answer(work()); })) {
+    call->Answer(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, "server busy: the request queue is full; retry with backoff"));
+  }
+  return call;
+}
+
+void ConvergenceService::LogRefusal(const char* method, const grpc::Status& status, const std::string& peer) {
+  // At most kRefusalsLoggedPerSecond lines a second: a client that sends garbage in a loop must
+  // not flood the log. The next line logged says how many were left out.
+  constexpr int kRefusalsLoggedPerSecond = 10;
+  const long long second = std::chrono::duration_cast<std::chrono::seconds>(
+                               std::chrono::steady_clock::now().time_since_epoch()).count();
+  long long suppressed = 0;
+  {
+    std::lock_guard<std::mutex> lock(refusal_mu_);
+    if (second != refusal_second_) {
+      refusal_second_ = second;
+      refusals_this_second_ = 0;
+    }
+    if (++refusals_this_second_ > kRefusalsLoggedPerSecond) {
+      ++refusals_suppressed_;
+      return;
+    }
+    suppressed = refusals_suppressed_;
+    refusals_suppressed_ = 0;
+  }
+  LogWarn("request refused", {{"method", method},
+                              {"code", StatusCodeName(status.error_code())},
+                              {"error", status.error_message()},
+                              {"peer", peer},
+                              {"refusals_not_logged_before", std::to_string(suppressed)}});
+}
+
+template <class Request, class Response>
+grpc::Status ConvergenceService::Handle(
+    grpc::CallbackServerContext* context, const char* method, const grpc::ByteBuffer& request_bytes,
+    grpc::ByteBuffer& response_bytes,
+    grpc::Status (ConvergenceService::*run)(grpc::CallbackServerContext*, const Request&, Response&)) {
+  // A call that expired or was cancelled while it waited is not parsed or evaluated.
+  if (grpc::Status s = CheckAlive(context); !s.ok()) return s;
+  Request request;
+  if (grpc::Status s = ParseRequest(request_bytes, request); !s.ok()) {
+    LogRefusal(method, s, context->peer());
+    return s;
+  }
+  Response response;
+  if (grpc::Status s = (this->*run)(context, request, response); !s.ok()) return s;
+  bool own_buffer = false;
+  return grpc::SerializationTraits<Response>::Serialize(response, &response_bytes, &own_buffer);
+}
+
+grpc::ServerUnaryReactor* ConvergenceService::Predict(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                                      grpc::ByteBuffer* response) {
+  return Dispatch(context, "Predict", false, [this, context, request, response] {
+    return Handle(context, "Predict", *request, *response, &ConvergenceService::DoPredict);
+  });
 }
 
 grpc::ServerUnaryReactor* ConvergenceService::RankAssignments(grpc::CallbackServerContext* context,
-                                                              const v1::RankRequest* request, v1::RankResponse* response) {
-  return Dispatch(context, "RankAssignments", [this, context, request, response] { return DoRank(context, *request, *response); });
+                                                              const grpc::ByteBuffer* request, grpc::ByteBuffer* response) {
+  return Dispatch(context, "RankAssignments", false, [this, context, request, response] {
+    return Handle(context, "RankAssignments", *request, *response, &ConvergenceService::DoRank);
+  });
 }
 
 grpc::ServerUnaryReactor* ConvergenceService::GetModelInfo(grpc::CallbackServerContext* context,
-                                                           const v1::ModelInfoRequest* /*request*/, v1::ModelInfo* response) {
+                                                           const grpc::ByteBuffer* request, grpc::ByteBuffer* response) {
   // No evaluation: answered on gRPC's thread.
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  const auto start = std::chrono::steady_clock::now();
-  const std::shared_ptr<const ServedModel> model = store_.Get();
-  grpc::Status status = NoModel();
-  if (model) {
-    *response = ModelInfoOf(*model);
-    status = grpc::Status::OK;
-  }
-  if (metrics_ != nullptr) {
-    metrics_->RecordRequest("GetModelInfo", StatusCodeName(status.error_code()),
-                            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  }
-  reactor->Finish(status);
-  return reactor;
+  return Dispatch(context, "GetModelInfo", true, [this, context, request, response] {
+    return Handle(context, "GetModelInfo", *request, *response, &ConvergenceService::DoModelInfo);
+  });
 }
 
-grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* context, const v1::PredictRequest& request,
+grpc::Status ConvergenceService::DoModelInfo(grpc::CallbackServerContext* /*context*/,
+                                             const v1::ModelInfoRequest& /*request*/, v1::ModelInfo& response) {
+  const std::shared_ptr<const ServedModel> model = store_.Get();
+  if (!model) return NoModel();
+  response = ModelInfoOf(*model);
+  return grpc::Status::OK;
+}
+
+grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* /*context*/, const v1::PredictRequest& request,
                                            v1::PredictResponse& response) {
-  if (grpc::Status s = CheckAlive(context); !s.ok()) return s;
   const std::shared_ptr<const ServedModel> model = store_.Get();
   if (!model) return NoModel();
   if (!request.has_assignment()) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "assignment: missing");
@@ -210,7 +329,6 @@ grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* context,
 
 grpc::Status ConvergenceService::DoRank(grpc::CallbackServerContext* context, const v1::RankRequest& request,
                                         v1::RankResponse& response) {
-  if (grpc::Status s = CheckAlive(context); !s.ok()) return s;
   const std::shared_ptr<const ServedModel> model = store_.Get();
   if (!model) return NoModel();
   if (grpc::Status s = ValidateRank(request, model->rules); !s.ok()) return s;

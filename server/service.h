@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "astroconv/v1/convergence.grpc.pb.h"
 #include "server/model_store.h"
 #include "server/observability.h"
@@ -53,32 +54,59 @@ struct ServiceOptions {
   int rank_batch = 16;
 };
 
-class ConvergenceService final : public v1::ConvergencePredictor::CallbackService {
+// The generated service with every method taking the raw request bytes: gRPC 1.51's callback
+// handler answers a request body that does not parse with UNIMPLEMENTED and an empty message, so
+// the service parses the bytes itself and answers INVALID_ARGUMENT naming the request type.
+using RawConvergenceService = v1::ConvergencePredictor::WithRawCallbackMethod_Predict<
+    v1::ConvergencePredictor::WithRawCallbackMethod_RankAssignments<
+        v1::ConvergencePredictor::WithRawCallbackMethod_GetModelInfo<v1::ConvergencePredictor::Service>>>;
+
+class ConvergenceService final : public RawConvergenceService {
  public:
   ConvergenceService(ModelStore& store, WorkerPool& pool, Metrics* metrics, ServiceOptions options = {});
 
-  grpc::ServerUnaryReactor* Predict(grpc::CallbackServerContext* context, const v1::PredictRequest* request,
-                                    v1::PredictResponse* response) override;
-  grpc::ServerUnaryReactor* RankAssignments(grpc::CallbackServerContext* context, const v1::RankRequest* request,
-                                            v1::RankResponse* response) override;
-  grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context, const v1::ModelInfoRequest* request,
-                                         v1::ModelInfo* response) override;
+  grpc::ServerUnaryReactor* Predict(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                    grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* RankAssignments(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                            grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
+
+  // Calls taken and not yet done (their response sent, or the call cancelled).
+  int in_flight() const { return in_flight_.load(); }
 
  private:
+  class Call;
+  template <class Request, class Response>
+  grpc::Status Handle(grpc::CallbackServerContext* context, const char* method, const grpc::ByteBuffer& request_bytes,
+                      grpc::ByteBuffer& response_bytes,
+                      grpc::Status (ConvergenceService::*run)(grpc::CallbackServerContext*, const Request&, Response&));
+
   grpc::Status DoPredict(grpc::CallbackServerContext* context, const v1::PredictRequest& request,
                          v1::PredictResponse& response);
   grpc::Status DoRank(grpc::CallbackServerContext* context, const v1::RankRequest& request, v1::RankResponse& response);
+  grpc::Status DoModelInfo(grpc::CallbackServerContext* context, const v1::ModelInfoRequest& request,
+                           v1::ModelInfo& response);
   // The cores an evaluation may use now: all of its evaluator's while this is the pool's only
   // task, else 1 (each busy worker keeps its own core; no helper threads competing with them).
   int QueryThreads() const { return pool_.busy() <= 1 ? 1 << 20 : 1; }
-  // Queues `work` on the pool; answers the call with its status and records the metrics.
-  grpc::ServerUnaryReactor* Dispatch(grpc::CallbackServerContext* context, const char* method,
+  // Queues `work` on the pool (or runs it here when `inline_work`); answers the call with its
+  // status and records in the metrics the status the caller gets.
+  grpc::ServerUnaryReactor* Dispatch(grpc::CallbackServerContext* context, const char* method, bool inline_work,
                                      std::function<grpc::Status()> work);
+
+  // Logs a request refused before validation (a body that does not parse), rate-limited.
+  void LogRefusal(const char* method, const grpc::Status& status, const std::string& peer);
 
   ModelStore& store_;
   WorkerPool& pool_;
   Metrics* metrics_;
   ServiceOptions options_;
+  std::atomic<int> in_flight_{0};
+  std::mutex refusal_mu_;
+  long long refusal_second_ ABSL_GUARDED_BY(refusal_mu_) = 0;
+  int refusals_this_second_ ABSL_GUARDED_BY(refusal_mu_) = 0;
+  long long refusals_suppressed_ ABSL_GUARDED_BY(refusal_mu_) = 0;
 };
 
 // "OK", "INVALID_ARGUMENT", ... (metric labels and logs).

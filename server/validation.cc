@@ -1,6 +1,9 @@
 #include "server/validation.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include "absl/strings/str_format.h"
 
@@ -16,6 +19,10 @@ const char* ParityName(Parity p) { return p == Parity::kClockwise ? "PARITY_CLOC
 grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rules, const std::string& where,
                        Vec2* targets, Parity* parity) {
   const int n = rules.robots();
+  if (assignment.label().size() > kMaxLabelBytes) {
+    return Invalid(absl::StrFormat("%s.label: %d bytes; a label has at most %d", where, assignment.label().size(),
+                                   kMaxLabelBytes));
+  }
   const int given = assignment.targets_size();
   if (given == 0) {
     return Invalid(absl::StrFormat("%s.targets: empty; give every robot of the layout (0..%d) exactly once", where, n - 1));
@@ -38,10 +45,12 @@ grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rule
     const Vec2 target{t.x_mm(), t.y_mm()};
     const Vec2 base = rules.bases[static_cast<size_t>(id)];
     if (!IsReachable(rules.arms, base, target)) {
-      return Invalid(absl::StrFormat("%s (robot %d): target (%.3f, %.3f) is %.3f mm from the robot's base; its reach is "
+      // %.7g and hypot: a coordinate of 1e308 prints as 1e+308, not 309 digits, and its
+      // distance as a number rather than inf.
+      return Invalid(absl::StrFormat("%s (robot %d): target (%.7g, %.7g) is %.7g mm from the robot's base; its reach is "
                                      "%.1f..%.1f mm",
-                                     field, id, target.x, target.y, Norm(target - base), rules.arms.min_reach_mm(),
-                                     rules.arms.max_reach_mm()));
+                                     field, id, target.x, target.y, std::hypot(target.x - base.x, target.y - base.y),
+                                     rules.arms.min_reach_mm(), rules.arms.max_reach_mm()));
     }
     Parity p = rules.constrained_parity;
     switch (t.parity()) {
@@ -72,6 +81,31 @@ grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rule
     }
   }
   return grpc::Status::OK;
+}
+
+long long MaxLegitimateRequestBytes(int robots, int max_candidates) {
+  v1::Assignment widest;
+  widest.set_label(std::string(kMaxLabelBytes, 'x'));
+  for (int k = 0; k < robots; ++k) {
+    v1::RobotTarget* t = widest.add_targets();
+    t->set_robot_id(robots - 1);
+    t->set_x_mm(1.0);
+    t->set_y_mm(1.0);
+    t->set_parity(v1::PARITY_COUNTER_CLOCKWISE);
+  }
+  // RankRequest: one field header per candidate (tag and length) and the assignment itself.
+  v1::RankRequest one;
+  *one.add_candidates() = widest;
+  const long long candidate = static_cast<long long>(one.ByteSizeLong());
+  v1::RankRequest rest;
+  rest.set_min_convergence_rate(0.5);
+  rest.set_top_k(std::numeric_limits<int>::max());
+  const long long rank = candidate * std::max(1, max_candidates) + static_cast<long long>(rest.ByteSizeLong());
+  v1::PredictRequest predict;
+  *predict.mutable_assignment() = widest;
+  predict.set_min_convergence_rate(0.5);
+  predict.set_omit_robots(true);
+  return std::max(rank, static_cast<long long>(predict.ByteSizeLong()));
 }
 
 grpc::Status ValidateThreshold(bool has_threshold, double threshold) {

@@ -8,6 +8,7 @@
 // - coordinates are finite and the target lies in the robot's reach annulus;
 // - parity: a generalized bundle needs CLOCKWISE or COUNTER_CLOCKWISE for every robot; a
 //   constrained bundle takes UNSPECIFIED or the single parity it was trained with;
+// - a label has at most kMaxLabelBytes bytes;
 // - min_convergence_rate, when present, is in [0, 1]; RankAssignments takes 1..max_candidates
 //   candidates and top_k >= 0.
 #ifndef ASTROCONV_SERVER_VALIDATION_H_
@@ -23,6 +24,16 @@
 #include "grpcpp/support/status.h"
 
 namespace astroconv::server {
+
+// The longest label an assignment may carry (a planner's candidate name, echoed back).
+inline constexpr size_t kMaxLabelBytes = 256;
+
+// The largest request a client can legitimately send to a server of `robots` robots that takes
+// `max_candidates` candidates a call: a RankRequest of max_candidates assignments whose every
+// target has the widest encoding (the largest robot id, nonzero coordinates, a parity) and a
+// label of kMaxLabelBytes, a threshold and a top_k. Computed from the messages' encoded size,
+// so it follows the .proto. The server's default message limit (docs/SERVING.md).
+long long MaxLegitimateRequestBytes(int robots, int max_candidates);
 
 // What validation needs to know of the served bundle.
 struct LayoutRules {

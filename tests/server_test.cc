@@ -21,6 +21,9 @@
 #include "grpcpp/generic/generic_stub.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
+#include "prometheus/client_metric.h"
+#include "prometheus/metric_family.h"
+#include "server/validation.h"
 #include "server/server.h"
 #include "tests/synthetic_dataset.h"
 #include "tests/test_paths.h"
@@ -170,6 +173,10 @@ std::vector<BadCall> BadCalls() {
       Predict("threshold above 1", C::INVALID_ARGUMENT, "min_convergence_rate: 1.5", [](auto& r) { r.set_min_convergence_rate(1.5); }),
       Predict("threshold negative", C::INVALID_ARGUMENT, "min_convergence_rate", [](auto& r) { r.set_min_convergence_rate(-0.01); }),
       Predict("threshold NaN", C::INVALID_ARGUMENT, "min_convergence_rate", [=](auto& r) { r.set_min_convergence_rate(nan); }),
+      Predict("coordinate of 1e308: bounded numbers, a finite distance", C::INVALID_ARGUMENT, "is 1e+308 mm from the robot's base",
+              [](auto& r) { Robot(r, 2)->set_x_mm(1e308); }),
+      Predict("label over 256 bytes", C::INVALID_ARGUMENT, "assignment.label: 257 bytes; a label has at most 256",
+              [](auto& r) { r.mutable_assignment()->set_label(std::string(257, 'x')); }),
       Predict("oversized message", C::RESOURCE_EXHAUSTED, "", [](auto& r) { r.mutable_assignment()->set_label(std::string(200000, 'x')); }),
       Rank("no candidates", C::INVALID_ARGUMENT, "candidates: empty", [](auto& r) { r.clear_candidates(); }),
       Rank("too many candidates", C::INVALID_ARGUMENT, "at most 8", [](auto& r) { while (r.candidates_size() < 9) *r.add_candidates() = r.candidates(0); }),
@@ -180,6 +187,8 @@ std::vector<BadCall> BadCalls() {
       Rank("a candidate with a robot missing", C::INVALID_ARGUMENT, "candidates[1].targets: robot 18 missing",
            [](auto& r) { r.mutable_candidates(1)->mutable_targets()->RemoveLast(); }),
       Rank("an empty candidate", C::INVALID_ARGUMENT, "candidates[0].targets: empty", [](auto& r) { r.mutable_candidates(0)->clear_targets(); }),
+      Rank("a candidate's label over 256 bytes", C::INVALID_ARGUMENT, "candidates[1].label: 300 bytes",
+           [](auto& r) { r.mutable_candidates(1)->set_label(std::string(300, 'y')); }),
       Rank("oversized message", C::RESOURCE_EXHAUSTED, "", [](auto& r) { r.mutable_candidates(0)->set_label(std::string(200000, 'y')); }),
       {"deadline already passed", C::DEADLINE_EXCEEDED, "",
        [](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
@@ -191,6 +200,93 @@ std::vector<BadCall> BadCalls() {
          return stub.Predict(&ctx, req, &resp);
        }},
   };
+}
+
+// Request bodies that are not valid messages, sent as raw bytes to each method.
+struct BadBody {
+  std::string name;
+  std::string bytes;
+  std::string message;  // for PredictRequest and RankRequest; "" where the body parses
+  bool model_info_fails;  // ModelInfoRequest has no fields: only wire-level damage fails it
+};
+
+std::vector<BadBody> BadBodies(const v1::Assignment& valid) {
+  v1::PredictRequest whole;
+  *whole.mutable_assignment() = valid;
+  const std::string encoded = whole.SerializeAsString();
+  using namespace std::string_literals;
+  return {
+      {"random bytes", "\x00\xff\x13\x77\x01\x02"s, "could not parse the request as astroconv.v1.", true},
+      {"a truncated message", encoded.substr(0, encoded.size() / 2), "could not parse the request as astroconv.v1.", true},
+      {"a wire type that does not exist (7)", "\x0f\x01"s, "could not parse the request as astroconv.v1.", true},
+      // Field 1 as a varint is an unknown field to protobuf: the message parses, without it.
+      {"a wrong wire type for field 1", "\x08\x01"s, "", false},
+      {"an over-long varint", "\x18"s + std::string(10, '\xff') + "\x01"s, "could not parse the request as astroconv.v1.", true},
+      {"a length past the end", "\x0a\x7f\x01\x02\x03"s, "could not parse the request as astroconv.v1.", true},
+      // Field 1 (the assignment, or the first candidate) with a label of bytes ff fe.
+      {"a label that is not UTF-8", "\x0a\x04\x12\x02\xff\xfe"s, "'astroconv.v1.Assignment.label' contains invalid UTF-8", false},
+  };
+}
+
+grpc::Status RawCall(grpc::GenericStub& generic, const std::string& method, const std::string& bytes) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  grpc::Slice slice(bytes);
+  grpc::ByteBuffer request(&slice, 1), response;
+  grpc::Status status;
+  std::atomic<bool> done{false};
+  generic.UnaryCall(&ctx, "/astroconv.v1.ConvergencePredictor/" + method, grpc::StubOptions(), &request, &response,
+                    [&](grpc::Status s) {
+                      status = s;
+                      done = true;
+                    });
+  while (!done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  return status;
+}
+
+// The value of astroconv_requests_total{method, code} (0 when absent).
+double RequestsCounted(server::Metrics& metrics, const std::string& method, const std::string& code) {
+  for (const prometheus::MetricFamily& f : metrics.registry()->Collect()) {
+    if (f.name != "astroconv_requests_total") continue;
+    for (const prometheus::ClientMetric& m : f.metric) {
+      std::string got_method, got_code;
+      for (const prometheus::ClientMetric::Label& l : m.label) {
+        if (l.name == "method") got_method = l.value;
+        if (l.name == "code") got_code = l.value;
+      }
+      if (got_method == method && got_code == code) return m.counter.value;
+    }
+  }
+  return 0.0;
+}
+
+// Issue 11 §3: gRPC 1.51's callback handler answered such bodies UNIMPLEMENTED with no message.
+void RunBadBodies(ConvergenceServer& s, const std::shared_ptr<grpc::Channel>& channel, const v1::Assignment& valid,
+                  const char* how) {
+  grpc::GenericStub generic(channel);
+  for (const BadBody& b : BadBodies(valid)) {
+    for (const std::string method : {"Predict", "RankAssignments"}) {
+      const double before = RequestsCounted(s.metrics(), method, "INVALID_ARGUMENT");
+      const grpc::Status st = RawCall(generic, method, b.bytes);
+      EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << how << ": " << method << ", " << b.name << ": "
+                                                                    << st.error_message();
+      EXPECT_NE(st.error_message().find(b.message), std::string::npos) << how << ": " << method << ", " << b.name
+                                                                       << ": " << st.error_message();
+      if (b.message.find("could not parse") == 0) {
+        const std::string type = method == "Predict" ? "PredictRequest" : "RankRequest";
+        EXPECT_NE(st.error_message().find(type), std::string::npos) << st.error_message();
+      }
+      EXPECT_EQ(RequestsCounted(s.metrics(), method, "INVALID_ARGUMENT"), before + 1) << how << ": " << method << ", " << b.name;
+    }
+    const grpc::Status info = RawCall(generic, "GetModelInfo", b.bytes);
+    if (b.model_info_fails) {
+      EXPECT_EQ(info.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << how << ": " << b.name;
+      EXPECT_NE(info.error_message().find("could not parse the request as astroconv.v1.ModelInfoRequest"),
+                std::string::npos) << info.error_message();
+    } else {
+      EXPECT_TRUE(info.ok()) << how << ": " << b.name << ": " << info.error_message();
+    }
+  }
 }
 
 // Runs the table against `channel`.
@@ -250,6 +346,93 @@ TEST_F(ServerTest, BadRequestsGetClearErrorsOverLoopbackAndInProcess) {
   const v1::Assignment valid = ValidAssignment(*s, 5);
   RunTable(Loopback(*s), valid, "loopback");
   RunTable(s->InProcessChannel(), valid, "in-process");
+  RunBadBodies(*s, Loopback(*s), valid, "loopback");
+  RunBadBodies(*s, s->InProcessChannel(), valid, "in-process");
+}
+
+// Issue 11 §5: the default message limit is the largest legitimate request: one of those passes,
+// and the computed bound is the encoded size of the widest request the rules allow.
+TEST_F(ServerTest, TheDefaultMessageLimitTakesTheLargestLegitimateRequest) {
+  ServerOptions o;
+  o.max_candidates = 8;
+  auto s = Start(*gen_a_, o);
+  ASSERT_NE(s, nullptr);
+  EXPECT_EQ(s->options().max_message_bytes, server::DefaultMessageLimit(kRobots, 8));
+  EXPECT_EQ(server::DefaultMessageLimit(kRobots, 8), server::MaxLegitimateRequestBytes(kRobots, 8) + 4096);
+  // 487 robots, 1024 candidates: ~12.7 MB (docs/SERVING.md).
+  EXPECT_GT(server::MaxLegitimateRequestBytes(487, 1024), 12'000'000);
+  EXPECT_LT(server::MaxLegitimateRequestBytes(487, 1024), 13'000'000);
+  v1::RankRequest widest;
+  widest.set_min_convergence_rate(0.25);
+  widest.set_top_k(2147483647);
+  for (int c = 0; c < 8; ++c) {
+    v1::Assignment* a = widest.add_candidates();
+    *a = ValidAssignment(*s, 20 + static_cast<std::uint64_t>(c));
+    a->set_label(std::string(server::kMaxLabelBytes, 'z'));
+  }
+  EXPECT_LE(static_cast<long long>(widest.ByteSizeLong()), server::MaxLegitimateRequestBytes(kRobots, 8));
+  auto stub = v1::ConvergencePredictor::NewStub(Loopback(*s));
+  EXPECT_TRUE(CallRank(*stub, widest).ok());
+}
+
+// Issue 11 §4: a call whose deadline passes while it waits for an evaluator thread is not
+// evaluated, and is counted as its caller saw it: DEADLINE_EXCEEDED (it was counted CANCELLED,
+// and one that expired during its evaluation OK). The service is run here on a pool the test
+// holds busy, so that every call expires in the queue.
+TEST_F(ServerTest, CallsThatExpireInTheQueueAreCountedAsTheirCallersSawThem) {
+  server::Metrics metrics;
+  server::ModelStore store;
+  store.Set(*server::LoadServedModel(*gen_a_, 8, 1));
+  WorkerPool pool(1, 64);
+  server::ConvergenceService service(store, pool, &metrics);
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> srv = builder.BuildAndStart();
+  ASSERT_NE(port, 0);
+  auto stub = v1::ConvergencePredictor::NewStub(
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+  v1::PredictRequest req;
+  *req.mutable_assignment() = *client::RandomAssignment(server::ModelInfoOf(*store.Get()), 7);
+  ASSERT_TRUE(CallPredict(*stub, req).ok());
+  std::atomic<bool> release{false};
+  ASSERT_TRUE(pool.TrySubmit([&] {
+    while (!release.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }));
+  constexpr int kCalls = 12;
+  int seen_deadline = 0;
+  for (int k = 0; k < kCalls; ++k) {
+    const grpc::Status st = CallPredict(*stub, req, std::chrono::milliseconds(30));
+    if (st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) ++seen_deadline;
+  }
+  EXPECT_EQ(seen_deadline, kCalls);
+  release = true;
+  for (int k = 0; k < 500 && (service.in_flight() > 0 || pool.busy() > 0); ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  EXPECT_EQ(service.in_flight(), 0);
+  EXPECT_EQ(RequestsCounted(metrics, "Predict", "OK"), 1.0);
+  EXPECT_EQ(RequestsCounted(metrics, "Predict", "DEADLINE_EXCEEDED"), kCalls);
+  EXPECT_EQ(RequestsCounted(metrics, "Predict", "CANCELLED"), 0.0);
+  srv->Shutdown(std::chrono::system_clock::now());
+  pool.Stop();
+}
+
+// Issue 11 §6: with an idle client connection open, shutdown waited for the whole grace period.
+TEST_F(ServerTest, ShutdownWithAnIdleConnectionOpenIsPrompt) {
+  auto s = Start(*gen_a_);
+  ASSERT_NE(s, nullptr);
+  auto channel = Loopback(*s);
+  auto stub = v1::ConvergencePredictor::NewStub(channel);
+  v1::PredictRequest req;
+  *req.mutable_assignment() = ValidAssignment(*s, 8);
+  ASSERT_TRUE(CallPredict(*stub, req).ok());  // the connection is up, and stays open, idle
+  const auto start = std::chrono::steady_clock::now();
+  s->Shutdown(10.0);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 2.0) << "the grace period is 10 s";
+  EXPECT_FALSE(CallPredict(*stub, req, std::chrono::milliseconds(500)).ok());
 }
 
 TEST_F(ServerTest, ConstrainedBundleRules) {
