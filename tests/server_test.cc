@@ -260,10 +260,21 @@ double RequestsCounted(server::Metrics& metrics, const std::string& method, cons
   return 0.0;
 }
 
+// Waits up to 10 s for astroconv_requests_total{method, code} to reach `want`; true when it is
+// exactly `want` then.
+bool CountReaches(server::Metrics& metrics, const std::string& method, const std::string& code, double want) {
+  for (int k = 0; k < 1000 && RequestsCounted(metrics, method, code) < want; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return RequestsCounted(metrics, method, code) == want;
+}
+
 // Issue 11 §3: gRPC 1.51's callback handler answered such bodies UNIMPLEMENTED with no message.
 void RunBadBodies(ConvergenceServer& s, const std::shared_ptr<grpc::Channel>& channel, const v1::Assignment& valid,
                   const char* how) {
   grpc::GenericStub generic(channel);
+  // The calls before were answered; let gRPC finish with them so that their counts are in.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   for (const BadBody& b : BadBodies(valid)) {
     for (const std::string method : {"Predict", "RankAssignments"}) {
       const double before = RequestsCounted(s.metrics(), method, "INVALID_ARGUMENT");
@@ -276,7 +287,8 @@ void RunBadBodies(ConvergenceServer& s, const std::shared_ptr<grpc::Channel>& ch
         const std::string type = method == "Predict" ? "PredictRequest" : "RankRequest";
         EXPECT_NE(st.error_message().find(type), std::string::npos) << st.error_message();
       }
-      EXPECT_EQ(RequestsCounted(s.metrics(), method, "INVALID_ARGUMENT"), before + 1) << how << ": " << method << ", " << b.name;
+      // Counted when gRPC is done with the call, which may be just after the client has its status.
+      EXPECT_TRUE(CountReaches(s.metrics(), method, "INVALID_ARGUMENT", before + 1)) << how << ": " << method << ", " << b.name;
     }
     const grpc::Status info = RawCall(generic, "GetModelInfo", b.bytes);
     if (b.model_info_fails) {
@@ -408,12 +420,14 @@ TEST_F(ServerTest, CallsThatExpireInTheQueueAreCountedAsTheirCallersSawThem) {
   }
   EXPECT_EQ(seen_deadline, kCalls);
   release = true;
-  for (int k = 0; k < 500 && (service.in_flight() > 0 || pool.busy() > 0); ++k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  EXPECT_TRUE(CountReaches(metrics, "Predict", "DEADLINE_EXCEEDED", kCalls))
+      << RequestsCounted(metrics, "Predict", "DEADLINE_EXCEEDED") << " counted DEADLINE_EXCEEDED, "
+      << RequestsCounted(metrics, "Predict", "CANCELLED") << " CANCELLED";
+  for (int k = 0; k < 1000 && (service.in_flight() > 0 || pool.busy() > 0); ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   EXPECT_EQ(service.in_flight(), 0);
   EXPECT_EQ(RequestsCounted(metrics, "Predict", "OK"), 1.0);
-  EXPECT_EQ(RequestsCounted(metrics, "Predict", "DEADLINE_EXCEEDED"), kCalls);
   EXPECT_EQ(RequestsCounted(metrics, "Predict", "CANCELLED"), 0.0);
   srv->Shutdown(std::chrono::system_clock::now());
   pool.Stop();
