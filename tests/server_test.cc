@@ -419,6 +419,10 @@ TEST_F(ServerTest, CallsThatExpireInTheQueueAreCountedAsTheirCallersSawThem) {
     if (st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) ++seen_deadline;
   }
   EXPECT_EQ(seen_deadline, kCalls);
+  // The server's deadline of a call is its client's plus the transit time: let the last one
+  // pass there too before the queue moves (a call cancelled by its client before the server's
+  // own deadline passes counts CANCELLED; docs/SERVING.md).
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   release = true;
   EXPECT_TRUE(CountReaches(metrics, "Predict", "DEADLINE_EXCEEDED", kCalls))
       << RequestsCounted(metrics, "Predict", "DEADLINE_EXCEEDED") << " counted DEADLINE_EXCEEDED, "
