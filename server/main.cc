@@ -43,7 +43,7 @@ std::vector<FlagSpec> Specs() {
       {"tls-key", true, "server private key, PEM"},
       {"tls-client-ca", true, "CA bundle, PEM: require and verify client certificates (mTLS)"},
       {"log-format", true, "text (default) or json"},
-      {"max-message-bytes", true, "largest request (default: the largest legitimate request for the bundle's robots and --max-candidates, 12.8 MB for 487 robots); larger: RESOURCE_EXHAUSTED"},
+      {"max-message-bytes", true, "largest request (default: the largest legitimate request for the bundle's robots and --max-candidates, 12.7 MB for 487 robots); larger: RESOURCE_EXHAUSTED"},
       {"max-candidates", true, "most candidates per RankAssignments call (default 1024)"},
       {"max-queue", true, "calls waiting for an evaluator thread before RESOURCE_EXHAUSTED (default 256)"},
       {"shutdown-grace", true, "seconds in-flight calls get to finish on SIGTERM (default 10)"},

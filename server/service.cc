@@ -11,7 +11,6 @@
 #include "absl/strings/str_format.h"
 #include "google/protobuf/stubs/logging.h"
 #include "grpcpp/support/proto_buffer_reader.h"
-#include "grpcpp/support/proto_buffer_writer.h"
 #include "spdlog/spdlog.h"
 
 namespace astroconv::server {
@@ -161,12 +160,12 @@ void WorkerPool::Run() {
   }
 }
 
-// One call: answered once with the status its caller gets, counted in flight until gRPC is done
-// with it (its response sent, or the call cancelled), so that shutdown knows when none is left.
 // One call: answered once, counted in flight until gRPC is done with it (its status sent, or
 // the call cancelled), so that shutdown knows when none is left. The metrics count the status
 // the caller got: one that gRPC could not deliver (the caller's deadline passed, or it
 // cancelled) counts as DEADLINE_EXCEEDED or CANCELLED, whatever was computed.
+// gRPC runs OnDone only after the method handler has returned the reactor, so Answer may finish
+// the call before Dispatch returns it.
 class ConvergenceService::Call final : public grpc::ServerUnaryReactor {
  public:
   Call(ConvergenceService& service, grpc::CallbackServerContext* context, const char* method)

@@ -1,7 +1,8 @@
 // astroconv.v1.ConvergencePredictor over the callback API. gRPC's threads only validate the
 // call's shape and hand it to a bounded pool of evaluator threads (the work is ~1-3 ms of CPU per
 // assignment); a full queue answers RESOURCE_EXHAUSTED at once instead of piling up latency.
-// Deadlines are checked when a call leaves the queue and between RankAssignments batches.
+// Deadlines are checked when a call leaves the queue (an expired call is not parsed or evaluated),
+// between RankAssignments batches and when the answer is given.
 #ifndef ASTROCONV_SERVER_SERVICE_H_
 #define ASTROCONV_SERVER_SERVICE_H_
 
