@@ -33,7 +33,9 @@ namespace {
 constexpr char kUsage[] =
     "astroconv evaluate --data FILE --folds 10 [--robots LIST | --sample-per-type K] --report DIR [--features paper|clearance] [--json]";
 
-// The paper's figures for case I (FACTS.md), in [0, 1].
+// The paper's figures for case I, in [0, 1]: Macktoobian et al., JATIS 7(1) 018003 (2021), Table 1
+// (constrained: TPR 75.7, TNR 69.4, BA 72.5, precision 91.12, F1 82.68 %) and Table 2 (generalized:
+// TPR 75.1, TNR 66.6, BA 70.8, precision 90.3, F1 82.0 %).
 struct PaperFigures {
   double tpr, tnr, ba, precision, f1;
 };
@@ -374,7 +376,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
 
   const PaperFigures paper = Paper(scenario);
   std::string md = absl::StrFormat("# Evaluation: %s, %s scenario\n\n", flags.Get("data"), ScenarioName(scenario));
-  md += absl::StrFormat("SVM features: **%s**%s; the k-NN always uses the targets (FACTS.md).\n\n",
+  md += absl::StrFormat("SVM features: **%s**%s; the k-NN always uses the targets only, as its authors' (Macktoobian et al., IEEE T-ASE).\n\n",
                         FeatureSetName(features.options().set),
                         features.options().set == FeatureSet::kClearance
                             ? absl::StrFormat(" (the paper's, plus target-pose clearances clipped to %.2f mm)",
