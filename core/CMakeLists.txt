@@ -6,6 +6,7 @@ add_library(astroconv_core
   fast_evaluator.cc
   internal/evaluator_avx512.cc
   features.cc
+  field.cc
   focal_plane.cc
   geometry.cc
   hyperparameters.cc

@@ -15,6 +15,7 @@ add_library(astroconv_cli STATIC
   simulate_command.cc
   train_command.cc
   tune_command.cc
+  field_command.cc
 )
 target_link_libraries(astroconv_cli PUBLIC astroconv::core astroconv_flags absl::strings absl::str_format Threads::Threads PRIVATE astroconv_warnings)
 

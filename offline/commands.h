@@ -17,6 +17,7 @@ int TrainCommand(const std::vector<std::string>& args);
 int EvaluateCommand(const std::vector<std::string>& args);
 int BundleCommand(const std::vector<std::string>& args);
 int TuneCommand(const std::vector<std::string>& args);
+int FieldCommand(const std::vector<std::string>& args);
 
 // Splits runs 0..n-1 by a seeded shuffle: `fraction` of them held out, the rest for training
 // (both ascending).

@@ -19,7 +19,8 @@ constexpr char kUsage[] =
     "  train      one SVM per robot from a dataset -> a model bundle\n"
     "  evaluate   k-fold cross-validation, SVM vs k-NN, swarm-rate error -> report\n"
     "  tune       grid search of the hyperparameters per neighbourhood type\n"
-    "  bundle     inspect | export-libsvm\n";
+    "  bundle     inspect | export-libsvm\n"
+    "  field      a field of targets for the planner loop: generated, or import --csv\n";
 
 }  // namespace
 
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
   if (command == "bundle") return astroconv::cli::BundleCommand(args);
   if (command == "evaluate") return astroconv::cli::EvaluateCommand(args);
   if (command == "tune") return astroconv::cli::TuneCommand(args);
+  if (command == "field") return astroconv::cli::FieldCommand(args);
   std::fprintf(stderr, "astroconv: unknown command '%s'\n%s", command.c_str(), kUsage);
   return astroconv::cli::kExitUsage;
 }

@@ -5,6 +5,7 @@ add_executable(astroconv_unit_tests
   collision_test.cc
   dataset_test.cc
   evaluator_test.cc
+  field_test.cc
   focal_plane_test.cc
   geometry_test.cc
   learning_test.cc

@@ -217,6 +217,31 @@ expect_error "bundle merge refuses an unservable bundle" 1 "cannot be served: bu
 check "the unservable bundle was removed" [ ! -e "$WORK/split.bundle" ]
 expect_error "unknown feature set" 2 "unknown feature set 'poses'" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --features poses --quiet
 
+# ---- fields of targets for the planner loop (issue 13 §1)
+"$BIN" field --seed 4 --out "$WORK/field.csv" --json >"$WORK/field.json"
+check "field json" [ "$(json "$WORK/field.json" 'd["targets"], d["robots"], d["reachable_pairs"] > 2 * d["targets"], 2.6 < d["mean_robots_per_target"] < 3.3, d["priorities"], sum(d["targets_per_priority"])')" = "974 487 True True 3 974" ]
+check "field csv" [ "$(head -1 "$WORK/field.csv")" = "target_id,x_mm,y_mm,priority" ] && [ "$(wc -l <"$WORK/field.csv")" -eq 975 ]
+check "field: the same seed, the same field" quiet "$BIN" field --seed 4 --out "$WORK/field-again.csv"
+check "field: same seed equal files" cmp -s "$WORK/field.csv" "$WORK/field-again.csv"
+check "field: another seed, another field" quiet "$BIN" field --seed 5 --out "$WORK/field-other.csv"
+check "field: other seed differs" bash -c "! cmp -s '$WORK/field.csv' '$WORK/field-other.csv'"
+"$BIN" field --robots 91 --targets-per-robot 3 --priorities 5 --out "$WORK/field91.csv" --json >"$WORK/field91.json"
+check "field options" [ "$(json "$WORK/field91.json" 'd["targets"], d["robots"], d["priorities"]')" = "273 91 5" ]
+"$BIN" field import --csv "$WORK/field.csv" --json >"$WORK/import.json"
+check "field import of a written field: nothing skipped, same counts" [ "$(json "$WORK/import.json" 'd["targets"], d["skipped"], d["reachable_pairs"]')" = "974 0 $(json "$WORK/field.json" 'd["reachable_pairs"]')" ]
+{ cat "$WORK/field.csv"; echo "5000,0.0,-900.0,1"; echo "5001,900.0,0.0,2"; } >"$WORK/field-plus.csv"
+"$BIN" field import --csv "$WORK/field-plus.csv" --out "$WORK/field-kept.csv" --json >"$WORK/import2.json"
+check "field import skips and counts unreachable targets" [ "$(json "$WORK/import2.json" 'd["targets"], d["skipped"]')" = "974 2" ]
+check "field import --out keeps the reachable ones" cmp -s "$WORK/field.csv" "$WORK/field-kept.csv"
+printf 'target_id,x_mm,y_mm,priority\n1,15,0,1\n2,abc,0,1\n' >"$WORK/field-bad.csv"
+expect_error "field import names a malformed line" 2 "field-bad.csv:3: column 'x_mm': 'abc' is not a finite number" "$BIN" field import --csv "$WORK/field-bad.csv"
+printf 'target_id,x_mm,y_mm,priority\n1,15,0,1\n1,16,0,1\n' >"$WORK/field-dup.csv"
+expect_error "field import refuses a duplicate id" 2 "field-dup.csv:3: target_id 1 is given twice" "$BIN" field import --csv "$WORK/field-dup.csv"
+expect_error "field import of a missing file" 1 "cannot open" "$BIN" field import --csv "$WORK/none.csv"
+expect_error "field needs --out" 2 "--out is required" "$BIN" field
+expect_error "field: bad priorities" 2 "--priorities: '0'" "$BIN" field --priorities 0 --out "$WORK/x.csv"
+expect_error "field: unknown flag" 2 "unknown flag" "$BIN" field --quiet-not-a-flag --out "$WORK/x.csv"
+
 # ---- the file is standard HDF5: h5py reads it and recomputes the outcome checksum
 if "$PY" -c "import h5py, numpy" 2>/dev/null; then
   check "h5py reads the dataset" "$PY" "$SRC/tests/read_dataset_h5py.py" "$WORK/small.h5" "$(json "$WORK/small.json" 'd["outcome_checksum"]')"
