@@ -1,4 +1,5 @@
 add_library(astroconv_core
+  assignment_file.cc
   calibration.cc
   checksum.cc
   cross_validation.cc

@@ -73,6 +73,14 @@ class TargetSampler {
   std::vector<std::vector<int>> fiducial_partners_;
 };
 
+// The checks a given assignment (a planner's, not the sampler's) must pass before it is
+// simulated: one target and parity for each robot of `plane`, each target in its robot's reach,
+// and no two robots' beta arms, nor a beta arm and a fiducial, colliding at their target poses
+// as the simulator holds them (rounded to `grid`), the rule the sampler's decollide keeps.
+// Error: INVALID_ARGUMENT naming the robot (and the other robot or the fiducial).
+absl::Status CheckAssignment(const Assignment& assignment, const FocalPlane& plane, const ArmLengths& arms,
+                             const CollisionModel& collision, const PoseGrid& grid);
+
 }  // namespace astroconv
 
 #endif  // ASTROCONV_CORE_TARGET_SAMPLER_H_

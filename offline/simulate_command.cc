@@ -12,6 +12,8 @@
 #include <thread>
 
 #include "absl/strings/str_format.h"
+#include "core/assignment_file.h"
+#include "core/checksum.h"
 #include "core/dataset.h"
 #include "core/json_writer.h"
 #include "core/random.h"
@@ -26,7 +28,8 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv simulate --scenario constrained|generalized --runs N --seed S [--out FILE "
-    "[--resume|--overwrite]] [--first-run K] [--threads T] [--layout ...] [--json] [--trajectory FILE.csv]";
+    "[--resume|--overwrite]] [--first-run K] [--threads T] [--layout ...] [--json] [--trajectory FILE.csv]\n"
+    "       astroconv simulate --assignment FILE.csv [--out FILE [--resume|--overwrite]] [--scenario ...] [--json] ...";
 
 std::atomic<bool> g_interrupted{false};
 
@@ -50,6 +53,57 @@ RunStats StatsOf(const RunRecord& r) {
   s.outcome_hash = RunOutcomeHash(r.targets, r.parity, r.converged);
   s.done = true;
   return s;
+}
+
+// Reads --assignment and checks every assignment (reach, static collisions at the target poses)
+// as the sampler's decollide would; the scenario is --scenario's when given, else constrained
+// when every parity of the file is the same. Errors name the file, the assignment and the robot.
+absl::StatusOr<AssignmentFile> LoadGivenAssignments(const Flags& flags, const FocalPlane& plane,
+                                                    const SimulatorParams& params, const PoseGrid& grid,
+                                                    SamplerOptions& options) {
+  const std::string path = flags.Get("assignment");
+  auto file = ReadAssignmentCsv(path, plane, options.constrained_parity);
+  if (!file.ok()) return file.status();
+  const Parity first = file->assignments[0].parity[0];
+  bool one_parity = true;
+  for (const Assignment& a : file->assignments) {
+    for (Parity p : a.parity) one_parity &= p == first;
+  }
+  if (!flags.Has("scenario")) options.scenario = one_parity ? Scenario::kConstrained : Scenario::kGeneralized;
+  if (options.scenario == Scenario::kConstrained) {
+    if (!one_parity) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s: the constrained scenario needs one parity for every robot, "
+                                                        "and the file's parities differ", path));
+    }
+    options.constrained_parity = first;
+  }
+  for (size_t k = 0; k < file->assignments.size(); ++k) {
+    if (auto s = CheckAssignment(file->assignments[k], plane, params.arms, params.collision, grid); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s: assignment %d: %s", path, file->candidates[k], s.message()));
+    }
+  }
+  return file;
+}
+
+// What identifies a job of given assignments (compared on --resume): the file and a checksum of
+// the assignments it holds.
+std::string GivenJson(const AssignmentFile& file, const std::string& path) {
+  Fnv1a64 h;
+  for (size_t k = 0; k < file.assignments.size(); ++k) {
+    h.UpdateValue(file.candidates[k]);
+    for (const Vec2& t : file.assignments[k].targets) {
+      h.UpdateValue(t.x);
+      h.UpdateValue(t.y);
+    }
+    for (Parity p : file.assignments[k].parity) h.UpdateValue(static_cast<std::uint8_t>(p));
+  }
+  JsonWriter w;
+  w.BeginObject()
+      .Key("assignment_file").String(std::filesystem::absolute(path).string())
+      .Key("assignments").Int(static_cast<int64_t>(file.assignments.size()))
+      .Key("assignment_checksum").String(h.Hex())
+      .EndObject();
+  return w.str();
 }
 
 struct Finished {
@@ -88,6 +142,9 @@ int SimulateCommand(const std::vector<std::string>& args) {
            {"threads", true, "worker threads (default: all cores)"},
            {"json", false, "print one JSON summary object on stdout"},
            {"trajectory", true, "with --runs 1: write every step as step,robot_id,alpha_deg,beta_deg"},
+           {"assignment", true,
+            "simulate the assignments of this CSV (robot_id,x_mm,y_mm[,parity][,candidate|run_id]; "
+            "core/assignment_file.h) instead of random ones: one run each, in candidate order"},
            {"verify-collisions", false, "check every robot pair after every step (slow)"},
            {"quiet", false, "no progress output"},
        }) {
@@ -121,12 +178,26 @@ int SimulateCommand(const std::vector<std::string>& args) {
   if ((flags.Has("resume") || flags.Has("overwrite")) && !flags.Has("out")) {
     return ReportError(cmd, absl::InvalidArgumentError("--resume and --overwrite need --out"));
   }
-  if (flags.Has("trajectory") && *runs != 1) {
-    return ReportError(cmd, absl::InvalidArgumentError("--trajectory needs --runs 1"));
-  }
-
   auto sim = Simulator::Create(*plane, *params);
   if (!sim.ok()) return ReportError(cmd, sim.status());
+  // Given assignments (a planner's): read, checked as the sampler's would be, one run each.
+  std::optional<AssignmentFile> given;
+  if (flags.Has("assignment")) {
+    for (const char* f : {"runs", "seed", "first-run"}) {
+      if (flags.Has(f)) {
+        return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat(
+                                    "--%s does not go with --assignment (the file gives the runs)", f)));
+      }
+    }
+    auto file = LoadGivenAssignments(flags, *plane, *params, sim->grid(), *sampler_options);
+    if (!file.ok()) return ReportError(cmd, file.status());
+    given = *std::move(file);
+    runs = static_cast<long long>(given->assignments.size());
+  }
+  if (flags.Has("trajectory") && *runs != 1) {
+    return ReportError(cmd, absl::InvalidArgumentError(given ? "--trajectory needs a file of one assignment"
+                                                             : "--trajectory needs --runs 1"));
+  }
   const TargetSampler sampler(*plane, params->arms, params->collision, sim->grid(), *sampler_options);
 
   DatasetHeader header;
@@ -140,6 +211,11 @@ int SimulateCommand(const std::vector<std::string>& args) {
   for (const auto& f : plane->fiducials()) header.fiducials.push_back(f.position);
   header.simulator_params = sim->ParamsJson();
   header.sampler = SamplerJson(*sampler_options, sampler.r_max_mm());
+  if (given) {
+    header.seed = 0;
+    header.source = "assignment";
+    header.sampler = GivenJson(*given, flags.Get("assignment"));
+  }
   header.created_by = CommandLine();
 
   const size_t n_runs = static_cast<size_t>(*runs);
@@ -177,7 +253,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
   absl::Status failure;
   if (flags.Has("trajectory")) {
     Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(*first_run)));
-    auto assignment = sampler.Sample(rng);
+    auto assignment = given ? absl::StatusOr<Assignment>(given->assignments[0]) : sampler.Sample(rng);
     if (!assignment.ok()) return ReportError(cmd, assignment.status());
     absl::StatusOr<RunResult> result = absl::UnknownError("not run");
     if (auto s = WriteTrajectory(*sim, *assignment, flags.Get("trajectory"), result); !s.ok()) return ReportError(cmd, s);
@@ -208,7 +284,8 @@ int SimulateCommand(const std::vector<std::string>& args) {
           const int index = pending[k];
           Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(*first_run + index)));
           absl::StatusOr<RunRecord> record = absl::UnknownError("");
-          auto assignment = sampler.Sample(rng);
+          auto assignment = given ? absl::StatusOr<Assignment>(given->assignments[static_cast<size_t>(index)])
+                                  : sampler.Sample(rng);
           if (!assignment.ok()) {
             record = assignment.status();
           } else {
@@ -306,7 +383,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
         .Key("seconds").Double(seconds)
         .Key("outcome_checksum").String(checksum)
         .Key("layout").String(plane->name())
-        .Key("seed").UInt(*seed)
+        .Key("seed").UInt(header.seed)
         .Key("first_run").Int(*first_run)
         .Key("threads").Int(*threads)
         .Key("runs_this_invocation").Int(static_cast<int64_t>(n_runs) - already)
@@ -317,6 +394,13 @@ int SimulateCommand(const std::vector<std::string>& args) {
         .Key("deadlock").Int(reasons[1])
         .Key("time_limit").Int(reasons[2])
         .EndObject();
+    w.Key("source").String(header.source);
+    if (given) {
+      w.Key("assignment_file").String(flags.Get("assignment"));
+      w.Key("candidates").BeginArray();
+      for (long long c : given->candidates) w.Int(c);
+      w.EndArray();
+    }
     if (!out.empty()) w.Key("out").String(out);
     w.EndObject();
     std::printf("%s\n", w.str().c_str());

@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(astroconv_unit_tests
+  assignment_file_test.cc
   collision_test.cc
   dataset_test.cc
   evaluator_test.cc

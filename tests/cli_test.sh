@@ -242,6 +242,33 @@ expect_error "field needs --out" 2 "--out is required" "$BIN" field
 expect_error "field: bad priorities" 2 "--priorities: '0'" "$BIN" field --priorities 0 --out "$WORK/x.csv"
 expect_error "field: unknown flag" 2 "unknown flag" "$BIN" field --quiet-not-a-flag --out "$WORK/x.csv"
 
+# ---- simulating given assignments (issue 13 §3): a dataset's own runs reproduce its outcomes
+check "export the 6-run job" quiet "$BIN" dataset export --data "$WORK/small.h5" --csv "$WORK/given.csv"
+"$BIN" simulate --assignment "$WORK/given.csv" --out "$WORK/given.h5" --json --quiet >"$WORK/given.json"
+check "simulate --assignment of a dataset's runs gives its outcomes" [ "$(json "$WORK/given.json" 'd["outcome_checksum"], d["runs"], d["source"], d["candidates"]')" = "$(json "$WORK/small.json" 'd["outcome_checksum"]') 6 assignment [0, 1, 2, 3, 4, 5]" ]
+check "its dataset holds the same outcomes" [ "$(json <("$BIN" dataset summary "$WORK/given.h5" --json) 'd["outcome_checksum"]')" = "$(json "$WORK/small.json" 'd["outcome_checksum"]')" ]
+"$BIN" simulate --assignment "$WORK/given.csv" --out "$WORK/given.h5" --resume --json --quiet >"$WORK/given2.json"
+check "simulate --assignment --resume of a finished job runs nothing" [ "$(json "$WORK/given2.json" 'd["runs_this_invocation"], d["outcome_checksum"]')" = "0 $(json "$WORK/small.json" 'd["outcome_checksum"]')" ]
+"$BIN" simulate --runs 2 --scenario generalized --seed 3 --out "$WORK/gen2.h5" --json --quiet >"$WORK/gen2.json"
+check "export a generalized job" quiet "$BIN" dataset export --data "$WORK/gen2.h5" --csv "$WORK/gen2.csv"
+"$BIN" simulate --assignment "$WORK/gen2.csv" --json --quiet >"$WORK/gen2-again.json"
+check "a generalized file is simulated as generalized, same outcomes" [ "$(json "$WORK/gen2-again.json" 'd["scenario"], d["outcome_checksum"]')" = "generalized $(json "$WORK/gen2.json" 'd["outcome_checksum"]')" ]
+expect_error "--resume with another assignment file" 1 "the existing file is a different job" "$BIN" simulate --assignment "$WORK/gen2.csv" --out "$WORK/given.h5" --resume --quiet
+cp "$WORK/given.csv" "$WORK/given-orig.csv"
+awk -F, 'BEGIN { OFS = "," } NR == 3 { $3 = $3 + 0.0001 } { print }' "$WORK/given-orig.csv" >"$WORK/given.csv"
+expect_error "--resume after the file's assignments changed" 1 "different job: its sampler parameters differs" "$BIN" simulate --assignment "$WORK/given.csv" --out "$WORK/given.h5" --resume --quiet
+cp "$WORK/given-orig.csv" "$WORK/given.csv"
+awk -F, 'BEGIN { OFS = "," } NR == 3 { $3 = 900 } { print }' "$WORK/given.csv" >"$WORK/given-far.csv"
+expect_error "simulate --assignment names an unreachable target's robot" 2 "given-far.csv: assignment 0: robot 1: target (900," "$BIN" simulate --assignment "$WORK/given-far.csv"
+awk -F, 'NR != 5' "$WORK/given.csv" >"$WORK/given-missing.csv"
+expect_error "simulate --assignment names a missing robot" 2 "assignment 0 has no row for robot 3" "$BIN" simulate --assignment "$WORK/given-missing.csv"
+expect_error "simulate --assignment with --runs" 2 "--runs does not go with --assignment" "$BIN" simulate --assignment "$WORK/given.csv" --runs 3
+expect_error "a constrained simulation of mixed parities" 2 "the file's parities differ" "$BIN" simulate --assignment "$WORK/gen2.csv" --scenario constrained
+# Two robots whose beta arms cross at their targets: robot 0 at alpha 0, beta 90, robot 1 (base
+# 22.4, 0) at alpha 180, beta 20 (their fibres at (7.4, 15) and (0.9046, -5.1303)).
+printf 'robot_id,x_mm,y_mm\n0,7.4,15\n1,0.904616,-5.130302\n' >"$WORK/crossing.csv"
+expect_error "simulate --assignment refuses target poses that collide" 2 "robots 0 and 1 collide at their targets" "$BIN" simulate --robots 2 --assignment "$WORK/crossing.csv"
+
 # ---- the file is standard HDF5: h5py reads it and recomputes the outcome checksum
 if "$PY" -c "import h5py, numpy" 2>/dev/null; then
   check "h5py reads the dataset" "$PY" "$SRC/tests/read_dataset_h5py.py" "$WORK/small.h5" "$(json "$WORK/small.json" 'd["outcome_checksum"]')"
