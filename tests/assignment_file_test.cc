@@ -6,20 +6,17 @@
 #include <string>
 
 #include "gtest/gtest.h"
+#include "tests/test_paths.h"
 
 namespace astroconv {
 namespace {
 
-std::string TempFile(const std::string& name, const std::string& text) {
-  const std::string path = testing::TempDir() + "/" + name;
-  std::ofstream(path) << text;
-  return path;
-}
+using testing::WriteTempFile;
 
 TEST(AssignmentFile, CandidatesParitiesAndErrors) {
   const FocalPlane plane = *FocalPlane::Hexagonal(2);  // bases (0, 0) and (22.4, 0)
   // Two candidates (given out of order), parity by name and number, an extra column.
-  auto file = ReadAssignmentCsv(TempFile("assign-ok.csv",
+  auto file = ReadAssignmentCsv(WriteTempFile("assign-ok.csv",
                                          "candidate,robot_id,x_mm,y_mm,parity,target_id\n"
                                          "7,1,30,0,ccw,\n"
                                          "7,0,10,0,1,4\n"
@@ -35,7 +32,7 @@ TEST(AssignmentFile, CandidatesParitiesAndErrors) {
   EXPECT_EQ(file->assignments[1].parity[1], Parity::kCounterClockwise);
   EXPECT_EQ(file->assignments[0].parity[1], Parity::kClockwise);
   // No candidate column: one assignment; no parity column: the default.
-  auto one = ReadAssignmentCsv(TempFile("assign-one.csv", "robot_id,x_mm,y_mm\n0,10,0\n1,30,0\n"), plane,
+  auto one = ReadAssignmentCsv(WriteTempFile("assign-one.csv", "robot_id,x_mm,y_mm\n0,10,0\n1,30,0\n"), plane,
                                Parity::kCounterClockwise);
   ASSERT_TRUE(one.ok()) << one.status();
   EXPECT_EQ(one->assignments.size(), 1u);
@@ -53,7 +50,7 @@ TEST(AssignmentFile, CandidatesParitiesAndErrors) {
            Bad{"robot_id,x_mm,y_mm,parity\n0,10,0,up\n1,30,0,0\n", ":2: column 'parity'"},
            Bad{"robot_id,x_mm\n0,10\n", "no column 'y_mm'"},
        }) {
-    auto bad = ReadAssignmentCsv(TempFile("assign-bad.csv", b.text), plane, Parity::kClockwise);
+    auto bad = ReadAssignmentCsv(WriteTempFile("assign-bad.csv", b.text), plane, Parity::kClockwise);
     EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument) << b.text;
     EXPECT_NE(bad.status().message().find(b.message), std::string::npos) << bad.status();
   }

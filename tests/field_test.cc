@@ -8,15 +8,12 @@
 #include <string>
 
 #include "gtest/gtest.h"
+#include "tests/test_paths.h"
 
 namespace astroconv {
 namespace {
 
-std::string TempFile(const std::string& name, const std::string& text) {
-  const std::string path = testing::TempDir() + "/" + name;
-  std::ofstream(path) << text;
-  return path;
-}
+using testing::WriteTempFile;
 
 TEST(Field, GeneratedTargetsAreReachableAndCounted) {
   const FocalPlane plane = FocalPlane::SdssV487();
@@ -84,7 +81,7 @@ TEST(Field, CsvRoundTripIsExact) {
   const FocalPlane plane = FocalPlane::SdssV487();
   auto field = Field::Generate(plane, ArmLengths{}, FieldOptions{}, 3);
   ASSERT_TRUE(field.ok());
-  const std::string path = testing::TempDir() + "/field-roundtrip.csv";
+  const std::string path = ::testing::TempDir() + "/field-roundtrip.csv";
   ASSERT_TRUE(field->WriteCsv(path).ok());
   auto back = Field::ReadCsv(path, plane, ArmLengths{});
   ASSERT_TRUE(back.ok()) << back.status();
@@ -105,7 +102,7 @@ TEST(Field, ImportSkipsUnreachableTargetsAndNamesBadLines) {
   const ArmLengths arms;
   // Target 5 lies at the base (in the annulus' hole), 6 far off the plane; columns in another
   // order, and an extra column, are fine.
-  auto field = Field::ReadCsv(TempFile("field-ok.csv",
+  auto field = Field::ReadCsv(WriteTempFile("field-ok.csv",
                                        "priority,note,target_id,x_mm,y_mm\n"
                                        "1,a,10,15.0,0.0\n"
                                        "2,b,11,-10.0,12.0\n"
@@ -136,11 +133,11 @@ TEST(Field, ImportSkipsUnreachableTargetsAndNamesBadLines) {
            Bad{"target_id,x_mm,priority\n1,15,1\n", absl::StatusCode::kInvalidArgument, "no column 'y_mm'"},
            Bad{"target_id,x_mm,y_mm,priority\n1,15,0\n", absl::StatusCode::kInvalidArgument, ":2:"},
        }) {
-    auto bad = Field::ReadCsv(TempFile("field-bad.csv", b.text), plane, arms);
+    auto bad = Field::ReadCsv(WriteTempFile("field-bad.csv", b.text), plane, arms);
     EXPECT_EQ(bad.status().code(), b.code) << b.text << bad.status();
     EXPECT_NE(bad.status().message().find(b.message), std::string::npos) << bad.status();
   }
-  EXPECT_EQ(Field::ReadCsv(testing::TempDir() + "/no-such-field.csv", plane, arms).status().code(),
+  EXPECT_EQ(Field::ReadCsv(::testing::TempDir() + "/no-such-field.csv", plane, arms).status().code(),
             absl::StatusCode::kNotFound);
 }
 
