@@ -95,4 +95,59 @@ Metrics MeanMetrics(const std::vector<Metrics>& values) {
           field(&Metrics::precision), field(&Metrics::f1), field(&Metrics::auc)};
 }
 
+SwarmRateAgreement AgreeSwarmRates(const std::vector<double>& predicted, const std::vector<double>& simulated,
+                                   double constant, int group) {
+  SwarmRateAgreement a;
+  const size_t n = std::min(predicted.size(), simulated.size());
+  a.runs = static_cast<int>(n);
+  if (n == 0) {
+    a.r = a.r2 = a.mae_pp = a.bias_pp = a.mae_constant_pp = a.sd_simulated_pp = a.sd_predicted_pp = kNaN;
+    a.selection_gain_pp = a.oracle_gain_pp = kNaN;
+    return a;
+  }
+  double mp = 0.0, ms = 0.0, abs_err = 0.0, err = 0.0, abs_const = 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    mp += predicted[k];
+    ms += simulated[k];
+    abs_err += std::abs(predicted[k] - simulated[k]);
+    err += predicted[k] - simulated[k];
+    abs_const += std::abs(constant - simulated[k]);
+  }
+  const double dn = static_cast<double>(n);
+  mp /= dn;
+  ms /= dn;
+  double spp = 0.0, sss = 0.0, sps = 0.0;
+  for (size_t k = 0; k < n; ++k) {
+    const double dp = predicted[k] - mp, ds = simulated[k] - ms;
+    spp += dp * dp;
+    sss += ds * ds;
+    sps += dp * ds;
+  }
+  a.r = spp > 0.0 && sss > 0.0 ? sps / std::sqrt(spp * sss) : kNaN;
+  a.r2 = a.r * a.r;
+  a.mae_pp = 100.0 * abs_err / dn;
+  a.bias_pp = 100.0 * err / dn;
+  a.mae_constant_pp = 100.0 * abs_const / dn;
+  a.sd_simulated_pp = 100.0 * std::sqrt(sss / dn);
+  a.sd_predicted_pp = 100.0 * std::sqrt(spp / dn);
+  double selection = 0.0, oracle = 0.0;
+  const size_t g = static_cast<size_t>(std::max(1, group));
+  for (size_t start = 0; start + g <= n; start += g) {
+    size_t by_prediction = start;
+    double mean = 0.0, best = simulated[start];
+    for (size_t k = start; k < start + g; ++k) {
+      mean += simulated[k];
+      best = std::max(best, simulated[k]);
+      if (predicted[k] > predicted[by_prediction]) by_prediction = k;
+    }
+    mean /= static_cast<double>(g);
+    selection += simulated[by_prediction] - mean;
+    oracle += best - mean;
+    ++a.groups;
+  }
+  a.selection_gain_pp = a.groups > 0 ? 100.0 * selection / a.groups : kNaN;
+  a.oracle_gain_pp = a.groups > 0 ? 100.0 * oracle / a.groups : kNaN;
+  return a;
+}
+
 }  // namespace astroconv

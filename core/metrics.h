@@ -41,6 +41,30 @@ std::vector<std::pair<double, double>> RocCurve(const std::vector<double>& score
 double FiniteMean(const std::vector<double>& values);
 Metrics MeanMetrics(const std::vector<Metrics>& values);
 
+// How well predicted swarm convergence rates follow the simulated ones from one run (or
+// assignment) to the next: what a planner steering by the predictions needs (issue 14 §1).
+// Rates are fractions in [0, 1]; the _pp figures are percentage points.
+struct SwarmRateAgreement {
+  int runs = 0;
+  double r = 0.0;                // Pearson correlation of predicted with simulated (NaN if either is constant)
+  double r2 = 0.0;               // r * r
+  double mae_pp = 0.0;           // mean |predicted - simulated|
+  double bias_pp = 0.0;          // mean (predicted - simulated)
+  double mae_constant_pp = 0.0;  // the same for a constant prediction (e.g. the training runs' mean)
+  double sd_simulated_pp = 0.0;  // population standard deviations across the runs
+  double sd_predicted_pp = 0.0;
+  // Consecutive groups of `group` runs (a remainder is left out): in each, the gain over the
+  // group's mean simulated rate of the run ranked first by prediction (ties: the first), and of
+  // the run ranked first by simulation (the oracle); means over the groups, NaN without a group.
+  int groups = 0;
+  double selection_gain_pp = 0.0;
+  double oracle_gain_pp = 0.0;
+};
+
+// `predicted` and `simulated` have one rate per run, in the same order (sizes must match).
+SwarmRateAgreement AgreeSwarmRates(const std::vector<double>& predicted, const std::vector<double>& simulated,
+                                   double constant, int group = 16);
+
 }  // namespace astroconv
 
 #endif  // ASTROCONV_CORE_METRICS_H_

@@ -211,6 +211,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   // Swarm convergence rate: every robot trained on the rest, calibrated on a second held-out
   // part, and the expected converging fraction compared with the simulated one on the test runs.
   double rate_mae = std::numeric_limits<double>::quiet_NaN(), rate_bias = rate_mae;
+  SwarmRateAgreement agreement = AgreeSwarmRates({}, {}, 0.0);
   std::vector<std::vector<double>> rate_rows;
   int rate_train = 0, rate_calib = 0, rate_test = 0;
   if (!flags.Has("no-rate")) {
@@ -238,6 +239,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     }, &progress);
     if (!failure.ok()) return ReportError(cmd, failure);
     double abs_sum = 0.0, sum = 0.0;
+    std::vector<double> predicted_rates, simulated_rates;
     for (size_t q = 0; q < test.size(); ++q) {
       double predicted = 0.0, simulated = 0.0;
       for (int i = 0; i < data->robots(); ++i) {
@@ -249,7 +251,16 @@ int EvaluateCommand(const std::vector<std::string>& args) {
       abs_sum += std::abs(predicted - simulated);
       sum += predicted - simulated;
       rate_rows.push_back({simulated, predicted});
+      predicted_rates.push_back(predicted);
+      simulated_rates.push_back(simulated);
     }
+    // The constant to beat: the training runs' mean simulated rate.
+    double train_mean = 0.0;
+    for (int run : train) {
+      for (int i = 0; i < data->robots(); ++i) train_mean += data->converged(run, i) ? 1.0 : 0.0;
+    }
+    train_mean /= static_cast<double>(train.size()) * data->robots();
+    agreement = AgreeSwarmRates(predicted_rates, simulated_rates, train_mean);
     rate_mae = 100.0 * abs_sum / static_cast<double>(test.size());
     rate_bias = 100.0 * sum / static_cast<double>(test.size());
   }
@@ -267,6 +278,14 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   w.Key("knn");
   WriteMetrics(w, knn_swarm);
   w.Key("rate_mae_pp").Double(rate_mae).Key("rate_bias_pp").Double(rate_bias);
+  w.Key("rate_r").Double(agreement.r)
+      .Key("rate_r2").Double(agreement.r2)
+      .Key("rate_mae_constant_pp").Double(agreement.mae_constant_pp)
+      .Key("rate_sd_simulated_pp").Double(agreement.sd_simulated_pp)
+      .Key("rate_sd_predicted_pp").Double(agreement.sd_predicted_pp)
+      .Key("selection_groups").Int(agreement.groups)
+      .Key("selection_gain_pp").Double(agreement.selection_gain_pp)
+      .Key("oracle_gain_pp").Double(agreement.oracle_gain_pp);
   w.Key("svm_population_weighted");
   WriteMetrics(w, svm_weighted);
   w.Key("knn_population_weighted");
@@ -324,10 +343,10 @@ int EvaluateCommand(const std::vector<std::string>& args) {
       dir, ScenarioName(scenario), dir)) && figures;
   if (!rate_rows.empty()) {
     figures = RunGnuplot(dir + "/rate.gp", absl::StrFormat(
-        "set terminal pngcairo size 800,700 noenhanced\nset output '%s/rate.png'\nset title 'Swarm convergence rate on %d held-out runs: MAE %.2f pp, bias %+.2f pp'\n"
+        "set terminal pngcairo size 800,700 noenhanced\nset output '%s/rate.png'\nset title 'Swarm convergence rate on %d held-out runs: MAE %.2f pp, bias %+.2f pp, r %.2f'\n"
         "set xlabel 'simulated converged fraction'\nset ylabel 'predicted (mean calibrated probability)'\nset grid\nset size square\n"
         "plot '%s/rate.dat' u 1:2 w p pt 7 ps 0.6 t 'held-out runs', x w l dt 2 lc 'grey' t 'y = x'\n",
-        dir, rate_test, rate_mae, rate_bias, dir)) && figures;
+        dir, rate_test, rate_mae, rate_bias, agreement.r, dir)) && figures;
   }
 
   // The paper's argument for scaling parity (§4.2): the explained variance of the features of
@@ -425,6 +444,21 @@ int EvaluateCommand(const std::vector<std::string>& args) {
                           "predicted rate (the mean of the 487 calibrated probabilities) compared with the simulated converged fraction: "
                           "**MAE %.2f percentage points, bias %+.2f**.\n",
                           rate_train, rate_calib, rate_test, rate_mae, rate_bias);
+    // How well the rate follows the simulation from run to run: what a planner steers by.
+    const SwarmRateAgreement& a = agreement;
+    md += "\nHow the predicted rate follows the simulated one from run to run (what a planner that ranks "
+          "assignments by it needs):\n\n| measure | figure |\n| --- | --- |\n";
+    md += absl::StrFormat("| Pearson r (r^2), predicted vs simulated | %s (%s) |\n", Cell(a.r), Cell(a.r2));
+    md += absl::StrFormat("| MAE of the prediction / of a constant (the training runs' mean) | %.2f / %.2f pp |\n", a.mae_pp,
+                          a.mae_constant_pp);
+    md += absl::StrFormat("| spread (sd) of the simulated / predicted rate | %.2f / %.2f pp |\n", a.sd_simulated_pp,
+                          a.sd_predicted_pp);
+    if (a.groups > 0) {
+      md += absl::StrFormat("| best of 16 runs picked by prediction / by simulation: gain over the group mean (%d groups) | "
+                            "%+.2f / %+.2f pp |\n", a.groups, a.selection_gain_pp, a.oracle_gain_pp);
+    } else {
+      md += "| best of 16 runs picked by prediction / by simulation | fewer than 16 held-out runs |\n";
+    }
   }
   md += "\n## Figures\n\n";
   if (figures) {

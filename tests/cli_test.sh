@@ -175,6 +175,8 @@ expect_error "bad hyper file" 2 "bad-hyper.csv:2" "$BIN" train --data "$WORK/lea
 "$BIN" evaluate --data "$WORK/learn.h5" --folds 3 --sample-per-type 1 --report "$WORK/report" --json --quiet >"$WORK/eval.json"
 check "evaluate json" [ "$(json "$WORK/eval.json" 'd["scenario"], d["folds"], d["robots_evaluated"], sorted(d["svm"]) == sorted(d["knn"]) == ["auc","ba","f1","precision","tnr","tpr"], 0 <= d["svm"]["ba"] <= 1, d["rate_mae_pp"] >= 0')" = "constrained 3 4 True True True" ]
 check "evaluate report" grep -q "Swarm averages" "$WORK/report/report.md"
+check "evaluate json: the swarm rate's agreement figures" [ "$(json "$WORK/eval.json" 'all(k in d for k in ["rate_r", "rate_r2", "rate_mae_constant_pp", "selection_gain_pp", "oracle_gain_pp", "rate_sd_simulated_pp", "rate_sd_predicted_pp", "selection_groups"]), d["rate_mae_constant_pp"] >= 0, d["selection_groups"]')" = "True True 0" ]
+check "evaluate report: the agreement table" grep -q "MAE of the prediction / of a constant" "$WORK/report/report.md"
 expect_error "evaluate bad robot" 2 "--robots: '600'" "$BIN" evaluate --data "$WORK/learn.h5" --robots 1,600 --report "$WORK/r2"
 "$BIN" tune --data "$WORK/learn.h5" --folds 3 --sample-per-type 1 --omega 0.5,1 --sigma 1 --knn-k 5,11 --out "$WORK/tuned.csv" --json --quiet >"$WORK/tune.json"
 check "tune writes a hyper file train accepts" bash -c "head -1 '$WORK/tuned.csv' | grep -q '^neighbourhood_type,omega1,sigma,knn_k$' && '$BIN' train --data '$WORK/learn.h5' --out '$WORK/tuned.bundle' --hyper '$WORK/tuned.csv' --quiet >/dev/null"

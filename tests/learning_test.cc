@@ -145,6 +145,44 @@ TEST(Metrics, HandComputed) {
   EXPECT_DOUBLE_EQ(FiniteMean({1.0, std::nan(""), 3.0}), 2.0);
 }
 
+// Issue 14 §1: the swarm-rate agreement figures on hand-computed cases.
+TEST(SwarmRateAgreement, PerfectConstantAndReversedPredictors) {
+  // Two groups of 4: simulated means 0.75 and 0.55; best 0.9 and 0.7; worst 0.6 and 0.4.
+  const std::vector<double> sim = {0.7, 0.8, 0.9, 0.6, 0.5, 0.7, 0.4, 0.6, 0.99};  // the 9th: a remainder
+  const SwarmRateAgreement perfect = AgreeSwarmRates(sim, sim, 0.7, 4);
+  EXPECT_EQ(perfect.runs, 9);
+  EXPECT_NEAR(perfect.r, 1.0, 1e-12);
+  EXPECT_NEAR(perfect.r2, 1.0, 1e-12);
+  EXPECT_EQ(perfect.mae_pp, 0.0);
+  EXPECT_EQ(perfect.groups, 2);
+  EXPECT_NEAR(perfect.selection_gain_pp, 100.0 * ((0.9 - 0.75) + (0.7 - 0.55)) / 2, 1e-9);  // 15 pp
+  EXPECT_NEAR(perfect.oracle_gain_pp, perfect.selection_gain_pp, 1e-12);
+  EXPECT_NEAR(perfect.sd_predicted_pp, perfect.sd_simulated_pp, 1e-12);
+  // MAE of the constant 0.7: |0, .1, .2, .1, .2, 0, .3, .1, .29| / 9.
+  EXPECT_NEAR(perfect.mae_constant_pp, 100.0 * 1.29 / 9.0, 1e-9);
+
+  const std::vector<double> constant(sim.size(), 0.66);
+  const SwarmRateAgreement flat = AgreeSwarmRates(constant, sim, 0.66, 4);
+  EXPECT_TRUE(std::isnan(flat.r));
+  EXPECT_EQ(flat.sd_predicted_pp, 0.0);
+  EXPECT_NEAR(flat.mae_pp, flat.mae_constant_pp, 1e-12);
+  // All tied: the first run of each group is picked (0.7 and 0.5).
+  EXPECT_NEAR(flat.selection_gain_pp, 100.0 * ((0.7 - 0.75) + (0.5 - 0.55)) / 2, 1e-9);
+
+  std::vector<double> reversed;
+  for (double v : sim) reversed.push_back(1.0 - v);
+  const SwarmRateAgreement worst = AgreeSwarmRates(reversed, sim, 0.7, 4);
+  EXPECT_NEAR(worst.r, -1.0, 1e-12);
+  EXPECT_NEAR(worst.selection_gain_pp, 100.0 * ((0.6 - 0.75) + (0.4 - 0.55)) / 2, 1e-9);  // -15 pp
+  EXPECT_NEAR(worst.oracle_gain_pp, 15.0, 1e-9);
+  EXPECT_NEAR(worst.bias_pp, 100.0 * (1.0 - 2.0 * (6.19 / 9.0)), 1e-9);
+
+  const SwarmRateAgreement few = AgreeSwarmRates({0.5, 0.6}, {0.5, 0.7}, 0.6, 16);
+  EXPECT_EQ(few.groups, 0);
+  EXPECT_TRUE(std::isnan(few.selection_gain_pp));
+  EXPECT_NEAR(few.r, 1.0, 1e-12);
+}
+
 TEST(Calibration, RecoversALogisticLaw) {
   Rng rng(3);
   std::vector<double> f;
