@@ -60,23 +60,18 @@ END=$(( $(date +%s) + SECONDS_TOTAL ))
 
 # The clients. Each loop is bounded by END (and by timeout, should a call hang).
 export PYTHONPATH="$BIN/../python:client/python"
-bench_loop() {
-  local n=0
+# client_loop NAME EXPECT EXPR ARGS...: astroconv-client ARGS --seed k --json (k = 1, 2, ...) until
+# the end; EXPR over each answer `d` must print EXPECT.
+client_loop() {
+  local name="$1" expect="$2" expr="$3" n=0
+  shift 3
   while [ "$(date +%s)" -lt "$END" ]; do
-    timeout 60 "$BIN/astroconv-client" --target "$T" bench --requests 200 --concurrency 2 --json >"$WORK/bench.$n.json" || return 1
-    [ "$("$PY" -c "import json,sys; print(json.load(open(sys.argv[1]))['errors'])" "$WORK/bench.$n.json")" = 0 ] || { echo "soak: bench errors: $(cat "$WORK/bench.$n.json")"; return 1; }
+    timeout 60 "$BIN/astroconv-client" --target "$T" "$@" --seed $((n + 1)) --json >"$WORK/$name.json" || return 1
+    [ "$("$PY" -c "import json,sys; d=json.load(open(sys.argv[1])); print($expr)" "$WORK/$name.json")" = "$expect" ] ||
+      { echo "soak: $name answered $(head -c 300 "$WORK/$name.json")"; return 1; }
     n=$((n + 1))
   done
-  echo "$n" >"$WORK/bench.count"
-}
-rank_loop() {
-  local n=0
-  while [ "$(date +%s)" -lt "$END" ]; do
-    timeout 60 "$BIN/astroconv-client" --target "$T" rank --random 16 --seed $((n + 1)) --top 4 --json >"$WORK/rank.json" || return 1
-    [ "$("$PY" -c "import json,sys; d=json.load(open(sys.argv[1])); print(d['candidates'], len(d['ranked']))" "$WORK/rank.json")" = "16 4" ] || { echo "soak: rank answered $(head -c 300 "$WORK/rank.json")"; return 1; }
-    n=$((n + 1))
-  done
-  echo "$n" >"$WORK/rank.count"
+  echo "$n" >"$WORK/$name.count"
 }
 reload_loop() {
   local n=0
@@ -90,8 +85,8 @@ reload_loop() {
   echo "$n" >"$WORK/reload.count"
 }
 worker() { timeout $((SECONDS_TOTAL + 60)) "$PY" scripts/soak_worker.py "$@" --target "$T" --seconds "$SECONDS_TOTAL"; }
-bench_loop >"$WORK/bench.out" 2>&1 & CLIENTS+=($!)
-rank_loop >"$WORK/rank.out" 2>&1 & CLIENTS+=($!)
+client_loop bench 0 'd["errors"]' bench --requests 200 --concurrency 2 >"$WORK/bench.out" 2>&1 & CLIENTS+=($!)
+client_loop rank "16 4" 'd["candidates"], len(d["ranked"])' rank --random 16 --top 4 >"$WORK/rank.out" 2>&1 & CLIENTS+=($!)
 reload_loop >"$WORK/reload.out" 2>&1 & CLIENTS+=($!)
 worker valid --seed 1 --bundle-ids "$ID_A,$ID_B" >"$WORK/valid.out" 2>&1 & CLIENTS+=($!)
 worker bad --seed 2 >"$WORK/bad.out" 2>&1 & CLIENTS+=($!)
