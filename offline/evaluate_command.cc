@@ -238,7 +238,6 @@ int EvaluateCommand(const std::vector<std::string>& args) {
       for (double d : dec) p.push_back(model->platt.Probability(d));
     }, &progress);
     if (!failure.ok()) return ReportError(cmd, failure);
-    double abs_sum = 0.0, sum = 0.0;
     std::vector<double> predicted_rates, simulated_rates;
     for (size_t q = 0; q < test.size(); ++q) {
       double predicted = 0.0, simulated = 0.0;
@@ -248,8 +247,6 @@ int EvaluateCommand(const std::vector<std::string>& args) {
       }
       predicted /= data->robots();
       simulated /= data->robots();
-      abs_sum += std::abs(predicted - simulated);
-      sum += predicted - simulated;
       rate_rows.push_back({simulated, predicted});
       predicted_rates.push_back(predicted);
       simulated_rates.push_back(simulated);
@@ -261,8 +258,8 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     }
     train_mean /= static_cast<double>(train.size()) * data->robots();
     agreement = AgreeSwarmRates(predicted_rates, simulated_rates, train_mean);
-    rate_mae = 100.0 * abs_sum / static_cast<double>(test.size());
-    rate_bias = 100.0 * sum / static_cast<double>(test.size());
+    rate_mae = agreement.mae_pp;
+    rate_bias = agreement.bias_pp;
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
