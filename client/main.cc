@@ -18,11 +18,11 @@
 #include "absl/strings/str_format.h"
 #include "astroconv/v1/convergence.grpc.pb.h"
 #include "client/client_lib.h"
-#include "core/focal_plane.h"
-#include "core/render.h"
+#include "core/base/flags.h"
+#include "core/plane/focal_plane.h"
+#include "core/sim/render.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
-#include "offline/flags.h"
 
 namespace {
 

@@ -1,52 +1,80 @@
-add_library(astroconv_core
-  assignment_file.cc
-  calibration.cc
-  checksum.cc
-  cross_validation.cc
-  dataset.cc
-  fast_evaluator.cc
-  internal/evaluator_avx512.cc
-  features.cc
-  field.cc
-  focal_plane.cc
-  geometry.cc
-  hyperparameters.cc
-  image.cc
-  json_writer.cc
-  knn.cc
-  libsvm_export.cc
-  metrics.cc
-  model_bundle.cc
-  pca.cc
-  internal/csv.cc
-  render.cc
-  robot.cc
-  simulator.cc
-  svm.cc
-  trainer.cc
-  target_sampler.cc
-)
-add_library(astroconv::core ALIAS astroconv_core)
-target_include_directories(astroconv_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(astroconv_core
-  PUBLIC absl::status absl::statusor absl::strings absl::str_format
-  PRIVATE astroconv_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB svm Eigen3::Eigen)
-target_include_directories(astroconv_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
-target_compile_definitions(astroconv_core PRIVATE ${HDF5_C_DEFINITIONS})
+# The core, one library per layer; each layer uses only the layers it names (arrows point to
+# what a layer uses):
+#
+#   base <- plane <- sim <- data <- learn
+#             ^       ^               |
+#             |       +--- plan       |
+#             +----- model <----------+
+#                      ^
+#                      +--- eval
+#
+# The server links base, plane, model and eval only: no HDF5, no libsvm, no simulator.
+function(astroconv_layer name)
+  cmake_parse_arguments(L "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  add_library(astroconv_${name} STATIC ${L_SOURCES})
+  add_library(astroconv::${name} ALIAS astroconv_${name})
+  target_include_directories(astroconv_${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(astroconv_${name} PUBLIC ${L_PUBLIC} PRIVATE astroconv_warnings ${L_PRIVATE})
+endfunction()
+
+# Utilities: checks, checksums, random numbers, JSON, CSV, flags, time.
+astroconv_layer(base
+  SOURCES base/checksum.cc base/csv.cc base/flags.cc base/json_writer.cc
+  PUBLIC absl::status absl::statusor absl::strings absl::str_format)
+
+# The focal plane: geometry, robot kinematics, collisions, the pose grid, layouts, assignments.
+astroconv_layer(plane
+  SOURCES plane/assignment.cc plane/focal_plane.cc plane/geometry.cc plane/robot.cc
+  PUBLIC astroconv::base)
+
+# The coordination planner's simulation: random assignments, the simulator, run records, drawing
+# (SVG, and PNG through zlib).
+astroconv_layer(sim
+  SOURCES sim/image.cc sim/render.cc sim/run_record.cc sim/simulator.cc sim/target_sampler.cc
+  PUBLIC astroconv::plane
+  PRIVATE ZLIB::ZLIB)
+
+# The labelled dataset file (HDF5).
+astroconv_layer(data
+  SOURCES data/dataset.cc
+  PUBLIC astroconv::sim
+  PRIVATE ${HDF5_C_LIBRARIES})
+target_include_directories(astroconv_data SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(astroconv_data PRIVATE ${HDF5_C_DEFINITIONS})
+
+# What a trained predictor is: features, SVM, calibration, hyperparameters, the bundle format.
+astroconv_layer(model
+  SOURCES model/calibration.cc model/features.cc model/hyperparameters.cc model/libsvm_export.cc
+          model/model_bundle.cc model/svm.cc
+  PUBLIC astroconv::plane)
+
+# The serving evaluator.
+astroconv_layer(eval
+  SOURCES eval/fast_evaluator.cc eval/internal/evaluator_avx512.cc
+  PUBLIC astroconv::model)
 # Only the serving evaluator is built for AVX2/FMA (x86-64-v3: every x86 server since ~2015):
 # elsewhere FMA contraction would change the simulator's floating-point results and checksums.
 # Its AVX-512 inner loop is built for x86-64-v4 and used only where the CPU has AVX-512F.
 if(ASTROCONV_EVALUATOR_ARCH)
-  set_source_files_properties(fast_evaluator.cc PROPERTIES COMPILE_OPTIONS "-march=${ASTROCONV_EVALUATOR_ARCH};-O3;-ffp-contract=fast;-Wno-psabi")
+  set_source_files_properties(eval/fast_evaluator.cc PROPERTIES COMPILE_OPTIONS "-march=${ASTROCONV_EVALUATOR_ARCH};-O3;-ffp-contract=fast;-Wno-psabi")
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-    set_source_files_properties(internal/evaluator_avx512.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v4;-O3;-ffp-contract=fast;-Wno-psabi;-Wno-maybe-uninitialized;-Wno-uninitialized")
+    set_source_files_properties(eval/internal/evaluator_avx512.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v4;-O3;-ffp-contract=fast;-Wno-psabi;-Wno-maybe-uninitialized;-Wno-uninitialized")
   endif()
 endif()
 
-if(ASTROCONV_BUILD_BENCHMARKS)
-  find_package(benchmark REQUIRED)
-  add_executable(simulator_benchmark simulator_benchmark.cc)
-  target_link_libraries(simulator_benchmark PRIVATE astroconv::core benchmark::benchmark astroconv_warnings)
-  add_executable(evaluator_benchmark evaluator_benchmark.cc)
-  target_link_libraries(evaluator_benchmark PRIVATE astroconv::core benchmark::benchmark svm astroconv_warnings)
-endif()
+# Learning from a dataset: training (libsvm), k-NN, metrics, cross-validation, PCA, bundles.
+astroconv_layer(learn
+  SOURCES learn/bundle_builder.cc learn/cross_validation.cc learn/knn.cc learn/metrics.cc learn/pca.cc
+          learn/svm_training.cc learn/trainer.cc
+  PUBLIC astroconv::data astroconv::model
+  PRIVATE svm Eigen3::Eigen)
+
+# The planner loop: fields of targets and given assignments.
+astroconv_layer(plan
+  SOURCES plan/assignment_file.cc plan/field.cc
+  PUBLIC astroconv::sim)
+
+# Everything, for the astroconv program and the tests.
+add_library(astroconv_core INTERFACE)
+add_library(astroconv::core ALIAS astroconv_core)
+target_link_libraries(astroconv_core INTERFACE astroconv::learn astroconv::eval astroconv::plan)

@@ -6,9 +6,9 @@ add_library(astroconv_server STATIC
   validation.cc
 )
 target_link_libraries(astroconv_server
-  PUBLIC astroconv::core astroconv_proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC astroconv::eval astroconv_proto gRPC::grpc++ gRPC::grpc++_reflection
          prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog absl::str_format
   PRIVATE astroconv_warnings)
 
 add_executable(astroconv-server main.cc)
-target_link_libraries(astroconv-server PRIVATE astroconv_server astroconv_flags astroconv_warnings)
+target_link_libraries(astroconv-server PRIVATE astroconv_server astroconv_warnings)

@@ -15,7 +15,7 @@
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "offline/flags.h"
+#include "core/base/flags.h"
 #include "server/server.h"
 #include "spdlog/spdlog.h"
 

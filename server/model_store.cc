@@ -2,8 +2,8 @@
 
 #include <chrono>
 
-#include "core/focal_plane.h"
-#include "core/utc_time.h"
+#include "core/base/utc_time.h"
+#include "core/plane/focal_plane.h"
 
 namespace astroconv::server {
 

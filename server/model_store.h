@@ -12,8 +12,8 @@
 
 #include "absl/status/statusor.h"
 #include "astroconv/v1/convergence.pb.h"
-#include "core/fast_evaluator.h"
-#include "core/model_bundle.h"
+#include "core/eval/fast_evaluator.h"
+#include "core/model/model_bundle.h"
 #include "server/validation.h"
 
 namespace astroconv::server {

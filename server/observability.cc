@@ -4,7 +4,7 @@
 #include <exception>
 
 #include "absl/strings/str_format.h"
-#include "core/json_writer.h"
+#include "core/base/json_writer.h"
 #include "spdlog/sinks/stdout_sinks.h"
 #include "spdlog/spdlog.h"
 

@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "astroconv/v1/convergence.pb.h"
-#include "core/dataset.h"
-#include "core/geometry.h"
-#include "core/robot.h"
+#include "core/plane/assignment.h"
+#include "core/plane/geometry.h"
+#include "core/plane/robot.h"
 #include "grpcpp/support/status.h"
 
 namespace astroconv::server {

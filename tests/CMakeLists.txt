@@ -27,7 +27,7 @@ set_tests_properties(cli_test PROPERTIES TIMEOUT 600)
 if(ASTROCONV_BUILD_SERVING)
   # The server and clients: in-process and over loopback (reliability table, reloads, TLS).
   add_executable(astroconv_server_tests server_test.cc)
-  target_link_libraries(astroconv_server_tests PRIVATE astroconv_server astroconv_client GTest::gtest_main astroconv_warnings)
+  target_link_libraries(astroconv_server_tests PRIVATE astroconv_server astroconv_client astroconv::core GTest::gtest_main astroconv_warnings)
   target_compile_definitions(astroconv_server_tests PRIVATE ASTROCONV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(astroconv_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
@@ -42,3 +42,6 @@ if(ASTROCONV_BUILD_SERVING)
   add_test(NAME deploy_manifests_test
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_manifests_test.py ${PROJECT_SOURCE_DIR} $<TARGET_FILE_DIR:astroconv>)
 endif()
+
+# The core's layers: every include names a layer its target links (core/CMakeLists.txt).
+add_test(NAME layering_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.py ${PROJECT_SOURCE_DIR})

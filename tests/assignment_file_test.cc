@@ -1,6 +1,6 @@
-// Given assignments (core/assignment_file.h, CheckAssignment in core/target_sampler.h): the CSV
+// Given assignments (core/plan/assignment_file.h, CheckAssignment in core/sim/target_sampler.h): the CSV
 // reader's columns and errors, and the checks made before such an assignment is simulated.
-#include "core/assignment_file.h"
+#include "core/plan/assignment_file.h"
 
 #include <fstream>
 #include <string>

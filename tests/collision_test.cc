@@ -1,4 +1,4 @@
-#include "core/collision.h"
+#include "core/plane/collision.h"
 
 #include "gtest/gtest.h"
 

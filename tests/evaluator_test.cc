@@ -9,12 +9,13 @@
 #include <string>
 #include <tuple>
 
-#include "core/fast_evaluator.h"
-#include "core/libsvm_export.h"
-#include "core/model_bundle.h"
-#include "core/random.h"
-#include "core/target_sampler.h"
-#include "core/trainer.h"
+#include "core/base/random.h"
+#include "core/eval/fast_evaluator.h"
+#include "core/learn/bundle_builder.h"
+#include "core/learn/trainer.h"
+#include "core/model/libsvm_export.h"
+#include "core/model/model_bundle.h"
+#include "core/sim/target_sampler.h"
 #include "gtest/gtest.h"
 #include "tests/synthetic_dataset.h"
 #include "tests/test_paths.h"
@@ -48,7 +49,7 @@ std::shared_ptr<const ModelBundle> TrainBundle(const FocalPlane& plane, Scenario
   info.scenario = scenario;
   info.features = options;
   info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
-  return std::make_shared<const ModelBundle>(*ModelBundle::Build(info, data, std::move(models)));
+  return std::make_shared<const ModelBundle>(*BuildBundle(info, data, std::move(models)));
 }
 
 // Random assignments to query with (targets as drawn, not decollided).

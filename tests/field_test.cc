@@ -1,6 +1,6 @@
-// Fields of targets (core/field.h): generation, reachability, priorities, the CSV round trip and
+// Fields of targets (core/plan/field.h): generation, reachability, priorities, the CSV round trip and
 // its errors.
-#include "core/field.h"
+#include "core/plan/field.h"
 
 #include <cmath>
 #include <filesystem>

@@ -1,4 +1,4 @@
-#include "core/focal_plane.h"
+#include "core/plane/focal_plane.h"
 
 #include <cmath>
 #include <filesystem>

@@ -1,8 +1,8 @@
-#include "core/geometry.h"
+#include "core/plane/geometry.h"
 
 #include <cmath>
 
-#include "core/random.h"
+#include "core/base/random.h"
 #include "gtest/gtest.h"
 
 namespace astroconv {

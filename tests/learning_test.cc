@@ -5,16 +5,17 @@
 #include <filesystem>
 #include <fstream>
 
-#include "core/calibration.h"
-#include "core/cross_validation.h"
-#include "core/features.h"
-#include "core/knn.h"
-#include "core/libsvm_export.h"
-#include "core/metrics.h"
-#include "core/model_bundle.h"
-#include "core/random.h"
-#include "core/svm.h"
-#include "core/trainer.h"
+#include "core/base/random.h"
+#include "core/learn/bundle_builder.h"
+#include "core/learn/cross_validation.h"
+#include "core/learn/knn.h"
+#include "core/learn/metrics.h"
+#include "core/learn/svm_training.h"
+#include "core/learn/trainer.h"
+#include "core/model/calibration.h"
+#include "core/model/features.h"
+#include "core/model/libsvm_export.h"
+#include "core/model/model_bundle.h"
 #include "gtest/gtest.h"
 #include "tests/synthetic_dataset.h"
 #include "tests/test_paths.h"
@@ -308,7 +309,7 @@ class BundleTest : public ::testing::Test {
     info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
     info.training_checksum = data_->OutcomeChecksum();
     info.command = "bundle_test";
-    bundle_ = std::make_unique<ModelBundle>(*ModelBundle::Build(info, *data_, std::move(models)));
+    bundle_ = std::make_unique<ModelBundle>(*BuildBundle(info, *data_, std::move(models)));
     path_ = dir_ + "/b.bundle";
     ASSERT_TRUE(bundle_->Save(path_).ok());
   }
@@ -347,7 +348,7 @@ TEST_F(BundleTest, ClearanceFeaturesRoundTrip) {
   for (int i = 0; i < 19; ++i) models.push_back(*TrainRobot(*data_, features, i, Hyper{0.8, 1.2, 0}, train, calib));
   BundleInfo info = bundle_->info();
   info.features = options;
-  const ModelBundle built = *ModelBundle::Build(info, *data_, std::move(models));
+  const ModelBundle built = *BuildBundle(info, *data_, std::move(models));
   ASSERT_TRUE(built.Save(dir_ + "/c.bundle").ok());
   auto loaded = ModelBundle::Load(dir_ + "/c.bundle");
   ASSERT_TRUE(loaded.ok()) << loaded.status();

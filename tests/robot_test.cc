@@ -1,9 +1,9 @@
-#include "core/robot.h"
+#include "core/plane/robot.h"
 
 #include <cmath>
 #include <numbers>
 
-#include "core/random.h"
+#include "core/base/random.h"
 #include "gtest/gtest.h"
 
 namespace astroconv {

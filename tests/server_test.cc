@@ -15,16 +15,17 @@
 
 #include "astroconv/v1/convergence.grpc.pb.h"
 #include "client/client_lib.h"
-#include "core/model_bundle.h"
-#include "core/trainer.h"
+#include "core/learn/bundle_builder.h"
+#include "core/learn/trainer.h"
+#include "core/model/model_bundle.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/generic/generic_stub.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "prometheus/client_metric.h"
 #include "prometheus/metric_family.h"
-#include "server/validation.h"
 #include "server/server.h"
+#include "server/validation.h"
 #include "tests/synthetic_dataset.h"
 #include "tests/test_paths.h"
 
@@ -54,7 +55,7 @@ std::string MakeBundle(const std::string& dir, const std::string& name, Scenario
   info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
   info.command = "server_test";
   const std::string path = dir + "/" + name;
-  EXPECT_TRUE(ModelBundle::Build(info, data, std::move(models))->Save(path).ok());
+  EXPECT_TRUE(BuildBundle(info, data, std::move(models))->Save(path).ok());
   return path;
 }
 
@@ -491,7 +492,7 @@ TEST_F(ServerTest, AnswersMatchTheBundleAndRankOrdersBestFirst) {
     double sum = 0;
     for (int i = 0; i < kRobots; ++i) {
       const double reference = bundle->Decision(i, t.data(), p.data());
-      // The fast evaluator's tolerance (core/fast_evaluator.h; tests/evaluator_test.cc).
+      // The fast evaluator's tolerance (core/eval/fast_evaluator.h; tests/evaluator_test.cc).
       EXPECT_NEAR(resp.robots(i).decision_value(), reference, 1e-5 * std::max(1.0, std::abs(reference)));
       EXPECT_EQ(resp.robots(i).converges(), resp.robots(i).decision_value() > 0);
       sum += resp.robots(i).probability();

@@ -1,8 +1,8 @@
-#include "core/simulator.h"
+#include "core/sim/simulator.h"
 
 #include <cmath>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "gtest/gtest.h"
 #include "tests/test_paths.h"
 

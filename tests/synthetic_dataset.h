@@ -6,10 +6,10 @@
 #include <utility>
 #include <vector>
 
-#include "core/dataset.h"
-#include "core/focal_plane.h"
-#include "core/random.h"
-#include "core/target_sampler.h"
+#include "core/base/random.h"
+#include "core/data/dataset.h"
+#include "core/plane/focal_plane.h"
+#include "core/sim/target_sampler.h"
 
 namespace astroconv {
 

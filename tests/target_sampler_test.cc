@@ -1,4 +1,4 @@
-#include "core/target_sampler.h"
+#include "core/sim/target_sampler.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// libFuzzer target: the bundle loader (core/model_bundle.h) on arbitrary bytes. The checksum
+// libFuzzer target: the bundle loader (core/model/model_bundle.h) on arbitrary bytes. The checksum
 // trailer is recomputed over the input first, so that the fuzzer reaches the parser behind it
 // (otherwise almost every input stops at "checksum mismatch"). A bundle that loads must also
 // build the fast evaluator and evaluate an assignment without crashing. Built by scripts/fuzz.sh.
@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "core/checksum.h"
-#include "core/fast_evaluator.h"
-#include "core/model_bundle.h"
+#include "core/base/checksum.h"
+#include "core/eval/fast_evaluator.h"
+#include "core/model/model_bundle.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const std::string path = "/tmp/astroconv-bundle-fuzz-" + std::to_string(getpid()) + ".bundle";

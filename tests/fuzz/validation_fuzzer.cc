@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "astroconv/v1/convergence.pb.h"
+#include "core/plane/focal_plane.h"
 #include "google/protobuf/stubs/logging.h"
-#include "core/focal_plane.h"
 #include "server/validation.h"
 
 namespace {

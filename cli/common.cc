@@ -1,0 +1,220 @@
+#include "cli/common.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <system_error>
+#include <thread>
+
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/base/json_writer.h"
+#include "core/eval/fast_evaluator.h"
+
+namespace astroconv::cli {
+namespace {
+std::string g_command_line;
+}  // namespace
+
+std::vector<FlagSpec> LayoutFlagSpecs() {
+  return {
+      {"layout", true, "sdss-v-487 (default), sdss-v-apo (needs --wok-dir) or hex-N"},
+      {"wok-dir", true, "folder with SDSS-V's wokCoords.csv, positionerTable.csv, fiducialCoords.csv"},
+      {"robots", true, "N: an N-robot hexagonal layout (same as --layout hex-N)"},
+  };
+}
+
+std::vector<FlagSpec> SimulatorFlagSpecs() {
+  return {
+      {"buffer-mm", true, "collision buffer radius of the beta arm (default 2.0)"},
+      {"fiducial-radius-mm", true, "fiducial radius (default 1.5)"},
+      {"repulsion-gain", true, "potential-field repulsion gain (default 0.01)"},
+      {"repulsion-range-mm", true, "clearance below which repulsion acts (default 1.0)"},
+      {"arrived-attraction", true, "attraction factor of robots that reached their target (default 0.1)"},
+      {"deadlock-window", true, "steps without any robot getting closer that end a run (default 200)"},
+      {"max-steps", true, "time limit of a run in steps (default 10000)"},
+  };
+}
+
+std::vector<FlagSpec> SamplerFlagSpecs() {
+  return {
+      {"scenario", true, "constrained (one parity for all robots; default) or generalized"},
+      {"parity", true, "the parity of every robot in the constrained scenario: 0 (default) or 1"},
+      {"no-decollide", false, "allow target poses that collide (default: resample them)"},
+  };
+}
+
+std::vector<FlagSpec> JobFlagSpecs() {
+  return {
+      {"threads", true, "worker threads (default: all cores)"},
+      {"json", false, "print one JSON object"},
+      {"quiet", false, "no progress output"},
+  };
+}
+
+std::vector<FlagSpec> FeatureFlagSpecs() {
+  return {
+      {"features", true, "feature set: paper (eq. cons/gen, default) or clearance (paper + target-pose clearances)"},
+      {"clearance-clip", true, "clearance features are clipped to [0, MM] (default 1 = the simulator's repulsion range)"},
+  };
+}
+
+absl::StatusOr<int> ThreadsFromFlags(const Flags& flags) {
+  const long long cores = std::max(1u, std::thread::hardware_concurrency());
+  auto threads = flags.Int("threads", cores, 1, 1024);
+  if (!threads.ok()) return threads.status();
+  return static_cast<int>(*threads);
+}
+
+absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags) {
+  std::string layout = flags.Get("layout", "sdss-v-487");
+  if (flags.Has("robots")) {
+    if (flags.Has("layout")) {
+      return absl::InvalidArgumentError("give either --layout or --robots, not both");
+    }
+    auto n = flags.Int("robots", 0, 1, 1'000'000);
+    if (!n.ok()) return n.status();
+    layout = absl::StrFormat("hex-%d", *n);
+  }
+  if (flags.Has("wok-dir") && layout != "sdss-v-apo") {
+    return absl::InvalidArgumentError("--wok-dir is only used with --layout sdss-v-apo");
+  }
+  return MakeLayout(layout, flags.Get("wok-dir"));
+}
+
+absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags) {
+  SimulatorParams p;
+  auto buffer = flags.Double("buffer-mm", p.collision.buffer_mm, 0.01, 10.0);
+  auto fid = flags.Double("fiducial-radius-mm", p.collision.fiducial_radius_mm, 0.0, 10.0);
+  auto gain = flags.Double("repulsion-gain", p.repulsion_gain, 0.0, 100.0);
+  auto range = flags.Double("repulsion-range-mm", p.repulsion_range_mm, 0.01, 20.0);
+  auto arrived = flags.Double("arrived-attraction", p.arrived_attraction_factor, 1e-6, 1.0);
+  auto window = flags.Int("deadlock-window", p.deadlock_window_steps, 1, 1'000'000);
+  auto max_steps = flags.Int("max-steps", p.max_steps, 1, 10'000'000);
+  for (const absl::Status& s : {buffer.status(), fid.status(), gain.status(), range.status(),
+                                arrived.status(), window.status(), max_steps.status()}) {
+    if (!s.ok()) return s;
+  }
+  p.collision.buffer_mm = *buffer;
+  p.collision.fiducial_radius_mm = *fid;
+  p.repulsion_gain = *gain;
+  p.repulsion_range_mm = *range;
+  p.arrived_attraction_factor = *arrived;
+  p.deadlock_window_steps = static_cast<int>(*window);
+  p.max_steps = static_cast<int>(*max_steps);
+  return p;
+}
+
+absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags) {
+  SamplerOptions o;
+  auto scenario = ParseScenario(flags.Get("scenario", "constrained"));
+  if (!scenario.ok()) return scenario.status();
+  o.scenario = *scenario;
+  if (flags.Has("parity")) {
+    if (o.scenario != Scenario::kConstrained) {
+      return absl::InvalidArgumentError("--parity only applies to the constrained scenario");
+    }
+    auto parity = ParseParity(flags.Get("parity"));
+    if (!parity.ok()) return parity.status();
+    o.constrained_parity = *parity;
+  }
+  o.decollide = !flags.Has("no-decollide");
+  return o;
+}
+
+std::string SamplerJson(const SamplerOptions& options, double r_max_mm) {
+  JsonWriter w;
+  w.BeginObject()
+      .Key("decollide").Bool(options.decollide)
+      .Key("r_max_mm").Double(r_max_mm)
+      .Key("max_draws_per_robot").Int(options.max_draws_per_robot)
+      .Key("max_restarts").Int(options.max_restarts)
+      .EndObject();
+  return w.str();
+}
+
+absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
+  LearningInput in;
+  auto data = Dataset::Load(flags.Get("data"));
+  if (!data.ok()) return data.status();
+  in.data = std::make_unique<Dataset>(*std::move(data));
+  const DatasetHeader& h = in.data->header();
+  auto plane = FocalPlane::FromBases(h.layout, h.bases, h.fiducials);
+  if (!plane.ok()) return plane.status();
+  in.plane = std::make_unique<FocalPlane>(*std::move(plane));
+  if (flags.Has("features")) {
+    auto set = ParseFeatureSet(flags.Get("features"));
+    if (!set.ok()) return set.status();
+    in.feature_options.set = *set;
+  }
+  auto clip = flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0);
+  if (!clip.ok()) return clip.status();
+  in.feature_options.clearance_clip_mm = *clip;
+  in.features = std::make_unique<FeatureBuilder>(*in.plane, h.scenario == Scenario::kGeneralized,
+                                                 ParityEncoding{}, in.feature_options);
+  in.hyper = HyperTable::PaperCaseI(h.scenario);
+  if (flags.Has("hyper")) {
+    auto hyper = HyperTable::ReadCsv(flags.Get("hyper"));
+    if (!hyper.ok()) return hyper.status();
+    in.hyper = *std::move(hyper);
+  }
+  return in;
+}
+
+absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std::string& path) {
+  auto loaded = ModelBundle::Load(path);
+  if (!loaded.ok()) return loaded.status();
+  auto bundle = std::make_shared<const ModelBundle>(*std::move(loaded));
+  auto evaluator = FastEvaluator::Create(bundle);
+  if (!evaluator.ok()) {
+    return absl::Status(evaluator.status().code(),
+                        absl::StrFormat("%s cannot be served: %s", path, evaluator.status().message()));
+  }
+  return bundle;
+}
+
+absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const ModelBundle& bundle,
+                                                                      const std::string& path) {
+  if (auto s = bundle.Save(path); !s.ok()) return s;
+  auto servable = LoadServableBundle(path);
+  if (!servable.ok()) {
+    std::error_code ignored;
+    std::filesystem::remove(path, ignored);
+    return absl::Status(servable.status().code(), absl::StrFormat("%s (the file was removed)", servable.status().message()));
+  }
+  return servable;
+}
+
+int ReportError(const std::string& command, const absl::Status& status) {
+  std::fprintf(stderr, "astroconv %s: %s\n", command.c_str(), std::string(status.message()).c_str());
+  return status.code() == absl::StatusCode::kInvalidArgument ? kExitUsage : kExitFailure;
+}
+
+std::string CommandLine() { return g_command_line; }
+
+void SetCommandLine(int argc, char** argv) {
+  std::vector<std::string> parts(argv, argv + argc);
+  g_command_line = absl::StrJoin(parts, " ");
+}
+
+bool ParseOrHelp(const std::string& command, const std::string& usage,
+                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
+                 Flags& flags, int& exit_code) {
+  for (const auto& a : args) {
+    if (a == "--help" || a == "-h") {
+      std::printf("usage: %s\n\nflags:\n%s", usage.c_str(), FlagHelp(specs).c_str());
+      exit_code = kExitOk;
+      return false;
+    }
+  }
+  auto parsed = Flags::Parse(command, args, specs);
+  if (!parsed.ok()) {
+    exit_code = ReportError(command, parsed.status());
+    std::fprintf(stderr, "usage: %s\n", usage.c_str());
+    return false;
+  }
+  flags = *std::move(parsed);
+  return true;
+}
+
+}  // namespace astroconv::cli

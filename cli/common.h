@@ -1,0 +1,89 @@
+// Pieces shared by the astroconv subcommands: the layout and simulator flags, error reporting
+// and exit codes.
+#ifndef ASTROCONV_CLI_COMMON_H_
+#define ASTROCONV_CLI_COMMON_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/base/flags.h"
+#include "core/data/dataset.h"
+#include "core/model/features.h"
+#include "core/model/hyperparameters.h"
+#include "core/model/model_bundle.h"
+#include "core/plane/focal_plane.h"
+#include "core/sim/simulator.h"
+#include "core/sim/target_sampler.h"
+
+namespace astroconv::cli {
+
+// Exit codes: 0 success, 1 failure at run time (bad file, I/O), 2 bad command line,
+// 130 interrupted (SIGINT/SIGTERM) with the work so far saved.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitUsage = 2;
+inline constexpr int kExitInterrupted = 130;
+
+// --layout, --wok-dir, --robots.
+std::vector<FlagSpec> LayoutFlagSpecs();
+// --buffer-mm, --fiducial-radius-mm and the potential-field parameters.
+std::vector<FlagSpec> SimulatorFlagSpecs();
+// --scenario, --parity, --no-decollide.
+std::vector<FlagSpec> SamplerFlagSpecs();
+
+// --threads (worker threads, default all cores), --json, --quiet: the flags of every
+// long-running job.
+std::vector<FlagSpec> JobFlagSpecs();
+// --threads in [1, 1024], default the number of cores.
+absl::StatusOr<int> ThreadsFromFlags(const Flags& flags);
+// --features paper|clearance and --clearance-clip MM (train, evaluate, tune; core/model/features.h).
+std::vector<FlagSpec> FeatureFlagSpecs();
+
+absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags);
+absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags);
+absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags);
+// The sampler options as stored in datasets.
+std::string SamplerJson(const SamplerOptions& options, double r_max_mm);
+
+// What train, evaluate and tune start from: a complete dataset, its layout, the feature builder
+// of its scenario and --features, and the hyperparameters of --hyper (default: the paper's
+// case I).
+struct LearningInput {
+  std::unique_ptr<Dataset> data;
+  std::unique_ptr<FocalPlane> plane;
+  std::unique_ptr<FeatureBuilder> features;
+  FeatureOptions feature_options;
+  HyperTable hyper;
+};
+absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags);
+
+// Loads the bundle at `path` and makes the checks the server makes before it serves one (the
+// fast evaluator's set-up), so that `bundle inspect`, `train` and `bundle merge` accept exactly
+// the bundles astroconv-server accepts. Errors: the load error, or FAILED_PRECONDITION saying
+// why the bundle cannot be served.
+absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std::string& path);
+// Saves `bundle` to `path`, then LoadServableBundle(path); a bundle that fails the checks is
+// removed, and the error says so (no unservable file is left behind).
+absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const ModelBundle& bundle,
+                                                                      const std::string& path);
+
+// Prints "astroconv <command>: <message>" on stderr and returns the exit code for `status`
+// (kExitUsage for INVALID_ARGUMENT, kExitFailure otherwise).
+int ReportError(const std::string& command, const absl::Status& status);
+
+// The process's command line, for provenance.
+std::string CommandLine();
+void SetCommandLine(int argc, char** argv);
+
+// Splits a command's arguments into flags; prints help for --help. Returns false (and sets
+// `exit_code`) when the command should stop here.
+bool ParseOrHelp(const std::string& command, const std::string& usage,
+                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
+                 Flags& flags, int& exit_code);
+
+}  // namespace astroconv::cli
+
+#endif  // ASTROCONV_CLI_COMMON_H_

@@ -1,0 +1,420 @@
+// astroconv simulate: many coordination runs in parallel, written to a dataset as they finish.
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "absl/strings/str_format.h"
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "cli/progress.h"
+#include "core/base/checksum.h"
+#include "core/base/json_writer.h"
+#include "core/base/random.h"
+#include "core/data/dataset.h"
+#include "core/plan/assignment_file.h"
+#include "core/sim/simulator.h"
+#include "core/sim/target_sampler.h"
+
+namespace astroconv::cli {
+namespace {
+
+constexpr char kUsage[] =
+    "astroconv simulate --scenario constrained|generalized --runs N --seed S [--out FILE "
+    "[--resume|--overwrite]] [--first-run K] [--threads T] [--layout ...] [--json] [--trajectory FILE.csv]\n"
+    "       astroconv simulate --assignment FILE.csv [--out FILE [--resume|--overwrite]] [--scenario ...] [--json] ...";
+
+std::atomic<bool> g_interrupted{false};
+
+extern "C" void OnSignal(int) { g_interrupted.store(true); }
+
+struct RunStats {
+  int converged = 0;
+  int collisions = 0;
+  int progressing = 0;
+  StopReason stop = StopReason::kDeadlock;
+  std::uint64_t outcome_hash = 0;
+  bool done = false;
+};
+
+RunStats StatsOf(const RunRecord& r) {
+  RunStats s;
+  for (std::uint8_t c : r.converged) s.converged += c;
+  s.collisions = r.collisions;
+  s.progressing = r.progressing;
+  s.stop = r.stop_reason;
+  s.outcome_hash = RunOutcomeHash(r.targets, r.parity, r.converged);
+  s.done = true;
+  return s;
+}
+
+// Reads --assignment and checks every assignment (reach, static collisions at the target poses)
+// as the sampler's decollide would; the scenario is --scenario's when given, else constrained
+// when every parity of the file is the same. Errors name the file, the assignment and the robot.
+absl::StatusOr<AssignmentFile> LoadGivenAssignments(const Flags& flags, const FocalPlane& plane,
+                                                    const SimulatorParams& params, const PoseGrid& grid,
+                                                    SamplerOptions& options) {
+  const std::string path = flags.Get("assignment");
+  auto file = ReadAssignmentCsv(path, plane, options.constrained_parity);
+  if (!file.ok()) return file.status();
+  const Parity first = file->assignments[0].parity[0];
+  bool one_parity = true;
+  for (const Assignment& a : file->assignments) {
+    for (Parity p : a.parity) one_parity &= p == first;
+  }
+  if (!flags.Has("scenario")) options.scenario = one_parity ? Scenario::kConstrained : Scenario::kGeneralized;
+  if (options.scenario == Scenario::kConstrained) {
+    if (!one_parity) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s: the constrained scenario needs one parity for every robot, "
+                                                        "and the file's parities differ", path));
+    }
+    options.constrained_parity = first;
+  }
+  for (size_t k = 0; k < file->assignments.size(); ++k) {
+    if (auto s = CheckAssignment(file->assignments[k], plane, params.arms, params.collision, grid); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s: assignment %d: %s", path, file->candidates[k], s.message()));
+    }
+  }
+  return file;
+}
+
+// What identifies a job of given assignments (compared on --resume): the file and a checksum of
+// the assignments it holds.
+std::string GivenJson(const AssignmentFile& file, const std::string& path) {
+  Fnv1a64 h;
+  for (size_t k = 0; k < file.assignments.size(); ++k) {
+    h.UpdateValue(file.candidates[k]);
+    for (const Vec2& t : file.assignments[k].targets) {
+      h.UpdateValue(t.x);
+      h.UpdateValue(t.y);
+    }
+    for (Parity p : file.assignments[k].parity) h.UpdateValue(static_cast<std::uint8_t>(p));
+  }
+  JsonWriter w;
+  w.BeginObject()
+      .Key("assignment_file").String(std::filesystem::absolute(path).string())
+      .Key("assignments").Int(static_cast<int64_t>(file.assignments.size()))
+      .Key("assignment_checksum").String(h.Hex())
+      .EndObject();
+  return w.str();
+}
+
+struct Finished {
+  int index;
+  absl::StatusOr<RunRecord> record;
+};
+
+absl::Status WriteTrajectory(const Simulator& sim, const Assignment& assignment,
+                             const std::string& path, absl::StatusOr<RunResult>& result) {
+  std::ofstream out(path);
+  if (!out) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", path));
+  out << "step,robot_id,alpha_deg,beta_deg\n";
+  const double step_deg = sim.grid().step_deg();
+  result = sim.Run(assignment, [&](int step, const std::vector<GridPose>& poses) {
+    for (size_t i = 0; i < poses.size(); ++i) {
+      out << absl::StrFormat("%d,%d,%.1f,%.1f\n", step, i, poses[i].alpha * step_deg, poses[i].beta * step_deg);
+    }
+  });
+  if (!out) return absl::DataLossError(absl::StrFormat("%s: write failed", path));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+int SimulateCommand(const std::vector<std::string>& args) {
+  std::vector<FlagSpec> specs = LayoutFlagSpecs();
+  for (auto& s : SamplerFlagSpecs()) specs.push_back(s);
+  for (auto& s : SimulatorFlagSpecs()) specs.push_back(s);
+  for (FlagSpec s : std::vector<FlagSpec>{
+           {"runs", true, "number of runs (default 100)"},
+           {"seed", true, "job seed; run k uses a seed derived from (seed, k) (default 1)"},
+           {"first-run", true, "simulate runs first-run .. first-run + runs - 1 of the job (a shard; default 0)"},
+           {"out", true, "dataset file to write (HDF5); without it only the summary is printed"},
+           {"resume", false, "continue an interrupted job in --out (same flags)"},
+           {"overwrite", false, "replace an existing --out file"},
+           {"threads", true, "worker threads (default: all cores)"},
+           {"json", false, "print one JSON summary object on stdout"},
+           {"trajectory", true, "with --runs 1: write every step as step,robot_id,alpha_deg,beta_deg"},
+           {"assignment", true,
+            "simulate the assignments of this CSV (robot_id,x_mm,y_mm[,parity][,candidate|run_id]; "
+            "core/plan/assignment_file.h) instead of random ones: one run each, in candidate order"},
+           {"verify-collisions", false, "check every robot pair after every step (slow)"},
+           {"quiet", false, "no progress output"},
+       }) {
+    specs.push_back(s);
+  }
+  Flags flags;
+  int code = 0;
+  if (!ParseOrHelp("simulate", kUsage, args, specs, flags, code)) return code;
+  const std::string cmd = "simulate";
+  if (!flags.positional().empty()) {
+    return ReportError(cmd, absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'"));
+  }
+  auto plane = LayoutFromFlags(flags);
+  if (!plane.ok()) return ReportError(cmd, plane.status());
+  auto params = SimulatorParamsFromFlags(flags);
+  if (!params.ok()) return ReportError(cmd, params.status());
+  params->verify_every_step = flags.Has("verify-collisions");
+  auto sampler_options = SamplerOptionsFromFlags(flags);
+  if (!sampler_options.ok()) return ReportError(cmd, sampler_options.status());
+  auto runs = flags.Int("runs", 100, 1, 100'000'000);
+  if (!runs.ok()) return ReportError(cmd, runs.status());
+  auto seed = flags.UInt64("seed", 1);
+  auto first_run = flags.Int("first-run", 0, 0, 100'000'000);
+  if (!first_run.ok()) return ReportError(cmd, first_run.status());
+  if (!seed.ok()) return ReportError(cmd, seed.status());
+  auto threads = ThreadsFromFlags(flags);
+  if (!threads.ok()) return ReportError(cmd, threads.status());
+  if (flags.Has("resume") && flags.Has("overwrite")) {
+    return ReportError(cmd, absl::InvalidArgumentError("--resume and --overwrite exclude each other"));
+  }
+  if ((flags.Has("resume") || flags.Has("overwrite")) && !flags.Has("out")) {
+    return ReportError(cmd, absl::InvalidArgumentError("--resume and --overwrite need --out"));
+  }
+  auto sim = Simulator::Create(*plane, *params);
+  if (!sim.ok()) return ReportError(cmd, sim.status());
+  // Given assignments (a planner's): read, checked as the sampler's would be, one run each.
+  std::optional<AssignmentFile> given;
+  if (flags.Has("assignment")) {
+    for (const char* f : {"runs", "seed", "first-run"}) {
+      if (flags.Has(f)) {
+        return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat(
+                                    "--%s does not go with --assignment (the file gives the runs)", f)));
+      }
+    }
+    auto file = LoadGivenAssignments(flags, *plane, *params, sim->grid(), *sampler_options);
+    if (!file.ok()) return ReportError(cmd, file.status());
+    given = *std::move(file);
+    runs = static_cast<long long>(given->assignments.size());
+  }
+  if (flags.Has("trajectory") && *runs != 1) {
+    return ReportError(cmd, absl::InvalidArgumentError(given ? "--trajectory needs a file of one assignment"
+                                                             : "--trajectory needs --runs 1"));
+  }
+  const TargetSampler sampler(*plane, params->arms, params->collision, sim->grid(), *sampler_options);
+
+  DatasetHeader header;
+  header.layout = plane->name();
+  header.scenario = sampler_options->scenario;
+  header.constrained_parity = sampler_options->constrained_parity;
+  header.seed = *seed;
+  header.runs = static_cast<int>(*runs);
+  header.first_run = static_cast<int>(*first_run);
+  for (const auto& r : plane->robots()) header.bases.push_back(r.base);
+  for (const auto& f : plane->fiducials()) header.fiducials.push_back(f.position);
+  header.simulator_params = sim->ParamsJson();
+  header.sampler = SamplerJson(*sampler_options, sampler.r_max_mm());
+  if (given) {
+    header.seed = 0;
+    header.source = "assignment";
+    header.sampler = GivenJson(*given, flags.Get("assignment"));
+  }
+  header.created_by = CommandLine();
+
+  const size_t n_runs = static_cast<size_t>(*runs);
+  std::vector<RunStats> stats(n_runs);
+  std::unique_ptr<DatasetWriter> writer;
+  const std::string out = flags.Get("out");
+  if (!out.empty()) {
+    if (flags.Has("resume") && std::filesystem::exists(out)) {
+      auto existing = Dataset::Load(out, /*allow_incomplete=*/true);
+      if (!existing.ok()) return ReportError(cmd, existing.status());
+      if (auto s = existing->header().SameJob(header); !s.ok()) {
+        return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat(
+                                    "%s: %s; resume with the flags of the original job", out, s.message())));
+      }
+      for (size_t i = 0; i < n_runs; ++i) {
+        if (existing->done(static_cast<int>(i))) stats[i] = StatsOf(existing->Run(static_cast<int>(i)));
+      }
+      auto w = DatasetWriter::OpenForResume(out, header);
+      if (!w.ok()) return ReportError(cmd, w.status());
+      writer = *std::move(w);
+    } else {
+      auto w = DatasetWriter::Create(out, header, flags.Has("overwrite"));
+      if (!w.ok()) return ReportError(cmd, w.status());
+      writer = *std::move(w);
+    }
+  }
+
+  std::vector<int> pending;
+  for (size_t i = 0; i < n_runs; ++i) {
+    if (!stats[i].done) pending.push_back(static_cast<int>(i));
+  }
+  const long already = static_cast<long>(n_runs - pending.size());
+  const auto start = std::chrono::steady_clock::now();
+
+  absl::Status failure;
+  if (flags.Has("trajectory")) {
+    Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(*first_run)));
+    auto assignment = given ? absl::StatusOr<Assignment>(given->assignments[0]) : sampler.Sample(rng);
+    if (!assignment.ok()) return ReportError(cmd, assignment.status());
+    absl::StatusOr<RunResult> result = absl::UnknownError("not run");
+    if (auto s = WriteTrajectory(*sim, *assignment, flags.Get("trajectory"), result); !s.ok()) return ReportError(cmd, s);
+    if (!result.ok()) return ReportError(cmd, result.status());
+    const RunRecord record = MakeRunRecord(*assignment, *result);
+    if (writer) {
+      if (auto s = writer->Write(0, record); !s.ok()) return ReportError(cmd, s);
+    }
+    stats[0] = StatsOf(record);
+    pending.clear();
+  }
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<Finished> finished;
+  std::atomic<size_t> next{0};
+  std::atomic<bool> stop{false};
+  int workers_left = static_cast<int>(std::min<size_t>(static_cast<size_t>(*threads), std::max<size_t>(pending.size(), 1)));
+  std::vector<std::thread> workers;
+  if (!pending.empty()) {
+    for (int t = 0; t < workers_left; ++t) {
+      workers.emplace_back([&] {
+        while (!stop.load() && !g_interrupted.load()) {
+          const size_t k = next.fetch_add(1);
+          if (k >= pending.size()) break;
+          const int index = pending[k];
+          Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(*first_run + index)));
+          absl::StatusOr<RunRecord> record = absl::UnknownError("");
+          auto assignment = given ? absl::StatusOr<Assignment>(given->assignments[static_cast<size_t>(index)])
+                                  : sampler.Sample(rng);
+          if (!assignment.ok()) {
+            record = assignment.status();
+          } else {
+            auto result = sim->Run(*assignment);
+            if (result.ok()) record = MakeRunRecord(*assignment, *result);
+            else record = result.status();
+          }
+          std::lock_guard<std::mutex> lock(mu);
+          finished.push_back({index, std::move(record)});
+          cv.notify_one();
+        }
+        std::lock_guard<std::mutex> lock(mu);
+        --workers_left;
+        cv.notify_one();
+      });
+    }
+  } else {
+    workers_left = 0;
+  }
+
+  // Runs already in the file and the trajectory's run (done above) count as done.
+  long done_count = static_cast<long>(n_runs - pending.size());
+  Progress progress("simulate", static_cast<long>(n_runs), done_count, !flags.Has("quiet") && !pending.empty());
+  while (true) {
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return !finished.empty() || workers_left == 0; });
+    std::deque<Finished> batch;
+    batch.swap(finished);
+    const bool all_stopped = workers_left == 0;
+    lock.unlock();
+    for (Finished& f : batch) {
+      if (!f.record.ok()) {
+        if (failure.ok()) failure = absl::Status(f.record.status().code(), absl::StrFormat("run %d: %s", f.index, f.record.status().message()));
+        stop.store(true);
+        continue;
+      }
+      if (writer) {
+        if (auto s = writer->Write(f.index, *f.record); !s.ok()) {
+          if (failure.ok()) failure = s;
+          stop.store(true);
+          continue;
+        }
+      }
+      stats[static_cast<size_t>(f.index)] = StatsOf(*f.record);
+      ++done_count;
+    }
+    // Every finished run goes to the file at once: a killed job loses only the runs in flight.
+    if (writer && !batch.empty()) {
+      if (auto s = writer->Flush(); !s.ok() && failure.ok()) failure = s;
+    }
+    progress.Update(done_count);
+    if (all_stopped && batch.empty()) break;
+  }
+  for (auto& t : workers) t.join();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (writer) {
+    if (auto s = writer->Close(); !s.ok() && failure.ok()) failure = s;
+  }
+  progress.Finish(done_count);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!failure.ok()) return ReportError(cmd, failure);
+  if (done_count < static_cast<long>(n_runs)) {
+    std::fprintf(stderr,
+                 "astroconv simulate: interrupted with %ld of %zu runs done%s\n", done_count, n_runs,
+                 out.empty() ? "" : absl::StrFormat("; they are saved in %s: continue with the same command and --resume", out).c_str());
+    return kExitInterrupted;
+  }
+
+  // Summary over all runs of the job.
+  const int robots = plane->robot_count();
+  double conv_sum = 0.0;
+  long collisions = 0, progressing = 0, not_converged = 0;
+  long reasons[3] = {0, 0, 0};
+  std::vector<std::uint64_t> hashes;
+  for (const RunStats& s : stats) {
+    conv_sum += static_cast<double>(s.converged) / robots;
+    collisions += s.collisions;
+    progressing += s.progressing;
+    not_converged += robots - s.converged;
+    ++reasons[static_cast<int>(s.stop)];
+    hashes.push_back(s.outcome_hash);
+  }
+  const double mean = conv_sum / static_cast<double>(n_runs);
+  const double progressing_share = not_converged > 0 ? static_cast<double>(progressing) / static_cast<double>(not_converged) : 0.0;
+  const std::string checksum = OutcomeChecksum(hashes);
+  if (flags.Has("json")) {
+    JsonWriter w;
+    w.BeginObject()
+        .Key("runs").Int(static_cast<int64_t>(n_runs))
+        .Key("robots").Int(robots)
+        .Key("scenario").String(ScenarioName(sampler_options->scenario))
+        .Key("mean_convergence").Double(mean)
+        .Key("collisions").Int(collisions)
+        .Key("seconds").Double(seconds)
+        .Key("outcome_checksum").String(checksum)
+        .Key("layout").String(plane->name())
+        .Key("seed").UInt(header.seed)
+        .Key("first_run").Int(*first_run)
+        .Key("threads").Int(*threads)
+        .Key("runs_this_invocation").Int(static_cast<int64_t>(n_runs) - already)
+        .Key("runs_per_second").Double(seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0)
+        .Key("non_converged_progressing_share").Double(progressing_share)
+        .Key("stop_reasons").BeginObject()
+        .Key("all_converged").Int(reasons[0])
+        .Key("deadlock").Int(reasons[1])
+        .Key("time_limit").Int(reasons[2])
+        .EndObject();
+    w.Key("source").String(header.source);
+    if (given) {
+      w.Key("assignment_file").String(flags.Get("assignment"));
+      w.Key("candidates").BeginArray();
+      for (long long c : given->candidates) w.Int(c);
+      w.EndArray();
+    }
+    if (!out.empty()) w.Key("out").String(out);
+    w.EndObject();
+    std::printf("%s\n", w.str().c_str());
+  } else {
+    std::printf("simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %d threads)\n",
+                n_runs, std::string(ScenarioName(sampler_options->scenario)).c_str(), plane->name().c_str(), robots,
+                static_cast<unsigned long long>(*seed), seconds,
+                seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0, *threads);
+    std::printf("mean convergence %.4f; collisions %ld; stops: %ld all converged, %ld deadlock, %ld time limit\n",
+                mean, collisions, reasons[0], reasons[1], reasons[2]);
+    std::printf("non-converged robots still progressing at the end: %.2f%%\n", 100.0 * progressing_share);
+    std::printf("outcome checksum %s%s\n", checksum.c_str(), out.empty() ? "" : (" -> " + out).c_str());
+  }
+  return collisions == 0 ? kExitOk : kExitFailure;
+}
+
+}  // namespace astroconv::cli

@@ -1,0 +1,170 @@
+// astroconv train: one RBF SVM per robot from a dataset, calibrated, into a model bundle.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+#include <thread>
+
+#include "absl/strings/str_format.h"
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "cli/parallel.h"
+#include "core/base/json_writer.h"
+#include "core/base/random.h"
+#include "core/base/utc_time.h"
+#include "core/learn/bundle_builder.h"
+#include "core/learn/svm_training.h"
+#include "core/learn/trainer.h"
+#include "core/model/model_bundle.h"
+
+namespace astroconv::cli {
+namespace {
+
+constexpr char kUsage[] =
+    "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] [--shard K/N] [--threads T] [--json]";
+
+
+}  // namespace
+
+void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out) {
+  std::vector<int> order(static_cast<size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  Rng rng(seed);
+  for (size_t k = order.size(); k > 1; --k) std::swap(order[k - 1], order[rng.Below(k)]);
+  const size_t cut = static_cast<size_t>(fraction * n + 0.5);
+  held_out.assign(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(cut));
+  train.assign(order.begin() + static_cast<std::ptrdiff_t>(cut), order.end());
+  std::sort(held_out.begin(), held_out.end());
+  std::sort(train.begin(), train.end());
+}
+
+int TrainCommand(const std::vector<std::string>& args) {
+  std::vector<FlagSpec> specs = {
+      {"data", true, "dataset (astroconv simulate --out, or dataset import)"},
+      {"out", true, "model bundle to write"},
+      {"hyper", true, "hyperparameter CSV (astroconv tune); default: the paper's Table 1/2 case I"},
+      {"calibration-fraction", true, "runs held out to calibrate the probabilities (default 0.1)"},
+      {"seed", true, "seed of the calibration split (default 1)"},
+      {"shard", true, "K/N: train only the K-th of N contiguous robot ranges and write a model shard to --out "
+                      "(astroconv bundle merge assembles the shards; deploy/slurm)"},
+  };
+  for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
+  for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
+  Flags flags;
+  int code = 0;
+  const std::string cmd = "train";
+  if (!ParseOrHelp(cmd, kUsage, args, specs, flags, code)) return code;
+  if (!flags.Has("data") || !flags.Has("out")) return ReportError(cmd, absl::InvalidArgumentError("--data and --out are required"));
+  auto fraction = flags.Double("calibration-fraction", 0.1, 0.01, 0.5);
+  if (!fraction.ok()) return ReportError(cmd, fraction.status());
+  auto seed = flags.UInt64("seed", 1);
+  if (!seed.ok()) return ReportError(cmd, seed.status());
+  auto threads = ThreadsFromFlags(flags);
+  if (!threads.ok()) return ReportError(cmd, threads.status());
+  const auto start = std::chrono::steady_clock::now();
+  auto input = LoadLearningInput(flags);
+  if (!input.ok()) return ReportError(cmd, input.status());
+  const Dataset* data = input->data.get();
+  const FocalPlane* plane = input->plane.get();
+  const FeatureBuilder& features = *input->features;
+  const HyperTable& hyper = input->hyper;
+  const Scenario scenario = data->header().scenario;
+  if (data->runs() < 10) return ReportError(cmd, absl::InvalidArgumentError("a dataset of at least 10 runs is needed"));
+  std::vector<int> train_runs, calib_runs;
+  SplitRuns(data->runs(), *fraction, *seed, train_runs, calib_runs);
+
+  SilenceLibsvm();
+  const int robots = data->robots();
+  int first = 0, last = robots;  // the robots trained here
+  int shard_k = 0, shard_n = 0;
+  if (flags.Has("shard")) {
+    const std::string spec = flags.Get("shard");
+    if (std::sscanf(spec.c_str(), "%d/%d", &shard_k, &shard_n) != 2 || shard_n < 1 || shard_k < 0 || shard_k >= shard_n ||
+        spec != absl::StrFormat("%d/%d", shard_k, shard_n)) {
+      return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat("--shard: '%s' is not K/N with 0 <= K < N", spec)));
+    }
+    first = static_cast<int>(static_cast<long long>(robots) * shard_k / shard_n);
+    last = static_cast<int>(static_cast<long long>(robots) * (shard_k + 1) / shard_n);
+  }
+  const int count = last - first;
+  std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(count), absl::UnknownError(""));
+  Progress progress("train", count, 0, !flags.Has("quiet"));
+  ParallelFor(count, *threads, [&](int k) {
+    const int i = first + k;
+    models[static_cast<size_t>(k)] = TrainRobot(*data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
+  }, &progress);
+  std::vector<RobotModel> trained;
+  for (auto& m : models) {
+    if (!m.ok()) return ReportError(cmd, m.status());
+    trained.push_back(*std::move(m));
+  }
+  BundleInfo info;
+  info.layout = data->header().layout;
+  info.scenario = scenario;
+  info.hyper = hyper;
+  info.features = input->feature_options;
+  info.training_data = std::filesystem::absolute(flags.Get("data")).string();
+  info.training_checksum = data->OutcomeChecksum();
+  info.training_runs = static_cast<int>(train_runs.size());
+  info.calibration_runs = static_cast<int>(calib_runs.size());
+  info.command = CommandLine();
+  info.created_utc = UtcTimestamp();
+  if (flags.Has("shard")) {
+    ModelShard shard;
+    shard.info = info;
+    shard.robots = robots;
+    shard.first_robot = first;
+    shard.dataset_runs = data->runs();
+    shard.models = std::move(trained);
+    long svs = 0;
+    for (const RobotModel& m : shard.models) svs += static_cast<long>(m.svm.sv_rows.size());
+    if (auto s = SaveModelShard(shard, flags.Get("out")); !s.ok()) return ReportError(cmd, s);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (flags.Has("json")) {
+      JsonWriter w;
+      w.BeginObject()
+          .Key("robots").Int(count)
+          .Key("first_robot").Int(first)
+          .Key("shard").String(flags.Get("shard"))
+          .Key("seconds").Double(secs)
+          .Key("support_vectors").Int(svs)
+          .Key("models").String(flags.Get("out"))
+          .EndObject();
+      std::printf("%s\n", w.str().c_str());
+    } else {
+      std::printf("trained robots %d..%d (shard %s) in %.1f s: %ld support vectors, model shard %s\n", first, last - 1,
+                  flags.Get("shard").c_str(), secs, svs, flags.Get("out").c_str());
+    }
+    return kExitOk;
+  }
+  auto bundle = BuildBundle(info, *data, std::move(trained));
+  if (!bundle.ok()) return ReportError(cmd, bundle.status());
+  // Verifies what was written, with the server's checks.
+  auto reloaded = SaveServableBundle(*bundle, flags.Get("out"));
+  if (!reloaded.ok()) return ReportError(cmd, reloaded.status());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (flags.Has("json")) {
+    JsonWriter w;
+    w.BeginObject()
+        .Key("robots").Int(robots)
+        .Key("seconds").Double(seconds)
+        .Key("support_vectors").Int((*reloaded)->support_vectors())
+        .Key("bundle").String(flags.Get("out"))
+        .Key("bundle_checksum").String((*reloaded)->checksum())
+        .Key("bundle_bytes").Int(static_cast<int64_t>(std::filesystem::file_size(flags.Get("out"))))
+        .Key("scenario").String(ScenarioName(scenario))
+        .Key("features").String(FeatureSetName(info.features.set))
+        .Key("training_runs").Int(info.training_runs)
+        .Key("calibration_runs").Int(info.calibration_runs)
+        .Key("stored_runs").Int((*reloaded)->stored_runs())
+        .EndObject();
+    std::printf("%s\n", w.str().c_str());
+  } else {
+    std::printf("trained %d robots on %d runs (%d held out for calibration) in %.1f s: %ld support vectors, bundle %s (%s)\n",
+                robots, info.training_runs, info.calibration_runs, seconds, (*reloaded)->support_vectors(),
+                flags.Get("out").c_str(), (*reloaded)->checksum().c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace astroconv::cli

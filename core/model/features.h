@@ -1,0 +1,103 @@
+// The feature vectors of the paper (eq. cons and eq. gen), built the same way for training and
+// serving: for robot i, the targets of i and of its neighbours in ascending id order,
+//   constrained: [x_i, y_i, x_n1, y_n1, ..., x_nk, y_nk]
+//   generalized: [x_i, y_i, p_i, x_n1, y_n1, p_n1, ...]  (parity after each robot's coordinates)
+// Coordinates are min-max scaled to [-1, 1] with ranges taken from the training data; parity is
+// encoded as (low, high) = (-0.5, +0.5) by default, as the paper argues from explained variance.
+//
+// Optional feature set "clearance" (not in the paper; issue 3 §7): after the paper's features,
+// one per neighbour n_j in the same order: the clearance between the robot's beta arm and n_j's
+// beta arm when both stand at their targets (distance - 2 * buffer), clipped to [0, clip]. The
+// default clip is the simulator's repulsion range (1 mm): a pair whose final poses lie closer
+// than that still pushes each other when both arrive, which is where deadlocks form. Scaled to
+// [-1, 1] like the coordinates. A target out of reach (only a query can have one) counts as clear.
+#ifndef ASTROCONV_CORE_MODEL_FEATURES_H_
+#define ASTROCONV_CORE_MODEL_FEATURES_H_
+
+#include <vector>
+
+#include <optional>
+#include <string_view>
+
+#include "absl/status/statusor.h"
+#include "core/plane/collision.h"
+#include "core/plane/focal_plane.h"
+#include "core/plane/geometry.h"
+#include "core/plane/robot.h"
+
+namespace astroconv {
+
+struct ParityEncoding {
+  double clockwise = -0.5;         // parity 0
+  double counter_clockwise = 0.5;  // parity 1
+
+  double Value(Parity p) const { return p == Parity::kClockwise ? clockwise : counter_clockwise; }
+};
+
+// Min-max scaling of one coordinate feature to [-1, 1] (0 where the range is empty): the one
+// formula training, the bundle and the serving evaluator all use, so their values agree bit for bit.
+inline double MinMaxScale(double value, double min, double span) {
+  return span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0;
+}
+
+enum class FeatureSet { kPaper = 0, kClearance = 1 };
+
+std::string_view FeatureSetName(FeatureSet set);  // "paper", "clearance"
+// Error: INVALID_ARGUMENT naming the accepted values.
+absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name);
+
+struct FeatureOptions {
+  FeatureSet set = FeatureSet::kPaper;
+  double clearance_clip_mm = 1.0;
+  ArmLengths arms;
+  CollisionModel collision;
+};
+
+// Per-feature min-max ranges of one robot (parity features keep min = max = 0: not scaled).
+struct FeatureScaling {
+  std::vector<double> min;
+  std::vector<double> max;
+};
+
+class FeatureBuilder {
+ public:
+  FeatureBuilder(const FocalPlane& plane, bool with_parity, ParityEncoding encoding = {},
+                 FeatureOptions options = {});
+
+  bool with_parity() const { return with_parity_; }
+  const ParityEncoding& encoding() const { return encoding_; }
+  const FeatureOptions& options() const { return options_; }
+  // Robot i first, then its neighbours ascending.
+  const std::vector<int>& Neighbourhood(int robot) const { return hoods_[static_cast<size_t>(robot)]; }
+  int Dimension(int robot) const;
+
+  // Unscaled features of `robot` for one run (targets and parities indexed by robot id).
+  void Raw(int robot, const Vec2* targets, const Parity* parity, double* out) const;
+
+  // The clearance features' parts, shared with the fast evaluator: robot `id`'s beta arm at
+  // `target` (none when out of reach), and the clipped clearance of two such arms.
+  std::optional<Segment> TargetBetaArm(int id, Vec2 target, Parity parity) const;
+  double ClippedClearance(const std::optional<Segment>& a, const std::optional<Segment>& b) const;
+
+  // Ranges of the coordinate features over `rows` (row-major, Dimension(robot) wide).
+  FeatureScaling FitScaling(int robot, const std::vector<double>& rows) const;
+  // Scales one raw feature vector in place: coordinates to [-1, 1] (0 where the range is
+  // empty), parities to the encoding.
+  void Scale(int robot, const FeatureScaling& scaling, double* features) const;
+
+ private:
+  int PerRobot() const { return with_parity_ ? 3 : 2; }
+  bool IsParity(int robot, int index) const {
+    return with_parity_ && index % 3 == 2 && index < PerRobot() * static_cast<int>(Neighbourhood(robot).size());
+  }
+
+  bool with_parity_;
+  ParityEncoding encoding_;
+  FeatureOptions options_;
+  std::vector<Vec2> bases_;
+  std::vector<std::vector<int>> hoods_;
+};
+
+}  // namespace astroconv
+
+#endif  // ASTROCONV_CORE_MODEL_FEATURES_H_
