@@ -6,7 +6,8 @@
 #   - train: bundles trained by the same command (paper and clearance features): the SHA-256 of
 #     four robots' exported libsvm models and `bundle inspect`;
 #   - the serving evaluator: every probability of 25 Predicts (12,175 robot queries) and the
-#     scores of 1,000 ranked candidates, through astroconv-server and astroconv-client;
+#     scores of 1,000 ranked candidates on the default bundle, and of 5 Predicts and 200 ranked
+#     candidates on each bundle trained here, through astroconv-server and astroconv-client;
 #   - evaluate: metrics.json of a fixed cross-validation;
 #   - the CLI's outputs: layout, dataset summary, bundle inspect, field.
 # Timings are removed, and the path of the scratch folder replaced, in the JSON before it is
@@ -35,7 +36,7 @@ export EQ_WORK=$WORK
 strip() {
   python3 -c '
 import json, os, sys
-EXACT = {"checksum", "seconds", "file", "path", "report", "command", "training_data", "created_utc", "threads"}
+EXACT = {"bundle_id", "checksum", "seconds", "file", "path", "report", "command", "training_data", "created_utc", "threads"}
 SUFFIXES = ("_ms", "_seconds", "_per_second", "_utc", "_path")
 def volatile(k):
     return k in EXACT or k.endswith(SUFFIXES)
@@ -78,13 +79,24 @@ done
 "$A" field --targets-per-robot 2 --priorities 3 --seed 4 --out "$WORK/field.csv" --json | strip > "$OUT/field.json"
 sha256sum < "$WORK/field.csv" > "$OUT/field.sha256"
 
-PORT=$((20000 + RANDOM % 20000))
-"$BIN/astroconv-server" --models "$ROOT/models/default.bundle" --listen "127.0.0.1:$PORT" > "$WORK/server.log" 2>&1 &
-SERVER_PID=$!
-C=("$BIN/astroconv-client" --target "127.0.0.1:$PORT")
-for _ in $(seq 100); do "${C[@]}" health > /dev/null 2>&1 && break; sleep 0.1; done
-for s in $(seq 1 25); do
-  "${C[@]}" predict --random --seed "$s" --json | strip
-done > "$OUT/predict.json"
-"${C[@]}" rank --random 1000 --seed 11 --top 1000 --json | strip > "$OUT/rank.json"
+# The serving evaluator on the default bundle and on the three trained here (generalized,
+# clearance features), each through a server of its own.
+serve() {  # BUNDLE NAME PREDICTS RANKED
+  local port=$((20000 + RANDOM % 20000))
+  "$BIN/astroconv-server" --models "$1" --listen "127.0.0.1:$port" > "$WORK/server-$2.log" 2>&1 &
+  SERVER_PID=$!
+  local c=("$BIN/astroconv-client" --target "127.0.0.1:$port")
+  for _ in $(seq 100); do "${c[@]}" health > /dev/null 2>&1 && break; sleep 0.1; done
+  for s in $(seq 1 "$3"); do
+    "${c[@]}" predict --random --seed "$s" --json | strip
+  done > "$OUT/predict-$2.json"
+  "${c[@]}" rank --random "$4" --seed 11 --top "$4" --json | strip > "$OUT/rank-$2.json"
+  kill "$SERVER_PID"
+  wait "$SERVER_PID" || true
+  SERVER_PID=
+}
+serve "$ROOT/models/default.bundle" default 25 1000
+serve "$WORK/c.bundle" constrained 5 200
+serve "$WORK/g.bundle" generalized 5 200
+serve "$WORK/k.bundle" clearance 5 200
 echo "equivalence: $(ls "$OUT" | wc -l) files in $OUT"
