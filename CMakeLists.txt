@@ -7,7 +7,7 @@ option(ASTROCONV_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(ASTROCONV_BUILD_SERVING "Build the gRPC server and clients" ON)
 option(ASTROCONV_FUZZ "Build the libFuzzer targets with ASan and UBSan (clang; scripts/fuzz.sh)" OFF)
 set(ASTROCONV_EVALUATOR_ARCH "x86-64-v3" CACHE STRING
-    "-march for core/eval/fast_evaluator.cc only (empty: the compiler's default)")
+    "-march for the evaluator's AVX2 loops, core/eval/internal/kernels_avx2.cc (empty: no AVX2 loops)")
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -85,13 +85,24 @@ struct Fixture {
         std::exit(2);
       }
       x->bundle = std::make_shared<const ModelBundle>(*std::move(b));
-      auto e = FastEvaluator::Create(x->bundle);
+      // ASTROCONV_EVALUATOR_ISA=avx2|portable: a lesser inner loop than the CPU's best.
+      FastEvaluator::Options options;
+      if (const char* isa = std::getenv("ASTROCONV_EVALUATOR_ISA"); isa != nullptr) {
+        auto parsed = ParseEvaluatorIsa(isa);
+        if (!parsed.ok()) {
+          std::fprintf(stderr, "evaluator_benchmark: %s\n", std::string(parsed.status().message()).c_str());
+          std::exit(2);
+        }
+        options.isa = *parsed;
+      }
+      auto e = FastEvaluator::Create(x->bundle, options);
       if (!e.ok()) {
         std::fprintf(stderr, "evaluator_benchmark: %s\n", std::string(e.status().message()).c_str());
         std::exit(2);
       }
       x->evaluator = *std::move(e);
-      x->evaluator2 = *FastEvaluator::Create(x->bundle, 2);
+      options.threads = 2;
+      x->evaluator2 = *FastEvaluator::Create(x->bundle, options);
       x->plane = std::make_unique<FocalPlane>(*FocalPlane::FromBases(x->bundle->info().layout, x->bundle->bases()));
       SamplerOptions so;
       so.scenario = x->bundle->info().scenario;

@@ -50,15 +50,18 @@ astroconv_layer(model
 
 # The serving evaluator.
 astroconv_layer(eval
-  SOURCES eval/fast_evaluator.cc eval/internal/evaluator_avx512.cc
+  SOURCES eval/fast_evaluator.cc eval/internal/evaluator.cc eval/internal/kernels_portable.cc
+          eval/internal/kernels_avx2.cc eval/internal/kernels_avx512.cc
   PUBLIC astroconv::model)
-# Only the serving evaluator is built for AVX2/FMA (x86-64-v3: every x86 server since ~2015):
-# elsewhere FMA contraction would change the simulator's floating-point results and checksums.
-# Its AVX-512 inner loop is built for x86-64-v4 and used only where the CPU has AVX-512F.
+# Only the evaluator's vector loops are built for their instruction sets, one file each, and
+# chosen at run time where the CPU has them (FastEvaluator::Create); everything else, the
+# evaluator's set-up included, is built for the compiler's baseline, so that one binary runs on
+# any x86-64 CPU (and FMA contraction does not change the simulator's results and checksums).
+# AVX2 + FMA: x86-64-v3, every x86 server since ~2015; AVX-512F: x86-64-v4.
 if(ASTROCONV_EVALUATOR_ARCH)
-  set_source_files_properties(eval/fast_evaluator.cc PROPERTIES COMPILE_OPTIONS "-march=${ASTROCONV_EVALUATOR_ARCH};-O3;-ffp-contract=fast;-Wno-psabi")
+  set_source_files_properties(eval/internal/kernels_avx2.cc PROPERTIES COMPILE_OPTIONS "-march=${ASTROCONV_EVALUATOR_ARCH};-O3;-ffp-contract=fast;-Wno-psabi")
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-    set_source_files_properties(eval/internal/evaluator_avx512.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v4;-O3;-ffp-contract=fast;-Wno-psabi;-Wno-maybe-uninitialized;-Wno-uninitialized")
+    set_source_files_properties(eval/internal/kernels_avx512.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v4;-O3;-ffp-contract=fast;-Wno-psabi;-Wno-maybe-uninitialized;-Wno-uninitialized")
   endif()
 endif()
 

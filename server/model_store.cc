@@ -1,5 +1,6 @@
 #include "server/model_store.h"
 
+#include <optional>
 #include <chrono>
 
 #include "core/base/utc_time.h"
@@ -14,7 +15,7 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::st
   if (!bundle.ok()) return bundle.status();
   auto model = std::make_shared<ServedModel>();
   model->bundle = std::make_shared<const ModelBundle>(*std::move(bundle));
-  auto evaluator = FastEvaluator::Create(model->bundle, query_threads);
+  auto evaluator = FastEvaluator::Create(model->bundle, {.threads = query_threads, .isa = std::nullopt});
   if (!evaluator.ok()) return evaluator.status();
   model->evaluator = *std::move(evaluator);
   const ModelBundle& b = *model->bundle;

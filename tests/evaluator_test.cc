@@ -60,6 +60,11 @@ TargetSampler QuerySampler(const FocalPlane& plane, Scenario scenario) {
   return TargetSampler(plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
 }
 
+// The AVX2 loops where this CPU has them (the portable ones elsewhere, compared twice then).
+EvaluatorIsa Avx2OrPortable() {
+  return BestEvaluatorIsa() == EvaluatorIsa::kPortable ? EvaluatorIsa::kPortable : EvaluatorIsa::kAvx2;
+}
+
 class EvaluatorVsLibsvm : public ::testing::TestWithParam<std::tuple<Scenario, FeatureSet>> {};
 
 TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
@@ -69,11 +74,8 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   // The inner loops this CPU gets (AVX-512 where present), the AVX2 one and the portable one.
   auto evaluator = FastEvaluator::Create(bundle);
   ASSERT_TRUE(evaluator.ok()) << evaluator.status();
-  setenv("ASTROCONV_EVALUATOR_ISA", "avx2", 1);
-  auto evaluator_avx2 = FastEvaluator::Create(bundle, 2);
-  setenv("ASTROCONV_EVALUATOR_ISA", "portable", 1);
-  auto evaluator_portable = FastEvaluator::Create(bundle);
-  unsetenv("ASTROCONV_EVALUATOR_ISA");
+  auto evaluator_avx2 = FastEvaluator::Create(bundle, {.threads = 2, .isa = Avx2OrPortable()});
+  auto evaluator_portable = FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kPortable});
   ASSERT_TRUE(evaluator_avx2.ok()) << evaluator_avx2.status();
   ASSERT_TRUE(evaluator_portable.ok()) << evaluator_portable.status();
   EXPECT_STREQ((*evaluator_portable)->isa(), "portable");
@@ -177,7 +179,7 @@ std::vector<double> BatchEqualToSingles(const FastEvaluator& e, const std::vecto
 TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   const auto bundle = TrainBundle(plane, Scenario::kGeneralized, FeatureSet::kClearance);
-  auto evaluator = FastEvaluator::Create(bundle, 2);
+  auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = std::nullopt});
   ASSERT_TRUE(evaluator.ok());
   const TargetSampler sampler = QuerySampler(plane, Scenario::kGeneralized);
   constexpr int kBatch = 8;
@@ -221,10 +223,8 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
 TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   const auto bundle = TrainBundle(plane, Scenario::kGeneralized, FeatureSet::kPaper);
-  for (const char* isa : {"", "avx2", "portable"}) {
-    if (*isa != '\0') setenv("ASTROCONV_EVALUATOR_ISA", isa, 1);
-    auto evaluator = FastEvaluator::Create(bundle, 2);
-    unsetenv("ASTROCONV_EVALUATOR_ISA");
+  for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
+    auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = isa});
     ASSERT_TRUE(evaluator.ok()) << evaluator.status();
     const TargetSampler sampler = QuerySampler(plane, Scenario::kGeneralized);
     constexpr int kBatch = 3;
@@ -238,7 +238,7 @@ TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
       targets.insert(targets.end(), a.targets.begin(), a.targets.end());
       parity.insert(parity.end(), a.parity.begin(), a.parity.end());
     }
-    const std::vector<double> batch = BatchEqualToSingles(**evaluator, targets, parity, kBatch, isa);
+    const std::vector<double> batch = BatchEqualToSingles(**evaluator, targets, parity, kBatch, EvaluatorIsaName(isa));
     const FeatureBuilder& fb = bundle->features();
     const std::string path = testing::TempDir("evaluator-far") + "/m.model";
     for (int i = 0; i < kRobots; ++i) {
@@ -255,8 +255,32 @@ TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
       double reference = 0.0;
       svm_predict_values(model, nodes.data(), &reference);
       svm_free_and_destroy_model(&model);
-      EXPECT_NEAR(batch[static_cast<size_t>(kRobots + i)], reference, 1e-9 * std::max(1.0, std::abs(reference))) << isa << " robot " << i;
+      EXPECT_NEAR(batch[static_cast<size_t>(kRobots + i)], reference, 1e-9 * std::max(1.0, std::abs(reference))) << EvaluatorIsaName(isa) << " robot " << i;
     }
+  }
+}
+
+// The instruction set is an option of Create: named ones parse, others are refused by name, and
+// an evaluator says which loops it runs.
+TEST(FastEvaluator, InstructionSetIsAnOptionOfCreate) {
+  for (const EvaluatorIsa isa : {EvaluatorIsa::kAvx512, EvaluatorIsa::kAvx2, EvaluatorIsa::kPortable}) {
+    EXPECT_EQ(*ParseEvaluatorIsa(EvaluatorIsaName(isa)), isa);
+  }
+  const auto bad = ParseEvaluatorIsa("sse2");
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(bad.status().message()).find("'sse2'"), std::string::npos);
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kPaper);
+  auto best = FastEvaluator::Create(bundle);
+  ASSERT_TRUE(best.ok()) << best.status();
+  EXPECT_STREQ((*best)->isa(), EvaluatorIsaName(BestEvaluatorIsa()));
+  auto portable = FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kPortable});
+  ASSERT_TRUE(portable.ok());
+  EXPECT_STREQ((*portable)->isa(), "portable");
+  if (BestEvaluatorIsa() != EvaluatorIsa::kAvx512) {  // a CPU without AVX-512F refuses it by name
+    const auto refused = FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kAvx512});
+    EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition);
+    EXPECT_NE(std::string(refused.status().message()).find("AVX-512F"), std::string::npos);
   }
 }
 

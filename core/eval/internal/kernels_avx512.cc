@@ -1,7 +1,8 @@
 // The fast evaluator's inner loops in AVX-512 (16 lanes a register, vscalefps for 2^n,
 // vexpandps for the listed coefficients), built with -march=x86-64-v4 and chosen at run time
-// when the CPU has AVX-512F (core/eval/fast_evaluator.cc). The same arithmetic as the AVX2 loops there.
-#include "core/eval/internal/evaluator_avx512.h"
+// when the CPU has AVX-512F (FastEvaluator::Create). The same arithmetic as the AVX2 loops in
+// kernels_avx2.cc.
+#include "core/eval/internal/kernels.h"
 
 #if defined(__AVX512F__)
 #include <immintrin.h>

@@ -1,8 +1,11 @@
-// What the fast evaluator's inner loops share (core/eval/fast_evaluator.cc holds the AVX2 and the
-// portable ones; core/eval/internal/evaluator_avx512.cc, built with -march=x86-64-v4, the AVX-512
-// one, chosen at run time).
-#ifndef ASTROCONV_CORE_EVAL_INTERNAL_EVALUATOR_AVX512_H_
-#define ASTROCONV_CORE_EVAL_INTERNAL_EVALUATOR_AVX512_H_
+// The fast evaluator's inner loops, one file per instruction set, each built for its own (the
+// rest of the evaluator for the compiler's baseline), chosen at run time by FastEvaluator::Create:
+//   kernels_portable.cc  any CPU (the reference: exp in double);
+//   kernels_avx2.cc      -march=x86-64-v3 (AVX2 + FMA), 8 runs a step;
+//   kernels_avx512.cc    -march=x86-64-v4 (AVX-512F), 16 runs a step, and model pairs.
+// The vector loops give the same bits as each other (the same operations on wider registers).
+#ifndef ASTROCONV_CORE_EVAL_INTERNAL_KERNELS_H_
+#define ASTROCONV_CORE_EVAL_INTERNAL_KERNELS_H_
 
 #include <cstdint>
 
@@ -41,6 +44,7 @@ struct ModelArgs {
   const float* others;  // the bundle's list of other coefficients (padded by 16 zeros)
   float pos_value, neg_value;
   float scale_hi, scale_lo;  // scale = scale_hi + scale_lo
+  double neg_gamma_fixed;    // the portable loop's exp(s * neg_gamma_fixed), in double
 };
 
 // 2^f for |f| <= 1/2: the degree-6 polynomial interpolating 2^f at the Chebyshev nodes of
@@ -52,6 +56,23 @@ inline constexpr float kExp2Poly[7] = {1.0f,
                                        0.00961805667853236f,
                                        0.0013400428177416093f,
                                        0.00015461444695632573f};
+
+// The portable loops: the squared distances of any number of components, in the fixed point
+// (as SourceBlocksAvx512), and a model's block sum with the exp in double.
+void SourceBlocksPortable(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
+                          std::int32_t* const* out);
+void ModelBlocksPortable(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out);
+// One source's squared distances over a block in double, squared quanta (far-out queries).
+void SourceBlockExact(const std::int16_t* v, int components, const double* q, double* out);
+// Run r's coefficient in a block (`others` advanced past it when it is listed).
+float CoefAt(const CoefBlock& cb, int r, float pos, float neg, const float*& others);
+
+// Whether the AVX2 loops were compiled in (x86-64 builds); the CPU must also have AVX2 and FMA.
+bool Avx2Built();
+// As the portable loops, for 1 to 3 components and a.ns <= 64.
+void SourceBlocksAvx2(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
+                      std::int32_t* const* out);
+void ModelBlocksAvx2(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out);
 
 // Whether the AVX-512 loops were compiled in (x86-64 builds); the CPU must also have AVX-512F.
 bool Avx512Built();
@@ -79,4 +100,4 @@ inline constexpr int kMaxGroup = 4;
 
 }  // namespace astroconv::internal
 
-#endif  // ASTROCONV_CORE_EVAL_INTERNAL_EVALUATOR_AVX512_H_
+#endif  // ASTROCONV_CORE_EVAL_INTERNAL_KERNELS_H_

@@ -1,0 +1,685 @@
+#include "core/eval/internal/evaluator.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <utility>
+
+#include "absl/strings/str_format.h"
+
+namespace astroconv::internal {
+namespace {
+
+constexpr int kB = kBlockRuns;
+
+// Queries and stored values in units of the feature quantum; squared distances in these units
+// times kUnits2 are the true ones, exactly.
+constexpr double kUnits = 16384.0;
+constexpr double kUnits2 = 1.0 / (16384.0 * 16384.0);
+
+// One source's squared distances over a block for `count` candidates, in the fixed point, by
+// the loops of `isa`.
+void SourceBlocks(EvaluatorIsa isa, const std::int16_t* v, int components, int count, const double* const* q,
+                  float root_unit, std::int32_t* const* out) {
+  if (components >= 1 && components <= 3 && isa == EvaluatorIsa::kAvx512) {
+    return SourceBlocksAvx512(v, components, count, q, root_unit, out);
+  }
+  if (components >= 1 && components <= 3 && isa == EvaluatorIsa::kAvx2) {
+    return SourceBlocksAvx2(v, components, count, q, root_unit, out);
+  }
+  SourceBlocksPortable(v, components, count, q, root_unit, out);
+}
+
+}  // namespace
+
+// Fork-join helpers for one query at a time: job(k) runs on helper k (1..n) while the caller
+// runs job(0). Taken with TryBegin; a busy pool means the caller works alone.
+class Evaluator::Helpers {
+ public:
+  explicit Helpers(int n) {
+    for (int k = 1; k <= n; ++k) threads_.emplace_back([this, k] { Loop(k); });
+  }
+  ~Helpers() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : threads_) t.join();
+  }
+  int size() const { return static_cast<int>(threads_.size()); }
+  bool TryBegin() { return busy_.try_lock(); }
+  // Requires TryBegin() == true; returns when every part has run.
+  void Run(void (*job)(void*, int), void* arg) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      job_ = job;
+      arg_ = arg;
+      pending_ = size();
+      ++generation_;
+    }
+    cv_.notify_all();
+    job(arg, 0);
+    std::unique_lock<std::mutex> lock(mu_);
+    done_.wait(lock, [this] { return pending_ == 0; });
+    busy_.unlock();
+  }
+
+ private:
+  void Loop(int k) {
+    std::uint64_t seen = 0;
+    for (;;) {
+      void (*job)(void*, int) = nullptr;
+      void* arg = nullptr;
+      {
+        std::unique_lock<std::mutex> lock(mu_);
+        cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        job = job_;
+        arg = arg_;
+      }
+      job(arg, k);
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (--pending_ == 0) done_.notify_one();
+      }
+    }
+  }
+
+  std::mutex busy_;
+  std::mutex mu_;
+  std::condition_variable cv_, done_;
+  void (*job_)(void*, int) = nullptr;
+  void* arg_ = nullptr;
+  int pending_ = 0;
+  std::uint64_t generation_ = 0;
+  bool stop_ = false;
+  std::vector<std::thread> threads_;
+};
+
+Evaluator::~Evaluator() = default;
+
+absl::StatusOr<std::unique_ptr<Evaluator>> Evaluator::Create(std::shared_ptr<const ModelBundle> bundle, int threads,
+                                                             EvaluatorIsa isa) {
+  std::unique_ptr<Evaluator> e(new Evaluator());
+  e->bundle_ = std::move(bundle);
+  e->isa_ = isa;
+  if (auto s = e->Init(); !s.ok()) return s;
+  if (threads > 1) e->helpers_ = std::make_unique<Helpers>(threads - 1);
+  return e;
+}
+
+absl::Status Evaluator::Init() {
+  const ModelBundle& b = *bundle_;
+  const FeatureBuilder& fb = b.features();
+  robots_ = b.robots();
+  runs_ = b.stored_runs();
+  padded_runs_ = (runs_ + kB - 1) / kB * kB;
+  clearance_ = fb.options().set == FeatureSet::kClearance;
+  const bool parity = fb.with_parity();
+  const int per_robot = parity ? 3 : 2;
+
+  // Register the sources: each robot's coordinates, and each pair's clearance, with the scaling
+  // every model that uses them must share.
+  std::vector<int> robot_source(static_cast<size_t>(robots_), -1);
+  std::map<std::pair<int, int>, int> pair_source;
+  auto add_component = [&](Component c) {
+    components_.push_back(c);
+    return static_cast<int>(components_.size()) - 1;
+  };
+  auto same = [](const Component& c, double min, double span) { return c.min == min && c.span == span; };
+  models_.resize(static_cast<size_t>(robots_));
+  for (int i = 0; i < robots_; ++i) {
+    const RobotModel& m = b.model(i);
+    const std::vector<int>& hood = m.neighbourhood;
+    const int n = static_cast<int>(hood.size());
+    Model& out = models_[static_cast<size_t>(i)];
+    out.neg_gamma = -m.svm.gamma * kUnits2;
+    out.rho = m.svm.rho;
+    out.has_support_vectors = !m.svm.sv_rows.empty();
+    for (int k = 0; k < n; ++k) {
+      const int j = hood[static_cast<size_t>(k)];
+      const size_t f = static_cast<size_t>(k * per_robot);
+      const double min_x = m.scaling.min[f], span_x = m.scaling.max[f] - min_x;
+      const double min_y = m.scaling.min[f + 1], span_y = m.scaling.max[f + 1] - min_y;
+      int& src = robot_source[static_cast<size_t>(j)];
+      if (src < 0) {
+        Source s;
+        s.first_component = add_component({Component::kX, j, 0, min_x, span_x});
+        add_component({Component::kY, j, 0, min_y, span_y});
+        if (parity) add_component({Component::kParity, j, 0, 0.0, 0.0});
+        s.components = per_robot;
+        sources_.push_back(s);
+        src = static_cast<int>(sources_.size()) - 1;
+      } else {
+        const Component* c = &components_[static_cast<size_t>(sources_[static_cast<size_t>(src)].first_component)];
+        if (!same(c[0], min_x, span_x) || !same(c[1], min_y, span_y)) {
+          return absl::FailedPreconditionError(absl::StrFormat(
+              "bundle: model %d scales robot %d's target differently from an earlier model (trained on different runs?)", i, j));
+        }
+      }
+      out.sources.push_back(src);
+    }
+    if (!clearance_) continue;
+    for (int k = 1; k < n; ++k) {
+      const int j = hood[static_cast<size_t>(k)];
+      const size_t f = static_cast<size_t>(n * per_robot + k - 1);
+      const double min = m.scaling.min[f], span = m.scaling.max[f] - min;
+      const auto key = std::minmax(i, j);
+      auto it = pair_source.find(key);
+      if (it == pair_source.end()) {
+        Source s;
+        s.first_component = add_component({Component::kClearance, key.first, key.second, min, span});
+        s.components = 1;
+        sources_.push_back(s);
+        it = pair_source.emplace(key, static_cast<int>(sources_.size()) - 1).first;
+      } else if (!same(components_[static_cast<size_t>(sources_[static_cast<size_t>(it->second)].first_component)], min, span)) {
+        return absl::FailedPreconditionError(absl::StrFormat(
+            "bundle: models %d and %d scale their clearance differently (trained on different runs?)", i, j));
+      }
+      out.sources.push_back(it->second);
+    }
+  }
+
+  // The support-vector runs' scaled values, component-major, and the dense coefficients.
+  const size_t pr = static_cast<size_t>(padded_runs_);
+  values_.assign(components_.size() * pr, 0);
+  std::vector<std::optional<Segment>> arms(static_cast<size_t>(robots_));
+  std::vector<Vec2> targets(static_cast<size_t>(robots_));
+  std::vector<Parity> parities(static_cast<size_t>(robots_));
+  std::vector<double> v(components_.size());
+  max_abs_value_.assign(components_.size(), 0.0);  // for the fixed-point bound below
+  for (int r = 0; r < runs_; ++r) {
+    for (int j = 0; j < robots_; ++j) {
+      targets[static_cast<size_t>(j)] = b.run_target(r, j);
+      parities[static_cast<size_t>(j)] = b.run_parity(r, j);
+    }
+    ComponentValues(targets.data(), parities.data(), arms, v.data());
+    for (size_t c = 0; c < components_.size(); ++c) {
+      const double units = std::nearbyint(v[c] * kUnits);  // == ServedFeature(v) * kUnits
+      if (!(std::abs(units) <= 32767.0)) {
+        return absl::FailedPreconditionError(absl::StrFormat(
+            "bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the bundle's scaling is broken", r, v[c]));
+      }
+      values_[ValueIndex(c, r)] = static_cast<std::int16_t>(units);
+      max_abs_value_[c] = std::max(max_abs_value_[c], std::abs(units));
+    }
+  }
+  for (int i = 0; i < robots_; ++i) {
+    if (models_[static_cast<size_t>(i)].has_support_vectors) active_.push_back(i);
+  }
+
+  // The fixed-point unit of D: the largest 2^-k (k <= 24 and even, in the scaled space) with
+  // which the model with the most sources cannot overflow int32 for queries within 1.25 of the
+  // scaled range; queries that could are evaluated in double (FitsFixedPoint).
+  size_t max_sources = 1;
+  for (const Model& m : models_) max_sources = std::max(max_sources, m.sources.size());
+  double widest = 0.0;  // the largest D of a source for such queries, in squared quanta
+  for (const Source& so : sources_) {
+    double bound = 0.0;
+    for (int k = 0; k < so.components; ++k) {
+      const double reach = 1.25 * kUnits + max_abs_value_[static_cast<size_t>(so.first_component + k)];
+      bound += reach * reach;
+    }
+    widest = std::max(widest, bound);
+  }
+  d_limit_ = 2147483647.0 / static_cast<double>(max_sources) * (1.0 - 1e-5);  // fixed-point units
+  int k = 24;
+  while (k > 0 && widest * std::ldexp(kUnits2, k) > d_limit_) k -= 2;
+  fixed_point_ = k >= 20;  // a unit of 2^-20 or finer keeps the sums' rounding below float's
+  d_unit_ = std::ldexp(kUnits2, k);
+  d_root_unit_ = static_cast<float>(std::ldexp(1.0 / kUnits, k / 2));
+
+  // Coefficients: a dense row per model first (a run that is a support vector twice has the sum),
+  // then each model's two most common values, and per block the masks and the list of the rest.
+  const int blocks = padded_runs_ / kB;
+  std::vector<float> dense(static_cast<size_t>(robots_) * pr, 0.0f);
+  for (int i = 0; i < robots_; ++i) {
+    const RbfSvm& svm = b.model(i).svm;
+    float* row = &dense[static_cast<size_t>(i) * pr];
+    for (size_t j = 0; j < svm.sv_rows.size(); ++j) row[svm.sv_rows[j]] += static_cast<float>(svm.coef[j]);
+    std::map<float, int> count;
+    for (size_t r = 0; r < pr; ++r) {
+      if (row[r] != 0.0f) ++count[row[r]];
+    }
+    Model& m = models_[static_cast<size_t>(i)];
+    int best_pos = 0, best_neg = 0;
+    for (const auto& [value, n] : count) {
+      if (value > 0 && n > best_pos) best_pos = n, m.pos_value = value;
+      if (value < 0 && n > best_neg) best_neg = n, m.neg_value = value;
+    }
+    // 2^(scale * s) = exp(-gamma * D) for s in fixed-point units; split as ModelArgs says.
+    m.neg_gamma_fixed = m.neg_gamma / d_unit_;
+    m.offsets.clear();
+    for (int src : m.sources) m.offsets.push_back(src * kB);
+    const double scale = m.neg_gamma_fixed * 1.4426950408889634;  // log2(e)
+    m.scale_hi = static_cast<float>(scale);
+    m.scale_lo = static_cast<float>(scale - static_cast<double>(m.scale_hi));
+  }
+  coef_blocks_.assign(static_cast<size_t>(blocks) * static_cast<size_t>(robots_), CoefBlock{});
+  other_coefs_.clear();
+  for (int blk = 0; blk < blocks; ++blk) {
+    for (int i = 0; i < robots_; ++i) {
+      if (other_coefs_.size() > size_t{0xFFFF0000u}) {
+        return absl::FailedPreconditionError("bundle: too many distinct coefficients for the evaluator's 32-bit index");
+      }
+      const Model& m = models_[static_cast<size_t>(i)];
+      const float* row = &dense[static_cast<size_t>(i) * pr + static_cast<size_t>(blk) * kB];
+      CoefBlock& cb = coef_blocks_[static_cast<size_t>(blk) * static_cast<size_t>(robots_) + static_cast<size_t>(i)];
+      cb.first_other = static_cast<std::uint32_t>(other_coefs_.size());
+      for (int r = 0; r < kB; ++r) {
+        const std::uint64_t bit = std::uint64_t{1} << r;
+        if (row[r] == 0.0f) continue;
+        if (row[r] == m.pos_value) {
+          cb.pos |= bit;
+        } else if (row[r] == m.neg_value) {
+          cb.neg |= bit;
+        } else {
+          cb.other |= bit;
+          other_coefs_.push_back(row[r]);
+        }
+      }
+    }
+  }
+  other_coefs_.resize(other_coefs_.size() + 16, 0.0f);
+  return absl::OkStatus();
+}
+
+std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
+  auto ws = std::make_unique<WorkspaceBuffers>();
+  ws->max_batch = std::max(1, max_batch);
+  ws->max_threads = ws->threads = 1 + (helpers_ ? helpers_->size() : 0);
+  const size_t t = static_cast<size_t>(ws->max_threads);
+  ws->query.assign(static_cast<size_t>(ws->max_batch) * components_.size(), 0.0);
+  // As many candidates together as keep their D buffers within ~512 KB of L2.
+  const size_t d_bytes = sources_.size() * kB * sizeof(std::int32_t);
+  ws->group = static_cast<int>(std::clamp<size_t>(512 * 1024 / std::max<size_t>(d_bytes, 1), 1, kMaxGroup));
+  ws->group = std::min(ws->group, ws->max_batch);
+  ws->d.assign(t * static_cast<size_t>(ws->group) * sources_.size() * kB, 0);
+  ws->exact_d.assign(sources_.size() * kB, 0.0);
+  ws->exact.assign(static_cast<size_t>(ws->max_batch), 0);
+  ws->acc.assign(static_cast<size_t>(Chunks()) * static_cast<size_t>(ws->max_batch) * static_cast<size_t>(robots_), 0.0);
+  ws->arms.resize(static_cast<size_t>(robots_));
+  const size_t b = static_cast<size_t>(ws->max_batch);
+  ws->copy_from.assign(b * static_cast<size_t>(robots_), 0);
+  ws->todo.assign(b * static_cast<size_t>(robots_), 0);
+  ws->todo_count.assign(b, 0);
+  ws->need.assign(b * sources_.size(), 0);
+  ws->need_count.assign(b, 0);
+  ws->mark.assign(sources_.size(), 0);
+  ws->group_need.assign(b * sources_.size(), 0);
+  ws->group_need_mask.assign(b * sources_.size(), 0);
+  ws->group_need_count.assign(b, 0);
+  ws->group_todo.assign(b * static_cast<size_t>(robots_), 0);
+  ws->group_todo_mask.assign(b * static_cast<size_t>(robots_), 0);
+  ws->group_todo_count.assign(b, 0);
+  ws->model_mark.assign(static_cast<size_t>(robots_), 0);
+  return ws;
+}
+
+void Evaluator::ComponentValues(const Vec2* targets, const Parity* parity, std::vector<std::optional<Segment>>& arms,
+                                    double* out) const {
+  const FeatureBuilder& fb = bundle_->features();
+  if (clearance_) {
+    for (int j = 0; j < robots_; ++j) arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
+  }
+  for (size_t c = 0; c < components_.size(); ++c) {
+    const Component& k = components_[c];
+    switch (k.kind) {
+      case Component::kX: out[c] = MinMaxScale(targets[k.robot].x, k.min, k.span); break;
+      case Component::kY: out[c] = MinMaxScale(targets[k.robot].y, k.min, k.span); break;
+      case Component::kParity: out[c] = fb.encoding().Value(parity[k.robot]); break;
+      case Component::kClearance:
+        out[c] = MinMaxScale(fb.ClippedClearance(arms[static_cast<size_t>(k.robot)], arms[static_cast<size_t>(k.other)]),
+                             k.min, k.span);
+        break;
+    }
+  }
+}
+
+void Evaluator::ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws, double* q) const {
+  // The query is not rounded: the values FeatureBuilder::Scale gives, in units of the quantum.
+  ComponentValues(targets, parity, ws.arms, q);
+  for (size_t c = 0; c < components_.size(); ++c) q[c] *= kUnits;
+}
+
+void Evaluator::ModelBlocks(const Model& m, int count, const std::int32_t* const* bases, const CoefBlock& cb,
+                                double* const* out) const {
+  const ModelArgs args = Args(m, cb);
+  if (args.ns <= 64 && isa_ == EvaluatorIsa::kAvx512) return ModelBlocksAvx512(args, count, bases, out);
+  if (args.ns <= 64 && isa_ == EvaluatorIsa::kAvx2) return ModelBlocksAvx2(args, count, bases, out);
+  ModelBlocksPortable(args, count, bases, out);
+}
+
+ModelArgs Evaluator::Args(const Model& m, const CoefBlock& cb) const {
+  return {m.offsets.data(), static_cast<int>(m.offsets.size()), &cb, other_coefs_.data(), m.pos_value, m.neg_value,
+          m.scale_hi,       m.scale_lo,       m.neg_gamma_fixed};
+}
+
+bool Evaluator::ModelPair(const Model& m0, const Model& m1, const std::int32_t* base0, const std::int32_t* base1,
+                              const CoefBlock& cb0, const CoefBlock& cb1, double* out0,
+                              double* out1) const {
+  if (isa_ != EvaluatorIsa::kAvx512 || m0.offsets.size() != m1.offsets.size() || m0.offsets.size() > 64) return false;
+  ModelPairAvx512(Args(m0, cb0), Args(m1, cb1), base0, base1, out0, out1);
+  return true;
+}
+
+bool Evaluator::FitsFixedPoint(const double* q) const {
+  if (!fixed_point_) return false;
+  // The largest D a source can give over the stored runs (d_limit_ leaves room for rounding).
+  const double limit = d_limit_ / d_unit_;
+  for (const Source& so : sources_) {
+    double bound = 0.0;
+    for (int k = 0; k < so.components; ++k) {
+      const size_t c = static_cast<size_t>(so.first_component + k);
+      const double reach = std::abs(q[c]) + max_abs_value_[c];
+      bound += reach * reach;
+    }
+    if (!(bound <= limit)) return false;  // also NaN
+  }
+  return true;
+}
+
+void Evaluator::EvaluateExactly(const double* q, WorkspaceBuffers& ws, double* out) const {
+  std::fill(out, out + robots_, 0.0);
+  double* d = ws.exact_d.data();
+  const size_t nr = static_cast<size_t>(robots_);
+  for (int b = 0; b < padded_runs_ / kB; ++b) {
+    const std::int16_t* values = &values_[ValueIndex(0, b * kB)];
+    for (size_t src = 0; src < sources_.size(); ++src) {
+      const size_t c0 = static_cast<size_t>(sources_[src].first_component);
+      SourceBlockExact(values + c0 * kB, sources_[src].components, q + c0, d + src * kB);
+    }
+    for (int i : active_) {
+      const Model& m = models_[static_cast<size_t>(i)];
+      const CoefBlock& cb = coef_blocks_[static_cast<size_t>(b) * nr + static_cast<size_t>(i)];
+      const float* others = other_coefs_.data() + cb.first_other;
+      double sum = 0.0;
+      for (int r = 0; r < kB; ++r) {
+        const float coef = CoefAt(cb, r, m.pos_value, m.neg_value, others);
+        if (coef == 0.0f) continue;
+        double s = 0.0;
+        for (int src : m.sources) s += d[static_cast<size_t>(src) * kB + static_cast<size_t>(r)];
+        sum += static_cast<double>(coef) * std::exp(s * m.neg_gamma);
+      }
+      out[i] += sum;
+    }
+  }
+  for (size_t i = 0; i < nr; ++i) out[i] -= models_[i].rho;
+}
+
+void Evaluator::PlanBatch(int count, WorkspaceBuffers& ws) const {
+  const size_t nc = components_.size();
+  const size_t nr = static_cast<size_t>(robots_);
+  const size_t ns = sources_.size();
+  auto same = [&](int a, int b, const Model& m) {
+    const double* qa = &ws.query[static_cast<size_t>(a) * nc];
+    const double* qb = &ws.query[static_cast<size_t>(b) * nc];
+    for (int src : m.sources) {
+      const Source& so = sources_[static_cast<size_t>(src)];
+      for (int k = 0; k < so.components; ++k) {
+        const size_t c = static_cast<size_t>(so.first_component + k);
+        if (qa[c] != qb[c]) return false;
+      }
+    }
+    return true;
+  };
+  for (int c = 0; c < count; ++c) {
+    int* copy = &ws.copy_from[static_cast<size_t>(c) * nr];
+    int* todo = &ws.todo[static_cast<size_t>(c) * nr];
+    int* need = &ws.need[static_cast<size_t>(c) * ns];
+    int nt = 0, nn = 0;
+    std::fill(ws.mark.begin(), ws.mark.end(), 0);
+    if (ws.exact[static_cast<size_t>(c)]) {  // all of it in EvaluateExactly
+      for (int i : active_) copy[i] = c;
+      ws.todo_count[static_cast<size_t>(c)] = 0;
+      ws.need_count[static_cast<size_t>(c)] = 0;
+      continue;
+    }
+    for (int i : active_) {
+      const Model& m = models_[static_cast<size_t>(i)];
+      int from = c;
+      if (c > 0 && !ws.exact[0] && same(c, 0, m)) {
+        from = ws.copy_from[static_cast<size_t>(i)];
+      } else if (c > 1 && !ws.exact[static_cast<size_t>(c - 1)] && same(c, c - 1, m)) {
+        from = ws.copy_from[static_cast<size_t>(c - 1) * nr + static_cast<size_t>(i)];
+      }
+      copy[i] = from;
+      if (from != c) continue;
+      todo[nt++] = i;
+      for (int src : m.sources) {
+        if (!ws.mark[static_cast<size_t>(src)]) {
+          ws.mark[static_cast<size_t>(src)] = 1;
+          need[nn++] = src;
+        }
+      }
+    }
+    ws.todo_count[static_cast<size_t>(c)] = nt;
+    ws.need_count[static_cast<size_t>(c)] = nn;
+  }
+  // The groups' unions of those lists, with the mask of the candidates that need each entry.
+  const int gs = ws.group;
+  for (int g = 0; g * gs < count; ++g) {
+    const int c0 = g * gs, n = std::min(gs, count - c0);
+    std::fill(ws.mark.begin(), ws.mark.end(), 0);
+    std::fill(ws.model_mark.begin(), ws.model_mark.end(), 0);
+    int* need = &ws.group_need[static_cast<size_t>(g) * ns];
+    int* todo = &ws.group_todo[static_cast<size_t>(g) * nr];
+    int nn = 0, nt = 0;
+    for (int j = 0; j < n; ++j) {
+      const size_t c = static_cast<size_t>(c0 + j);
+      const std::uint8_t bit = static_cast<std::uint8_t>(1u << j);
+      for (int k = 0; k < ws.need_count[c]; ++k) {
+        const int src = ws.need[c * ns + static_cast<size_t>(k)];
+        if (ws.mark[static_cast<size_t>(src)] == 0) need[nn++] = src;
+        ws.mark[static_cast<size_t>(src)] |= bit;
+      }
+      for (int k = 0; k < ws.todo_count[c]; ++k) {
+        const int i = ws.todo[c * nr + static_cast<size_t>(k)];
+        if (ws.model_mark[static_cast<size_t>(i)] == 0) todo[nt++] = i;
+        ws.model_mark[static_cast<size_t>(i)] |= bit;
+      }
+    }
+    for (int k = 0; k < nn; ++k) ws.group_need_mask[static_cast<size_t>(g) * ns + static_cast<size_t>(k)] = ws.mark[static_cast<size_t>(need[k])];
+    for (int k = 0; k < nt; ++k) ws.group_todo_mask[static_cast<size_t>(g) * nr + static_cast<size_t>(k)] = ws.model_mark[static_cast<size_t>(todo[k])];
+    ws.group_need_count[static_cast<size_t>(g)] = nn;
+    ws.group_todo_count[static_cast<size_t>(g)] = nt;
+  }
+}
+
+void Evaluator::RunBlocks(int block_begin, int block_end, int count, const WorkspaceBuffers& ws, std::int32_t* d,
+                              double* acc) const {
+  const size_t nc = components_.size();
+  const size_t nr = static_cast<size_t>(robots_);
+  const size_t ns = sources_.size();
+  const size_t per_candidate = ns * kB;  // a candidate's D buffer
+  const double* queries = ws.query.data();
+  const int gs = ws.group;
+  const size_t block_lines = nc * kB * sizeof(std::int16_t) / 64;  // a block's stored values, in cache lines
+  // The model calls a block makes (the same in every block), over which the next block's values
+  // are fetched, per_call lines each.
+  size_t calls = 0;
+  if (gs == 1) {
+    for (int c = 0; c < count; ++c) calls += static_cast<size_t>(ws.todo_count[static_cast<size_t>(c)]);
+  } else {
+    for (int g = 0; g * gs < count; ++g) calls += static_cast<size_t>(ws.group_todo_count[static_cast<size_t>(g)]);
+  }
+  const size_t per_call = calls > 0 ? (block_lines + calls - 1) / calls : 0;
+  for (int b = block_begin; b < block_end; ++b) {
+    const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
+    const CoefBlock* coefs = &coef_blocks_[static_cast<size_t>(b) * nr];  // this block: nr models
+    // The next block's stored values (contiguous after this one's) are fetched into L2 while
+    // this block's models run, spread over the model calls, so that its D pass does not wait for
+    // them (one core, same run: a single query 2.16 -> 1.69 ms, a planner's variants 4.88 ->
+    // 4.38 ms; random batches, whose D passes are a smaller part, neither gain nor lose).
+    const char* next = b + 1 < padded_runs_ / kB ? reinterpret_cast<const char*>(values + nc * kB) : nullptr;
+    size_t fetched = 0;
+    auto prefetch = [&](size_t lines) {
+      if (next == nullptr) return;
+      for (const size_t end = std::min(fetched + lines, block_lines); fetched < end; ++fetched) {
+        __builtin_prefetch(next + fetched * 64, 0, 2);
+      }
+    };
+    if (gs == 1) {  // one candidate at a time: its own lists, no masks
+      for (int c = 0; c < count; ++c) {
+        const double* qc = queries + static_cast<size_t>(c) * nc;
+        double* ac = acc + static_cast<size_t>(c) * nr;
+        for (int k = 0; k < ws.need_count[static_cast<size_t>(c)]; ++k) {
+          const size_t src = static_cast<size_t>(ws.need[static_cast<size_t>(c) * ns + static_cast<size_t>(k)]);
+          const Source& so = sources_[src];
+          const size_t first = static_cast<size_t>(so.first_component);
+          const double* q1 = qc + first;
+          std::int32_t* out1 = d + src * kB;
+          SourceBlocks(isa_, values + first * kB, so.components, 1, &q1, d_root_unit_, &out1);
+        }
+        const std::int32_t* base = d;
+        const int* todo = &ws.todo[static_cast<size_t>(c) * nr];
+        const int nt = ws.todo_count[static_cast<size_t>(c)];
+        for (int k = 0; k < nt; ++k) {
+          const int i = todo[k];
+          const Model& m = models_[static_cast<size_t>(i)];
+          prefetch(per_call);
+          if (k + 1 < nt && ModelPair(m, models_[static_cast<size_t>(todo[k + 1])], base, base, coefs[i],
+                                      coefs[todo[k + 1]], ac + i, ac + todo[k + 1])) {
+            ++k;
+            prefetch(per_call);
+            continue;
+          }
+          double* target1 = ac + i;
+          ModelBlocks(m, 1, &base, coefs[i], &target1);
+        }
+      }
+      continue;
+    }
+    for (int g = 0; g * gs < count; ++g) {
+      const int c0 = g * gs;
+      // D_s over the block: each source's squared distances, once for all the models using it,
+      // for the group's candidates that need it (the stored values read once for all of them).
+      const double* q[kMaxGroup];
+      std::int32_t* out[kMaxGroup];
+      for (int k = 0; k < ws.group_need_count[static_cast<size_t>(g)]; ++k) {
+        const size_t src = static_cast<size_t>(ws.group_need[static_cast<size_t>(g) * ns + static_cast<size_t>(k)]);
+        const unsigned mask = ws.group_need_mask[static_cast<size_t>(g) * ns + static_cast<size_t>(k)];
+        const Source& so = sources_[src];
+        const size_t first = static_cast<size_t>(so.first_component);
+        int m = 0;
+        for (unsigned rest = mask; rest != 0; rest &= rest - 1) {
+          const int j = __builtin_ctz(rest);
+          q[m] = queries + static_cast<size_t>(c0 + j) * nc + first;
+          out[m++] = d + static_cast<size_t>(j) * per_candidate + src * kB;
+        }
+        SourceBlocks(isa_, values + first * kB, so.components, m, q, d_root_unit_, out);
+      }
+      // Every model: the sum of its sources' D, one exp, times the coefficient.
+      const std::int32_t* bases[kMaxGroup];
+      double* target[kMaxGroup];
+      const int nt = ws.group_todo_count[static_cast<size_t>(g)];
+      const int* todo = &ws.group_todo[static_cast<size_t>(g) * nr];
+      const std::uint8_t* todo_mask = &ws.group_todo_mask[static_cast<size_t>(g) * nr];
+      for (int k = 0; k < nt; ++k) {
+        prefetch(per_call);
+        const int i = todo[k];
+        const unsigned mask = todo_mask[k];
+        // Two models each needed by one candidate (a planner's variants): side by side.
+        if (k + 1 < nt && (mask & (mask - 1)) == 0 && (todo_mask[k + 1] & (todo_mask[k + 1] - 1)) == 0) {
+          const int i1 = todo[k + 1];
+          const int j0 = __builtin_ctz(mask), j1 = __builtin_ctz(todo_mask[k + 1]);
+          if (ModelPair(models_[static_cast<size_t>(i)], models_[static_cast<size_t>(i1)],
+                        d + static_cast<size_t>(j0) * per_candidate, d + static_cast<size_t>(j1) * per_candidate, coefs[i],
+                        coefs[i1], acc + static_cast<size_t>(c0 + j0) * nr + static_cast<size_t>(i),
+                        acc + static_cast<size_t>(c0 + j1) * nr + static_cast<size_t>(i1))) {
+            ++k;
+            prefetch(per_call);
+            continue;
+          }
+        }
+        int m = 0;
+        for (unsigned rest = mask; rest != 0; rest &= rest - 1) {
+          const int j = __builtin_ctz(rest);
+          bases[m] = d + static_cast<size_t>(j) * per_candidate;
+          target[m++] = acc + static_cast<size_t>(c0 + j) * nr + static_cast<size_t>(i);
+        }
+        ModelBlocks(models_[static_cast<size_t>(i)], m, bases, coefs[i], target);
+      }
+    }
+  }
+}
+
+void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws, double* out) const {
+  const size_t nc = components_.size();
+  const size_t nr = static_cast<size_t>(robots_);
+  for (int c = 0; c < count; ++c) {
+    double* q = &ws.query[static_cast<size_t>(c) * nc];
+    ScaleQuery(targets + static_cast<size_t>(c) * nr, parity + static_cast<size_t>(c) * nr, ws, q);
+    ws.exact[static_cast<size_t>(c)] = FitsFixedPoint(q) ? 0 : 1;
+  }
+  PlanBatch(count, ws);
+  // The blocks are cut into chunks taken in turn by whichever thread is free (a helper that wakes
+  // late or a core that the machine slows takes fewer); each chunk has its own sums, added in
+  // chunk order at the end, so the result has the same bits whatever thread ran what, and
+  // whatever the thread count.
+  const int blocks = padded_runs_ / kB;
+  const int chunks = Chunks();
+  const size_t per_chunk_acc = static_cast<size_t>(ws.max_batch) * nr;
+  int parts = 1;
+  if (helpers_ && ws.threads > 1 && blocks > 1 && helpers_->TryBegin()) parts = ws.threads;
+  for (int ch = 0; ch < chunks; ++ch) {
+    std::fill_n(ws.acc.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(ch) * per_chunk_acc),
+                static_cast<size_t>(count) * nr, 0.0);
+  }
+  struct Args {
+    const Evaluator* self;
+    WorkspaceBuffers* ws;
+    int count, blocks, chunks;
+    size_t per_chunk_acc;
+    std::atomic<int> next{0};
+  } args{this, &ws, count, blocks, chunks, per_chunk_acc};
+  auto part = [](void* raw, int k) {
+    Args& x = *static_cast<Args*>(raw);
+    std::int32_t* d = x.ws->d.data() + static_cast<size_t>(k) * static_cast<size_t>(x.ws->group) * x.self->sources_.size() * kB;
+    for (int ch = x.next.fetch_add(1, std::memory_order_relaxed); ch < x.chunks;
+         ch = x.next.fetch_add(1, std::memory_order_relaxed)) {
+      const int b0 = static_cast<int>(static_cast<long long>(x.blocks) * ch / x.chunks);
+      const int b1 = static_cast<int>(static_cast<long long>(x.blocks) * (ch + 1) / x.chunks);
+      x.self->RunBlocks(b0, b1, x.count, *x.ws, d, x.ws->acc.data() + static_cast<size_t>(ch) * x.per_chunk_acc);
+    }
+  };
+  if (parts > 1) {
+    helpers_->Run(part, &args);
+  } else {
+    part(&args, 0);
+  }
+  // The chunks' sums, added into the first chunk's in chunk order (streams, not strided reads).
+  double* total = ws.acc.data();
+  const size_t used = static_cast<size_t>(count) * nr;
+  for (int ch = 1; ch < chunks; ++ch) {
+    const double* part_sums = ws.acc.data() + static_cast<size_t>(ch) * per_chunk_acc;
+    for (size_t e = 0; e < used; ++e) total[e] += part_sums[e];
+  }
+  for (int c = 0; c < count; ++c) {
+    if (ws.exact[static_cast<size_t>(c)]) {
+      EvaluateExactly(&ws.query[static_cast<size_t>(c) * nc], ws, out + static_cast<size_t>(c) * nr);
+      continue;
+    }
+    const int* copy = &ws.copy_from[static_cast<size_t>(c) * nr];
+    for (size_t i = 0; i < nr; ++i) {
+      // Models without support vectors are not in any plan: their acc stays 0 in every candidate.
+      const size_t from = models_[i].has_support_vectors ? static_cast<size_t>(copy[i]) : static_cast<size_t>(c);
+      out[static_cast<size_t>(c) * nr + i] = total[from * nr + i] - models_[i].rho;
+    }
+  }
+}
+
+double Evaluator::Probability(int robot, double decision) const {
+  return bundle_->model(robot).platt.Probability(decision);
+}
+
+}  // namespace astroconv::internal
