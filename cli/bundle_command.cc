@@ -7,6 +7,7 @@
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "core/base/json_writer.h"
+#include "core/base/status_macros.h"
 #include "core/base/utc_time.h"
 #include "core/learn/bundle_builder.h"
 #include "core/model/libsvm_export.h"
@@ -20,15 +21,15 @@ constexpr char kUsage[] =
     "       astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...\n"
     "       astroconv bundle export-libsvm BUNDLE --robot ID --out FILE";
 
-int Inspect(const std::vector<std::string>& args) {
+absl::Status Inspect(const std::vector<std::string>& args) {
   Flags flags;
-  int code = 0;
   const std::string cmd = "bundle inspect";
-  if (!ParseOrHelp(cmd, "astroconv bundle inspect BUNDLE [--json]", args, {{"json", false, "print JSON"}}, flags, code)) return code;
-  if (flags.positional().size() != 1) return ReportError(cmd, absl::InvalidArgumentError("give exactly one BUNDLE"));
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, "astroconv bundle inspect BUNDLE [--json]", args, {{"json", false, "print JSON"}}, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
+  if (flags.positional().size() != 1) return absl::InvalidArgumentError("give exactly one BUNDLE");
   const std::string path = flags.positional()[0];
   auto servable = LoadServableBundle(path);  // the server's checks too
-  if (!servable.ok()) return ReportError(cmd, servable.status());
+  if (!servable.ok()) return servable.status();
   const ModelBundle* b = servable->get();
   const BundleInfo& i = b->info();
   std::map<int, int> nt;
@@ -64,7 +65,7 @@ int Inspect(const std::vector<std::string>& args) {
         .Key("created_utc").String(i.created_utc)
         .EndObject();
     std::printf("%s\n", w.str().c_str());
-    return kExitOk;
+    return absl::OkStatus();
   }
   std::printf("%s: astroconv model bundle v%u, checksum %s\n", path.c_str(), b->format_version(), b->checksum().c_str());
   std::printf("layout %s, %s scenario, %d robots, %ld support vectors over %d stored runs\n", i.layout.c_str(),
@@ -76,59 +77,55 @@ int Inspect(const std::vector<std::string>& args) {
   std::printf("trained on %s (outcome checksum %s): %d runs, %d held out for calibration (%s)\n", i.training_data.c_str(),
               i.training_checksum.c_str(), i.training_runs, i.calibration_runs, i.calibration.c_str());
   std::printf("made %s by: %s\n", i.created_utc.c_str(), i.command.c_str());
-  return kExitOk;
+  return absl::OkStatus();
 }
 
-int ExportLibsvm(const std::vector<std::string>& args) {
+absl::Status ExportLibsvm(const std::vector<std::string>& args) {
   Flags flags;
-  int code = 0;
   const std::string cmd = "bundle export-libsvm";
-  if (!ParseOrHelp(cmd, "astroconv bundle export-libsvm BUNDLE --robot ID --out FILE", args,
-                   {{"robot", true, "robot id"}, {"out", true, "libsvm model file to write"}}, flags, code)) return code;
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, "astroconv bundle export-libsvm BUNDLE --robot ID --out FILE", args,
+                   {{"robot", true, "robot id"}, {"out", true, "libsvm model file to write"}}, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
   if (flags.positional().size() != 1 || !flags.Has("robot") || !flags.Has("out")) {
-    return ReportError(cmd, absl::InvalidArgumentError("give BUNDLE, --robot ID and --out FILE"));
+    return absl::InvalidArgumentError("give BUNDLE, --robot ID and --out FILE");
   }
-  auto b = ModelBundle::Load(flags.positional()[0]);
-  if (!b.ok()) return ReportError(cmd, b.status());
-  auto robot = flags.Int("robot", 0, 0, b->robots() - 1);
-  if (!robot.ok()) return ReportError(cmd, robot.status());
-  if (auto s = WriteLibsvmModel(*b, static_cast<int>(*robot), flags.Get("out")); !s.ok()) return ReportError(cmd, s);
-  std::printf("wrote robot %lld's model (%zu support vectors) to %s\n", *robot, b->model(static_cast<int>(*robot)).svm.coef.size(), flags.Get("out").c_str());
-  return kExitOk;
+  ASTROCONV_ASSIGN_OR_RETURN(auto b, ModelBundle::Load(flags.positional()[0]));
+  ASTROCONV_ASSIGN_OR_RETURN(auto robot, flags.Int("robot", 0, 0, b.robots() - 1));
+  ASTROCONV_RETURN_IF_ERROR(WriteLibsvmModel(b, static_cast<int>(robot), flags.Get("out")));
+  std::printf("wrote robot %lld's model (%zu support vectors) to %s\n", robot, b.model(static_cast<int>(robot)).svm.coef.size(), flags.Get("out").c_str());
+  return absl::OkStatus();
 }
 
 }  // namespace
 
 // Model shards (train --shard) into the bundle one `train` would have made: every robot exactly
 // once, all trained on this dataset with the same split, hyperparameters and features.
-int Merge(const std::vector<std::string>& args) {
+absl::Status Merge(const std::vector<std::string>& args) {
   Flags flags;
-  int code = 0;
   const std::string cmd = "bundle merge";
-  if (!ParseOrHelp(cmd, "astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...", args,
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, "astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...", args,
                    {{"data", true, "the dataset the shards were trained on"}, {"out", true, "bundle to write"},
-                    {"json", false, "print JSON"}}, flags, code)) return code;
+                    {"json", false, "print JSON"}}, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
   if (!flags.Has("data") || !flags.Has("out") || flags.positional().empty()) {
-    return ReportError(cmd, absl::InvalidArgumentError("give --data DATASET, --out BUNDLE and the model shards"));
+    return absl::InvalidArgumentError("give --data DATASET, --out BUNDLE and the model shards");
   }
-  auto data = Dataset::Load(flags.Get("data"));
-  if (!data.ok()) return ReportError(cmd, data.status());
-  std::vector<RobotModel> models(static_cast<size_t>(data->robots()));
+  ASTROCONV_ASSIGN_OR_RETURN(auto data, Dataset::Load(flags.Get("data")));
+  std::vector<RobotModel> models(static_cast<size_t>(data.robots()));
   std::vector<std::string> from(models.size());
   BundleInfo info;
   bool first = true;
   for (const std::string& path : flags.positional()) {
-    auto shard = LoadModelShard(path);
-    if (!shard.ok()) return ReportError(cmd, shard.status());
-    const BundleInfo& i = shard->info;
+    ASTROCONV_ASSIGN_OR_RETURN(auto shard, LoadModelShard(path));
+    const BundleInfo& i = shard.info;
     auto mismatch = [&](const char* what) {
-      return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat("%s: its %s differs from %s's", path, what,
-                                                                            flags.positional()[0])));
+      return absl::FailedPreconditionError(absl::StrFormat("%s: its %s differs from %s's", path, what,
+                                                                            flags.positional()[0]));
     };
-    if (i.training_checksum != data->OutcomeChecksum() || shard->dataset_runs != data->runs() || shard->robots != data->robots()) {
-      return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat(
+    if (i.training_checksum != data.OutcomeChecksum() || shard.dataset_runs != data.runs() || shard.robots != data.robots()) {
+      return absl::FailedPreconditionError(absl::StrFormat(
                                   "%s was not trained on %s (outcome checksum %s, not %s)", path, flags.Get("data"),
-                                  i.training_checksum, data->OutcomeChecksum())));
+                                  i.training_checksum, data.OutcomeChecksum()));
     }
     if (first) {
       info = i;
@@ -140,55 +137,52 @@ int Merge(const std::vector<std::string>& args) {
     } else if (i.training_runs != info.training_runs || i.calibration_runs != info.calibration_runs) {
       return mismatch("calibration split");
     }
-    for (size_t k = 0; k < shard->models.size(); ++k) {
-      const size_t r = static_cast<size_t>(shard->first_robot) + k;
+    for (size_t k = 0; k < shard.models.size(); ++k) {
+      const size_t r = static_cast<size_t>(shard.first_robot) + k;
       if (!from[r].empty()) {
-        return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat("robot %d is in %s and in %s", r, from[r], path)));
+        return absl::FailedPreconditionError(absl::StrFormat("robot %d is in %s and in %s", r, from[r], path));
       }
       from[r] = path;
-      models[r] = std::move(shard->models[k]);
+      models[r] = std::move(shard.models[k]);
     }
   }
   for (size_t r = 0; r < from.size(); ++r) {
     if (from[r].empty()) {
-      return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat("robot %d is in none of the shards", r)));
+      return absl::FailedPreconditionError(absl::StrFormat("robot %d is in none of the shards", r));
     }
   }
   info.training_data = std::filesystem::absolute(flags.Get("data")).string();
   info.command = CommandLine();
   info.created_utc = UtcTimestamp();
-  auto bundle = BuildBundle(info, *data, std::move(models));
-  if (!bundle.ok()) return ReportError(cmd, bundle.status());
-  auto reloaded = SaveServableBundle(*bundle, flags.Get("out"));
-  if (!reloaded.ok()) return ReportError(cmd, reloaded.status());
+  ASTROCONV_ASSIGN_OR_RETURN(auto bundle, BuildBundle(info, data, std::move(models)));
+  ASTROCONV_ASSIGN_OR_RETURN(auto reloaded, SaveServableBundle(bundle, flags.Get("out")));
   if (flags.Has("json")) {
     JsonWriter w;
     w.BeginObject()
-        .Key("robots").Int((*reloaded)->robots())
+        .Key("robots").Int((reloaded)->robots())
         .Key("shards").Int(static_cast<int64_t>(flags.positional().size()))
-        .Key("support_vectors").Int((*reloaded)->support_vectors())
+        .Key("support_vectors").Int((reloaded)->support_vectors())
         .Key("bundle").String(flags.Get("out"))
-        .Key("bundle_checksum").String((*reloaded)->checksum())
+        .Key("bundle_checksum").String((reloaded)->checksum())
         .EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
     std::printf("merged %zu shards into %s: %d robots, %ld support vectors (%s)\n", flags.positional().size(),
-                flags.Get("out").c_str(), (*reloaded)->robots(), (*reloaded)->support_vectors(), (*reloaded)->checksum().c_str());
+                flags.Get("out").c_str(), (reloaded)->robots(), (reloaded)->support_vectors(), (reloaded)->checksum().c_str());
   }
-  return kExitOk;
+  return absl::OkStatus();
 }
 
-int BundleCommand(const std::vector<std::string>& args) {
+absl::Status BundleCommand(const std::vector<std::string>& args) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::printf("usage: %s\n", kUsage);
-    return args.empty() ? kExitUsage : kExitOk;
+    return args.empty() ? absl::InvalidArgumentError("") : absl::OkStatus();  // usage printed
   }
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   if (args[0] == "inspect") return Inspect(rest);
   if (args[0] == "export-libsvm") return ExportLibsvm(rest);
   if (args[0] == "merge") return Merge(rest);
-  std::fprintf(stderr, "astroconv bundle: unknown action '%s'\nusage: %s\n", args[0].c_str(), kUsage);
-  return kExitUsage;
+  return absl::InvalidArgumentError(absl::StrFormat("unknown action '%s'\nusage: %s", args[0], kUsage));
 }
 
 }  // namespace astroconv::cli

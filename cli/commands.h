@@ -1,5 +1,6 @@
 // The subcommands of the offline `astroconv` program. Each takes its arguments (after the
-// subcommand name) and returns the process exit code (cli/common.h).
+// subcommand name) and returns its Status; main turns it into the exit code (cli/common.h
+// ExitCode).
 #ifndef ASTROCONV_CLI_COMMANDS_H_
 #define ASTROCONV_CLI_COMMANDS_H_
 
@@ -7,17 +8,19 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
+
 namespace astroconv::cli {
 
-int LayoutCommand(const std::vector<std::string>& args);
-int SimulateCommand(const std::vector<std::string>& args);
-int DatasetCommand(const std::vector<std::string>& args);
-int RenderCommand(const std::vector<std::string>& args);
-int TrainCommand(const std::vector<std::string>& args);
-int EvaluateCommand(const std::vector<std::string>& args);
-int BundleCommand(const std::vector<std::string>& args);
-int TuneCommand(const std::vector<std::string>& args);
-int FieldCommand(const std::vector<std::string>& args);
+absl::Status LayoutCommand(const std::vector<std::string>& args);
+absl::Status SimulateCommand(const std::vector<std::string>& args);
+absl::Status DatasetCommand(const std::vector<std::string>& args);
+absl::Status RenderCommand(const std::vector<std::string>& args);
+absl::Status TrainCommand(const std::vector<std::string>& args);
+absl::Status EvaluateCommand(const std::vector<std::string>& args);
+absl::Status BundleCommand(const std::vector<std::string>& args);
+absl::Status TuneCommand(const std::vector<std::string>& args);
+absl::Status FieldCommand(const std::vector<std::string>& args);
 
 // Splits runs 0..n-1 by a seeded shuffle: `fraction` of them held out, the rest for training
 // (both ascending).

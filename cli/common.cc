@@ -9,6 +9,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "core/base/json_writer.h"
+#include "core/base/status_macros.h"
 #include "core/eval/fast_evaluator.h"
 
 namespace astroconv::cli {
@@ -61,9 +62,8 @@ std::vector<FlagSpec> FeatureFlagSpecs() {
 
 absl::StatusOr<int> ThreadsFromFlags(const Flags& flags) {
   const long long cores = std::max(1u, std::thread::hardware_concurrency());
-  auto threads = flags.Int("threads", cores, 1, 1024);
-  if (!threads.ok()) return threads.status();
-  return static_cast<int>(*threads);
+  ASTROCONV_ASSIGN_OR_RETURN(auto threads, flags.Int("threads", cores, 1, 1024));
+  return static_cast<int>(threads);
 }
 
 absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags) {
@@ -72,9 +72,8 @@ absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags) {
     if (flags.Has("layout")) {
       return absl::InvalidArgumentError("give either --layout or --robots, not both");
     }
-    auto n = flags.Int("robots", 0, 1, 1'000'000);
-    if (!n.ok()) return n.status();
-    layout = absl::StrFormat("hex-%d", *n);
+    ASTROCONV_ASSIGN_OR_RETURN(auto n, flags.Int("robots", 0, 1, 1'000'000));
+    layout = absl::StrFormat("hex-%d", n);
   }
   if (flags.Has("wok-dir") && layout != "sdss-v-apo") {
     return absl::InvalidArgumentError("--wok-dir is only used with --layout sdss-v-apo");
@@ -107,16 +106,14 @@ absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags) {
 
 absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags) {
   SamplerOptions o;
-  auto scenario = ParseScenario(flags.Get("scenario", "constrained"));
-  if (!scenario.ok()) return scenario.status();
-  o.scenario = *scenario;
+  ASTROCONV_ASSIGN_OR_RETURN(auto scenario, ParseScenario(flags.Get("scenario", "constrained")));
+  o.scenario = scenario;
   if (flags.Has("parity")) {
     if (o.scenario != Scenario::kConstrained) {
       return absl::InvalidArgumentError("--parity only applies to the constrained scenario");
     }
-    auto parity = ParseParity(flags.Get("parity"));
-    if (!parity.ok()) return parity.status();
-    o.constrained_parity = *parity;
+    ASTROCONV_ASSIGN_OR_RETURN(auto parity, ParseParity(flags.Get("parity")));
+    o.constrained_parity = parity;
   }
   o.decollide = !flags.Has("no-decollide");
   return o;
@@ -135,36 +132,30 @@ std::string SamplerJson(const SamplerOptions& options, double r_max_mm) {
 
 absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
   LearningInput in;
-  auto data = Dataset::Load(flags.Get("data"));
-  if (!data.ok()) return data.status();
-  in.data = std::make_unique<Dataset>(*std::move(data));
+  ASTROCONV_ASSIGN_OR_RETURN(auto data, Dataset::Load(flags.Get("data")));
+  in.data = std::make_unique<Dataset>(std::move(data));
   const DatasetHeader& h = in.data->header();
-  auto plane = FocalPlane::FromBases(h.layout, h.bases, h.fiducials);
-  if (!plane.ok()) return plane.status();
-  in.plane = std::make_unique<FocalPlane>(*std::move(plane));
+  ASTROCONV_ASSIGN_OR_RETURN(auto plane, FocalPlane::FromBases(h.layout, h.bases, h.fiducials));
+  in.plane = std::make_unique<FocalPlane>(std::move(plane));
   if (flags.Has("features")) {
-    auto set = ParseFeatureSet(flags.Get("features"));
-    if (!set.ok()) return set.status();
-    in.feature_options.set = *set;
+    ASTROCONV_ASSIGN_OR_RETURN(auto set, ParseFeatureSet(flags.Get("features")));
+    in.feature_options.set = set;
   }
-  auto clip = flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0);
-  if (!clip.ok()) return clip.status();
-  in.feature_options.clearance_clip_mm = *clip;
+  ASTROCONV_ASSIGN_OR_RETURN(auto clip, flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0));
+  in.feature_options.clearance_clip_mm = clip;
   in.features = std::make_unique<FeatureBuilder>(*in.plane, h.scenario == Scenario::kGeneralized,
                                                  ParityEncoding{}, in.feature_options);
   in.hyper = HyperTable::PaperCaseI(h.scenario);
   if (flags.Has("hyper")) {
-    auto hyper = HyperTable::ReadCsv(flags.Get("hyper"));
-    if (!hyper.ok()) return hyper.status();
-    in.hyper = *std::move(hyper);
+    ASTROCONV_ASSIGN_OR_RETURN(auto hyper, HyperTable::ReadCsv(flags.Get("hyper")));
+    in.hyper = std::move(hyper);
   }
   return in;
 }
 
 absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std::string& path) {
-  auto loaded = ModelBundle::Load(path);
-  if (!loaded.ok()) return loaded.status();
-  auto bundle = std::make_shared<const ModelBundle>(*std::move(loaded));
+  ASTROCONV_ASSIGN_OR_RETURN(auto loaded, ModelBundle::Load(path));
+  auto bundle = std::make_shared<const ModelBundle>(std::move(loaded));
   auto evaluator = FastEvaluator::Create(bundle);
   if (!evaluator.ok()) {
     return absl::Status(evaluator.status().code(),
@@ -175,7 +166,7 @@ absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std:
 
 absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const ModelBundle& bundle,
                                                                       const std::string& path) {
-  if (auto s = bundle.Save(path); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(bundle.Save(path));
   auto servable = LoadServableBundle(path);
   if (!servable.ok()) {
     std::error_code ignored;
@@ -185,9 +176,16 @@ absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const Mode
   return servable;
 }
 
-int ReportError(const std::string& command, const absl::Status& status) {
-  std::fprintf(stderr, "astroconv %s: %s\n", command.c_str(), std::string(status.message()).c_str());
-  return status.code() == absl::StatusCode::kInvalidArgument ? kExitUsage : kExitFailure;
+int ExitCode(const std::string& command, const absl::Status& status) {
+  if (status.ok()) return kExitOk;
+  if (!status.message().empty()) {
+    std::fprintf(stderr, "astroconv %s: %s\n", command.c_str(), std::string(status.message()).c_str());
+  }
+  switch (status.code()) {
+    case absl::StatusCode::kCancelled: return kExitInterrupted;
+    case absl::StatusCode::kInvalidArgument: return kExitUsage;
+    default: return kExitFailure;
+  }
 }
 
 std::string CommandLine() { return g_command_line; }
@@ -197,21 +195,18 @@ void SetCommandLine(int argc, char** argv) {
   g_command_line = absl::StrJoin(parts, " ");
 }
 
-bool ParseOrHelp(const std::string& command, const std::string& usage,
-                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
-                 Flags& flags, int& exit_code) {
+absl::StatusOr<bool> ParseOrHelp(const std::string& command, const std::string& usage,
+                                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
+                                 Flags& flags) {
   for (const auto& a : args) {
     if (a == "--help" || a == "-h") {
       std::printf("usage: %s\n\nflags:\n%s", usage.c_str(), FlagHelp(specs).c_str());
-      exit_code = kExitOk;
       return false;
     }
   }
   auto parsed = Flags::Parse(command, args, specs);
   if (!parsed.ok()) {
-    exit_code = ReportError(command, parsed.status());
-    std::fprintf(stderr, "usage: %s\n", usage.c_str());
-    return false;
+    return absl::Status(parsed.status().code(), absl::StrFormat("%s\nusage: %s", parsed.status().message(), usage));
   }
   flags = *std::move(parsed);
   return true;

@@ -70,19 +70,22 @@ absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std:
 absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const ModelBundle& bundle,
                                                                       const std::string& path);
 
-// Prints "astroconv <command>: <message>" on stderr and returns the exit code for `status`
-// (kExitUsage for INVALID_ARGUMENT, kExitFailure otherwise).
-int ReportError(const std::string& command, const absl::Status& status);
+// The one place a command's Status becomes the process's exit code: OK -> kExitOk, CANCELLED
+// (interrupted, work saved) -> kExitInterrupted, INVALID_ARGUMENT (bad command line) ->
+// kExitUsage, anything else -> kExitFailure. A failure's message is printed on stderr as
+// "astroconv <command>: <message>" (none when it is empty: the command already said why).
+int ExitCode(const std::string& command, const absl::Status& status);
 
 // The process's command line, for provenance.
 std::string CommandLine();
 void SetCommandLine(int argc, char** argv);
 
-// Splits a command's arguments into flags; prints help for --help. Returns false (and sets
-// `exit_code`) when the command should stop here.
-bool ParseOrHelp(const std::string& command, const std::string& usage,
-                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
-                 Flags& flags, int& exit_code);
+// Splits a command's arguments into `flags`; prints help for --help and returns false (the
+// command stops there, successfully). Error: INVALID_ARGUMENT, the message followed by a line
+// "usage: <usage>".
+absl::StatusOr<bool> ParseOrHelp(const std::string& command, const std::string& usage,
+                                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
+                                 Flags& flags);
 
 }  // namespace astroconv::cli
 

@@ -19,6 +19,7 @@
 #include "cli/parallel.h"
 #include "cli/report.h"
 #include "core/base/json_writer.h"
+#include "core/base/status_macros.h"
 #include "core/learn/cross_validation.h"
 #include "core/learn/knn.h"
 #include "core/learn/metrics.h"
@@ -72,7 +73,7 @@ std::vector<std::vector<double>> CurveRows(const std::vector<std::pair<double, d
 
 }  // namespace
 
-int EvaluateCommand(const std::vector<std::string>& args) {
+absl::Status EvaluateCommand(const std::vector<std::string>& args) {
   std::vector<FlagSpec> specs = {
       {"data", true, "dataset to evaluate on"},
       {"folds", true, "k of the k-fold cross-validation (default 10)"},
@@ -88,11 +89,11 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
-  int code = 0;
   const std::string cmd = "evaluate";
-  if (!ParseOrHelp(cmd, kUsage, args, specs, flags, code)) return code;
-  if (!flags.Has("data") || !flags.Has("report")) return ReportError(cmd, absl::InvalidArgumentError("--data and --report are required"));
-  if (flags.Has("robots") && flags.Has("sample-per-type")) return ReportError(cmd, absl::InvalidArgumentError("give --robots or --sample-per-type, not both"));
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, kUsage, args, specs, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
+  if (!flags.Has("data") || !flags.Has("report")) return absl::InvalidArgumentError("--data and --report are required");
+  if (flags.Has("robots") && flags.Has("sample-per-type")) return absl::InvalidArgumentError("give --robots or --sample-per-type, not both");
   auto folds_n = flags.Int("folds", 10, 2, 1000);
   auto per_type = flags.Int("sample-per-type", 0, 1, 100000);
   auto knn_k = flags.Int("knn-k", 51, 1, 100000);
@@ -100,17 +101,16 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   auto seed = flags.UInt64("seed", 1);
   auto threads = ThreadsFromFlags(flags);
   for (const absl::Status& s : {folds_n.status(), per_type.status(), knn_k.status(), rate_fraction.status(), seed.status(), threads.status()}) {
-    if (!s.ok()) return ReportError(cmd, s);
+    if (!s.ok()) return s;
   }
   const auto start = std::chrono::steady_clock::now();
-  auto input = LoadLearningInput(flags);
-  if (!input.ok()) return ReportError(cmd, input.status());
-  const Dataset* data = input->data.get();
-  const FocalPlane* plane = input->plane.get();
-  const FeatureBuilder& features = *input->features;
-  const HyperTable& hyper = input->hyper;
+  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
+  const Dataset* data = input.data.get();
+  const FocalPlane* plane = input.plane.get();
+  const FeatureBuilder& features = *input.features;
+  const HyperTable& hyper = input.hyper;
   const Scenario scenario = data->header().scenario;
-  if (*folds_n > data->runs()) return ReportError(cmd, absl::InvalidArgumentError("more folds than runs"));
+  if (*folds_n > data->runs()) return absl::InvalidArgumentError("more folds than runs");
 
   std::vector<int> robots;
   std::string robots_how;
@@ -119,7 +119,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     for (absl::string_view part : absl::StrSplit(absl::string_view(list), ',')) {
       int id = 0;
       if (!absl::SimpleAtoi(part, &id) || id < 0 || id >= data->robots()) {
-        return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat("--robots: '%s' is not a robot id in [0, %d]", std::string(part), data->robots() - 1)));
+        return absl::InvalidArgumentError(absl::StrFormat("--robots: '%s' is not a robot id in [0, %d]", std::string(part), data->robots() - 1));
       }
       robots.push_back(id);
     }
@@ -136,7 +136,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   const std::string dir = flags.Get("report");
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) return ReportError(cmd, absl::PermissionDeniedError(dir + ": " + ec.message()));
+  if (ec) return absl::PermissionDeniedError(dir + ": " + ec.message());
 
   SilenceLibsvm();
   const auto folds = MakeFolds(data->runs(), static_cast<int>(*folds_n), *seed);
@@ -145,25 +145,19 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   // Per robot and fold: metrics of the SVM and of the k-NN, and the pooled scores for ROC.
   std::vector<std::vector<Metrics>> svm_m(nr, std::vector<Metrics>(nf)), knn_m(nr, std::vector<Metrics>(nf));
   std::vector<std::vector<Pooled>> svm_scores(nr, std::vector<Pooled>(nf)), knn_scores(nr, std::vector<Pooled>(nf));
-  absl::Status failure;
-  std::mutex mu;
   const bool show = !flags.Has("quiet");
   {
     Progress progress("evaluate: SVM folds", static_cast<long>(nr * nf), 0, show);
-    ParallelFor(static_cast<int>(nr * nf), *threads, [&](int task) {
+    ASTROCONV_RETURN_IF_ERROR(ParallelFor(static_cast<int>(nr * nf), *threads, [&](int task) {
       const size_t r = static_cast<size_t>(task) / nf, f = static_cast<size_t>(task) % nf;
       const int robot = robots[r];
-      auto fold = SvmFold(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), folds, f);
-      if (!fold.ok()) {
-        std::lock_guard<std::mutex> lock(mu);
-        failure = fold.status();
-        return;
-      }
-      svm_m[r][f] = fold->metrics;
-      svm_scores[r][f] = {std::move(fold->scores), std::move(fold->labels)};
-    }, &progress);
+      ASTROCONV_ASSIGN_OR_RETURN(FoldResult fold,
+                                 SvmFold(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), folds, f));
+      svm_m[r][f] = fold.metrics;
+      svm_scores[r][f] = {std::move(fold.scores), std::move(fold.labels)};
+      return absl::OkStatus();
+    }, &progress));
   }
-  if (!failure.ok()) return ReportError(cmd, failure);
   int k_neighbours = static_cast<int>(*knn_k);
   if (!flags.Has("knn-k") && !hyper.empty() && hyper.entries().begin()->second.knn_k > 0) {
     k_neighbours = hyper.entries().begin()->second.knn_k;  // tuned beside the SVM
@@ -171,14 +165,15 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   const KnnBaseline knn(*plane, KnnParams{k_neighbours, 36.0, 0.5});
   {
     Progress progress("evaluate: k-NN folds", static_cast<long>(nf), 0, show);
-    ParallelFor(static_cast<int>(nf), *threads, [&](int fi) {
+    ASTROCONV_RETURN_IF_ERROR(ParallelFor(static_cast<int>(nf), *threads, [&](int fi) {
       const size_t f = static_cast<size_t>(fi);
       std::vector<FoldResult> results = KnnFold(knn, *data, robots, folds, f);
       for (size_t r = 0; r < nr; ++r) {
         knn_m[r][f] = results[r].metrics;
         knn_scores[r][f] = {std::move(results[r].scores), std::move(results[r].labels)};
       }
-    }, &progress);
+      return absl::OkStatus();
+    }, &progress));
   }
   // Metrics averaged over folds per robot, then over robots (swarm) and per NT.
   std::vector<Metrics> svm_robot(nr), knn_robot(nr);
@@ -226,18 +221,14 @@ int EvaluateCommand(const std::vector<std::string>& args) {
     rate_test = static_cast<int>(test.size());
     std::vector<std::vector<double>> prob(static_cast<size_t>(data->robots()));
     Progress progress("evaluate: swarm rate (every robot)", data->robots(), 0, show);
-    ParallelFor(data->robots(), *threads, [&](int robot) {
-      auto model = TrainRobot(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), train, calib);
-      if (!model.ok()) {
-        std::lock_guard<std::mutex> lock(mu);
-        failure = model.status();
-        return;
-      }
-      const std::vector<double> dec = Decisions(*model, SupportVectorFeatures(*model, *data, features), features, *data, test);
+    ASTROCONV_RETURN_IF_ERROR(ParallelFor(data->robots(), *threads, [&](int robot) {
+      ASTROCONV_ASSIGN_OR_RETURN(const RobotModel model,
+                                 TrainRobot(*data, features, robot, hyper.For(plane->NeighbourhoodType(robot)), train, calib));
+      const std::vector<double> dec = Decisions(model, SupportVectorFeatures(model, *data, features), features, *data, test);
       auto& p = prob[static_cast<size_t>(robot)];
-      for (double d : dec) p.push_back(model->platt.Probability(d));
-    }, &progress);
-    if (!failure.ok()) return ReportError(cmd, failure);
+      for (double d : dec) p.push_back(model.platt.Probability(d));
+      return absl::OkStatus();
+    }, &progress));
     std::vector<double> predicted_rates, simulated_rates;
     for (size_t q = 0; q < test.size(); ++q) {
       double predicted = 0.0, simulated = 0.0;
@@ -472,7 +463,7 @@ int EvaluateCommand(const std::vector<std::string>& args) {
   } else {
     std::printf("%s", md.c_str());
   }
-  return kExitOk;
+  return absl::OkStatus();
 }
 
 }  // namespace astroconv::cli

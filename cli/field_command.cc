@@ -7,6 +7,7 @@
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "core/base/json_writer.h"
+#include "core/base/status_macros.h"
 #include "core/plan/field.h"
 
 namespace astroconv::cli {
@@ -47,34 +48,33 @@ void PrintSummary(const Field& field, const std::string& out, bool json, bool im
   std::printf("%s\n", out.empty() ? "" : (" -> " + out).c_str());
 }
 
-int Import(const std::vector<std::string>& args) {
+absl::Status Import(const std::vector<std::string>& args) {
   const std::string cmd = "field import";
   std::vector<FlagSpec> specs = LayoutFlagSpecs();
   specs.push_back({"csv", true, "the field: target_id,x_mm,y_mm,priority (1 = most wanted)"});
   specs.push_back({"out", true, "write the field without the targets no robot reaches"});
   specs.push_back({"json", false, "print one JSON summary object"});
   Flags flags;
-  int code = 0;
-  if (!ParseOrHelp(cmd, kUsage, args, specs, flags, code)) return code;
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, kUsage, args, specs, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
   if (!flags.positional().empty()) {
-    return ReportError(cmd, absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'"));
+    return absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'");
   }
-  if (!flags.Has("csv")) return ReportError(cmd, absl::InvalidArgumentError("--csv is required"));
-  auto plane = LayoutFromFlags(flags);
-  if (!plane.ok()) return ReportError(cmd, plane.status());
-  auto field = Field::ReadCsv(flags.Get("csv"), *plane, ArmLengths{});
+  if (!flags.Has("csv")) return absl::InvalidArgumentError("--csv is required");
+  ASTROCONV_ASSIGN_OR_RETURN(auto plane, LayoutFromFlags(flags));
+  auto field = Field::ReadCsv(flags.Get("csv"), plane, ArmLengths{});
   // A malformed row exits 2 (INVALID_ARGUMENT, as dataset import's), a missing file 1.
-  if (!field.ok()) return ReportError(cmd, field.status());
+  if (!field.ok()) return field.status();
   if (flags.Has("out")) {
-    if (auto s = field->WriteCsv(flags.Get("out")); !s.ok()) return ReportError(cmd, s);
+    ASTROCONV_RETURN_IF_ERROR(field->WriteCsv(flags.Get("out")));
   }
   PrintSummary(*field, flags.Get("out"), flags.Has("json"), true);
-  return kExitOk;
+  return absl::OkStatus();
 }
 
 }  // namespace
 
-int FieldCommand(const std::vector<std::string>& args) {
+absl::Status FieldCommand(const std::vector<std::string>& args) {
   if (!args.empty() && args[0] == "import") return Import(std::vector<std::string>(args.begin() + 1, args.end()));
   const std::string cmd = "field";
   std::vector<FlagSpec> specs = LayoutFlagSpecs();
@@ -88,28 +88,23 @@ int FieldCommand(const std::vector<std::string>& args) {
     specs.push_back(s);
   }
   Flags flags;
-  int code = 0;
-  if (!ParseOrHelp(cmd, kUsage, args, specs, flags, code)) return code;
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, kUsage, args, specs, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
   if (!flags.positional().empty()) {
-    return ReportError(cmd, absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'"));
+    return absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'");
   }
-  if (!flags.Has("out")) return ReportError(cmd, absl::InvalidArgumentError("--out is required"));
-  auto plane = LayoutFromFlags(flags);
-  if (!plane.ok()) return ReportError(cmd, plane.status());
-  auto per_robot = flags.Double("targets-per-robot", 2.0, 1e-3, 1000.0);
-  if (!per_robot.ok()) return ReportError(cmd, per_robot.status());
-  auto priorities = flags.Int("priorities", 3, 1, 100);
-  if (!priorities.ok()) return ReportError(cmd, priorities.status());
-  auto seed = flags.UInt64("seed", 1);
-  if (!seed.ok()) return ReportError(cmd, seed.status());
+  if (!flags.Has("out")) return absl::InvalidArgumentError("--out is required");
+  ASTROCONV_ASSIGN_OR_RETURN(auto plane, LayoutFromFlags(flags));
+  ASTROCONV_ASSIGN_OR_RETURN(auto per_robot, flags.Double("targets-per-robot", 2.0, 1e-3, 1000.0));
+  ASTROCONV_ASSIGN_OR_RETURN(auto priorities, flags.Int("priorities", 3, 1, 100));
+  ASTROCONV_ASSIGN_OR_RETURN(auto seed, flags.UInt64("seed", 1));
   FieldOptions options;
-  options.targets_per_robot = *per_robot;
-  options.priorities = static_cast<int>(*priorities);
-  auto field = Field::Generate(*plane, ArmLengths{}, options, *seed);
-  if (!field.ok()) return ReportError(cmd, field.status());
-  if (auto s = field->WriteCsv(flags.Get("out")); !s.ok()) return ReportError(cmd, s);
-  PrintSummary(*field, flags.Get("out"), flags.Has("json"), false);
-  return kExitOk;
+  options.targets_per_robot = per_robot;
+  options.priorities = static_cast<int>(priorities);
+  ASTROCONV_ASSIGN_OR_RETURN(auto field, Field::Generate(plane, ArmLengths{}, options, seed));
+  ASTROCONV_RETURN_IF_ERROR(field.WriteCsv(flags.Get("out")));
+  PrintSummary(field, flags.Get("out"), flags.Has("json"), false);
+  return absl::OkStatus();
 }
 
 }  // namespace astroconv::cli

@@ -2,6 +2,7 @@
 // tune, bundle).
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli/commands.h"
@@ -36,15 +37,25 @@ int main(int argc, char** argv) {
     std::fputs(kUsage, stdout);
     return 0;
   }
-  if (command == "layout") return astroconv::cli::LayoutCommand(args);
-  if (command == "simulate") return astroconv::cli::SimulateCommand(args);
-  if (command == "dataset") return astroconv::cli::DatasetCommand(args);
-  if (command == "render") return astroconv::cli::RenderCommand(args);
-  if (command == "train") return astroconv::cli::TrainCommand(args);
-  if (command == "bundle") return astroconv::cli::BundleCommand(args);
-  if (command == "evaluate") return astroconv::cli::EvaluateCommand(args);
-  if (command == "tune") return astroconv::cli::TuneCommand(args);
-  if (command == "field") return astroconv::cli::FieldCommand(args);
+  // The name a failure is reported under: the command, with its action where it has actions.
+  std::string name = command;
+  if (!args.empty() && ((command == "dataset" && (args[0] == "summary" || args[0] == "export" || args[0] == "import" ||
+                                                  args[0] == "merge")) ||
+                        (command == "bundle" && (args[0] == "inspect" || args[0] == "export-libsvm" || args[0] == "merge")) ||
+                        (command == "field" && args[0] == "import"))) {
+    name += " " + args[0];
+  }
+  using Command = absl::Status (*)(const std::vector<std::string>&);
+  const std::vector<std::pair<const char*, Command>> commands = {
+      {"layout", astroconv::cli::LayoutCommand},     {"simulate", astroconv::cli::SimulateCommand},
+      {"dataset", astroconv::cli::DatasetCommand},   {"render", astroconv::cli::RenderCommand},
+      {"train", astroconv::cli::TrainCommand},       {"bundle", astroconv::cli::BundleCommand},
+      {"evaluate", astroconv::cli::EvaluateCommand}, {"tune", astroconv::cli::TuneCommand},
+      {"field", astroconv::cli::FieldCommand},
+  };
+  for (const auto& [word, run] : commands) {
+    if (command == word) return astroconv::cli::ExitCode(name, run(args));
+  }
   std::fprintf(stderr, "astroconv: unknown command '%s'\n%s", command.c_str(), kUsage);
   return astroconv::cli::kExitUsage;
 }

@@ -18,6 +18,7 @@
 #include "core/base/checksum.h"
 #include "core/base/json_writer.h"
 #include "core/base/random.h"
+#include "core/base/status_macros.h"
 #include "core/data/dataset.h"
 #include "core/plan/assignment_file.h"
 #include "core/sim/simulator.h"
@@ -62,11 +63,10 @@ absl::StatusOr<AssignmentFile> LoadGivenAssignments(const Flags& flags, const Fo
                                                     const SimulatorParams& params, const PoseGrid& grid,
                                                     SamplerOptions& options) {
   const std::string path = flags.Get("assignment");
-  auto file = ReadAssignmentCsv(path, plane, options.constrained_parity);
-  if (!file.ok()) return file.status();
-  const Parity first = file->assignments[0].parity[0];
+  ASTROCONV_ASSIGN_OR_RETURN(auto file, ReadAssignmentCsv(path, plane, options.constrained_parity));
+  const Parity first = file.assignments[0].parity[0];
   bool one_parity = true;
-  for (const Assignment& a : file->assignments) {
+  for (const Assignment& a : file.assignments) {
     for (Parity p : a.parity) one_parity &= p == first;
   }
   if (!flags.Has("scenario")) options.scenario = one_parity ? Scenario::kConstrained : Scenario::kGeneralized;
@@ -77,9 +77,9 @@ absl::StatusOr<AssignmentFile> LoadGivenAssignments(const Flags& flags, const Fo
     }
     options.constrained_parity = first;
   }
-  for (size_t k = 0; k < file->assignments.size(); ++k) {
-    if (auto s = CheckAssignment(file->assignments[k], plane, params.arms, params.collision, grid); !s.ok()) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s: assignment %d: %s", path, file->candidates[k], s.message()));
+  for (size_t k = 0; k < file.assignments.size(); ++k) {
+    if (auto s = CheckAssignment(file.assignments[k], plane, params.arms, params.collision, grid); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s: assignment %d: %s", path, file.candidates[k], s.message()));
     }
   }
   return file;
@@ -128,7 +128,7 @@ absl::Status WriteTrajectory(const Simulator& sim, const Assignment& assignment,
 
 }  // namespace
 
-int SimulateCommand(const std::vector<std::string>& args) {
+absl::Status SimulateCommand(const std::vector<std::string>& args) {
   std::vector<FlagSpec> specs = LayoutFlagSpecs();
   for (auto& s : SamplerFlagSpecs()) specs.push_back(s);
   for (auto& s : SimulatorFlagSpecs()) specs.push_back(s);
@@ -151,66 +151,58 @@ int SimulateCommand(const std::vector<std::string>& args) {
     specs.push_back(s);
   }
   Flags flags;
-  int code = 0;
-  if (!ParseOrHelp("simulate", kUsage, args, specs, flags, code)) return code;
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp("simulate", kUsage, args, specs, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
   const std::string cmd = "simulate";
   if (!flags.positional().empty()) {
-    return ReportError(cmd, absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'"));
+    return absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'");
   }
-  auto plane = LayoutFromFlags(flags);
-  if (!plane.ok()) return ReportError(cmd, plane.status());
-  auto params = SimulatorParamsFromFlags(flags);
-  if (!params.ok()) return ReportError(cmd, params.status());
-  params->verify_every_step = flags.Has("verify-collisions");
-  auto sampler_options = SamplerOptionsFromFlags(flags);
-  if (!sampler_options.ok()) return ReportError(cmd, sampler_options.status());
-  auto runs = flags.Int("runs", 100, 1, 100'000'000);
-  if (!runs.ok()) return ReportError(cmd, runs.status());
+  ASTROCONV_ASSIGN_OR_RETURN(auto plane, LayoutFromFlags(flags));
+  ASTROCONV_ASSIGN_OR_RETURN(auto params, SimulatorParamsFromFlags(flags));
+  params.verify_every_step = flags.Has("verify-collisions");
+  ASTROCONV_ASSIGN_OR_RETURN(auto sampler_options, SamplerOptionsFromFlags(flags));
+  ASTROCONV_ASSIGN_OR_RETURN(auto runs, flags.Int("runs", 100, 1, 100'000'000));
   auto seed = flags.UInt64("seed", 1);
-  auto first_run = flags.Int("first-run", 0, 0, 100'000'000);
-  if (!first_run.ok()) return ReportError(cmd, first_run.status());
-  if (!seed.ok()) return ReportError(cmd, seed.status());
-  auto threads = ThreadsFromFlags(flags);
-  if (!threads.ok()) return ReportError(cmd, threads.status());
+  ASTROCONV_ASSIGN_OR_RETURN(auto first_run, flags.Int("first-run", 0, 0, 100'000'000));
+  if (!seed.ok()) return seed.status();
+  ASTROCONV_ASSIGN_OR_RETURN(auto threads, ThreadsFromFlags(flags));
   if (flags.Has("resume") && flags.Has("overwrite")) {
-    return ReportError(cmd, absl::InvalidArgumentError("--resume and --overwrite exclude each other"));
+    return absl::InvalidArgumentError("--resume and --overwrite exclude each other");
   }
   if ((flags.Has("resume") || flags.Has("overwrite")) && !flags.Has("out")) {
-    return ReportError(cmd, absl::InvalidArgumentError("--resume and --overwrite need --out"));
+    return absl::InvalidArgumentError("--resume and --overwrite need --out");
   }
-  auto sim = Simulator::Create(*plane, *params);
-  if (!sim.ok()) return ReportError(cmd, sim.status());
+  ASTROCONV_ASSIGN_OR_RETURN(auto sim, Simulator::Create(plane, params));
   // Given assignments (a planner's): read, checked as the sampler's would be, one run each.
   std::optional<AssignmentFile> given;
   if (flags.Has("assignment")) {
     for (const char* f : {"runs", "seed", "first-run"}) {
       if (flags.Has(f)) {
-        return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat(
-                                    "--%s does not go with --assignment (the file gives the runs)", f)));
+        return absl::InvalidArgumentError(absl::StrFormat(
+                                    "--%s does not go with --assignment (the file gives the runs)", f));
       }
     }
-    auto file = LoadGivenAssignments(flags, *plane, *params, sim->grid(), *sampler_options);
-    if (!file.ok()) return ReportError(cmd, file.status());
-    given = *std::move(file);
+    ASTROCONV_ASSIGN_OR_RETURN(auto file, LoadGivenAssignments(flags, plane, params, sim.grid(), sampler_options));
+    given = std::move(file);
     runs = static_cast<long long>(given->assignments.size());
   }
-  if (flags.Has("trajectory") && *runs != 1) {
-    return ReportError(cmd, absl::InvalidArgumentError(given ? "--trajectory needs a file of one assignment"
-                                                             : "--trajectory needs --runs 1"));
+  if (flags.Has("trajectory") && runs != 1) {
+    return absl::InvalidArgumentError(given ? "--trajectory needs a file of one assignment"
+                                                             : "--trajectory needs --runs 1");
   }
-  const TargetSampler sampler(*plane, params->arms, params->collision, sim->grid(), *sampler_options);
+  const TargetSampler sampler(plane, params.arms, params.collision, sim.grid(), sampler_options);
 
   DatasetHeader header;
-  header.layout = plane->name();
-  header.scenario = sampler_options->scenario;
-  header.constrained_parity = sampler_options->constrained_parity;
+  header.layout = plane.name();
+  header.scenario = sampler_options.scenario;
+  header.constrained_parity = sampler_options.constrained_parity;
   header.seed = *seed;
-  header.runs = static_cast<int>(*runs);
-  header.first_run = static_cast<int>(*first_run);
-  for (const auto& r : plane->robots()) header.bases.push_back(r.base);
-  for (const auto& f : plane->fiducials()) header.fiducials.push_back(f.position);
-  header.simulator_params = sim->ParamsJson();
-  header.sampler = SamplerJson(*sampler_options, sampler.r_max_mm());
+  header.runs = static_cast<int>(runs);
+  header.first_run = static_cast<int>(first_run);
+  for (const auto& r : plane.robots()) header.bases.push_back(r.base);
+  for (const auto& f : plane.fiducials()) header.fiducials.push_back(f.position);
+  header.simulator_params = sim.ParamsJson();
+  header.sampler = SamplerJson(sampler_options, sampler.r_max_mm());
   if (given) {
     header.seed = 0;
     header.source = "assignment";
@@ -218,28 +210,25 @@ int SimulateCommand(const std::vector<std::string>& args) {
   }
   header.created_by = CommandLine();
 
-  const size_t n_runs = static_cast<size_t>(*runs);
+  const size_t n_runs = static_cast<size_t>(runs);
   std::vector<RunStats> stats(n_runs);
   std::unique_ptr<DatasetWriter> writer;
   const std::string out = flags.Get("out");
   if (!out.empty()) {
     if (flags.Has("resume") && std::filesystem::exists(out)) {
-      auto existing = Dataset::Load(out, /*allow_incomplete=*/true);
-      if (!existing.ok()) return ReportError(cmd, existing.status());
-      if (auto s = existing->header().SameJob(header); !s.ok()) {
-        return ReportError(cmd, absl::FailedPreconditionError(absl::StrFormat(
-                                    "%s: %s; resume with the flags of the original job", out, s.message())));
+      ASTROCONV_ASSIGN_OR_RETURN(auto existing, Dataset::Load(out, /*allow_incomplete=*/true));
+      if (auto s = existing.header().SameJob(header); !s.ok()) {
+        return absl::FailedPreconditionError(absl::StrFormat(
+                                    "%s: %s; resume with the flags of the original job", out, s.message()));
       }
       for (size_t i = 0; i < n_runs; ++i) {
-        if (existing->done(static_cast<int>(i))) stats[i] = StatsOf(existing->Run(static_cast<int>(i)));
+        if (existing.done(static_cast<int>(i))) stats[i] = StatsOf(existing.Run(static_cast<int>(i)));
       }
-      auto w = DatasetWriter::OpenForResume(out, header);
-      if (!w.ok()) return ReportError(cmd, w.status());
-      writer = *std::move(w);
+      ASTROCONV_ASSIGN_OR_RETURN(auto w, DatasetWriter::OpenForResume(out, header));
+      writer = std::move(w);
     } else {
-      auto w = DatasetWriter::Create(out, header, flags.Has("overwrite"));
-      if (!w.ok()) return ReportError(cmd, w.status());
-      writer = *std::move(w);
+      ASTROCONV_ASSIGN_OR_RETURN(auto w, DatasetWriter::Create(out, header, flags.Has("overwrite")));
+      writer = std::move(w);
     }
   }
 
@@ -252,15 +241,14 @@ int SimulateCommand(const std::vector<std::string>& args) {
 
   absl::Status failure;
   if (flags.Has("trajectory")) {
-    Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(*first_run)));
-    auto assignment = given ? absl::StatusOr<Assignment>(given->assignments[0]) : sampler.Sample(rng);
-    if (!assignment.ok()) return ReportError(cmd, assignment.status());
+    Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(first_run)));
+    ASTROCONV_ASSIGN_OR_RETURN(auto assignment, given ? absl::StatusOr<Assignment>(given->assignments[0]) : sampler.Sample(rng));
     absl::StatusOr<RunResult> result = absl::UnknownError("not run");
-    if (auto s = WriteTrajectory(*sim, *assignment, flags.Get("trajectory"), result); !s.ok()) return ReportError(cmd, s);
-    if (!result.ok()) return ReportError(cmd, result.status());
-    const RunRecord record = MakeRunRecord(*assignment, *result);
+    ASTROCONV_RETURN_IF_ERROR(WriteTrajectory(sim, assignment, flags.Get("trajectory"), result));
+    if (!result.ok()) return result.status();
+    const RunRecord record = MakeRunRecord(assignment, *result);
     if (writer) {
-      if (auto s = writer->Write(0, record); !s.ok()) return ReportError(cmd, s);
+      ASTROCONV_RETURN_IF_ERROR(writer->Write(0, record));
     }
     stats[0] = StatsOf(record);
     pending.clear();
@@ -273,7 +261,7 @@ int SimulateCommand(const std::vector<std::string>& args) {
   std::deque<Finished> finished;
   std::atomic<size_t> next{0};
   std::atomic<bool> stop{false};
-  int workers_left = static_cast<int>(std::min<size_t>(static_cast<size_t>(*threads), std::max<size_t>(pending.size(), 1)));
+  int workers_left = static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), std::max<size_t>(pending.size(), 1)));
   std::vector<std::thread> workers;
   if (!pending.empty()) {
     for (int t = 0; t < workers_left; ++t) {
@@ -282,14 +270,14 @@ int SimulateCommand(const std::vector<std::string>& args) {
           const size_t k = next.fetch_add(1);
           if (k >= pending.size()) break;
           const int index = pending[k];
-          Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(*first_run + index)));
+          Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(first_run + index)));
           absl::StatusOr<RunRecord> record = absl::UnknownError("");
           auto assignment = given ? absl::StatusOr<Assignment>(given->assignments[static_cast<size_t>(index)])
                                   : sampler.Sample(rng);
           if (!assignment.ok()) {
             record = assignment.status();
           } else {
-            auto result = sim->Run(*assignment);
+            auto result = sim.Run(*assignment);
             if (result.ok()) record = MakeRunRecord(*assignment, *result);
             else record = result.status();
           }
@@ -347,16 +335,15 @@ int SimulateCommand(const std::vector<std::string>& args) {
   }
   progress.Finish(done_count);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (!failure.ok()) return ReportError(cmd, failure);
+  if (!failure.ok()) return failure;
   if (done_count < static_cast<long>(n_runs)) {
-    std::fprintf(stderr,
-                 "astroconv simulate: interrupted with %ld of %zu runs done%s\n", done_count, n_runs,
-                 out.empty() ? "" : absl::StrFormat("; they are saved in %s: continue with the same command and --resume", out).c_str());
-    return kExitInterrupted;
+    return absl::CancelledError(absl::StrFormat(
+        "interrupted with %ld of %zu runs done%s", done_count, n_runs,
+        out.empty() ? "" : absl::StrFormat("; they are saved in %s: continue with the same command and --resume", out)));
   }
 
   // Summary over all runs of the job.
-  const int robots = plane->robot_count();
+  const int robots = plane.robot_count();
   double conv_sum = 0.0;
   long collisions = 0, progressing = 0, not_converged = 0;
   long reasons[3] = {0, 0, 0};
@@ -377,15 +364,15 @@ int SimulateCommand(const std::vector<std::string>& args) {
     w.BeginObject()
         .Key("runs").Int(static_cast<int64_t>(n_runs))
         .Key("robots").Int(robots)
-        .Key("scenario").String(ScenarioName(sampler_options->scenario))
+        .Key("scenario").String(ScenarioName(sampler_options.scenario))
         .Key("mean_convergence").Double(mean)
         .Key("collisions").Int(collisions)
         .Key("seconds").Double(seconds)
         .Key("outcome_checksum").String(checksum)
-        .Key("layout").String(plane->name())
+        .Key("layout").String(plane.name())
         .Key("seed").UInt(header.seed)
-        .Key("first_run").Int(*first_run)
-        .Key("threads").Int(*threads)
+        .Key("first_run").Int(first_run)
+        .Key("threads").Int(threads)
         .Key("runs_this_invocation").Int(static_cast<int64_t>(n_runs) - already)
         .Key("runs_per_second").Double(seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0)
         .Key("non_converged_progressing_share").Double(progressing_share)
@@ -406,15 +393,18 @@ int SimulateCommand(const std::vector<std::string>& args) {
     std::printf("%s\n", w.str().c_str());
   } else {
     std::printf("simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %d threads)\n",
-                n_runs, std::string(ScenarioName(sampler_options->scenario)).c_str(), plane->name().c_str(), robots,
+                n_runs, std::string(ScenarioName(sampler_options.scenario)).c_str(), plane.name().c_str(), robots,
                 static_cast<unsigned long long>(*seed), seconds,
-                seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0, *threads);
+                seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0, threads);
     std::printf("mean convergence %.4f; collisions %ld; stops: %ld all converged, %ld deadlock, %ld time limit\n",
                 mean, collisions, reasons[0], reasons[1], reasons[2]);
     std::printf("non-converged robots still progressing at the end: %.2f%%\n", 100.0 * progressing_share);
     std::printf("outcome checksum %s%s\n", checksum.c_str(), out.empty() ? "" : (" -> " + out).c_str());
   }
-  return collisions == 0 ? kExitOk : kExitFailure;
+  if (collisions > 0) {
+    return absl::InternalError(absl::StrFormat("%ld robot collisions in the simulated runs (a simulator defect)", collisions));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace astroconv::cli

@@ -11,6 +11,7 @@
 #include "cli/parallel.h"
 #include "core/base/json_writer.h"
 #include "core/base/random.h"
+#include "core/base/status_macros.h"
 #include "core/base/utc_time.h"
 #include "core/learn/bundle_builder.h"
 #include "core/learn/svm_training.h"
@@ -38,7 +39,7 @@ void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& tra
   std::sort(train.begin(), train.end());
 }
 
-int TrainCommand(const std::vector<std::string>& args) {
+absl::Status TrainCommand(const std::vector<std::string>& args) {
   std::vector<FlagSpec> specs = {
       {"data", true, "dataset (astroconv simulate --out, or dataset import)"},
       {"out", true, "model bundle to write"},
@@ -51,27 +52,23 @@ int TrainCommand(const std::vector<std::string>& args) {
   for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
-  int code = 0;
   const std::string cmd = "train";
-  if (!ParseOrHelp(cmd, kUsage, args, specs, flags, code)) return code;
-  if (!flags.Has("data") || !flags.Has("out")) return ReportError(cmd, absl::InvalidArgumentError("--data and --out are required"));
-  auto fraction = flags.Double("calibration-fraction", 0.1, 0.01, 0.5);
-  if (!fraction.ok()) return ReportError(cmd, fraction.status());
-  auto seed = flags.UInt64("seed", 1);
-  if (!seed.ok()) return ReportError(cmd, seed.status());
-  auto threads = ThreadsFromFlags(flags);
-  if (!threads.ok()) return ReportError(cmd, threads.status());
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, kUsage, args, specs, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
+  if (!flags.Has("data") || !flags.Has("out")) return absl::InvalidArgumentError("--data and --out are required");
+  ASTROCONV_ASSIGN_OR_RETURN(auto fraction, flags.Double("calibration-fraction", 0.1, 0.01, 0.5));
+  ASTROCONV_ASSIGN_OR_RETURN(auto seed, flags.UInt64("seed", 1));
+  ASTROCONV_ASSIGN_OR_RETURN(auto threads, ThreadsFromFlags(flags));
   const auto start = std::chrono::steady_clock::now();
-  auto input = LoadLearningInput(flags);
-  if (!input.ok()) return ReportError(cmd, input.status());
-  const Dataset* data = input->data.get();
-  const FocalPlane* plane = input->plane.get();
-  const FeatureBuilder& features = *input->features;
-  const HyperTable& hyper = input->hyper;
+  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
+  const Dataset* data = input.data.get();
+  const FocalPlane* plane = input.plane.get();
+  const FeatureBuilder& features = *input.features;
+  const HyperTable& hyper = input.hyper;
   const Scenario scenario = data->header().scenario;
-  if (data->runs() < 10) return ReportError(cmd, absl::InvalidArgumentError("a dataset of at least 10 runs is needed"));
+  if (data->runs() < 10) return absl::InvalidArgumentError("a dataset of at least 10 runs is needed");
   std::vector<int> train_runs, calib_runs;
-  SplitRuns(data->runs(), *fraction, *seed, train_runs, calib_runs);
+  SplitRuns(data->runs(), fraction, seed, train_runs, calib_runs);
 
   SilenceLibsvm();
   const int robots = data->robots();
@@ -81,7 +78,7 @@ int TrainCommand(const std::vector<std::string>& args) {
     const std::string spec = flags.Get("shard");
     if (std::sscanf(spec.c_str(), "%d/%d", &shard_k, &shard_n) != 2 || shard_n < 1 || shard_k < 0 || shard_k >= shard_n ||
         spec != absl::StrFormat("%d/%d", shard_k, shard_n)) {
-      return ReportError(cmd, absl::InvalidArgumentError(absl::StrFormat("--shard: '%s' is not K/N with 0 <= K < N", spec)));
+      return absl::InvalidArgumentError(absl::StrFormat("--shard: '%s' is not K/N with 0 <= K < N", spec));
     }
     first = static_cast<int>(static_cast<long long>(robots) * shard_k / shard_n);
     last = static_cast<int>(static_cast<long long>(robots) * (shard_k + 1) / shard_n);
@@ -89,20 +86,18 @@ int TrainCommand(const std::vector<std::string>& args) {
   const int count = last - first;
   std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(count), absl::UnknownError(""));
   Progress progress("train", count, 0, !flags.Has("quiet"));
-  ParallelFor(count, *threads, [&](int k) {
+  ASTROCONV_RETURN_IF_ERROR(ParallelFor(count, threads, [&](int k) {
     const int i = first + k;
     models[static_cast<size_t>(k)] = TrainRobot(*data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
-  }, &progress);
+    return models[static_cast<size_t>(k)].status();
+  }, &progress));
   std::vector<RobotModel> trained;
-  for (auto& m : models) {
-    if (!m.ok()) return ReportError(cmd, m.status());
-    trained.push_back(*std::move(m));
-  }
+  for (auto& m : models) trained.push_back(*std::move(m));  // all OK: ParallelFor returned the first failure
   BundleInfo info;
   info.layout = data->header().layout;
   info.scenario = scenario;
   info.hyper = hyper;
-  info.features = input->feature_options;
+  info.features = input.feature_options;
   info.training_data = std::filesystem::absolute(flags.Get("data")).string();
   info.training_checksum = data->OutcomeChecksum();
   info.training_runs = static_cast<int>(train_runs.size());
@@ -118,7 +113,7 @@ int TrainCommand(const std::vector<std::string>& args) {
     shard.models = std::move(trained);
     long svs = 0;
     for (const RobotModel& m : shard.models) svs += static_cast<long>(m.svm.sv_rows.size());
-    if (auto s = SaveModelShard(shard, flags.Get("out")); !s.ok()) return ReportError(cmd, s);
+    ASTROCONV_RETURN_IF_ERROR(SaveModelShard(shard, flags.Get("out")));
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (flags.Has("json")) {
       JsonWriter w;
@@ -135,36 +130,34 @@ int TrainCommand(const std::vector<std::string>& args) {
       std::printf("trained robots %d..%d (shard %s) in %.1f s: %ld support vectors, model shard %s\n", first, last - 1,
                   flags.Get("shard").c_str(), secs, svs, flags.Get("out").c_str());
     }
-    return kExitOk;
+    return absl::OkStatus();
   }
-  auto bundle = BuildBundle(info, *data, std::move(trained));
-  if (!bundle.ok()) return ReportError(cmd, bundle.status());
+  ASTROCONV_ASSIGN_OR_RETURN(auto bundle, BuildBundle(info, *data, std::move(trained)));
   // Verifies what was written, with the server's checks.
-  auto reloaded = SaveServableBundle(*bundle, flags.Get("out"));
-  if (!reloaded.ok()) return ReportError(cmd, reloaded.status());
+  ASTROCONV_ASSIGN_OR_RETURN(auto reloaded, SaveServableBundle(bundle, flags.Get("out")));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (flags.Has("json")) {
     JsonWriter w;
     w.BeginObject()
         .Key("robots").Int(robots)
         .Key("seconds").Double(seconds)
-        .Key("support_vectors").Int((*reloaded)->support_vectors())
+        .Key("support_vectors").Int((reloaded)->support_vectors())
         .Key("bundle").String(flags.Get("out"))
-        .Key("bundle_checksum").String((*reloaded)->checksum())
+        .Key("bundle_checksum").String((reloaded)->checksum())
         .Key("bundle_bytes").Int(static_cast<int64_t>(std::filesystem::file_size(flags.Get("out"))))
         .Key("scenario").String(ScenarioName(scenario))
         .Key("features").String(FeatureSetName(info.features.set))
         .Key("training_runs").Int(info.training_runs)
         .Key("calibration_runs").Int(info.calibration_runs)
-        .Key("stored_runs").Int((*reloaded)->stored_runs())
+        .Key("stored_runs").Int((reloaded)->stored_runs())
         .EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
     std::printf("trained %d robots on %d runs (%d held out for calibration) in %.1f s: %ld support vectors, bundle %s (%s)\n",
-                robots, info.training_runs, info.calibration_runs, seconds, (*reloaded)->support_vectors(),
-                flags.Get("out").c_str(), (*reloaded)->checksum().c_str());
+                robots, info.training_runs, info.calibration_runs, seconds, (reloaded)->support_vectors(),
+                flags.Get("out").c_str(), (reloaded)->checksum().c_str());
   }
-  return kExitOk;
+  return absl::OkStatus();
 }
 
 }  // namespace astroconv::cli

@@ -20,6 +20,7 @@
 #include "cli/parallel.h"
 #include "cli/report.h"
 #include "core/base/json_writer.h"
+#include "core/base/status_macros.h"
 #include "core/learn/cross_validation.h"
 #include "core/learn/knn.h"
 #include "core/learn/svm_training.h"
@@ -69,7 +70,7 @@ const GridPoint* Pick(const std::vector<GridPoint>& grid, double min_tpr, bool& 
 
 }  // namespace
 
-int TuneCommand(const std::vector<std::string>& args) {
+absl::Status TuneCommand(const std::vector<std::string>& args) {
   std::vector<FlagSpec> specs = {
       {"data", true, "tuning dataset (not the one the reported figures come from)"},
       {"sample-per-type", true, "robots of each neighbourhood type cross-validated (default 3)"},
@@ -85,10 +86,10 @@ int TuneCommand(const std::vector<std::string>& args) {
   for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
-  int code = 0;
   const std::string cmd = "tune";
-  if (!ParseOrHelp(cmd, kUsage, args, specs, flags, code)) return code;
-  if (!flags.Has("data") || !flags.Has("out")) return ReportError(cmd, absl::InvalidArgumentError("--data and --out are required"));
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, kUsage, args, specs, flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
+  if (!flags.Has("data") || !flags.Has("out")) return absl::InvalidArgumentError("--data and --out are required");
   auto per_type = flags.Int("sample-per-type", 3, 1, 100000);
   auto folds_n = flags.Int("folds", 5, 2, 100);
   auto seed = flags.UInt64("seed", 1);
@@ -97,16 +98,15 @@ int TuneCommand(const std::vector<std::string>& args) {
   auto sigmas = NumberList(flags, "sigma", "0.7,0.9,1.2,1.6");
   auto ks = NumberList(flags, "knn-k", "11,21,51,101");
   for (const absl::Status& s : {per_type.status(), folds_n.status(), seed.status(), threads.status(), omegas.status(), sigmas.status(), ks.status()}) {
-    if (!s.ok()) return ReportError(cmd, s);
+    if (!s.ok()) return s;
   }
   const auto start = std::chrono::steady_clock::now();
-  auto input = LoadLearningInput(flags);
-  if (!input.ok()) return ReportError(cmd, input.status());
-  const Dataset* data = input->data.get();
-  const FocalPlane* plane = input->plane.get();
-  const FeatureBuilder& features = *input->features;
+  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
+  const Dataset* data = input.data.get();
+  const FocalPlane* plane = input.plane.get();
+  const FeatureBuilder& features = *input.features;
   const Scenario scenario = data->header().scenario;
-  if (*folds_n > data->runs()) return ReportError(cmd, absl::InvalidArgumentError("more folds than runs"));
+  if (*folds_n > data->runs()) return absl::InvalidArgumentError("more folds than runs");
   const std::vector<int> robots = SampleRobotsPerType(*plane, static_cast<int>(*per_type), *seed);
   const auto folds = MakeFolds(data->runs(), static_cast<int>(*folds_n), *seed);
   const size_t nf = folds.size(), nr = robots.size(), nw = omegas->size(), ns = sigmas->size();
@@ -114,26 +114,20 @@ int TuneCommand(const std::vector<std::string>& args) {
 
   // SVM grid: every (omega, sigma, robot, fold).
   std::vector<Metrics> cell(nw * ns * nr * nf);
-  absl::Status failure;
-  std::mutex mu;
   {
     Progress progress("tune: SVM grid", static_cast<long>(cell.size()), 0, !flags.Has("quiet"));
-    ParallelFor(static_cast<int>(cell.size()), *threads, [&](int task) {
+    ASTROCONV_RETURN_IF_ERROR(ParallelFor(static_cast<int>(cell.size()), *threads, [&](int task) {
       size_t t = static_cast<size_t>(task);
       const size_t f = t % nf; t /= nf;
       const size_t r = t % nr; t /= nr;
       const size_t si = t % ns; t /= ns;
       const size_t wi = t;
-      auto fold = SvmFold(*data, features, robots[r], Hyper{(*omegas)[wi], (*sigmas)[si], 0}, folds, f);
-      if (!fold.ok()) {
-        std::lock_guard<std::mutex> lock(mu);
-        failure = fold.status();
-        return;
-      }
-      cell[task] = fold->metrics;
-    }, &progress);
+      ASTROCONV_ASSIGN_OR_RETURN(const FoldResult fold,
+                                 SvmFold(*data, features, robots[r], Hyper{(*omegas)[wi], (*sigmas)[si], 0}, folds, f));
+      cell[task] = fold.metrics;
+      return absl::OkStatus();
+    }, &progress));
   }
-  if (!failure.ok()) return ReportError(cmd, failure);
   auto at = [&](size_t wi, size_t si, size_t r, size_t f) -> const Metrics& { return cell[((wi * ns + si) * nr + r) * nf + f]; };
   std::map<int, std::vector<size_t>> robots_of_nt;
   for (size_t r = 0; r < nr; ++r) robots_of_nt[plane->NeighbourhoodType(robots[r])].push_back(r);
@@ -156,12 +150,13 @@ int TuneCommand(const std::vector<std::string>& args) {
   {
     Progress progress("tune: k-NN", static_cast<long>(ks->size() * nf), 0, !flags.Has("quiet"));
     std::vector<std::vector<Metrics>> km(ks->size(), std::vector<Metrics>(nr * nf));
-    ParallelFor(static_cast<int>(ks->size() * nf), *threads, [&](int task) {
+    ASTROCONV_RETURN_IF_ERROR(ParallelFor(static_cast<int>(ks->size() * nf), *threads, [&](int task) {
       const size_t ki = static_cast<size_t>(task) / nf, f = static_cast<size_t>(task) % nf;
       const KnnBaseline knn(*plane, KnnParams{static_cast<int>((*ks)[ki]), 36.0, 0.5});
       const std::vector<FoldResult> results = KnnFold(knn, *data, robots, folds, f);
       for (size_t r = 0; r < nr; ++r) km[ki][r * nf + f] = results[r].metrics;
-    }, &progress);
+      return absl::OkStatus();
+    }, &progress));
     for (size_t ki = 0; ki < ks->size(); ++ki) {
       std::vector<Metrics> per_robot;
       for (size_t r = 0; r < nr; ++r) per_robot.push_back(MeanMetrics(std::vector<Metrics>(km[ki].begin() + static_cast<std::ptrdiff_t>(r * nf), km[ki].begin() + static_cast<std::ptrdiff_t>((r + 1) * nf))));
@@ -203,9 +198,9 @@ int TuneCommand(const std::vector<std::string>& args) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   w.Key("features").String(FeatureSetName(features.options().set));
   w.Key("seconds").Double(seconds).Key("hyper").String(flags.Get("out")).EndObject();
-  if (auto s = HyperTable(case1).WriteCsv(flags.Get("out")); !s.ok()) return ReportError(cmd, s);
+  ASTROCONV_RETURN_IF_ERROR(HyperTable(case1).WriteCsv(flags.Get("out")));
   if (flags.Has("out-case2")) {
-    if (auto s = HyperTable(case2).WriteCsv(flags.Get("out-case2")); !s.ok()) return ReportError(cmd, s);
+    ASTROCONV_RETURN_IF_ERROR(HyperTable(case2).WriteCsv(flags.Get("out-case2")));
   }
 
   if (flags.Has("report")) {
@@ -274,7 +269,7 @@ int TuneCommand(const std::vector<std::string>& args) {
     }
     std::printf("k-NN K %d; wrote %s in %.0f s\n", knn_k, flags.Get("out").c_str(), seconds);
   }
-  return kExitOk;
+  return absl::OkStatus();
 }
 
 }  // namespace astroconv::cli

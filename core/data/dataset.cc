@@ -10,6 +10,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
 #include "core/base/checksum.h"
+#include "core/base/status_macros.h"
 
 namespace astroconv {
 namespace {
@@ -204,27 +205,23 @@ absl::Status WriteHeader(hid_t file, const DatasetHeader& header) {
     if (!check(s).ok()) return s;
   }
   if (header.first_run != 0) {
-    if (auto s = WriteScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, header.first_run); !s.ok()) return s;
+    ASTROCONV_RETURN_IF_ERROR(WriteScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, header.first_run));
   }
   H5Id layout(H5Gcreate2(file, "layout", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
   if (!layout.valid()) return absl::InternalError("cannot create group layout");
-  auto bases = CreateArray(layout.get(), "base_mm", H5T_IEEE_F64LE, {static_cast<hsize_t>(header.bases.size()), 2}, false);
-  if (!bases.ok()) return bases.status();
-  if (auto s = WriteRows(bases->get(), H5T_NATIVE_DOUBLE, 0, header.bases.size(), header.bases.data()); !s.ok()) return s;
-  auto fids = CreateArray(layout.get(), "fiducial_mm", H5T_IEEE_F64LE, {static_cast<hsize_t>(header.fiducials.size()), 2}, false);
-  if (!fids.ok()) return fids.status();
-  return WriteRows(fids->get(), H5T_NATIVE_DOUBLE, 0, header.fiducials.size(), header.fiducials.data());
+  ASTROCONV_ASSIGN_OR_RETURN(auto bases, CreateArray(layout.get(), "base_mm", H5T_IEEE_F64LE, {static_cast<hsize_t>(header.bases.size()), 2}, false));
+  ASTROCONV_RETURN_IF_ERROR(WriteRows(bases.get(), H5T_NATIVE_DOUBLE, 0, header.bases.size(), header.bases.data()));
+  ASTROCONV_ASSIGN_OR_RETURN(auto fids, CreateArray(layout.get(), "fiducial_mm", H5T_IEEE_F64LE, {static_cast<hsize_t>(header.fiducials.size()), 2}, false));
+  return WriteRows(fids.get(), H5T_NATIVE_DOUBLE, 0, header.fiducials.size(), header.fiducials.data());
 }
 
 absl::StatusOr<DatasetHeader> ReadHeader(hid_t file, const std::string& path) {
-  auto format = ReadStringAttr(file, "format", path);
-  if (!format.ok()) return format.status();
-  if (*format != kDatasetFormatName) return Corrupt(path, "not an astroconv dataset");
-  auto version = ReadScalarAttr<std::int32_t>(file, "format_version", H5T_NATIVE_INT32, path);
-  if (!version.ok()) return version.status();
-  if (*version != kDatasetFormatVersion) {
+  ASTROCONV_ASSIGN_OR_RETURN(auto format, ReadStringAttr(file, "format", path));
+  if (format != kDatasetFormatName) return Corrupt(path, "not an astroconv dataset");
+  ASTROCONV_ASSIGN_OR_RETURN(auto version, ReadScalarAttr<std::int32_t>(file, "format_version", H5T_NATIVE_INT32, path));
+  if (version != kDatasetFormatVersion) {
     return absl::FailedPreconditionError(absl::StrFormat(
-        "%s: dataset format version %d; this astroconv reads version %d", path, *version,
+        "%s: dataset format version %d; this astroconv reads version %d", path, version,
         kDatasetFormatVersion));
   }
   DatasetHeader h;
@@ -258,15 +255,14 @@ absl::StatusOr<DatasetHeader> ReadHeader(hid_t file, const std::string& path) {
   h.source = *source;
   h.created_by = *created;
   if (H5Aexists(file, "first_run") > 0) {
-    auto first = ReadScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, path);
-    if (!first.ok()) return first.status();
-    if (*first < 0) return Corrupt(path, "bad first_run attribute");
-    h.first_run = *first;
+    ASTROCONV_ASSIGN_OR_RETURN(auto first, ReadScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, path));
+    if (first < 0) return Corrupt(path, "bad first_run attribute");
+    h.first_run = first;
   }
   H5Id group(H5Gopen2(file, "layout", H5P_DEFAULT), H5Gclose);
   if (!group.valid()) return Corrupt(path, "missing group 'layout'");
   std::vector<double> bases;
-  if (auto s = ReadArray(group.get(), "base_mm", H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(*robots), 2}, bases, path); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(ReadArray(group.get(), "base_mm", H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(*robots), 2}, bases, path));
   h.bases.resize(static_cast<size_t>(*robots));
   std::memcpy(static_cast<void*>(h.bases.data()), bases.data(), bases.size() * sizeof(double));
   {
@@ -277,7 +273,7 @@ absl::StatusOr<DatasetHeader> ReadHeader(hid_t file, const std::string& path) {
     if (H5Sget_simple_extent_ndims(space.get()) != 2) return Corrupt(path, "bad fiducial_mm shape");
     H5Sget_simple_extent_dims(space.get(), dims, nullptr);
     std::vector<double> f;
-    if (auto s = ReadArray(group.get(), "fiducial_mm", H5T_NATIVE_DOUBLE, {dims[0], 2}, f, path); !s.ok()) return s;
+    ASTROCONV_RETURN_IF_ERROR(ReadArray(group.get(), "fiducial_mm", H5T_NATIVE_DOUBLE, {dims[0], 2}, f, path));
     h.fiducials.resize(static_cast<size_t>(dims[0]));
     if (!f.empty()) std::memcpy(static_cast<void*>(h.fiducials.data()), f.data(), f.size() * sizeof(double));
   }
@@ -375,7 +371,7 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::Create(const std::
     return absl::PermissionDeniedError(absl::StrFormat("%s: cannot create file", path));
   }
   const hid_t file = w->h_->file.get();
-  if (auto s = WriteHeader(file, header); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(WriteHeader(file, header));
   H5Id runs(H5Gcreate2(file, "runs", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
   const hsize_t n = static_cast<hsize_t>(header.runs);
   const hsize_t r = static_cast<hsize_t>(header.robots());
@@ -401,20 +397,18 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::Create(const std::
       {"done", H5T_STD_U8LE, {n}, true, &w->h_->done},
   };
   for (Spec& s : specs) {
-    auto ds = CreateArray(runs.get(), s.name, s.type, s.dims, s.fill);
-    if (!ds.ok()) return ds.status();
-    *s.out = *std::move(ds);
+    ASTROCONV_ASSIGN_OR_RETURN(auto ds, CreateArray(runs.get(), s.name, s.type, s.dims, s.fill));
+    *s.out = std::move(ds);
   }
-  if (auto s = w->Flush(); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(w->Flush());
   return w;
 }
 
 absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::OpenForResume(
     const std::string& path, const DatasetHeader& expected) {
   SilenceHdf5();
-  auto existing = Dataset::Load(path, /*allow_incomplete=*/true);
-  if (!existing.ok()) return existing.status();
-  if (auto s = existing->header().SameJob(expected); !s.ok()) {
+  ASTROCONV_ASSIGN_OR_RETURN(auto existing, Dataset::Load(path, /*allow_incomplete=*/true));
+  if (auto s = existing.header().SameJob(expected); !s.ok()) {
     return absl::FailedPreconditionError(absl::StrFormat("%s: %s", path, s.message()));
   }
   std::unique_ptr<DatasetWriter> w(new DatasetWriter());
@@ -423,9 +417,9 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::OpenForResume(
   w->done_.assign(static_cast<size_t>(expected.runs), false);
   w->outcome_hashes_.assign(static_cast<size_t>(expected.runs), 0);
   for (int i = 0; i < expected.runs; ++i) {
-    if (existing->done(i)) {
+    if (existing.done(i)) {
       w->done_[static_cast<size_t>(i)] = true;
-      const RunRecord run = existing->Run(i);
+      const RunRecord run = existing.Run(i);
       w->outcome_hashes_[static_cast<size_t>(i)] = RunOutcomeHash(run.targets, run.parity, run.converged);
     }
   }
@@ -451,7 +445,7 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::OpenForResume(
   for (int i = 0; i < expected.runs; ++i) {
     if (!w->done_[static_cast<size_t>(i)]) {
       const std::uint8_t zero = 0;
-      if (auto s = WriteRows(w->h_->done.get(), H5T_NATIVE_UINT8, static_cast<hsize_t>(i), 1, &zero); !s.ok()) return s;
+      ASTROCONV_RETURN_IF_ERROR(WriteRows(w->h_->done.get(), H5T_NATIVE_UINT8, static_cast<hsize_t>(i), 1, &zero));
     }
   }
   return w;
@@ -489,7 +483,7 @@ absl::Status DatasetWriter::Write(int index, const RunRecord& run) {
     if (!s.ok()) return absl::InternalError(absl::StrFormat("%s: run %d: %s", path_, index, s.message()));
   }
   // The done flag last, after the run's data reached the library.
-  if (auto s = WriteRows(h_->done.get(), H5T_NATIVE_UINT8, row, 1, &one); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(WriteRows(h_->done.get(), H5T_NATIVE_UINT8, row, 1, &one));
   done_[static_cast<size_t>(index)] = true;
   outcome_hashes_[static_cast<size_t>(index)] = outcome;
   return absl::OkStatus();
@@ -518,10 +512,9 @@ absl::StatusOr<Dataset> Dataset::Load(const std::string& path, bool allow_incomp
   if (H5Fis_hdf5(path.c_str()) <= 0) return Corrupt(path, "not an HDF5 file");
   H5Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.valid()) return Corrupt(path, "cannot open as HDF5");
-  auto header = ReadHeader(file.get(), path);
-  if (!header.ok()) return header.status();
+  ASTROCONV_ASSIGN_OR_RETURN(auto header, ReadHeader(file.get(), path));
   Dataset d;
-  d.header_ = *std::move(header);
+  d.header_ = std::move(header);
   const hsize_t n = static_cast<hsize_t>(d.header_.runs);
   const hsize_t r = static_cast<hsize_t>(d.header_.robots());
   H5Id runs(H5Gopen2(file.get(), "runs", H5P_DEFAULT), H5Gclose);
@@ -541,7 +534,7 @@ absl::StatusOr<Dataset> Dataset::Load(const std::string& path, bool allow_incomp
     if (!s.ok()) return s;
   }
   std::vector<std::uint64_t> checksums;
-  if (auto s = ReadArray(runs.get(), "checksum", H5T_NATIVE_UINT64, {n}, checksums, path); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(ReadArray(runs.get(), "checksum", H5T_NATIVE_UINT64, {n}, checksums, path));
   d.targets_.resize(static_cast<size_t>(n * r));
   if (!targets.empty()) std::memcpy(static_cast<void*>(d.targets_.data()), targets.data(), targets.size() * sizeof(double));
   d.outcome_hash_.assign(static_cast<size_t>(n), 0);
@@ -606,13 +599,12 @@ absl::StatusOr<Dataset> Dataset::FromRuns(DatasetHeader header, std::vector<RunR
 }
 
 absl::Status Dataset::Save(const std::string& path, bool overwrite) const {
-  auto writer = DatasetWriter::Create(path, header_, overwrite);
-  if (!writer.ok()) return writer.status();
+  ASTROCONV_ASSIGN_OR_RETURN(auto writer, DatasetWriter::Create(path, header_, overwrite));
   for (int i = 0; i < runs(); ++i) {
     if (!done(i)) continue;
-    if (auto s = (*writer)->Write(i, Run(i)); !s.ok()) return s;
+    ASTROCONV_RETURN_IF_ERROR((writer)->Write(i, Run(i)));
   }
-  return (*writer)->Close();
+  return (writer)->Close();
 }
 
 int Dataset::completed_runs() const {

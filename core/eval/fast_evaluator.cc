@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "absl/strings/str_format.h"
+#include "core/base/status_macros.h"
 #include "core/eval/internal/evaluator.h"
 #include "core/eval/internal/kernels.h"
 
@@ -66,9 +67,8 @@ absl::StatusOr<std::unique_ptr<FastEvaluator>> FastEvaluator::Create(std::shared
         "the evaluator's %s loops need a CPU with %s and a build for x86-64", EvaluatorIsaName(isa),
         isa == EvaluatorIsa::kAvx512 ? "AVX-512F" : "AVX2 and FMA"));
   }
-  auto impl = internal::Evaluator::Create(std::move(bundle), std::max(1, options.threads), isa);
-  if (!impl.ok()) return impl.status();
-  return std::unique_ptr<FastEvaluator>(new FastEvaluator(*std::move(impl)));
+  ASTROCONV_ASSIGN_OR_RETURN(auto impl, internal::Evaluator::Create(std::move(bundle), std::max(1, options.threads), isa));
+  return std::unique_ptr<FastEvaluator>(new FastEvaluator(std::move(impl)));
 }
 
 FastEvaluator::Workspace::Workspace(std::unique_ptr<internal::WorkspaceBuffers> buffers) : buffers_(std::move(buffers)) {}

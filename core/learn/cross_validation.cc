@@ -6,6 +6,7 @@
 
 #include "core/base/check.h"
 #include "core/base/random.h"
+#include "core/base/status_macros.h"
 #include "core/learn/trainer.h"
 
 namespace astroconv {
@@ -54,10 +55,9 @@ std::vector<int> SampleRobotsPerType(const FocalPlane& plane, int per_type, std:
 absl::StatusOr<FoldResult> SvmFold(const Dataset& data, const FeatureBuilder& features, int robot,
                                    const Hyper& hyper, const std::vector<std::vector<int>>& folds,
                                    size_t f) {
-  auto model = TrainRobot(data, features, robot, hyper, TrainingRuns(folds, f), {});
-  if (!model.ok()) return model.status();
-  const std::vector<double> sv = SupportVectorFeatures(*model, data, features);
-  return ScoreFold(Decisions(*model, sv, features, data, folds[f]), RobotLabels(data, robot, folds[f]), 0.0, true);
+  ASTROCONV_ASSIGN_OR_RETURN(auto model, TrainRobot(data, features, robot, hyper, TrainingRuns(folds, f), {}));
+  const std::vector<double> sv = SupportVectorFeatures(model, data, features);
+  return ScoreFold(Decisions(model, sv, features, data, folds[f]), RobotLabels(data, robot, folds[f]), 0.0, true);
 }
 
 std::vector<FoldResult> KnnFold(const KnnBaseline& knn, const Dataset& data, const std::vector<int>& robots,

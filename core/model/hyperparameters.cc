@@ -6,6 +6,7 @@
 #include "absl/strings/str_format.h"
 #include "core/base/check.h"
 #include "core/base/csv.h"
+#include "core/base/status_macros.h"
 
 namespace astroconv {
 
@@ -17,37 +18,35 @@ HyperTable HyperTable::PaperCaseI(Scenario scenario) {
 }
 
 absl::StatusOr<HyperTable> HyperTable::ReadCsv(const std::string& path) {
-  auto table = internal::ReadCsv(path);
-  if (!table.ok()) return table.status();
-  auto nt = table->Column("neighbourhood_type");
-  auto w = table->Column("omega1");
-  auto s = table->Column("sigma");
+  ASTROCONV_ASSIGN_OR_RETURN(auto table, internal::ReadCsv(path));
+  auto nt = table.Column("neighbourhood_type");
+  auto w = table.Column("omega1");
+  auto s = table.Column("sigma");
   for (const absl::Status& st : {nt.status(), w.status(), s.status()}) {
     if (!st.ok()) return st;
   }
   std::map<int, Hyper> by_nt;
-  for (size_t r = 0; r < table->rows.size(); ++r) {
-    auto t = table->Integer(r, *nt);
-    auto omega = table->Number(r, *w);
-    auto sigma = table->Number(r, *s);
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    auto t = table.Integer(r, *nt);
+    auto omega = table.Number(r, *w);
+    auto sigma = table.Number(r, *s);
     for (const absl::Status& st : {t.status(), omega.status(), sigma.status()}) {
       if (!st.ok()) return st;
     }
     if (*t < 0 || *t > 64 || !(*omega > 0) || !(*sigma > 0)) {
       return absl::InvalidArgumentError(absl::StrFormat(
-          "%s:%d: need neighbourhood_type in [0, 64] and positive omega1, sigma", path, table->line_numbers[r]));
+          "%s:%d: need neighbourhood_type in [0, 64] and positive omega1, sigma", path, table.line_numbers[r]));
     }
     int knn_k = 0;
-    if (auto kc = table->Column("knn_k"); kc.ok()) {
-      auto k = table->Integer(r, *kc);
-      if (!k.ok()) return k.status();
-      if (*k < 1 || *k > 100000) {
-        return absl::InvalidArgumentError(absl::StrFormat("%s:%d: knn_k must be in [1, 100000]", path, table->line_numbers[r]));
+    if (auto kc = table.Column("knn_k"); kc.ok()) {
+      ASTROCONV_ASSIGN_OR_RETURN(auto k, table.Integer(r, *kc));
+      if (k < 1 || k > 100000) {
+        return absl::InvalidArgumentError(absl::StrFormat("%s:%d: knn_k must be in [1, 100000]", path, table.line_numbers[r]));
       }
-      knn_k = static_cast<int>(*k);
+      knn_k = static_cast<int>(k);
     }
     if (!by_nt.emplace(static_cast<int>(*t), Hyper{*omega, *sigma, knn_k}).second) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: neighbourhood type %d given twice", path, table->line_numbers[r], *t));
+      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: neighbourhood type %d given twice", path, table.line_numbers[r], *t));
     }
   }
   if (by_nt.empty()) return absl::InvalidArgumentError(absl::StrFormat("%s: no rows", path));

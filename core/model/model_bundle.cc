@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_format.h"
 #include "core/base/checksum.h"
+#include "core/base/status_macros.h"
 
 namespace astroconv {
 namespace {
@@ -50,7 +51,7 @@ class Reader {
   }
   absl::Status GetString(std::string& s, const char* field) {
     std::uint32_t n = 0;
-    if (auto st = Get(n, field); !st.ok()) return st;
+    ASTROCONV_RETURN_IF_ERROR(Get(n, field));
     if (pos_ + n > end_) return Truncated(field);
     s.assign(b_.data() + pos_, n);
     pos_ += n;
@@ -78,12 +79,6 @@ class Reader {
   size_t pos_ = 0;
   std::string path_;
 };
-
-#define ASTROCONV_READ(expr)            \
-  do {                                  \
-    if (auto s_ = (expr); !s_.ok()) return s_; \
-  } while (false)
-
 
 // Appends the checksum and writes to a temporary name, then renames: a reader (the server's
 // reload) never sees half a file.
@@ -152,44 +147,44 @@ void PutInfo(Writer& w, const BundleInfo& i) {
 // The fields of BundleInfo in file order (version 1 files have no feature set).
 absl::Status GetInfo(Reader& r, std::uint32_t version, BundleInfo& i) {
   std::string scenario;
-  ASTROCONV_READ(r.GetString(i.layout, "layout"));
-  ASTROCONV_READ(r.GetString(scenario, "scenario"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetString(i.layout, "layout"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetString(scenario, "scenario"));
   auto sc = ParseScenario(scenario);
   if (!sc.ok()) return r.Bad("bad scenario '" + scenario + "'");
   i.scenario = *sc;
-  ASTROCONV_READ(r.Get(i.encoding.clockwise, "parity_encoding"));
-  ASTROCONV_READ(r.Get(i.encoding.counter_clockwise, "parity_encoding"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(i.encoding.clockwise, "parity_encoding"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(i.encoding.counter_clockwise, "parity_encoding"));
   if (version >= 2) {
     std::uint32_t set = 0;
-    ASTROCONV_READ(r.Get(set, "feature_set"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(set, "feature_set"));
     if (set > static_cast<std::uint32_t>(FeatureSet::kClearance)) return r.Bad("bad feature set");
     i.features.set = static_cast<FeatureSet>(set);
-    ASTROCONV_READ(r.Get(i.features.clearance_clip_mm, "clearance_clip_mm"));
-    ASTROCONV_READ(r.Get(i.features.collision.buffer_mm, "collision_buffer_mm"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(i.features.clearance_clip_mm, "clearance_clip_mm"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(i.features.collision.buffer_mm, "collision_buffer_mm"));
     if (!(i.features.clearance_clip_mm > 0.0) || !(i.features.collision.buffer_mm >= 0.0)) {
       return r.Bad("bad clearance clip or collision buffer");
     }
   }
   std::uint32_t n_hyper = 0;
-  ASTROCONV_READ(r.Get(n_hyper, "hyperparameters"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(n_hyper, "hyperparameters"));
   if (n_hyper > 64) return r.Bad("bad hyperparameter count");
   std::map<int, Hyper> hyper;
   for (std::uint32_t k = 0; k < n_hyper; ++k) {
     std::int32_t nt = 0;
     Hyper v;
-    ASTROCONV_READ(r.Get(nt, "hyperparameters"));
-    ASTROCONV_READ(r.Get(v.omega1, "hyperparameters"));
-    ASTROCONV_READ(r.Get(v.sigma, "hyperparameters"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(nt, "hyperparameters"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(v.omega1, "hyperparameters"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(v.sigma, "hyperparameters"));
     hyper[nt] = v;
   }
   i.hyper = HyperTable(std::move(hyper));
-  ASTROCONV_READ(r.GetString(i.calibration, "calibration"));
-  ASTROCONV_READ(r.GetString(i.training_data, "training_data"));
-  ASTROCONV_READ(r.GetString(i.training_checksum, "training_checksum"));
-  ASTROCONV_READ(r.Get(i.training_runs, "training_runs"));
-  ASTROCONV_READ(r.Get(i.calibration_runs, "calibration_runs"));
-  ASTROCONV_READ(r.GetString(i.command, "command"));
-  ASTROCONV_READ(r.GetString(i.created_utc, "created_utc"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetString(i.calibration, "calibration"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetString(i.training_data, "training_data"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetString(i.training_checksum, "training_checksum"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(i.training_runs, "training_runs"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(i.calibration_runs, "calibration_runs"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetString(i.command, "command"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetString(i.created_utc, "created_utc"));
   return absl::OkStatus();
 }
 
@@ -216,34 +211,34 @@ void PutModel(Writer& w, const RobotModel& m) {
 absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robots, std::uint32_t runs, RobotModel& m) {
   std::uint32_t hood = 0, dim = 0, nsv = 0;
   const std::string where = absl::StrFormat("model %d", k);
-  ASTROCONV_READ(r.Get(m.robot, "model.robot"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(m.robot, "model.robot"));
   if (m.robot != k) return r.Bad(where + ": robot id out of order");
-  ASTROCONV_READ(r.Get(m.neighbourhood_type, "model.neighbourhood_type"));
-  ASTROCONV_READ(r.Get(m.hyper.omega1, "model.omega1"));
-  ASTROCONV_READ(r.Get(m.hyper.sigma, "model.sigma"));
-  ASTROCONV_READ(r.Get(hood, "model.neighbourhood"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(m.neighbourhood_type, "model.neighbourhood_type"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(m.hyper.omega1, "model.omega1"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(m.hyper.sigma, "model.sigma"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(hood, "model.neighbourhood"));
   if (hood == 0 || hood > 64) return r.Bad(where + ": bad neighbourhood size");
-  ASTROCONV_READ(r.GetArray(m.neighbourhood, hood, "model.neighbourhood"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.neighbourhood, hood, "model.neighbourhood"));
   for (int id : m.neighbourhood) {
     if (id < 0 || id >= static_cast<int>(robots)) return r.Bad(where + ": neighbour id out of range");
   }
-  ASTROCONV_READ(r.Get(dim, "model.dimension"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(dim, "model.dimension"));
   const std::uint32_t per_robot = i.scenario == Scenario::kGeneralized ? 3 : 2;
   const std::uint32_t extra = i.features.set == FeatureSet::kClearance ? hood - 1 : 0;
   if (dim != per_robot * hood + extra) return r.Bad(where + ": dimension does not match the neighbourhood");
   m.svm.dimension = static_cast<int>(dim);
-  ASTROCONV_READ(r.GetArray(m.scaling.min, dim, "model.scaling_min"));
-  ASTROCONV_READ(r.GetArray(m.scaling.max, dim, "model.scaling_max"));
-  ASTROCONV_READ(r.Get(m.svm.gamma, "model.gamma"));
-  ASTROCONV_READ(r.Get(m.svm.rho, "model.rho"));
-  ASTROCONV_READ(r.Get(m.platt.a, "model.platt_a"));
-  ASTROCONV_READ(r.Get(m.platt.b, "model.platt_b"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.scaling.min, dim, "model.scaling_min"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.scaling.max, dim, "model.scaling_max"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(m.svm.gamma, "model.gamma"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(m.svm.rho, "model.rho"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(m.platt.a, "model.platt_a"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(m.platt.b, "model.platt_b"));
   if (!(m.svm.gamma > 0) || !std::isfinite(m.svm.rho) || !std::isfinite(m.platt.a) || !std::isfinite(m.platt.b)) {
     return r.Bad(where + ": gamma, rho or calibration is not a finite number");
   }
-  ASTROCONV_READ(r.Get(nsv, "model.support_vectors"));
-  ASTROCONV_READ(r.GetArray(m.svm.sv_rows, nsv, "model.support_vector_runs"));
-  ASTROCONV_READ(r.GetArray(m.svm.coef, nsv, "model.coefficients"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(nsv, "model.support_vectors"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.svm.sv_rows, nsv, "model.support_vector_runs"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.svm.coef, nsv, "model.coefficients"));
   for (double& c : m.svm.coef) c = ServedPrecision(c);
   for (int run : m.svm.sv_rows) {
     if (run < 0 || run >= static_cast<int>(runs)) return r.Bad(where + ": support vector run out of range");
@@ -282,7 +277,7 @@ absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const SupportVec
     for (double& c : m.svm.coef) c = ServedPrecision(c);
   }
   b.models_ = std::move(models);
-  if (auto s = b.InitFeatures(); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(b.InitFeatures());
   return b;
 }
 
@@ -302,39 +297,38 @@ absl::Status ModelBundle::Save(const std::string& path) const {
 }
 
 absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
-  auto read = ReadVerified(path, kMagic, "bundle");
-  if (!read.ok()) return read.status();
-  const std::string& bytes = *read;
+  ASTROCONV_ASSIGN_OR_RETURN(auto read, ReadVerified(path, kMagic, "bundle"));
+  const std::string& bytes = read;
   std::uint64_t stored = 0;
   std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
   Reader r(bytes, bytes.size() - 8, path);
   char magic[8];
-  for (char& c : magic) ASTROCONV_READ(r.Get(c, "magic"));
+  for (char& c : magic) ASTROCONV_RETURN_IF_ERROR(r.Get(c, "magic"));
   std::uint32_t version = 0;
-  ASTROCONV_READ(r.Get(version, "format_version"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(version, "format_version"));
   if (version != 1 && version != kBundleFormatVersion) {
     return absl::FailedPreconditionError(absl::StrFormat(
         "bundle %s: format version %d; this astroconv reads versions 1 to %d", path, version, kBundleFormatVersion));
   }
   ModelBundle b;
   b.format_version_ = version;
-  ASTROCONV_READ(GetInfo(r, version, b.info_));
+  ASTROCONV_RETURN_IF_ERROR(GetInfo(r, version, b.info_));
   const BundleInfo& i = b.info_;
   std::uint32_t robots = 0;
-  ASTROCONV_READ(r.Get(robots, "robots"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(robots, "robots"));
   if (robots == 0 || robots > 1'000'000) return r.Bad("bad robot count");
-  ASTROCONV_READ(r.GetArray(b.bases_, robots, "bases"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.bases_, robots, "bases"));
   std::uint32_t runs = 0;
-  ASTROCONV_READ(r.Get(runs, "runs"));
-  ASTROCONV_READ(r.GetArray(b.run_source_, runs, "run_source"));
-  ASTROCONV_READ(r.GetArray(b.run_targets_, static_cast<size_t>(runs) * robots, "run_targets"));
-  ASTROCONV_READ(r.GetArray(b.run_parity_, static_cast<size_t>(runs) * robots, "run_parity"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(runs, "runs"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.run_source_, runs, "run_source"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.run_targets_, static_cast<size_t>(runs) * robots, "run_targets"));
+  ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.run_parity_, static_cast<size_t>(runs) * robots, "run_parity"));
   for (std::uint8_t p : b.run_parity_) {
     if (p > 1) return r.Bad("run parity is not 0 or 1");
   }
   b.models_.resize(robots);
   for (std::uint32_t k = 0; k < robots; ++k) {
-    ASTROCONV_READ(GetModel(r, i, static_cast<int>(k), robots, runs, b.models_[k]));
+    ASTROCONV_RETURN_IF_ERROR(GetModel(r, i, static_cast<int>(k), robots, runs, b.models_[k]));
   }
   if (!r.AtEnd()) return r.Bad("unexpected bytes after the last model");
   b.checksum_ = HashHex(stored);
@@ -406,30 +400,29 @@ absl::Status SaveModelShard(const ModelShard& shard, const std::string& path) {
 }
 
 absl::StatusOr<ModelShard> LoadModelShard(const std::string& path) {
-  auto bytes = ReadVerified(path, kShardMagic, "model shard");
-  if (!bytes.ok()) return bytes.status();
-  Reader r(*bytes, bytes->size() - 8, path);
+  ASTROCONV_ASSIGN_OR_RETURN(auto bytes, ReadVerified(path, kShardMagic, "model shard"));
+  Reader r(bytes, bytes.size() - 8, path);
   char magic[8];
-  for (char& c : magic) ASTROCONV_READ(r.Get(c, "magic"));
+  for (char& c : magic) ASTROCONV_RETURN_IF_ERROR(r.Get(c, "magic"));
   std::uint32_t version = 0;
-  ASTROCONV_READ(r.Get(version, "format_version"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(version, "format_version"));
   if (version != 1) {
     return absl::FailedPreconditionError(absl::StrFormat("model shard %s: format version %d; this astroconv reads version 1", path, version));
   }
   ModelShard shard;
-  ASTROCONV_READ(GetInfo(r, kBundleFormatVersion, shard.info));
+  ASTROCONV_RETURN_IF_ERROR(GetInfo(r, kBundleFormatVersion, shard.info));
   std::uint32_t robots = 0, first = 0, count = 0, runs = 0;
-  ASTROCONV_READ(r.Get(robots, "robots"));
-  ASTROCONV_READ(r.Get(first, "first_robot"));
-  ASTROCONV_READ(r.Get(count, "models"));
-  ASTROCONV_READ(r.Get(runs, "dataset_runs"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(robots, "robots"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(first, "first_robot"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(count, "models"));
+  ASTROCONV_RETURN_IF_ERROR(r.Get(runs, "dataset_runs"));
   if (robots == 0 || robots > 1'000'000 || first >= robots || count > robots - first) return r.Bad("bad robot range");
   shard.robots = static_cast<int>(robots);
   shard.first_robot = static_cast<int>(first);
   shard.dataset_runs = static_cast<int>(runs);
   shard.models.resize(count);
   for (std::uint32_t k = 0; k < count; ++k) {
-    ASTROCONV_READ(GetModel(r, shard.info, static_cast<int>(first + k), robots, runs, shard.models[k]));
+    ASTROCONV_RETURN_IF_ERROR(GetModel(r, shard.info, static_cast<int>(first + k), robots, runs, shard.models[k]));
   }
   if (!r.AtEnd()) return r.Bad("unexpected bytes after the last model");
   return shard;

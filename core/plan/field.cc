@@ -10,6 +10,7 @@
 #include "absl/strings/str_format.h"
 #include "core/base/csv.h"
 #include "core/base/random.h"
+#include "core/base/status_macros.h"
 
 namespace astroconv {
 namespace {
@@ -121,36 +122,30 @@ absl::StatusOr<Field> Field::FromTargets(const FocalPlane& plane, const ArmLengt
 }
 
 absl::StatusOr<Field> Field::ReadCsv(const std::string& path, const FocalPlane& plane, const ArmLengths& arms) {
-  auto table = internal::ReadCsv(path);
-  if (!table.ok()) return table.status();
+  ASTROCONV_ASSIGN_OR_RETURN(auto table, internal::ReadCsv(path));
   int columns[4];
   const char* names[4] = {"target_id", "x_mm", "y_mm", "priority"};
   for (int c = 0; c < 4; ++c) {
-    auto col = table->Column(names[c]);
-    if (!col.ok()) return col.status();
-    columns[c] = *col;
+    ASTROCONV_ASSIGN_OR_RETURN(auto col, table.Column(names[c]));
+    columns[c] = col;
   }
   std::vector<FieldTarget> targets;
   std::map<long long, int> line_of;
-  for (size_t r = 0; r < table->rows.size(); ++r) {
-    const int line = table->line_numbers[r];
-    auto id = table->Integer(r, columns[0]);
-    if (!id.ok()) return id.status();
-    auto x = table->Number(r, columns[1]);
-    if (!x.ok()) return x.status();
-    auto y = table->Number(r, columns[2]);
-    if (!y.ok()) return y.status();
-    auto priority = table->Integer(r, columns[3]);
-    if (!priority.ok()) return priority.status();
-    if (*priority < 1 || *priority > 1'000'000) {
+  for (size_t r = 0; r < table.rows.size(); ++r) {
+    const int line = table.line_numbers[r];
+    ASTROCONV_ASSIGN_OR_RETURN(auto id, table.Integer(r, columns[0]));
+    ASTROCONV_ASSIGN_OR_RETURN(auto x, table.Number(r, columns[1]));
+    ASTROCONV_ASSIGN_OR_RETURN(auto y, table.Number(r, columns[2]));
+    ASTROCONV_ASSIGN_OR_RETURN(auto priority, table.Integer(r, columns[3]));
+    if (priority < 1 || priority > 1'000'000) {
       return absl::InvalidArgumentError(
-          absl::StrFormat("%s:%d: column 'priority': %d is not in 1..1000000", path, line, *priority));
+          absl::StrFormat("%s:%d: column 'priority': %d is not in 1..1000000", path, line, priority));
     }
-    if (auto [it, fresh] = line_of.emplace(*id, line); !fresh) {
+    if (auto [it, fresh] = line_of.emplace(id, line); !fresh) {
       return absl::InvalidArgumentError(
-          absl::StrFormat("%s:%d: target_id %d is given twice (also line %d)", path, line, *id, it->second));
+          absl::StrFormat("%s:%d: target_id %d is given twice (also line %d)", path, line, id, it->second));
     }
-    targets.push_back({*id, {*x, *y}, static_cast<int>(*priority)});
+    targets.push_back({id, {x, y}, static_cast<int>(priority)});
   }
   return FromTargets(plane, arms, std::move(targets));
 }

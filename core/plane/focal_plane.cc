@@ -10,6 +10,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
 #include "core/base/csv.h"
+#include "core/base/status_macros.h"
 
 namespace astroconv {
 namespace {
@@ -156,44 +157,37 @@ FocalPlane FocalPlane::SdssV487() {
 }
 
 absl::StatusOr<FocalPlane> FocalPlane::LoadSdssWok(const std::string& wok_dir, std::string name) {
-  auto wok = internal::ReadCsv(wok_dir + "/wokCoords.csv");
-  if (!wok.ok()) return wok.status();
-  auto positioners = internal::ReadCsv(wok_dir + "/positionerTable.csv");
-  if (!positioners.ok()) return positioners.status();
-  auto fids = internal::ReadCsv(wok_dir + "/fiducialCoords.csv");
-  if (!fids.ok()) return fids.status();
+  ASTROCONV_ASSIGN_OR_RETURN(auto wok, internal::ReadCsv(wok_dir + "/wokCoords.csv"));
+  ASTROCONV_ASSIGN_OR_RETURN(auto positioners, internal::ReadCsv(wok_dir + "/positionerTable.csv"));
+  ASTROCONV_ASSIGN_OR_RETURN(auto fids, internal::ReadCsv(wok_dir + "/fiducialCoords.csv"));
 
-  auto hole_col = wok->Column("holeID");
-  auto x_col = wok->Column("xWok");
-  auto y_col = wok->Column("yWok");
+  auto hole_col = wok.Column("holeID");
+  auto x_col = wok.Column("xWok");
+  auto y_col = wok.Column("yWok");
   for (const auto* s : {&hole_col, &x_col, &y_col}) {
     if (!s->ok()) return s->status();
   }
   std::unordered_map<std::string, Vec2> holes;
-  for (size_t r = 0; r < wok->rows.size(); ++r) {
-    auto x = wok->Number(r, *x_col);
-    if (!x.ok()) return x.status();
-    auto y = wok->Number(r, *y_col);
-    if (!y.ok()) return y.status();
-    const std::string& hole = wok->rows[r][static_cast<size_t>(*hole_col)];
-    if (!holes.emplace(hole, Vec2{*x, *y}).second) {
+  for (size_t r = 0; r < wok.rows.size(); ++r) {
+    ASTROCONV_ASSIGN_OR_RETURN(auto x, wok.Number(r, *x_col));
+    ASTROCONV_ASSIGN_OR_RETURN(auto y, wok.Number(r, *y_col));
+    const std::string& hole = wok.rows[r][static_cast<size_t>(*hole_col)];
+    if (!holes.emplace(hole, Vec2{x, y}).second) {
       return absl::InvalidArgumentError(absl::StrFormat("%s:%d: hole '%s' appears twice",
-                                                        wok->path, wok->line_numbers[r], hole));
+                                                        wok.path, wok.line_numbers[r], hole));
     }
   }
 
-  auto p_hole = positioners->Column("holeID");
-  if (!p_hole.ok()) return p_hole.status();
-  auto p_id = positioners->Column("positionerID");
-  if (!p_id.ok()) return p_id.status();
+  ASTROCONV_ASSIGN_OR_RETURN(auto p_hole, positioners.Column("holeID"));
+  ASTROCONV_RETURN_IF_ERROR(positioners.Column("positionerID").status());  // required, though not read
   std::vector<RobotSite> robots;
-  for (size_t r = 0; r < positioners->rows.size(); ++r) {
-    const std::string& hole = positioners->rows[r][static_cast<size_t>(*p_hole)];
+  for (size_t r = 0; r < positioners.rows.size(); ++r) {
+    const std::string& hole = positioners.rows[r][static_cast<size_t>(p_hole)];
     auto it = holes.find(hole);
     if (it == holes.end()) {
       return absl::InvalidArgumentError(
-          absl::StrFormat("%s:%d: hole '%s' is not in wokCoords.csv", positioners->path,
-                          positioners->line_numbers[r], hole));
+          absl::StrFormat("%s:%d: hole '%s' is not in wokCoords.csv", positioners.path,
+                          positioners.line_numbers[r], hole));
     }
     RobotSite site;
     site.base = it->second;
@@ -201,19 +195,14 @@ absl::StatusOr<FocalPlane> FocalPlane::LoadSdssWok(const std::string& wok_dir, s
     robots.push_back(std::move(site));
   }
 
-  auto f_x = fids->Column("xWok");
-  if (!f_x.ok()) return f_x.status();
-  auto f_y = fids->Column("yWok");
-  if (!f_y.ok()) return f_y.status();
-  auto f_name = fids->Column("id");
-  if (!f_name.ok()) return f_name.status();
+  ASTROCONV_ASSIGN_OR_RETURN(auto f_x, fids.Column("xWok"));
+  ASTROCONV_ASSIGN_OR_RETURN(auto f_y, fids.Column("yWok"));
+  ASTROCONV_ASSIGN_OR_RETURN(auto f_name, fids.Column("id"));
   std::vector<Fiducial> fiducials;
-  for (size_t r = 0; r < fids->rows.size(); ++r) {
-    auto x = fids->Number(r, *f_x);
-    if (!x.ok()) return x.status();
-    auto y = fids->Number(r, *f_y);
-    if (!y.ok()) return y.status();
-    fiducials.push_back({0, {*x, *y}, fids->rows[r][static_cast<size_t>(*f_name)]});
+  for (size_t r = 0; r < fids.rows.size(); ++r) {
+    ASTROCONV_ASSIGN_OR_RETURN(auto x, fids.Number(r, f_x));
+    ASTROCONV_ASSIGN_OR_RETURN(auto y, fids.Number(r, f_y));
+    fiducials.push_back({0, {x, y}, fids.rows[r][static_cast<size_t>(f_name)]});
   }
   return FromSites(std::move(name), kDefaultPitchMm, std::move(robots), std::move(fiducials));
 }

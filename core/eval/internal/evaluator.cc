@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "absl/strings/str_format.h"
+#include "core/base/status_macros.h"
 
 namespace astroconv::internal {
 namespace {
@@ -112,7 +113,7 @@ absl::StatusOr<std::unique_ptr<Evaluator>> Evaluator::Create(std::shared_ptr<con
   std::unique_ptr<Evaluator> e(new Evaluator());
   e->bundle_ = std::move(bundle);
   e->isa_ = isa;
-  if (auto s = e->Init(); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(e->Init());
   if (threads > 1) e->helpers_ = std::make_unique<Helpers>(threads - 1);
   return e;
 }
