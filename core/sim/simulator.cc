@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numbers>
 #include <functional>
+#include <numbers>
+#include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
 #include "core/base/json_writer.h"
+#include "core/base/status_macros.h"
 
 namespace astroconv {
 namespace {
@@ -130,410 +132,532 @@ std::string Simulator::ParamsJson() const {
   return w.str();
 }
 
-absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
-                                         const TrajectoryObserver& observer) const {
-  const FocalPlane& plane = *plane_;
-  const int n = plane.robot_count();
-  const size_t nz = static_cast<size_t>(n);
-  if (assignment.targets.size() != nz || assignment.parity.size() != nz) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "assignment has %d targets and %d parities, the layout has %d robots",
-        assignment.targets.size(), assignment.parity.size(), n));
-  }
-  const int turn = grid_.steps_per_turn();
-  const double step_deg = grid_.step_deg();
-  const double l1 = params_.arms.alpha_mm;
-  const double l2 = params_.arms.beta_mm;
-  const double range = params_.repulsion_range_mm;
-  const double gain = params_.repulsion_gain;
-  const double att_per_step = params_.attraction_per_deg * step_deg;
-  const double arrived_factor = params_.arrived_attraction_factor;
-  const double two_buffer = 2.0 * params_.collision.buffer_mm;
-  const double fid_contact = params_.collision.buffer_mm + params_.collision.fiducial_radius_mm;
-  const double vmax = max_step_motion_mm_;
-  const double beta_sq = l2 * l2;
-  const double inv_beta_sq = 1.0 / beta_sq;
+// One run: the robots' state and the planner's rules, applied step by step (docs/SIMULATOR.md).
+// Every robot starts folded; a step lets each robot, in priority order, take the move of least
+// potential that collides with nothing, and robots with nothing near go straight to their
+// targets. A robot whose every pair is far away, or that chose to stay, is not looked at again
+// until a pair could matter (the pair's "wake"), which gives the same outcome as looking.
+class Simulator::Coordination {
+ public:
+  Coordination(const Simulator& sim, const Assignment& assignment, const TrajectoryObserver& observer);
+  // The target poses on the grid. Error: INVALID_ARGUMENT naming a robot whose target is out of
+  // its reach.
+  absl::Status SetTargets();
+  // Steps until every robot is on target, a deadlock, or the time limit.
+  RunResult Run();
 
-  // Per-robot state, in grid steps.
-  std::vector<int> a(nz, 0), b(nz, turn / 2), ta(nz), tb(nz), bmin(nz), bmax(nz);
-  std::vector<Pose> target_pose(nz);
-  std::vector<int> dist(nz), best(nz), last_improve(nz, 0), arrival(nz, -1);
-  std::vector<Segment> seg(nz);
-  std::vector<Vec2> base(nz);
-  for (size_t i = 0; i < nz; ++i) {
-    base[i] = plane.robots()[i].base;
-    auto pose = InverseKinematics(params_.arms, base[i], assignment.targets[i], assignment.parity[i]);
-    if (!pose.ok()) {
-      return absl::InvalidArgumentError(absl::StrFormat("robot %d: %s", i, pose.status().message()));
-    }
-    target_pose[i] = *pose;
-    const GridPose g = grid_.Round(*pose);
-    ta[i] = g.alpha;
-    bmin[i] = grid_.BetaMin(assignment.parity[i]);
-    bmax[i] = grid_.BetaMax(assignment.parity[i]);
-    tb[i] = std::clamp(g.beta, bmin[i], bmax[i]);
-  }
-  auto distance = [&](size_t i, int aa, int bb) {
-    return grid_.AlphaDistance(aa, ta[i]) + std::abs(bb - tb[i]);
+ private:
+  // A pair of the robot deciding whose wake has come, with its clearance at the current pose.
+  struct DuePair {
+    int other;
+    int pair;
+    bool fiducial;
+    double clearance;
   };
-  auto segment = [&](size_t i, int aa, int bb) {
+
+  // Steps from (aa, bb) to robot i's target pose on the grid.
+  int Distance(size_t i, int aa, int bb) const {
+    return sim_.grid_.AlphaDistance(aa, ta_[i]) + std::abs(bb - tb_[i]);
+  }
+  // Robot i's beta arm at (aa, bb).
+  Segment ArmSegment(size_t i, int aa, int bb) const {
     const size_t ia = static_cast<size_t>(aa);
     int ab = aa + bb;  // < 2 * turn
-    if (ab >= turn) ab -= turn;
+    if (ab >= turn_) ab -= turn_;
     const size_t iab = static_cast<size_t>(ab);
-    const Vec2 joint{base[i].x + l1 * cos_[ia], base[i].y + l1 * sin_[ia]};
-    return Segment{joint, {joint.x + l2 * cos_[iab], joint.y + l2 * sin_[iab]}};
-  };
-  auto within_tolerance = [&](size_t i) {
-    // Cheap test on the rounded target first; the exact one only near the target.
-    if (grid_.AlphaDistance(a[i], ta[i]) > 1 || std::abs(b[i] - tb[i]) > 1) return false;
-    double da = std::fmod(std::abs(a[i] * step_deg - target_pose[i].alpha_deg), 360.0);
-    da = std::min(da, 360.0 - da);
-    const double db = std::abs(b[i] * step_deg - target_pose[i].beta_deg);
-    return da <= step_deg * (1.0 + 1e-9) && db <= step_deg * (1.0 + 1e-9);
-  };
-
-  int on_target = 0;
-  std::vector<char> in_tolerance(nz, 0);
-  for (size_t i = 0; i < nz; ++i) {
-    in_tolerance[i] = within_tolerance(i);
-    if (in_tolerance[i]) arrival[i] = 0;
-    seg[i] = segment(i, a[i], b[i]);
-    dist[i] = best[i] = distance(i, a[i], b[i]);
-    if (dist[i] == 0) ++on_target;
+    const Vec2 joint{base_[i].x + l1_ * sim_.cos_[ia], base_[i].y + l1_ * sim_.sin_[ia]};
+    return Segment{joint, {joint.x + l2_ * sim_.cos_[iab], joint.y + l2_ * sim_.sin_[iab]}};
   }
-  std::vector<int> robot_wake(static_cast<size_t>(robot_pairs_), 0);
-  std::vector<int> fiducial_wake(static_cast<size_t>(fiducial_pairs_), 0);
-  std::vector<int> min_wake(nz, 0);  // a lower bound of the robot's pair wakes
-  const auto& fiducials = plane.fiducials();
-
-  RunResult result;
-  auto count_collisions = [&]() {
-    int c = 0;
-    for (size_t i = 0; i < nz; ++i) {
-      for (const Partner& p : robot_partners_[i]) {
-        if (static_cast<size_t>(p.other) > i &&
-            std::sqrt(SegmentDistanceSqSameLength(seg[i], seg[static_cast<size_t>(p.other)], beta_sq, inv_beta_sq)) < two_buffer) {
-          ++c;
-        }
-      }
-      for (const Partner& p : fiducial_partners_[i]) {
-        if (PointSegmentDistanceSq(fiducials[static_cast<size_t>(p.other)].position, seg[i]) <
-            fid_contact * fid_contact) {
-          ++c;
-        }
-      }
-    }
-    return c;
-  };
-  std::vector<GridPose> poses;
-  auto observe = [&](int step) {
-    if (!observer) return;
-    poses.resize(nz);
-    for (size_t i = 0; i < nz; ++i) poses[i] = {a[i], b[i]};
-    observer(step, poses);
-  };
-  observe(0);
-
+  // Robot i within one step of its (unrounded) target pose on both joints: converged.
+  bool WithinTolerance(size_t i) const;
+  int CountCollisions() const;
+  void Observe(int step);
   // The step from which a pair whose clearance is `c` after a move at step t must be looked at
   // again. Before it neither robot can bring the pair within the repulsion range: each move
   // closes it by at most vmax, and by step s > t the other robot may have moved at step t and
   // both at steps t+1..s, i.e. 2(s - t) + 1 moves. A pair left "due" at t is also checked by the
   // other robot if that one has still to move in this step.
-  auto wake_after = [&](int t, double c) {
-    const double free_steps = (c - range - vmax) / (2.0 * vmax);
+  int WakeAfter(int t, double c) const {
+    const double free_steps = (c - range_ - vmax_) / (2.0 * vmax_);
     if (!(free_steps > 0.0)) return t;
     return t + static_cast<int>(std::min(free_steps, 1e6));
-  };
-
+  }
   // Priority: the robot farthest from its target chooses first; ties by id.
-  auto priority_key = [&](size_t i) {
-    return (static_cast<std::uint64_t>(0xFFFFFF - dist[i]) << 32) | i;
-  };
-  int last_progress = 0;
-  std::vector<std::uint32_t> order(nz);
-  for (size_t i = 0; i < nz; ++i) order[i] = static_cast<std::uint32_t>(i);
-  std::vector<char> queued(nz, 0);
-  int t = 0;
-  result.stop_reason = StopReason::kTimeLimit;
+  std::uint64_t PriorityKey(size_t i) const {
+    return (static_cast<std::uint64_t>(0xFFFFFF - dist_[i]) << 32) | i;
+  }
+  void MoveTo(size_t i, int na, int nb, const Segment& s, int step);
+  // The move with the least attraction: one step toward the target on each joint. When the
+  // target is exactly opposite in alpha both ways are equal, and -1 wins, as in kMoves order.
+  GridPose StepTowardTarget(size_t i) const;
+  void MoveStraight(size_t i, int step) {
+    if (dist_[i] == 0) return;
+    const GridPose g = StepTowardTarget(i);
+    MoveTo(i, g.alpha, g.beta, ArmSegment(i, g.alpha, g.beta), step);
+  }
 
+  // The rules of one step t, in order.
+  void SortByPriority();
+  void MoveRobotsWithNothingNear(int t);
+  void DecideInPriorityOrder(int t);
+  // Robot i's decision at step t: its due pairs, its move, the pairs' new wakes, and sleep when
+  // it stays.
+  void Decide(size_t i, std::uint64_t key, int t);
+  // Fills due_ and relevant_ for robot i; false when none is due.
+  bool CollectDuePairs(size_t i, int t);
+  // Among the moves in order of attraction, the first of least potential that collides with
+  // nothing; clear_best_ gets its clearances to the relevant pairs.
+  void ChooseLeastPotentialMove(size_t i, int& best_a, int& best_b, Segment& best_seg);
+  void UpdateWakes(bool stays, std::uint64_t key, int t);
+  void Sleep(size_t i, int t);
+  RunResult Finish(int steps);
+
+  const Simulator& sim_;
+  const Assignment& assignment_;
+  const TrajectoryObserver& observer_;
+  const SimulatorParams& params_;
+  const std::vector<Fiducial>& fiducials_;
+  const size_t nz_;
+  const int turn_;
+  const double step_deg_, l1_, l2_, range_, gain_, att_per_step_, arrived_factor_, two_buffer_, fid_contact_, vmax_,
+      beta_sq_, inv_beta_sq_;
+
+  // Per-robot state, in grid steps.
+  std::vector<int> a_, b_, ta_, tb_, bmin_, bmax_;
+  std::vector<Pose> target_pose_;
+  std::vector<int> dist_, best_, last_improve_, arrival_;
+  std::vector<Segment> seg_;
+  std::vector<Vec2> base_;
+  std::vector<char> in_tolerance_;
+  int on_target_ = 0;
+  std::vector<int> robot_wake_, fiducial_wake_;
+  std::vector<int> min_wake_;  // a lower bound of the robot's pair wakes
+  int last_progress_ = 0;
+  std::vector<std::uint32_t> order_;
+  std::vector<char> queued_;
   // A robot that chose to stay sleeps until a robot near it moves or a new pair of it falls
   // due: until then it would choose to stay again, so it need not be looked at. (Typical of
   // blocked robots; the outcome is the same with or without this shortcut.)
-  std::vector<char> sleeping(nz, 0);
-  std::vector<int> sleep_until(nz, 0);
-  std::vector<double> clear_now, clear_best;
-  struct DuePair {
-    int other;
-    int pair;
-    bool fiducial;
-    double clearance;  // at the robot's current pose
-  };
-  std::vector<DuePair> due;
-  std::vector<int> relevant;
+  std::vector<char> sleeping_;
+  std::vector<int> sleep_until_;
+  std::vector<double> clear_now_, clear_best_;
+  std::vector<DuePair> due_;
+  std::vector<int> relevant_;
+  std::vector<GridPose> poses_;
+  RunResult result_;
+};
 
-  auto apply = [&](size_t i, int na, int nb, const Segment& s, int step) {
-    ++result.moves;
-    const int old = dist[i];
-    a[i] = na;
-    b[i] = nb;
-    seg[i] = s;
-    dist[i] = distance(i, na, nb);
-    if (dist[i] < best[i]) {
-      best[i] = dist[i];
-      last_improve[i] = step + 1;
-      last_progress = step + 1;
+Simulator::Coordination::Coordination(const Simulator& sim, const Assignment& assignment,
+                                      const TrajectoryObserver& observer)
+    : sim_(sim),
+      assignment_(assignment),
+      observer_(observer),
+      params_(sim.params_),
+      fiducials_(sim.plane_->fiducials()),
+      nz_(static_cast<size_t>(sim.plane_->robot_count())),
+      turn_(sim.grid_.steps_per_turn()),
+      step_deg_(sim.grid_.step_deg()),
+      l1_(params_.arms.alpha_mm),
+      l2_(params_.arms.beta_mm),
+      range_(params_.repulsion_range_mm),
+      gain_(params_.repulsion_gain),
+      att_per_step_(params_.attraction_per_deg * step_deg_),
+      arrived_factor_(params_.arrived_attraction_factor),
+      two_buffer_(2.0 * params_.collision.buffer_mm),
+      fid_contact_(params_.collision.buffer_mm + params_.collision.fiducial_radius_mm),
+      vmax_(sim.max_step_motion_mm_),
+      beta_sq_(l2_ * l2_),
+      inv_beta_sq_(1.0 / beta_sq_),
+      a_(nz_, 0),
+      b_(nz_, turn_ / 2),
+      ta_(nz_),
+      tb_(nz_),
+      bmin_(nz_),
+      bmax_(nz_),
+      target_pose_(nz_),
+      dist_(nz_),
+      best_(nz_),
+      last_improve_(nz_, 0),
+      arrival_(nz_, -1),
+      seg_(nz_),
+      base_(nz_),
+      in_tolerance_(nz_, 0),
+      robot_wake_(static_cast<size_t>(sim.robot_pairs_), 0),
+      fiducial_wake_(static_cast<size_t>(sim.fiducial_pairs_), 0),
+      min_wake_(nz_, 0),
+      order_(nz_),
+      queued_(nz_, 0),
+      sleeping_(nz_, 0),
+      sleep_until_(nz_, 0) {}
+
+absl::Status Simulator::Coordination::SetTargets() {
+  for (size_t i = 0; i < nz_; ++i) {
+    base_[i] = sim_.plane_->robots()[i].base;
+    auto pose = InverseKinematics(params_.arms, base_[i], assignment_.targets[i], assignment_.parity[i]);
+    if (!pose.ok()) {
+      return absl::InvalidArgumentError(absl::StrFormat("robot %d: %s", i, pose.status().message()));
     }
-    if (old != 0 && dist[i] == 0) ++on_target;
-    if (old == 0 && dist[i] != 0) --on_target;
-    const bool now = within_tolerance(i);
-    if (now && !in_tolerance[i]) arrival[i] = step + 1;
-    in_tolerance[i] = now;
-  };
-  // The move with the least attraction: one step toward the target on each joint. When the
-  // target is exactly opposite in alpha both ways are equal, and -1 wins, as in kMoves order.
-  auto GreedyTarget = [&](size_t i) {
-    int diff = ta[i] - a[i];
-    if (diff < 0) diff += turn;
-    const int da = diff == 0 ? 0 : (diff < turn / 2 ? 1 : -1);
-    int na = a[i] + da;
-    if (na < 0) na += turn;
-    if (na >= turn) na -= turn;
-    return GridPose{na, b[i] + Sign(tb[i] - b[i])};
-  };
-  auto greedy_move = [&](size_t i, int step) {
-    if (dist[i] == 0) return;
-    const GridPose g = GreedyTarget(i);
-    apply(i, g.alpha, g.beta, segment(i, g.alpha, g.beta), step);
-  };
+    target_pose_[i] = *pose;
+    const GridPose g = sim_.grid_.Round(*pose);
+    ta_[i] = g.alpha;
+    bmin_[i] = sim_.grid_.BetaMin(assignment_.parity[i]);
+    bmax_[i] = sim_.grid_.BetaMax(assignment_.parity[i]);
+    tb_[i] = std::clamp(g.beta, bmin_[i], bmax_[i]);
+  }
+  for (size_t i = 0; i < nz_; ++i) {
+    in_tolerance_[i] = WithinTolerance(i);
+    if (in_tolerance_[i]) arrival_[i] = 0;
+    seg_[i] = ArmSegment(i, a_[i], b_[i]);
+    dist_[i] = best_[i] = Distance(i, a_[i], b_[i]);
+    if (dist_[i] == 0) ++on_target_;
+  }
+  for (size_t i = 0; i < nz_; ++i) order_[i] = static_cast<std::uint32_t>(i);
+  return absl::OkStatus();
+}
 
+bool Simulator::Coordination::WithinTolerance(size_t i) const {
+  // Cheap test on the rounded target first; the exact one only near the target.
+  if (sim_.grid_.AlphaDistance(a_[i], ta_[i]) > 1 || std::abs(b_[i] - tb_[i]) > 1) return false;
+  double da = std::fmod(std::abs(a_[i] * step_deg_ - target_pose_[i].alpha_deg), 360.0);
+  da = std::min(da, 360.0 - da);
+  const double db = std::abs(b_[i] * step_deg_ - target_pose_[i].beta_deg);
+  return da <= step_deg_ * (1.0 + 1e-9) && db <= step_deg_ * (1.0 + 1e-9);
+}
+
+int Simulator::Coordination::CountCollisions() const {
+  int c = 0;
+  for (size_t i = 0; i < nz_; ++i) {
+    for (const Partner& p : sim_.robot_partners_[i]) {
+      if (static_cast<size_t>(p.other) > i &&
+          std::sqrt(SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)], beta_sq_, inv_beta_sq_)) <
+              two_buffer_) {
+        ++c;
+      }
+    }
+    for (const Partner& p : sim_.fiducial_partners_[i]) {
+      if (PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i]) < fid_contact_ * fid_contact_) {
+        ++c;
+      }
+    }
+  }
+  return c;
+}
+
+void Simulator::Coordination::Observe(int step) {
+  if (!observer_) return;
+  poses_.resize(nz_);
+  for (size_t i = 0; i < nz_; ++i) poses_[i] = {a_[i], b_[i]};
+  observer_(step, poses_);
+}
+
+void Simulator::Coordination::MoveTo(size_t i, int na, int nb, const Segment& s, int step) {
+  ++result_.moves;
+  const int old = dist_[i];
+  a_[i] = na;
+  b_[i] = nb;
+  seg_[i] = s;
+  dist_[i] = Distance(i, na, nb);
+  if (dist_[i] < best_[i]) {
+    best_[i] = dist_[i];
+    last_improve_[i] = step + 1;
+    last_progress_ = step + 1;
+  }
+  if (old != 0 && dist_[i] == 0) ++on_target_;
+  if (old == 0 && dist_[i] != 0) --on_target_;
+  const bool now = WithinTolerance(i);
+  if (now && !in_tolerance_[i]) arrival_[i] = step + 1;
+  in_tolerance_[i] = now;
+}
+
+GridPose Simulator::Coordination::StepTowardTarget(size_t i) const {
+  int diff = ta_[i] - a_[i];
+  if (diff < 0) diff += turn_;
+  const int da = diff == 0 ? 0 : (diff < turn_ / 2 ? 1 : -1);
+  int na = a_[i] + da;
+  if (na < 0) na += turn_;
+  if (na >= turn_) na -= turn_;
+  return GridPose{na, b_[i] + Sign(tb_[i] - b_[i])};
+}
+
+RunResult Simulator::Coordination::Run() {
+  Observe(0);
+  int t = 0;
+  result_.stop_reason = StopReason::kTimeLimit;
   for (t = 0; t < params_.max_steps; ++t) {
-    // Priority order for this step: keys change by at most two steps a robot per step, so an
-    // insertion sort of last step's order costs about one pass.
-    for (size_t k = 1; k < nz; ++k) {
-      const std::uint32_t r = order[k];
-      const std::uint64_t rk = priority_key(r);
-      size_t q = k;
-      while (q > 0 && priority_key(order[q - 1]) > rk) {
-        order[q] = order[q - 1];
-        --q;
-      }
-      order[q] = r;
-    }
-    for (size_t i = 0; i < nz; ++i) {
-      queued[i] = 0;
-      if (sleeping[i]) {
-        if (t < sleep_until[i]) continue;  // queued below if a neighbour moves before its turn
-        sleeping[i] = 0;
-      }
-      if (min_wake[i] <= t) {
-        int m = std::numeric_limits<int>::max();
-        for (const Partner& p : robot_partners_[i]) m = std::min(m, robot_wake[static_cast<size_t>(p.pair)]);
-        for (const Partner& p : fiducial_partners_[i]) m = std::min(m, fiducial_wake[static_cast<size_t>(p.pair)]);
-        min_wake[i] = m;
-      }
-      if (min_wake[i] <= t) {
-        queued[i] = 1;
-      } else {
-        greedy_move(i, t);  // nothing within reach of it this step: straight to the target
-      }
-    }
-    // Robots with a pair due decide in priority order; a sleeping robot woken by a move joins
-    // if its turn has not passed yet.
-    for (size_t pos = 0; pos < nz; ++pos) {
-      const size_t i = order[pos];
-      if (!queued[i]) continue;
-      const std::uint64_t key = priority_key(i);
-      if (sleeping[i]) {
-        if (t < sleep_until[i]) continue;
-        sleeping[i] = 0;
-      }
-      // The due pairs, with their clearance at the current pose. A partner farther than the
-      // repulsion range plus one move cannot matter to any candidate move: only the others
-      // ("relevant") are checked for each candidate.
-      due.clear();
-      relevant.clear();
-      for (const Partner& p : robot_partners_[i]) {
-        if (robot_wake[static_cast<size_t>(p.pair)] > t) continue;
-        ++result.distance_checks;
-        const double c = std::sqrt(SegmentDistanceSqSameLength(seg[i], seg[static_cast<size_t>(p.other)], beta_sq, inv_beta_sq)) - two_buffer;
-        if (c - vmax <= range) relevant.push_back(static_cast<int>(due.size()));
-        due.push_back({p.other, p.pair, false, c});
-      }
-      for (const Partner& p : fiducial_partners_[i]) {
-        if (fiducial_wake[static_cast<size_t>(p.pair)] > t) continue;
-        ++result.distance_checks;
-        const double c =
-            std::sqrt(PointSegmentDistanceSq(fiducials[static_cast<size_t>(p.other)].position, seg[i])) -
-            fid_contact;
-        if (c - vmax <= range) relevant.push_back(static_cast<int>(due.size()));
-        due.push_back({p.other, p.pair, true, c});
-      }
-      if (due.empty()) {
-        greedy_move(i, t);
-        continue;
-      }
-      int best_a = a[i], best_b = b[i];
-      Segment best_seg = seg[i];
-      const size_t n_rel = relevant.size();
-      clear_best.resize(n_rel);
-      if (n_rel == 0) {
-        if (dist[i] != 0) {
-          const GridPose g = GreedyTarget(i);
-          best_a = g.alpha;
-          best_b = g.beta;
-          best_seg = segment(i, best_a, best_b);
-        }
-      } else {
-        // Candidates in order of attraction, ties in kMoves order (stay first): bucketed by
-        // steps left, which differ by at most 2 from the current distance.
-        int alpha_to[3], alpha_left[3], beta_left[3];
-        for (int d = -1; d <= 1; ++d) {
-          int na = a[i] + d;
-          if (na < 0) na += turn;
-          if (na >= turn) na -= turn;
-          alpha_to[d + 1] = na;
-          alpha_left[d + 1] = grid_.AlphaDistance(na, ta[i]);
-          beta_left[d + 1] = std::abs(b[i] + d - tb[i]);
-        }
-        int bucket_size[5] = {0, 0, 0, 0, 0};
-        int bucket[5][9];
-        const int base_left = dist[i] - 2;
-        for (int k = 0; k < 9; ++k) {
-          const int nb = b[i] + kMoves[k].db;
-          if (nb < bmin[i] || nb > bmax[i]) continue;
-          const int left = alpha_left[kMoves[k].da + 1] + beta_left[kMoves[k].db + 1];
-          const int q = left - base_left;
-          bucket[q][bucket_size[q]++] = k;
-        }
-        const double weight = (best[i] == 0 ? arrived_factor : 1.0) * att_per_step;
-        clear_now.resize(n_rel);
-        double best_u = std::numeric_limits<double>::infinity();
-        int best_index = -1;
-        bool done = false;
-        for (int q = 0; q < 5 && !done; ++q) {
-          const double att = weight * (base_left + q);
-          for (int m = 0; m < bucket_size[q]; ++m) {
-            const int k = bucket[q][m];
-            if (att > best_u || (att == best_u && k > best_index)) {
-              done = true;  // repulsion only adds: no later candidate can win
-              break;
-            }
-            const int na = alpha_to[kMoves[k].da + 1];
-            const int nb = b[i] + kMoves[k].db;
-            const Segment s = k == 0 ? seg[i] : segment(i, na, nb);
-            double u = att;
-            bool ok = true;
-            ++result.candidates;
-            result.distance_checks += static_cast<long>(n_rel);
-            for (size_t r = 0; r < n_rel; ++r) {
-              const DuePair& dp = due[static_cast<size_t>(relevant[r])];
-              double d2;
-              double contact;
-              if (!dp.fiducial) {
-                d2 = SegmentDistanceSqSameLength(s, seg[static_cast<size_t>(dp.other)], beta_sq, inv_beta_sq);
-                contact = two_buffer;
-              } else {
-                d2 = PointSegmentDistanceSq(fiducials[static_cast<size_t>(dp.other)].position, s);
-                contact = fid_contact;
-              }
-              if (d2 <= contact * contact) {
-                ok = false;
-                break;
-              }
-              const double c = std::sqrt(d2) - contact;
-              clear_now[r] = c;
-              if (c < range) {
-                const double x = range / c - 1.0;
-                u += gain * x * x;
-              }
-            }
-            if (ok && (u < best_u || (u == best_u && k < best_index))) {
-              best_u = u;
-              best_index = k;
-              best_a = na;
-              best_b = nb;
-              best_seg = s;
-              clear_best.swap(clear_now);
-              clear_now.resize(n_rel);
-            }
-          }
-        }
-        if (best_index < 0) {
-          // Cannot happen while the invariant holds (staying is always collision-free); stay,
-          // and let the collision count report it.
-          best_a = a[i];
-          best_b = b[i];
-          best_seg = seg[i];
-          for (size_t r = 0; r < n_rel; ++r) clear_best[r] = due[static_cast<size_t>(relevant[r])].clearance;
-        }
-      }
-      const bool stays = best_a == a[i] && best_b == b[i];
-      if (!stays) apply(i, best_a, best_b, best_seg, t);
-      // New wakes: exact clearances for the relevant pairs, a lower bound (one move closer)
-      // for the others.
-      for (size_t r = 0; r < n_rel; ++r) due[static_cast<size_t>(relevant[r])].clearance = clear_best[r];
-      for (size_t k = 0, r = 0; k < due.size(); ++k) {
-        DuePair& dp = due[k];
-        if (r < n_rel && relevant[r] == static_cast<int>(k)) {
-          ++r;
-        } else if (!stays) {
-          dp.clearance -= vmax;
-        }
-        const int w = wake_after(t, dp.clearance);
-        if (dp.fiducial) {
-          fiducial_wake[static_cast<size_t>(dp.pair)] = w;
-          continue;
-        }
-        robot_wake[static_cast<size_t>(dp.pair)] = w;
-        // The partner must look again when this pair next falls due, or now if this robot moved.
-        const size_t other = static_cast<size_t>(dp.other);
-        if (!stays && sleeping[other]) {
-          sleeping[other] = 0;
-          const std::uint64_t other_key = priority_key(other);
-          if (other_key > key) queued[other] = 1;  // its turn is still to come
-        }
-        if (w > t) sleep_until[other] = std::min(sleep_until[other], w);
-      }
-      if (stays) {
-        int next = std::numeric_limits<int>::max();
-        for (const Partner& p : robot_partners_[i]) {
-          const int w = robot_wake[static_cast<size_t>(p.pair)];
-          if (w > t) next = std::min(next, w);
-        }
-        for (const Partner& p : fiducial_partners_[i]) {
-          const int w = fiducial_wake[static_cast<size_t>(p.pair)];
-          if (w > t) next = std::min(next, w);
-        }
-        sleeping[i] = 1;
-        sleep_until[i] = next;
-      }
-    }
-    if (params_.verify_every_step) result.collisions += count_collisions();
-    observe(t + 1);
-    if (on_target == n) {
-      result.stop_reason = StopReason::kAllConverged;
+    SortByPriority();
+    MoveRobotsWithNothingNear(t);
+    DecideInPriorityOrder(t);
+    if (params_.verify_every_step) result_.collisions += CountCollisions();
+    Observe(t + 1);
+    if (on_target_ == static_cast<int>(nz_)) {
+      result_.stop_reason = StopReason::kAllConverged;
       ++t;
       break;
     }
-    if (t + 1 - last_progress >= params_.deadlock_window_steps) {
-      result.stop_reason = StopReason::kDeadlock;
+    if (t + 1 - last_progress_ >= params_.deadlock_window_steps) {
+      result_.stop_reason = StopReason::kDeadlock;
       ++t;
       break;
     }
   }
-  result.steps = t;
-  if (!params_.verify_every_step) result.collisions = count_collisions();
+  return Finish(t);
+}
 
-  result.robots.resize(nz);
-  for (size_t i = 0; i < nz; ++i) {
-    RobotOutcome& o = result.robots[i];
-    o.final_pose = grid_.ToPose({a[i], b[i]});
-    o.converged = within_tolerance(i);
-    o.arrival_step = o.converged ? arrival[i] : -1;
-    o.progressing_at_end = !o.converged && last_improve[i] > result.steps - params_.deadlock_window_steps;
+// Priority order for this step: keys change by at most two steps a robot per step, so an
+// insertion sort of last step's order costs about one pass.
+void Simulator::Coordination::SortByPriority() {
+  for (size_t k = 1; k < nz_; ++k) {
+    const std::uint32_t r = order_[k];
+    const std::uint64_t rk = PriorityKey(r);
+    size_t q = k;
+    while (q > 0 && PriorityKey(order_[q - 1]) > rk) {
+      order_[q] = order_[q - 1];
+      --q;
+    }
+    order_[q] = r;
   }
-  return result;
+}
+
+// A robot none of whose pairs is due this step moves straight to its target; the others are
+// queued to decide in priority order. A sleeping robot is left asleep until its time.
+void Simulator::Coordination::MoveRobotsWithNothingNear(int t) {
+  for (size_t i = 0; i < nz_; ++i) {
+    queued_[i] = 0;
+    if (sleeping_[i]) {
+      if (t < sleep_until_[i]) continue;  // queued later if a neighbour moves before its turn
+      sleeping_[i] = 0;
+    }
+    if (min_wake_[i] <= t) {
+      int m = std::numeric_limits<int>::max();
+      for (const Partner& p : sim_.robot_partners_[i]) m = std::min(m, robot_wake_[static_cast<size_t>(p.pair)]);
+      for (const Partner& p : sim_.fiducial_partners_[i]) m = std::min(m, fiducial_wake_[static_cast<size_t>(p.pair)]);
+      min_wake_[i] = m;
+    }
+    if (min_wake_[i] <= t) {
+      queued_[i] = 1;
+    } else {
+      MoveStraight(i, t);  // nothing within reach of it this step: straight to the target
+    }
+  }
+}
+
+// Robots with a pair due decide in priority order; a sleeping robot woken by a move joins if its
+// turn has not passed yet.
+void Simulator::Coordination::DecideInPriorityOrder(int t) {
+  for (size_t pos = 0; pos < nz_; ++pos) {
+    const size_t i = order_[pos];
+    if (!queued_[i]) continue;
+    const std::uint64_t key = PriorityKey(i);
+    if (sleeping_[i]) {
+      if (t < sleep_until_[i]) continue;
+      sleeping_[i] = 0;
+    }
+    Decide(i, key, t);
+  }
+}
+
+void Simulator::Coordination::Decide(size_t i, std::uint64_t key, int t) {
+  if (!CollectDuePairs(i, t)) {
+    MoveStraight(i, t);
+    return;
+  }
+  int best_a = a_[i], best_b = b_[i];
+  Segment best_seg = seg_[i];
+  ChooseLeastPotentialMove(i, best_a, best_b, best_seg);
+  const bool stays = best_a == a_[i] && best_b == b_[i];
+  if (!stays) MoveTo(i, best_a, best_b, best_seg, t);
+  UpdateWakes(stays, key, t);
+  if (stays) Sleep(i, t);
+}
+
+// The due pairs, with their clearance at the current pose. A partner farther than the repulsion
+// range plus one move cannot matter to any candidate move: only the others ("relevant") are
+// checked for each candidate.
+bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
+  due_.clear();
+  relevant_.clear();
+  for (const Partner& p : sim_.robot_partners_[i]) {
+    if (robot_wake_[static_cast<size_t>(p.pair)] > t) continue;
+    ++result_.distance_checks;
+    const double c =
+        std::sqrt(SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)], beta_sq_, inv_beta_sq_)) -
+        two_buffer_;
+    if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
+    due_.push_back({p.other, p.pair, false, c});
+  }
+  for (const Partner& p : sim_.fiducial_partners_[i]) {
+    if (fiducial_wake_[static_cast<size_t>(p.pair)] > t) continue;
+    ++result_.distance_checks;
+    const double c =
+        std::sqrt(PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i])) - fid_contact_;
+    if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
+    due_.push_back({p.other, p.pair, true, c});
+  }
+  return !due_.empty();
+}
+
+void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, int& best_b, Segment& best_seg) {
+  const size_t n_rel = relevant_.size();
+  clear_best_.resize(n_rel);
+  if (n_rel == 0) {
+    if (dist_[i] != 0) {
+      const GridPose g = StepTowardTarget(i);
+      best_a = g.alpha;
+      best_b = g.beta;
+      best_seg = ArmSegment(i, best_a, best_b);
+    }
+    return;
+  }
+  // Candidates in order of attraction, ties in kMoves order (stay first): bucketed by steps
+  // left, which differ by at most 2 from the current distance.
+  int alpha_to[3], alpha_left[3], beta_left[3];
+  for (int d = -1; d <= 1; ++d) {
+    int na = a_[i] + d;
+    if (na < 0) na += turn_;
+    if (na >= turn_) na -= turn_;
+    alpha_to[d + 1] = na;
+    alpha_left[d + 1] = sim_.grid_.AlphaDistance(na, ta_[i]);
+    beta_left[d + 1] = std::abs(b_[i] + d - tb_[i]);
+  }
+  int bucket_size[5] = {0, 0, 0, 0, 0};
+  int bucket[5][9];
+  const int base_left = dist_[i] - 2;
+  for (int k = 0; k < 9; ++k) {
+    const int nb = b_[i] + kMoves[k].db;
+    if (nb < bmin_[i] || nb > bmax_[i]) continue;
+    const int left = alpha_left[kMoves[k].da + 1] + beta_left[kMoves[k].db + 1];
+    const int q = left - base_left;
+    bucket[q][bucket_size[q]++] = k;
+  }
+  const double weight = (best_[i] == 0 ? arrived_factor_ : 1.0) * att_per_step_;
+  clear_now_.resize(n_rel);
+  double best_u = std::numeric_limits<double>::infinity();
+  int best_index = -1;
+  bool done = false;
+  for (int q = 0; q < 5 && !done; ++q) {
+    const double att = weight * (base_left + q);
+    for (int m = 0; m < bucket_size[q]; ++m) {
+      const int k = bucket[q][m];
+      if (att > best_u || (att == best_u && k > best_index)) {
+        done = true;  // repulsion only adds: no later candidate can win
+        break;
+      }
+      const int na = alpha_to[kMoves[k].da + 1];
+      const int nb = b_[i] + kMoves[k].db;
+      const Segment s = k == 0 ? seg_[i] : ArmSegment(i, na, nb);
+      double u = att;
+      bool ok = true;
+      ++result_.candidates;
+      result_.distance_checks += static_cast<long>(n_rel);
+      for (size_t r = 0; r < n_rel; ++r) {
+        const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+        double d2;
+        double contact;
+        if (!dp.fiducial) {
+          d2 = SegmentDistanceSqSameLength(s, seg_[static_cast<size_t>(dp.other)], beta_sq_, inv_beta_sq_);
+          contact = two_buffer_;
+        } else {
+          d2 = PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position, s);
+          contact = fid_contact_;
+        }
+        if (d2 <= contact * contact) {
+          ok = false;
+          break;
+        }
+        const double c = std::sqrt(d2) - contact;
+        clear_now_[r] = c;
+        if (c < range_) {
+          const double x = range_ / c - 1.0;
+          u += gain_ * x * x;
+        }
+      }
+      if (ok && (u < best_u || (u == best_u && k < best_index))) {
+        best_u = u;
+        best_index = k;
+        best_a = na;
+        best_b = nb;
+        best_seg = s;
+        clear_best_.swap(clear_now_);
+        clear_now_.resize(n_rel);
+      }
+    }
+  }
+  if (best_index < 0) {
+    // Cannot happen while the invariant holds (staying is always collision-free); stay, and let
+    // the collision count report it.
+    best_a = a_[i];
+    best_b = b_[i];
+    best_seg = seg_[i];
+    for (size_t r = 0; r < n_rel; ++r) clear_best_[r] = due_[static_cast<size_t>(relevant_[r])].clearance;
+  }
+}
+
+// New wakes: exact clearances for the relevant pairs, a lower bound (one move closer) for the
+// others. A partner must look again when the pair next falls due, or now if this robot moved.
+void Simulator::Coordination::UpdateWakes(bool stays, std::uint64_t key, int t) {
+  const size_t n_rel = relevant_.size();
+  for (size_t r = 0; r < n_rel; ++r) due_[static_cast<size_t>(relevant_[r])].clearance = clear_best_[r];
+  for (size_t k = 0, r = 0; k < due_.size(); ++k) {
+    DuePair& dp = due_[k];
+    if (r < n_rel && relevant_[r] == static_cast<int>(k)) {
+      ++r;
+    } else if (!stays) {
+      dp.clearance -= vmax_;
+    }
+    const int w = WakeAfter(t, dp.clearance);
+    if (dp.fiducial) {
+      fiducial_wake_[static_cast<size_t>(dp.pair)] = w;
+      continue;
+    }
+    robot_wake_[static_cast<size_t>(dp.pair)] = w;
+    const size_t other = static_cast<size_t>(dp.other);
+    if (!stays && sleeping_[other]) {
+      sleeping_[other] = 0;
+      const std::uint64_t other_key = PriorityKey(other);
+      if (other_key > key) queued_[other] = 1;  // its turn is still to come
+    }
+    if (w > t) sleep_until_[other] = std::min(sleep_until_[other], w);
+  }
+}
+
+// A robot that stays sleeps until the first of its pairs' wakes.
+void Simulator::Coordination::Sleep(size_t i, int t) {
+  int next = std::numeric_limits<int>::max();
+  for (const Partner& p : sim_.robot_partners_[i]) {
+    const int w = robot_wake_[static_cast<size_t>(p.pair)];
+    if (w > t) next = std::min(next, w);
+  }
+  for (const Partner& p : sim_.fiducial_partners_[i]) {
+    const int w = fiducial_wake_[static_cast<size_t>(p.pair)];
+    if (w > t) next = std::min(next, w);
+  }
+  sleeping_[i] = 1;
+  sleep_until_[i] = next;
+}
+
+RunResult Simulator::Coordination::Finish(int steps) {
+  result_.steps = steps;
+  if (!params_.verify_every_step) result_.collisions = CountCollisions();
+  result_.robots.resize(nz_);
+  for (size_t i = 0; i < nz_; ++i) {
+    RobotOutcome& o = result_.robots[i];
+    o.final_pose = sim_.grid_.ToPose({a_[i], b_[i]});
+    o.converged = WithinTolerance(i);
+    o.arrival_step = o.converged ? arrival_[i] : -1;
+    o.progressing_at_end = !o.converged && last_improve_[i] > result_.steps - params_.deadlock_window_steps;
+  }
+  return std::move(result_);
+}
+
+absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment, const TrajectoryObserver& observer) const {
+  const size_t nz = static_cast<size_t>(plane_->robot_count());
+  if (assignment.targets.size() != nz || assignment.parity.size() != nz) {
+    return absl::InvalidArgumentError(absl::StrFormat("assignment has %d targets and %d parities, the layout has %d robots",
+                                                      assignment.targets.size(), assignment.parity.size(), nz));
+  }
+  Coordination run(*this, assignment, observer);
+  ASTROCONV_RETURN_IF_ERROR(run.SetTargets());
+  return run.Run();
 }
 
 }  // namespace astroconv

@@ -103,6 +103,8 @@ class Simulator {
 
  private:
   Simulator(const FocalPlane& plane, const SimulatorParams& params);
+  // One run's state and the planner's rules (simulator.cc).
+  class Coordination;
 
   struct Partner {
     int other;  // robot id, or fiducial id
