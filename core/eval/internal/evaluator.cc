@@ -125,9 +125,17 @@ absl::Status Evaluator::Init() {
   runs_ = b.stored_runs();
   padded_runs_ = (runs_ + kB - 1) / kB * kB;
   clearance_ = fb.options().set == FeatureSet::kClearance;
-  const bool parity = fb.with_parity();
-  const int per_robot = parity ? 3 : 2;
 
+  ASTROCONV_RETURN_IF_ERROR(RegisterSources());
+  ASTROCONV_RETURN_IF_ERROR(StoreSupportVectorValues());
+  ChooseFixedPointUnit();
+  return StoreCoefficients();
+}
+
+absl::Status Evaluator::RegisterSources() {
+  const ModelBundle& b = *bundle_;
+  const bool parity = b.features().with_parity();
+  const int per_robot = parity ? 3 : 2;
   // Register the sources: each robot's coordinates, and each pair's clearance, with the scaling
   // every model that uses them must share.
   std::vector<int> robot_source(static_cast<size_t>(robots_), -1);
@@ -190,6 +198,11 @@ absl::Status Evaluator::Init() {
     }
   }
 
+  return absl::OkStatus();
+}
+
+absl::Status Evaluator::StoreSupportVectorValues() {
+  const ModelBundle& b = *bundle_;
   // The support-vector runs' scaled values, component-major, and the dense coefficients.
   const size_t pr = static_cast<size_t>(padded_runs_);
   values_.assign(components_.size() * pr, 0);
@@ -218,6 +231,10 @@ absl::Status Evaluator::Init() {
     if (models_[static_cast<size_t>(i)].has_support_vectors) active_.push_back(i);
   }
 
+  return absl::OkStatus();
+}
+
+void Evaluator::ChooseFixedPointUnit() {
   // The fixed-point unit of D: the largest 2^-k (k <= 24 and even, in the scaled space) with
   // which the model with the most sources cannot overflow int32 for queries within 1.25 of the
   // scaled range; queries that could are evaluated in double (FitsFixedPoint).
@@ -238,7 +255,11 @@ absl::Status Evaluator::Init() {
   fixed_point_ = k >= 20;  // a unit of 2^-20 or finer keeps the sums' rounding below float's
   d_unit_ = std::ldexp(kUnits2, k);
   d_root_unit_ = static_cast<float>(std::ldexp(1.0 / kUnits, k / 2));
+}
 
+absl::Status Evaluator::StoreCoefficients() {
+  const ModelBundle& b = *bundle_;
+  const size_t pr = static_cast<size_t>(padded_runs_);
   // Coefficients: a dense row per model first (a run that is a support vector twice has the sum),
   // then each model's two most common values, and per block the masks and the list of the rest.
   const int blocks = padded_runs_ / kB;

@@ -66,8 +66,17 @@ class Evaluator {
 
  private:
   Evaluator() = default;
-  // The layout of the stored values, in the four steps its comments name.
+  // The layout of the stored values, in four steps. Errors: FAILED_PRECONDITION (Create's).
   absl::Status Init();
+  // 1. The sources (each robot's coordinates, each pair's clearance) and the components they are
+  //    made of, with the scaling every model using them must share.
+  absl::Status RegisterSources();
+  // 2. The support-vector runs' scaled values, in feature quanta (int16), block-major.
+  absl::Status StoreSupportVectorValues();
+  // 3. The fixed-point unit of the squared distances D.
+  void ChooseFixedPointUnit();
+  // 4. Each model's coefficients per block: its two most common values as masks, the rest listed.
+  absl::Status StoreCoefficients();
   // The scaled value of every component for one assignment (`arms`: robots entries, scratch).
   void ComponentValues(const Vec2* targets, const Parity* parity, std::vector<std::optional<Segment>>& arms,
                        double* out) const;
