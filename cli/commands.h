@@ -22,10 +22,6 @@ absl::Status BundleCommand(const std::vector<std::string>& args);
 absl::Status TuneCommand(const std::vector<std::string>& args);
 absl::Status FieldCommand(const std::vector<std::string>& args);
 
-// Splits runs 0..n-1 by a seeded shuffle: `fraction` of them held out, the rest for training
-// (both ascending).
-void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out);
-
 }  // namespace astroconv::cli
 
 #endif  // ASTROCONV_CLI_COMMANDS_H_

@@ -14,6 +14,7 @@
 #include "core/base/status_macros.h"
 #include "core/base/utc_time.h"
 #include "core/learn/bundle_builder.h"
+#include "core/learn/cross_validation.h"
 #include "core/learn/svm_training.h"
 #include "core/learn/trainer.h"
 #include "core/model/model_bundle.h"
@@ -26,18 +27,6 @@ constexpr char kUsage[] =
 
 
 }  // namespace
-
-void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out) {
-  std::vector<int> order(static_cast<size_t>(n));
-  std::iota(order.begin(), order.end(), 0);
-  Rng rng(seed);
-  for (size_t k = order.size(); k > 1; --k) std::swap(order[k - 1], order[rng.Below(k)]);
-  const size_t cut = static_cast<size_t>(fraction * n + 0.5);
-  held_out.assign(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(cut));
-  train.assign(order.begin() + static_cast<std::ptrdiff_t>(cut), order.end());
-  std::sort(held_out.begin(), held_out.end());
-  std::sort(train.begin(), train.end());
-}
 
 absl::Status TrainCommand(const std::vector<std::string>& args) {
   std::vector<FlagSpec> specs = {

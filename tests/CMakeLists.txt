@@ -5,6 +5,7 @@ add_executable(astroconv_unit_tests
   assignment_file_test.cc
   collision_test.cc
   dataset_test.cc
+  evaluation_test.cc
   evaluator_test.cc
   field_test.cc
   focal_plane_test.cc

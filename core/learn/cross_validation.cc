@@ -29,6 +29,18 @@ std::vector<std::vector<int>> MakeFolds(int runs, int k, std::uint64_t seed) {
   return folds;
 }
 
+void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out) {
+  std::vector<int> order(static_cast<size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  Rng rng(seed);
+  for (size_t k = order.size(); k > 1; --k) std::swap(order[k - 1], order[rng.Below(k)]);
+  const size_t cut = static_cast<size_t>(fraction * n + 0.5);
+  held_out.assign(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(cut));
+  train.assign(order.begin() + static_cast<std::ptrdiff_t>(cut), order.end());
+  std::sort(held_out.begin(), held_out.end());
+  std::sort(train.begin(), train.end());
+}
+
 std::vector<int> TrainingRuns(const std::vector<std::vector<int>>& folds, size_t f) {
   std::vector<int> out;
   for (size_t g = 0; g < folds.size(); ++g) {

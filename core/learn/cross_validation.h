@@ -24,6 +24,10 @@ std::vector<std::vector<int>> MakeFolds(int runs, int k, std::uint64_t seed);
 // The runs not in fold `f`, ascending.
 std::vector<int> TrainingRuns(const std::vector<std::vector<int>>& folds, size_t f);
 
+// Splits runs 0..n-1 by a seeded shuffle: `fraction` of them (rounded) held out, the rest for
+// training (both ascending).
+void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out);
+
 // Up to `per_type` robots of each neighbourhood type, chosen by a seeded shuffle; ascending.
 std::vector<int> SampleRobotsPerType(const FocalPlane& plane, int per_type, std::uint64_t seed);
 

@@ -1,0 +1,130 @@
+// core/learn/evaluation.h: the evaluation `astroconv evaluate` reports, computed from its parts.
+#include "core/learn/evaluation.h"
+
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <thread>
+
+#include "core/learn/cross_validation.h"
+#include "core/learn/knn.h"
+#include "gtest/gtest.h"
+#include "tests/synthetic_dataset.h"
+
+namespace astroconv {
+namespace {
+
+class EvaluationTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    plane_ = *FocalPlane::Hexagonal(19);
+    data_ = std::make_unique<Dataset>(SyntheticDataset(plane_, 90, Scenario::kConstrained, [&](const Assignment& a, int i) {
+      return a.targets[static_cast<size_t>(i)].y > plane_.robot(i).base.y - 3.0;
+    }));
+    features_ = std::make_unique<FeatureBuilder>(plane_, false);
+    hyper_ = HyperTable({{3, {0.8, 1.2, 0}}, {4, {0.8, 1.2, 0}}, {5, {0.8, 1.2, 0}}, {6, {0.8, 1.2, 0}}});
+    options_.folds = 3;
+    options_.seed = 5;
+    options_.robots = {0, 4, 7, 18};
+    options_.knn_k = 9;
+  }
+
+  FocalPlane plane_ = FocalPlane::SdssV487();
+  std::unique_ptr<Dataset> data_;
+  std::unique_ptr<FeatureBuilder> features_;
+  HyperTable hyper_;
+  EvaluationOptions options_;
+};
+
+bool SameMetrics(const Metrics& a, const Metrics& b) {
+  for (double Metrics::*f : {&Metrics::tpr, &Metrics::tnr, &Metrics::ba, &Metrics::precision, &Metrics::f1, &Metrics::auc}) {
+    if (!(a.*f == b.*f) && !(std::isnan(a.*f) && std::isnan(b.*f))) return false;
+  }
+  return true;
+}
+
+// Every figure is the mean of the folds' own (SvmFold, KnnFold), per robot, per type and over
+// the robots; the pooled scores hold every held-out run of every robot once.
+TEST_F(EvaluationTest, FiguresAreTheFoldsMeans) {
+  const auto e = Evaluate(*data_, plane_, *features_, hyper_, options_);
+  ASSERT_TRUE(e.ok()) << e.status();
+  ASSERT_EQ(e->robots.size(), options_.robots.size());
+  EXPECT_EQ(e->folds, 3);
+  const auto folds = MakeFolds(data_->runs(), 3, 5);
+  const KnnBaseline knn(plane_, KnnParams{9, 36.0, 0.5});
+  std::vector<Metrics> svm_means;
+  for (size_t r = 0; r < options_.robots.size(); ++r) {
+    const int robot = options_.robots[r];
+    std::vector<Metrics> svm, kn;
+    for (size_t f = 0; f < folds.size(); ++f) {
+      svm.push_back(SvmFold(*data_, *features_, robot, hyper_.For(plane_.NeighbourhoodType(robot)), folds, f)->metrics);
+      kn.push_back(KnnFold(knn, *data_, {robot}, folds, f)[0].metrics);
+    }
+    EXPECT_EQ(e->robots[r].robot, robot);
+    EXPECT_EQ(e->robots[r].nt, plane_.NeighbourhoodType(robot));
+    EXPECT_TRUE(SameMetrics(e->robots[r].svm, MeanMetrics(svm))) << robot;
+    EXPECT_TRUE(SameMetrics(e->robots[r].knn, MeanMetrics(kn))) << robot;
+    svm_means.push_back(MeanMetrics(svm));
+  }
+  EXPECT_TRUE(SameMetrics(e->svm_swarm, MeanMetrics(svm_means)));
+  int typed = 0;
+  for (const auto& [nt, t] : e->per_type) typed += t.robots;
+  EXPECT_EQ(typed, 4);
+  EXPECT_EQ(e->svm_pooled.scores.size(), 4u * static_cast<size_t>(data_->runs()));
+  EXPECT_EQ(e->knn_pooled.labels.size(), 4u * static_cast<size_t>(data_->runs()));
+  // The swarm rate: every run in exactly one of the three parts, rates in [0, 1].
+  ASSERT_TRUE(e->rate.has_value());
+  EXPECT_EQ(e->rate->train_runs + e->rate->calibration_runs + e->rate->test_runs, data_->runs());
+  EXPECT_EQ(e->rate->predicted.size(), static_cast<size_t>(e->rate->test_runs));
+  for (double p : e->rate->predicted) {
+    EXPECT_GE(p, 0.0);
+    EXPECT_LE(p, 1.0);
+  }
+}
+
+// A runner that spreads the tasks over threads (as the CLI's) gives the same figures.
+TEST_F(EvaluationTest, ThreadsDoNotChangeTheFigures) {
+  const ParallelRunner threaded = [](std::string_view, int count, const std::function<absl::Status(int)>& task) {
+    std::atomic<int> next{0};
+    std::vector<std::thread> pool;
+    for (int t = 0; t < 3; ++t) {
+      pool.emplace_back([&] {
+        for (int k = next++; k < count; k = next++) EXPECT_TRUE(task(k).ok());
+      });
+    }
+    for (auto& t : pool) t.join();
+    return absl::OkStatus();
+  };
+  const auto a = Evaluate(*data_, plane_, *features_, hyper_, options_);
+  const auto b = Evaluate(*data_, plane_, *features_, hyper_, options_, threaded);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(SameMetrics(a->svm_swarm, b->svm_swarm));
+  EXPECT_TRUE(SameMetrics(a->knn_swarm, b->knn_swarm));
+  EXPECT_EQ(a->svm_pooled.scores, b->svm_pooled.scores);
+  EXPECT_EQ(a->rate->predicted, b->rate->predicted);
+}
+
+TEST_F(EvaluationTest, BadOptionsAndFailuresAreReported) {
+  EvaluationOptions o = options_;
+  o.folds = 1000;
+  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, o).status().code(), absl::StatusCode::kInvalidArgument);
+  o = options_;
+  o.robots = {19};
+  const auto out = Evaluate(*data_, plane_, *features_, hyper_, o);
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(out.status().message().find("robot 19"), std::string_view::npos);
+  o.robots = {};
+  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, o).status().code(), absl::StatusCode::kInvalidArgument);
+  // The runner's failure is the evaluation's.
+  const ParallelRunner failing = [](std::string_view, int, const std::function<absl::Status(int)>&) {
+    return absl::CancelledError("stopped");
+  };
+  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, options_, failing).status().code(), absl::StatusCode::kCancelled);
+  // Without the swarm rate there is none.
+  o = options_;
+  o.swarm_rate = false;
+  EXPECT_FALSE(Evaluate(*data_, plane_, *features_, hyper_, o)->rate.has_value());
+}
+
+}  // namespace
+}  // namespace astroconv
