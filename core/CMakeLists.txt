@@ -67,7 +67,7 @@ endif()
 
 # Learning from a dataset: training (libsvm), k-NN, metrics, cross-validation, PCA, bundles.
 astroconv_layer(learn
-  SOURCES learn/bundle_builder.cc learn/cross_validation.cc learn/evaluation.cc learn/knn.cc learn/metrics.cc learn/pca.cc
+  SOURCES learn/bundle_builder.cc learn/cross_validation.cc learn/evaluation.cc learn/knn.cc learn/metrics.cc learn/pca.cc learn/tuning.cc
           learn/svm_training.cc learn/trainer.cc
   PUBLIC astroconv::data astroconv::model
   PRIVATE svm Eigen3::Eigen)

@@ -4,10 +4,12 @@
 #include <atomic>
 #include <cmath>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include "core/learn/cross_validation.h"
 #include "core/learn/knn.h"
+#include "core/learn/tuning.h"
 #include "gtest/gtest.h"
 #include "tests/synthetic_dataset.h"
 
@@ -124,6 +126,59 @@ TEST_F(EvaluationTest, BadOptionsAndFailuresAreReported) {
   o = options_;
   o.swarm_rate = false;
   EXPECT_FALSE(Evaluate(*data_, plane_, *features_, hyper_, o)->rate.has_value());
+}
+
+// The paper's picks: the best BA among the points with TPR >= the bound; the highest TPR when
+// none reaches it.
+TEST(Tuning, PicksTheBestBalancedAccuracyAboveTheTprBound) {
+  auto point = [](double omega, double tpr, double ba) {
+    GridPoint g;
+    g.omega1 = omega;
+    g.sigma = 1.0;
+    g.metrics = Metrics{tpr, 0, ba, 0, 0, 0};
+    return g;
+  };
+  const std::vector<GridPoint> grid = {point(0.2, 0.70, 0.74), point(0.4, 0.76, 0.70), point(0.6, 0.81, 0.72),
+                                       point(0.8, 0.90, 0.60)};
+  bool met = false;
+  EXPECT_EQ(PickGridPoint(grid, 0.75, met).omega1, 0.6);
+  EXPECT_TRUE(met);
+  EXPECT_EQ(PickGridPoint(grid, 0.95, met).omega1, 0.8);  // none reaches 95 %: the highest TPR
+  EXPECT_FALSE(met);
+}
+
+TEST_F(EvaluationTest, TuneCoversTheGridAndPicksByTheRules) {
+  TuningOptions o;
+  o.folds = 3;
+  o.seed = 2;
+  o.robots = options_.robots;
+  o.omegas = {0.4, 0.8};
+  o.sigmas = {0.9, 1.5, 2.0};
+  o.knn_ks = {5, 21};
+  const auto t = Tune(*data_, plane_, *features_, o);
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_EQ(t->folds, 3);
+  std::set<int> types;
+  for (int r : o.robots) types.insert(plane_.NeighbourhoodType(r));
+  ASSERT_EQ(t->per_type.size(), types.size());
+  const HyperTable case1 = t->Case1();
+  for (const auto& [nt, tt] : t->per_type) {
+    ASSERT_EQ(tt.grid.size(), 6u);
+    EXPECT_EQ(tt.grid[1].omega1, 0.4);  // omegas-major
+    EXPECT_EQ(tt.grid[1].sigma, 1.5);
+    bool met = false;
+    const GridPoint& p1 = PickGridPoint(tt.grid, 0.75, met);
+    EXPECT_EQ(tt.case1.omega1, p1.omega1);
+    EXPECT_EQ(tt.case1.sigma, p1.sigma);
+    EXPECT_EQ(tt.case1_met, met);
+    EXPECT_EQ(case1.For(nt).omega1, tt.case1.omega1);
+    EXPECT_EQ(case1.For(nt).knn_k, t->knn_k);
+  }
+  ASSERT_EQ(t->knn_ba.size(), 2u);
+  EXPECT_EQ(t->knn_k, o.knn_ks[t->knn_best]);
+  EXPECT_GE(t->knn_best_ba, t->knn_ba[1 - t->knn_best]);
+  o.sigmas.clear();
+  EXPECT_EQ(Tune(*data_, plane_, *features_, o).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace
