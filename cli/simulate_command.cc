@@ -21,6 +21,7 @@
 #include "core/base/status_macros.h"
 #include "core/data/dataset.h"
 #include "core/plan/assignment_file.h"
+#include "core/sim/job.h"
 #include "core/sim/simulator.h"
 #include "core/sim/target_sampler.h"
 
@@ -35,26 +36,6 @@ constexpr char kUsage[] =
 std::atomic<bool> g_interrupted{false};
 
 extern "C" void OnSignal(int) { g_interrupted.store(true); }
-
-struct RunStats {
-  int converged = 0;
-  int collisions = 0;
-  int progressing = 0;
-  StopReason stop = StopReason::kDeadlock;
-  std::uint64_t outcome_hash = 0;
-  bool done = false;
-};
-
-RunStats StatsOf(const RunRecord& r) {
-  RunStats s;
-  for (std::uint8_t c : r.converged) s.converged += c;
-  s.collisions = r.collisions;
-  s.progressing = r.progressing;
-  s.stop = r.stop_reason;
-  s.outcome_hash = RunOutcomeHash(r.targets, r.parity, r.converged);
-  s.done = true;
-  return s;
-}
 
 // Reads --assignment and checks every assignment (reach, static collisions at the target poses)
 // as the sampler's decollide would; the scenario is --scenario's when given, else constrained
@@ -126,6 +107,165 @@ absl::Status WriteTrajectory(const Simulator& sim, const Assignment& assignment,
   return absl::OkStatus();
 }
 
+// The dataset header of the job (compared on --resume).
+DatasetHeader JobHeader(const FocalPlane& plane, const Simulator& sim, const SamplerOptions& sampler_options,
+                        const TargetSampler& sampler, std::uint64_t seed, long long runs, long long first_run,
+                        const AssignmentFile* given, const std::string& assignment_path) {
+  DatasetHeader header;
+  header.layout = plane.name();
+  header.scenario = sampler_options.scenario;
+  header.constrained_parity = sampler_options.constrained_parity;
+  header.seed = seed;
+  header.runs = static_cast<int>(runs);
+  header.first_run = static_cast<int>(first_run);
+  for (const auto& r : plane.robots()) header.bases.push_back(r.base);
+  for (const auto& f : plane.fiducials()) header.fiducials.push_back(f.position);
+  header.simulator_params = sim.ParamsJson();
+  header.sampler = SamplerJson(sampler_options, sampler.r_max_mm());
+  if (given) {
+    header.seed = 0;
+    header.source = "assignment";
+    header.sampler = GivenJson(*given, assignment_path);
+  }
+  header.created_by = CommandLine();
+  return header;
+}
+
+// Simulates the `pending` runs on `threads` threads and records each as it finishes (in `stats`,
+// and in `writer`, flushed after every batch: a killed job loses only the runs in flight). Stops
+// early on SIGINT/SIGTERM (the runs done are kept) or on the first failure, which it returns.
+absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const Simulator& sim, const TargetSampler& sampler,
+                            std::uint64_t seed, long long first_run, const AssignmentFile* given, DatasetWriter* writer,
+                            std::vector<RunSummary>& stats, long& done_count, bool show_progress) {
+  absl::Status failure;
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<Finished> finished;
+  std::atomic<size_t> next{0};
+  std::atomic<bool> stop{false};
+  int workers_left = static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), std::max<size_t>(pending.size(), 1)));
+  std::vector<std::thread> workers;
+  if (!pending.empty()) {
+    for (int t = 0; t < workers_left; ++t) {
+      workers.emplace_back([&] {
+        while (!stop.load() && !g_interrupted.load()) {
+          const size_t k = next.fetch_add(1);
+          if (k >= pending.size()) break;
+          const int index = pending[k];
+          absl::StatusOr<RunRecord> record = SimulateJobRun(
+              sim, sampler, seed, first_run, index, given ? &given->assignments[static_cast<size_t>(index)] : nullptr);
+          std::lock_guard<std::mutex> lock(mu);
+          finished.push_back({index, std::move(record)});
+          cv.notify_one();
+        }
+        std::lock_guard<std::mutex> lock(mu);
+        --workers_left;
+        cv.notify_one();
+      });
+    }
+  } else {
+    workers_left = 0;
+  }
+
+  Progress progress("simulate", static_cast<long>(stats.size()), done_count, show_progress && !pending.empty());
+  while (true) {
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return !finished.empty() || workers_left == 0; });
+    std::deque<Finished> batch;
+    batch.swap(finished);
+    const bool all_stopped = workers_left == 0;
+    lock.unlock();
+    for (Finished& f : batch) {
+      if (!f.record.ok()) {
+        if (failure.ok()) failure = absl::Status(f.record.status().code(), absl::StrFormat("run %d: %s", f.index, f.record.status().message()));
+        stop.store(true);
+        continue;
+      }
+      if (writer) {
+        if (auto s = writer->Write(f.index, *f.record); !s.ok()) {
+          if (failure.ok()) failure = s;
+          stop.store(true);
+          continue;
+        }
+      }
+      stats[static_cast<size_t>(f.index)] = SummarizeRun(*f.record);
+      ++done_count;
+    }
+    // Every finished run goes to the file at once: a killed job loses only the runs in flight.
+    if (writer && !batch.empty()) {
+      if (auto s = writer->Flush(); !s.ok() && failure.ok()) failure = s;
+    }
+    progress.Update(done_count);
+    if (all_stopped && batch.empty()) break;
+  }
+  for (auto& t : workers) t.join();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (writer) {
+    if (auto s = writer->Close(); !s.ok() && failure.ok()) failure = s;
+  }
+  progress.Finish(done_count);
+  return failure;
+}
+
+// The summary on stdout: one JSON object with --json, else a few lines.
+void PrintSummary(const Flags& flags, const JobSummary& summary, const FocalPlane& plane, Scenario scenario,
+                  const DatasetHeader& header, std::uint64_t seed, long long first_run, int threads,
+                  const AssignmentFile* given, long this_invocation, double seconds) {
+  const int robots = plane.robot_count();
+  const size_t n_runs = static_cast<size_t>(summary.runs);
+  const std::string out = flags.Get("out");
+  const double mean = summary.mean_convergence;
+  const long collisions = summary.collisions;
+  const long* reasons = summary.stop_reasons;
+  const double progressing_share = summary.progressing_share;
+  const std::string& checksum = summary.outcome_checksum;
+  if (flags.Has("json")) {
+    JsonWriter w;
+    w.BeginObject()
+        .Key("runs").Int(static_cast<int64_t>(n_runs))
+        .Key("robots").Int(robots)
+        .Key("scenario").String(ScenarioName(scenario))
+        .Key("mean_convergence").Double(mean)
+        .Key("collisions").Int(collisions)
+        .Key("seconds").Double(seconds)
+        .Key("outcome_checksum").String(checksum)
+        .Key("layout").String(plane.name())
+        .Key("seed").UInt(header.seed)
+        .Key("first_run").Int(first_run)
+        .Key("threads").Int(threads)
+        .Key("runs_this_invocation").Int(this_invocation)
+        .Key("runs_per_second").Double(seconds > 0 ? static_cast<double>(this_invocation) / seconds : 0.0)
+        .Key("non_converged_progressing_share").Double(progressing_share)
+        .Key("stop_reasons").BeginObject()
+        .Key("all_converged").Int(reasons[0])
+        .Key("deadlock").Int(reasons[1])
+        .Key("time_limit").Int(reasons[2])
+        .EndObject();
+    w.Key("source").String(header.source);
+    if (given) {
+      w.Key("assignment_file").String(flags.Get("assignment"));
+      w.Key("candidates").BeginArray();
+      for (long long c : given->candidates) w.Int(c);
+      w.EndArray();
+    }
+    if (!out.empty()) w.Key("out").String(out);
+    w.EndObject();
+    std::printf("%s\n", w.str().c_str());
+  } else {
+    std::printf("simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %d threads)\n",
+                n_runs, std::string(ScenarioName(scenario)).c_str(), plane.name().c_str(), robots,
+                static_cast<unsigned long long>(seed), seconds,
+                seconds > 0 ? static_cast<double>(this_invocation) / seconds : 0.0, threads);
+    std::printf("mean convergence %.4f; collisions %ld; stops: %ld all converged, %ld deadlock, %ld time limit\n",
+                mean, collisions, reasons[0], reasons[1], reasons[2]);
+    std::printf("non-converged robots still progressing at the end: %.2f%%\n", 100.0 * progressing_share);
+    std::printf("outcome checksum %s%s\n", checksum.c_str(), out.empty() ? "" : (" -> " + out).c_str());
+  }
+}
+
 }  // namespace
 
 absl::Status SimulateCommand(const std::vector<std::string>& args) {
@@ -192,26 +332,11 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
   }
   const TargetSampler sampler(plane, params.arms, params.collision, sim.grid(), sampler_options);
 
-  DatasetHeader header;
-  header.layout = plane.name();
-  header.scenario = sampler_options.scenario;
-  header.constrained_parity = sampler_options.constrained_parity;
-  header.seed = *seed;
-  header.runs = static_cast<int>(runs);
-  header.first_run = static_cast<int>(first_run);
-  for (const auto& r : plane.robots()) header.bases.push_back(r.base);
-  for (const auto& f : plane.fiducials()) header.fiducials.push_back(f.position);
-  header.simulator_params = sim.ParamsJson();
-  header.sampler = SamplerJson(sampler_options, sampler.r_max_mm());
-  if (given) {
-    header.seed = 0;
-    header.source = "assignment";
-    header.sampler = GivenJson(*given, flags.Get("assignment"));
-  }
-  header.created_by = CommandLine();
+  const DatasetHeader header =
+      JobHeader(plane, sim, sampler_options, sampler, *seed, runs, first_run, given ? &*given : nullptr, flags.Get("assignment"));
 
   const size_t n_runs = static_cast<size_t>(runs);
-  std::vector<RunStats> stats(n_runs);
+  std::vector<RunSummary> stats(n_runs);
   std::unique_ptr<DatasetWriter> writer;
   const std::string out = flags.Get("out");
   if (!out.empty()) {
@@ -222,7 +347,7 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
                                     "%s: %s; resume with the flags of the original job", out, s.message()));
       }
       for (size_t i = 0; i < n_runs; ++i) {
-        if (existing.done(static_cast<int>(i))) stats[i] = StatsOf(existing.Run(static_cast<int>(i)));
+        if (existing.done(static_cast<int>(i))) stats[i] = SummarizeRun(existing.Run(static_cast<int>(i)));
       }
       ASTROCONV_ASSIGN_OR_RETURN(auto w, DatasetWriter::OpenForResume(out, header));
       writer = std::move(w);
@@ -238,8 +363,6 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
   }
   const long already = static_cast<long>(n_runs - pending.size());
   const auto start = std::chrono::steady_clock::now();
-
-  absl::Status failure;
   if (flags.Has("trajectory")) {
     Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(first_run)));
     ASTROCONV_ASSIGN_OR_RETURN(auto assignment, given ? absl::StatusOr<Assignment>(given->assignments[0]) : sampler.Sample(rng));
@@ -250,90 +373,14 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
     if (writer) {
       ASTROCONV_RETURN_IF_ERROR(writer->Write(0, record));
     }
-    stats[0] = StatsOf(record);
+    stats[0] = SummarizeRun(record);
     pending.clear();
   }
-
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
-  std::mutex mu;
-  std::condition_variable cv;
-  std::deque<Finished> finished;
-  std::atomic<size_t> next{0};
-  std::atomic<bool> stop{false};
-  int workers_left = static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), std::max<size_t>(pending.size(), 1)));
-  std::vector<std::thread> workers;
-  if (!pending.empty()) {
-    for (int t = 0; t < workers_left; ++t) {
-      workers.emplace_back([&] {
-        while (!stop.load() && !g_interrupted.load()) {
-          const size_t k = next.fetch_add(1);
-          if (k >= pending.size()) break;
-          const int index = pending[k];
-          Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(first_run + index)));
-          absl::StatusOr<RunRecord> record = absl::UnknownError("");
-          auto assignment = given ? absl::StatusOr<Assignment>(given->assignments[static_cast<size_t>(index)])
-                                  : sampler.Sample(rng);
-          if (!assignment.ok()) {
-            record = assignment.status();
-          } else {
-            auto result = sim.Run(*assignment);
-            if (result.ok()) record = MakeRunRecord(*assignment, *result);
-            else record = result.status();
-          }
-          std::lock_guard<std::mutex> lock(mu);
-          finished.push_back({index, std::move(record)});
-          cv.notify_one();
-        }
-        std::lock_guard<std::mutex> lock(mu);
-        --workers_left;
-        cv.notify_one();
-      });
-    }
-  } else {
-    workers_left = 0;
-  }
-
   // Runs already in the file and the trajectory's run (done above) count as done.
   long done_count = static_cast<long>(n_runs - pending.size());
-  Progress progress("simulate", static_cast<long>(n_runs), done_count, !flags.Has("quiet") && !pending.empty());
-  while (true) {
-    std::unique_lock<std::mutex> lock(mu);
-    cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return !finished.empty() || workers_left == 0; });
-    std::deque<Finished> batch;
-    batch.swap(finished);
-    const bool all_stopped = workers_left == 0;
-    lock.unlock();
-    for (Finished& f : batch) {
-      if (!f.record.ok()) {
-        if (failure.ok()) failure = absl::Status(f.record.status().code(), absl::StrFormat("run %d: %s", f.index, f.record.status().message()));
-        stop.store(true);
-        continue;
-      }
-      if (writer) {
-        if (auto s = writer->Write(f.index, *f.record); !s.ok()) {
-          if (failure.ok()) failure = s;
-          stop.store(true);
-          continue;
-        }
-      }
-      stats[static_cast<size_t>(f.index)] = StatsOf(*f.record);
-      ++done_count;
-    }
-    // Every finished run goes to the file at once: a killed job loses only the runs in flight.
-    if (writer && !batch.empty()) {
-      if (auto s = writer->Flush(); !s.ok() && failure.ok()) failure = s;
-    }
-    progress.Update(done_count);
-    if (all_stopped && batch.empty()) break;
-  }
-  for (auto& t : workers) t.join();
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
-  if (writer) {
-    if (auto s = writer->Close(); !s.ok() && failure.ok()) failure = s;
-  }
-  progress.Finish(done_count);
+
+  const absl::Status failure = RunPendingRuns(pending, threads, sim, sampler, *seed, first_run, given ? &*given : nullptr,
+                                              writer.get(), stats, done_count, !flags.Has("quiet"));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!failure.ok()) return failure;
   if (done_count < static_cast<long>(n_runs)) {
@@ -342,65 +389,10 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
         out.empty() ? "" : absl::StrFormat("; they are saved in %s: continue with the same command and --resume", out)));
   }
 
-  // Summary over all runs of the job.
-  const int robots = plane.robot_count();
-  double conv_sum = 0.0;
-  long collisions = 0, progressing = 0, not_converged = 0;
-  long reasons[3] = {0, 0, 0};
-  std::vector<std::uint64_t> hashes;
-  for (const RunStats& s : stats) {
-    conv_sum += static_cast<double>(s.converged) / robots;
-    collisions += s.collisions;
-    progressing += s.progressing;
-    not_converged += robots - s.converged;
-    ++reasons[static_cast<int>(s.stop)];
-    hashes.push_back(s.outcome_hash);
-  }
-  const double mean = conv_sum / static_cast<double>(n_runs);
-  const double progressing_share = not_converged > 0 ? static_cast<double>(progressing) / static_cast<double>(not_converged) : 0.0;
-  const std::string checksum = OutcomeChecksum(hashes);
-  if (flags.Has("json")) {
-    JsonWriter w;
-    w.BeginObject()
-        .Key("runs").Int(static_cast<int64_t>(n_runs))
-        .Key("robots").Int(robots)
-        .Key("scenario").String(ScenarioName(sampler_options.scenario))
-        .Key("mean_convergence").Double(mean)
-        .Key("collisions").Int(collisions)
-        .Key("seconds").Double(seconds)
-        .Key("outcome_checksum").String(checksum)
-        .Key("layout").String(plane.name())
-        .Key("seed").UInt(header.seed)
-        .Key("first_run").Int(first_run)
-        .Key("threads").Int(threads)
-        .Key("runs_this_invocation").Int(static_cast<int64_t>(n_runs) - already)
-        .Key("runs_per_second").Double(seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0)
-        .Key("non_converged_progressing_share").Double(progressing_share)
-        .Key("stop_reasons").BeginObject()
-        .Key("all_converged").Int(reasons[0])
-        .Key("deadlock").Int(reasons[1])
-        .Key("time_limit").Int(reasons[2])
-        .EndObject();
-    w.Key("source").String(header.source);
-    if (given) {
-      w.Key("assignment_file").String(flags.Get("assignment"));
-      w.Key("candidates").BeginArray();
-      for (long long c : given->candidates) w.Int(c);
-      w.EndArray();
-    }
-    if (!out.empty()) w.Key("out").String(out);
-    w.EndObject();
-    std::printf("%s\n", w.str().c_str());
-  } else {
-    std::printf("simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %d threads)\n",
-                n_runs, std::string(ScenarioName(sampler_options.scenario)).c_str(), plane.name().c_str(), robots,
-                static_cast<unsigned long long>(*seed), seconds,
-                seconds > 0 ? static_cast<double>(static_cast<long>(n_runs) - already) / seconds : 0.0, threads);
-    std::printf("mean convergence %.4f; collisions %ld; stops: %ld all converged, %ld deadlock, %ld time limit\n",
-                mean, collisions, reasons[0], reasons[1], reasons[2]);
-    std::printf("non-converged robots still progressing at the end: %.2f%%\n", 100.0 * progressing_share);
-    std::printf("outcome checksum %s%s\n", checksum.c_str(), out.empty() ? "" : (" -> " + out).c_str());
-  }
+  const JobSummary summary = SummarizeJob(stats, plane.robot_count());
+  PrintSummary(flags, summary, plane, sampler_options.scenario, header, *seed, first_run, threads, given ? &*given : nullptr,
+               static_cast<long>(n_runs) - already, seconds);
+  const long collisions = summary.collisions;
   if (collisions > 0) {
     return absl::InternalError(absl::StrFormat("%ld robot collisions in the simulated runs (a simulator defect)", collisions));
   }

@@ -10,6 +10,7 @@ add_executable(astroconv_unit_tests
   field_test.cc
   focal_plane_test.cc
   geometry_test.cc
+  job_test.cc
   learning_test.cc
   robot_test.cc
   simulator_test.cc
