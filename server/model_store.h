@@ -7,10 +7,11 @@
 #define ASTROCONV_SERVER_MODEL_STORE_H_
 
 #include <memory>
-#include <mutex>
 #include <string>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "astroconv/v1/convergence.pb.h"
 #include "core/eval/fast_evaluator.h"
 #include "core/model/model_bundle.h"
@@ -39,18 +40,18 @@ v1::ModelInfo ModelInfoOf(const ServedModel& model);
 class ModelStore {
  public:
   std::shared_ptr<const ServedModel> Get() const {
-    std::lock_guard<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     return current_;
   }
   void Set(std::shared_ptr<const ServedModel> model) {
-    std::lock_guard<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     current_.swap(model);
     // The old model (now in `model`) is released outside the lock, or by its last request.
   }
 
  private:
-  mutable std::mutex mu_;
-  std::shared_ptr<const ServedModel> current_;
+  mutable absl::Mutex mu_;
+  std::shared_ptr<const ServedModel> current_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace astroconv::server

@@ -4,12 +4,13 @@
 
 #include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "prometheus/counter.h"
 #include "prometheus/exposer.h"
 #include "prometheus/family.h"
@@ -53,9 +54,9 @@ class Metrics {
   prometheus::Family<prometheus::Counter>& reloads_;
   prometheus::Gauge& load_seconds_;
   prometheus::Gauge& serving_;
-  std::mutex mu_;
-  prometheus::Gauge* bundle_gauge_ = nullptr;
-  std::map<std::string, prometheus::Histogram*> histograms_;
+  absl::Mutex mu_;
+  prometheus::Gauge* bundle_gauge_ ABSL_GUARDED_BY(mu_) = nullptr;
+  std::map<std::string, prometheus::Histogram*> histograms_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace astroconv::server

@@ -87,7 +87,10 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
   std::unique_ptr<ConvergenceServer> s(new ConvergenceServer(options));
   auto credentials = Credentials(options);
   if (!credentials.ok()) return credentials.status();
-  s->last_seen_ = Identify(options.models);
+  {
+    absl::MutexLock lock(&s->reload_mu_);
+    s->last_seen_ = Identify(options.models);
+  }
   auto model = LoadServedModel(options.models, options.max_candidates, options.query_threads);
   if (!model.ok()) return model.status();
   s->store_.Set(*model);
@@ -127,7 +130,7 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
 }
 
 absl::Status ConvergenceServer::Reload(const std::string& reason) {
-  std::lock_guard<std::mutex> lock(reload_mu_);
+  absl::MutexLock lock(&reload_mu_);
   last_seen_ = Identify(options_.models);
   auto model = LoadServedModel(options_.models, options_.max_candidates, options_.query_threads);
   if (!model.ok()) {
@@ -156,7 +159,7 @@ absl::Status ConvergenceServer::Reload(const std::string& reason) {
 bool ConvergenceServer::ReloadIfChanged() {
   const FileId now = Identify(options_.models);
   {
-    std::lock_guard<std::mutex> lock(reload_mu_);
+    absl::MutexLock lock(&reload_mu_);
     if (now == last_seen_ || now.ino == 0) return false;  // unchanged, or missing (keep serving)
   }
   (void)Reload("bundle file changed");

@@ -9,7 +9,9 @@
 #include <string>
 #include <sys/stat.h>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "grpcpp/server.h"
 #include "server/model_store.h"
 #include "server/observability.h"
@@ -84,8 +86,8 @@ class ConvergenceServer {
   std::unique_ptr<ConvergenceService> service_;
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
-  std::mutex reload_mu_;
-  FileId last_seen_;
+  absl::Mutex reload_mu_;  // one reload at a time
+  FileId last_seen_ ABSL_GUARDED_BY(reload_mu_);
   bool shut_down_ = false;
 };
 

@@ -7,15 +7,14 @@
 #define ASTROCONV_SERVER_SERVICE_H_
 
 #include <atomic>
-#include <condition_variable>
 #include <deque>
 #include <functional>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "astroconv/v1/convergence.grpc.pb.h"
 #include "server/model_store.h"
 #include "server/observability.h"
@@ -42,10 +41,10 @@ class WorkerPool {
   void Run();
 
   const size_t max_queue_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<std::function<void()>> queue_;
-  bool stopping_ = false;
+  absl::Mutex mu_;
+  absl::CondVar cv_;
+  std::deque<std::function<void()>> queue_ ABSL_GUARDED_BY(mu_);
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::atomic<int> busy_{0};
   std::vector<std::thread> threads_;
 };
@@ -104,7 +103,7 @@ class ConvergenceService final : public RawConvergenceService {
   Metrics* metrics_;
   ServiceOptions options_;
   std::atomic<int> in_flight_{0};
-  std::mutex refusal_mu_;
+  absl::Mutex refusal_mu_;
   long long refusal_second_ ABSL_GUARDED_BY(refusal_mu_) = 0;
   int refusals_this_second_ ABSL_GUARDED_BY(refusal_mu_) = 0;
   long long refusals_suppressed_ ABSL_GUARDED_BY(refusal_mu_) = 0;

@@ -3,16 +3,16 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <condition_variable>
 #include <cstring>
 #include <map>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
 #include <utility>
 
+#include "absl/base/thread_annotations.h"
 #include "absl/strings/str_format.h"
+#include "absl/synchronization/mutex.h"
 #include "core/base/status_macros.h"
 
 namespace astroconv::internal {
@@ -49,28 +49,34 @@ class Evaluator::Helpers {
   }
   ~Helpers() {
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       stop_ = true;
     }
-    cv_.notify_all();
+    cv_.SignalAll();
     for (auto& t : threads_) t.join();
   }
   int size() const { return static_cast<int>(threads_.size()); }
-  bool TryBegin() { return busy_.try_lock(); }
-  // Requires TryBegin() == true; returns when every part has run.
+  // Takes the helpers for one query; false while another query holds them.
+  bool TryBegin() {
+    bool idle = false;
+    return busy_.compare_exchange_strong(idle, true, std::memory_order_acquire);
+  }
+  // Requires TryBegin() == true; returns when every part has run, and gives the helpers back.
   void Run(void (*job)(void*, int), void* arg) {
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      absl::MutexLock lock(&mu_);
       job_ = job;
       arg_ = arg;
       pending_ = size();
       ++generation_;
     }
-    cv_.notify_all();
+    cv_.SignalAll();
     job(arg, 0);
-    std::unique_lock<std::mutex> lock(mu_);
-    done_.wait(lock, [this] { return pending_ == 0; });
-    busy_.unlock();
+    {
+      absl::MutexLock lock(&mu_);
+      while (pending_ != 0) done_.Wait(&mu_);
+    }
+    busy_.store(false, std::memory_order_release);
   }
 
  private:
@@ -80,8 +86,8 @@ class Evaluator::Helpers {
       void (*job)(void*, int) = nullptr;
       void* arg = nullptr;
       {
-        std::unique_lock<std::mutex> lock(mu_);
-        cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        absl::MutexLock lock(&mu_);
+        while (!stop_ && generation_ == seen) cv_.Wait(&mu_);
         if (stop_) return;
         seen = generation_;
         job = job_;
@@ -89,20 +95,20 @@ class Evaluator::Helpers {
       }
       job(arg, k);
       {
-        std::lock_guard<std::mutex> lock(mu_);
-        if (--pending_ == 0) done_.notify_one();
+        absl::MutexLock lock(&mu_);
+        if (--pending_ == 0) done_.Signal();
       }
     }
   }
 
-  std::mutex busy_;
-  std::mutex mu_;
-  std::condition_variable cv_, done_;
-  void (*job_)(void*, int) = nullptr;
-  void* arg_ = nullptr;
-  int pending_ = 0;
-  std::uint64_t generation_ = 0;
-  bool stop_ = false;
+  std::atomic<bool> busy_{false};  // a query holds the helpers
+  absl::Mutex mu_;
+  absl::CondVar cv_, done_;
+  void (*job_)(void*, int) ABSL_GUARDED_BY(mu_) = nullptr;
+  void* arg_ ABSL_GUARDED_BY(mu_) = nullptr;
+  int pending_ ABSL_GUARDED_BY(mu_) = 0;
+  std::uint64_t generation_ ABSL_GUARDED_BY(mu_) = 0;
+  bool stop_ ABSL_GUARDED_BY(mu_) = false;
   std::vector<std::thread> threads_;
 };
 
