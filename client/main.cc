@@ -26,9 +26,9 @@
 
 namespace {
 
-using astroconv::cli::FlagHelp;
-using astroconv::cli::Flags;
-using astroconv::cli::FlagSpec;
+using astroconv::FlagHelp;
+using astroconv::Flags;
+using astroconv::FlagSpec;
 namespace ac = astroconv::client;
 namespace v1 = astroconv::v1;
 

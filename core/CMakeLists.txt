@@ -52,8 +52,7 @@ astroconv_layer(model
 astroconv_layer(eval
   SOURCES eval/fast_evaluator.cc eval/internal/evaluator.cc eval/internal/kernels_portable.cc
           eval/internal/kernels_avx2.cc eval/internal/kernels_avx512.cc
-  PUBLIC astroconv::model
-  PRIVATE absl::synchronization)
+  PUBLIC astroconv::model)
 # Only the evaluator's vector loops are built for their instruction sets, one file each, and
 # chosen at run time where the CPU has them (FastEvaluator::Create); everything else, the
 # evaluator's set-up included, is built for the compiler's baseline, so that one binary runs on

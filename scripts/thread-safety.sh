@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Clang's thread-safety analysis over every source file that uses a mutex: each member a mutex
-# protects is declared ABSL_GUARDED_BY it (absl::Mutex is annotated; std::mutex is not, so the
-# project uses absl::Mutex), and clang checks that every access holds it. Reads the compile
+# protects is declared ABSL_GUARDED_BY it (core/base/mutex.h: std::mutex is not annotated, so the
+# project wraps it), and clang checks that every access holds it. Reads the compile
 # commands of a build (scripts/build.sh) and only parses (-fsyntax-only): ~1 min on 2 cores.
 #   scripts/thread-safety.sh [BUILD_DIR]
 set -euo pipefail
@@ -11,7 +11,7 @@ python3 - "$BUILD" <<'PY'
 import json, shlex, subprocess, sys, concurrent.futures, os, re
 build = sys.argv[1]
 commands = json.load(open(os.path.join(build, "compile_commands.json")))
-files = [c for c in commands if "absl::Mutex" in open(c["file"]).read() or "ABSL_GUARDED_BY" in open(c["file"]).read()
+files = [c for c in commands if "Mutex" in open(c["file"]).read() or "ABSL_GUARDED_BY" in open(c["file"]).read()
          or any("ABSL_GUARDED_BY" in open(h).read() for h in re.findall(r'#include "((?:core|server|client|cli)/[^"]+\.h)"', open(c["file"]).read()) if os.path.exists(h))]
 def check(c):
     args = shlex.split(c["command"])

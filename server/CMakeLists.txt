@@ -7,7 +7,7 @@ add_library(astroconv_server STATIC
 )
 target_link_libraries(astroconv_server
   PUBLIC astroconv::eval astroconv_proto gRPC::grpc++ gRPC::grpc++_reflection
-         prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog absl::str_format absl::synchronization
+         prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog absl::str_format
   PRIVATE astroconv_warnings)
 
 add_executable(astroconv-server main.cc)

@@ -21,9 +21,9 @@
 
 namespace {
 
-using astroconv::cli::FlagHelp;
-using astroconv::cli::Flags;
-using astroconv::cli::FlagSpec;
+using astroconv::FlagHelp;
+using astroconv::Flags;
+using astroconv::FlagSpec;
 namespace srv = astroconv::server;
 
 constexpr char kUsage[] =

@@ -11,8 +11,8 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
 #include "astroconv/v1/convergence.pb.h"
+#include "core/base/mutex.h"
 #include "core/eval/fast_evaluator.h"
 #include "core/model/model_bundle.h"
 #include "server/validation.h"
@@ -40,17 +40,17 @@ v1::ModelInfo ModelInfoOf(const ServedModel& model);
 class ModelStore {
  public:
   std::shared_ptr<const ServedModel> Get() const {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     return current_;
   }
   void Set(std::shared_ptr<const ServedModel> model) {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     current_.swap(model);
     // The old model (now in `model`) is released outside the lock, or by its last request.
   }
 
  private:
-  mutable absl::Mutex mu_;
+  mutable Mutex mu_;
   std::shared_ptr<const ServedModel> current_ ABSL_GUARDED_BY(mu_);
 };
 

@@ -92,7 +92,7 @@ void Metrics::RecordRequest(const std::string& method, const std::string& code, 
   requests_.Add({{"method", method}, {"code", code}}).Increment();
   prometheus::Histogram* h = nullptr;
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     auto it = histograms_.find(method);
     if (it == histograms_.end()) {
       const prometheus::Histogram::BucketBoundaries buckets = {0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075, 0.01,
@@ -105,7 +105,7 @@ void Metrics::RecordRequest(const std::string& method, const std::string& code, 
 }
 
 void Metrics::SetBundle(const std::string& bundle_id, const std::string& path, double load_seconds) {
-  absl::MutexLock lock(&mu_);
+  MutexLock lock(&mu_);
   if (bundle_gauge_ != nullptr) bundle_.Remove(bundle_gauge_);
   bundle_gauge_ = &bundle_.Add({{"bundle_id", bundle_id}, {"path", path}});
   bundle_gauge_->Set(1);

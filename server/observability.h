@@ -10,7 +10,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
+#include "core/base/mutex.h"
 #include "prometheus/counter.h"
 #include "prometheus/exposer.h"
 #include "prometheus/family.h"
@@ -54,7 +54,7 @@ class Metrics {
   prometheus::Family<prometheus::Counter>& reloads_;
   prometheus::Gauge& load_seconds_;
   prometheus::Gauge& serving_;
-  absl::Mutex mu_;
+  Mutex mu_;
   prometheus::Gauge* bundle_gauge_ ABSL_GUARDED_BY(mu_) = nullptr;
   std::map<std::string, prometheus::Histogram*> histograms_ ABSL_GUARDED_BY(mu_);
 };

@@ -88,7 +88,7 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
   auto credentials = Credentials(options);
   if (!credentials.ok()) return credentials.status();
   {
-    absl::MutexLock lock(&s->reload_mu_);
+    MutexLock lock(&s->reload_mu_);
     s->last_seen_ = Identify(options.models);
   }
   auto model = LoadServedModel(options.models, options.max_candidates, options.query_threads);
@@ -130,7 +130,7 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
 }
 
 absl::Status ConvergenceServer::Reload(const std::string& reason) {
-  absl::MutexLock lock(&reload_mu_);
+  MutexLock lock(&reload_mu_);
   last_seen_ = Identify(options_.models);
   auto model = LoadServedModel(options_.models, options_.max_candidates, options_.query_threads);
   if (!model.ok()) {
@@ -159,7 +159,7 @@ absl::Status ConvergenceServer::Reload(const std::string& reason) {
 bool ConvergenceServer::ReloadIfChanged() {
   const FileId now = Identify(options_.models);
   {
-    absl::MutexLock lock(&reload_mu_);
+    MutexLock lock(&reload_mu_);
     if (now == last_seen_ || now.ino == 0) return false;  // unchanged, or missing (keep serving)
   }
   (void)Reload("bundle file changed");

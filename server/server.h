@@ -11,7 +11,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
+#include "core/base/mutex.h"
 #include "grpcpp/server.h"
 #include "server/model_store.h"
 #include "server/observability.h"
@@ -86,7 +86,7 @@ class ConvergenceServer {
   std::unique_ptr<ConvergenceService> service_;
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
-  absl::Mutex reload_mu_;  // one reload at a time
+  Mutex reload_mu_;  // one reload at a time
   FileId last_seen_ ABSL_GUARDED_BY(reload_mu_);
   bool shut_down_ = false;
 };

@@ -123,7 +123,7 @@ WorkerPool::~WorkerPool() { Stop(); }
 
 bool WorkerPool::TrySubmit(std::function<void()> task) {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (stopping_ || queue_.size() >= max_queue_) return false;
     queue_.push_back(std::move(task));
     busy_.fetch_add(1, std::memory_order_relaxed);
@@ -134,7 +134,7 @@ bool WorkerPool::TrySubmit(std::function<void()> task) {
 
 void WorkerPool::Stop() {
   {
-    absl::MutexLock lock(&mu_);
+    MutexLock lock(&mu_);
     if (stopping_ && threads_.empty()) return;
     stopping_ = true;
   }
@@ -149,7 +149,7 @@ void WorkerPool::Run() {
   for (;;) {
     std::function<void()> task;
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       while (!stopping_ && queue_.empty()) cv_.Wait(&mu_);
       if (queue_.empty()) return;  // stopping, and everything queued has run
       task = std::move(queue_.front());
@@ -225,7 +225,7 @@ void ConvergenceService::LogRefusal(const char* method, const grpc::Status& stat
                                std::chrono::steady_clock::now().time_since_epoch()).count();
   long long suppressed = 0;
   {
-    absl::MutexLock lock(&refusal_mu_);
+    MutexLock lock(&refusal_mu_);
     if (second != refusal_second_) {
       refusal_second_ = second;
       refusals_this_second_ = 0;

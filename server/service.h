@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
-#include "absl/synchronization/mutex.h"
 #include "astroconv/v1/convergence.grpc.pb.h"
+#include "core/base/mutex.h"
 #include "server/model_store.h"
 #include "server/observability.h"
 
@@ -41,8 +41,8 @@ class WorkerPool {
   void Run();
 
   const size_t max_queue_;
-  absl::Mutex mu_;
-  absl::CondVar cv_;
+  Mutex mu_;
+  CondVar cv_;
   std::deque<std::function<void()>> queue_ ABSL_GUARDED_BY(mu_);
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::atomic<int> busy_{0};
@@ -103,7 +103,7 @@ class ConvergenceService final : public RawConvergenceService {
   Metrics* metrics_;
   ServiceOptions options_;
   std::atomic<int> in_flight_{0};
-  absl::Mutex refusal_mu_;
+  Mutex refusal_mu_;
   long long refusal_second_ ABSL_GUARDED_BY(refusal_mu_) = 0;
   int refusals_this_second_ ABSL_GUARDED_BY(refusal_mu_) = 0;
   long long refusals_suppressed_ ABSL_GUARDED_BY(refusal_mu_) = 0;

@@ -8,7 +8,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
 
-namespace astroconv::cli {
+namespace astroconv {
 
 absl::StatusOr<Flags> Flags::Parse(const std::string& command, const std::vector<std::string>& args,
                                    const std::vector<FlagSpec>& specs) {
@@ -124,4 +124,4 @@ std::string FlagHelp(const std::vector<FlagSpec>& specs) {
   return out;
 }
 
-}  // namespace astroconv::cli
+}  // namespace astroconv

@@ -10,7 +10,7 @@
 
 #include "absl/status/statusor.h"
 
-namespace astroconv::cli {
+namespace astroconv {
 
 struct FlagSpec {
   std::string name;  // without the dashes
@@ -47,6 +47,6 @@ class Flags {
 // "usage" text listing the flags.
 std::string FlagHelp(const std::vector<FlagSpec>& specs);
 
-}  // namespace astroconv::cli
+}  // namespace astroconv
 
 #endif  // ASTROCONV_CORE_BASE_FLAGS_H_

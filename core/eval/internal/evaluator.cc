@@ -12,7 +12,7 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/strings/str_format.h"
-#include "absl/synchronization/mutex.h"
+#include "core/base/mutex.h"
 #include "core/base/status_macros.h"
 
 namespace astroconv::internal {
@@ -49,7 +49,7 @@ class Evaluator::Helpers {
   }
   ~Helpers() {
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       stop_ = true;
     }
     cv_.SignalAll();
@@ -64,7 +64,7 @@ class Evaluator::Helpers {
   // Requires TryBegin() == true; returns when every part has run, and gives the helpers back.
   void Run(void (*job)(void*, int), void* arg) {
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       job_ = job;
       arg_ = arg;
       pending_ = size();
@@ -73,7 +73,7 @@ class Evaluator::Helpers {
     cv_.SignalAll();
     job(arg, 0);
     {
-      absl::MutexLock lock(&mu_);
+      MutexLock lock(&mu_);
       while (pending_ != 0) done_.Wait(&mu_);
     }
     busy_.store(false, std::memory_order_release);
@@ -86,7 +86,7 @@ class Evaluator::Helpers {
       void (*job)(void*, int) = nullptr;
       void* arg = nullptr;
       {
-        absl::MutexLock lock(&mu_);
+        MutexLock lock(&mu_);
         while (!stop_ && generation_ == seen) cv_.Wait(&mu_);
         if (stop_) return;
         seen = generation_;
@@ -95,15 +95,15 @@ class Evaluator::Helpers {
       }
       job(arg, k);
       {
-        absl::MutexLock lock(&mu_);
+        MutexLock lock(&mu_);
         if (--pending_ == 0) done_.Signal();
       }
     }
   }
 
   std::atomic<bool> busy_{false};  // a query holds the helpers
-  absl::Mutex mu_;
-  absl::CondVar cv_, done_;
+  Mutex mu_;
+  CondVar cv_, done_;
   void (*job_)(void*, int) ABSL_GUARDED_BY(mu_) = nullptr;
   void* arg_ ABSL_GUARDED_BY(mu_) = nullptr;
   int pending_ ABSL_GUARDED_BY(mu_) = 0;
