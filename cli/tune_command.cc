@@ -22,10 +22,10 @@
 #include "core/base/json_writer.h"
 #include "core/base/status_macros.h"
 #include "core/learn/cross_validation.h"
-#include "core/learn/tuning.h"
 #include "core/learn/knn.h"
 #include "core/learn/svm_training.h"
 #include "core/learn/trainer.h"
+#include "core/learn/tuning.h"
 
 namespace astroconv::cli {
 namespace {

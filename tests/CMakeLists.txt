@@ -1,22 +1,27 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Where a test lives: the tests of core/LAYER/x.h in tests/core/LAYER/, of server/ in
+# tests/server/; the end-to-end tests of the programs (shell) in tests/ itself and its folders.
 add_executable(astroconv_unit_tests
-  assignment_file_test.cc
-  collision_test.cc
-  dataset_test.cc
-  evaluation_test.cc
-  evaluator_test.cc
-  field_test.cc
-  focal_plane_test.cc
-  geometry_test.cc
-  job_test.cc
-  learning_test.cc
-  robot_test.cc
-  simulator_test.cc
-  target_sampler_test.cc
+  core/base/base_test.cc
+  core/plane/collision_test.cc
+  core/plane/focal_plane_test.cc
+  core/plane/geometry_test.cc
+  core/plane/robot_test.cc
+  core/sim/image_test.cc
+  core/sim/job_test.cc
+  core/sim/simulator_test.cc
+  core/sim/target_sampler_test.cc
+  core/data/dataset_test.cc
+  core/model/model_test.cc
+  core/learn/evaluation_test.cc
+  core/learn/learning_test.cc
+  core/eval/evaluator_test.cc
+  core/plan/assignment_file_test.cc
+  core/plan/field_test.cc
 )
-target_link_libraries(astroconv_unit_tests PRIVATE astroconv::core GTest::gtest_main ${HDF5_C_LIBRARIES} svm astroconv_warnings)
+target_link_libraries(astroconv_unit_tests PRIVATE astroconv::core GTest::gtest_main ${HDF5_C_LIBRARIES} svm ZLIB::ZLIB astroconv_warnings)
 target_include_directories(astroconv_unit_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(astroconv_unit_tests PRIVATE ASTROCONV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(astroconv_unit_tests DISCOVERY_TIMEOUT 60)
@@ -28,7 +33,7 @@ set_tests_properties(cli_test PROPERTIES TIMEOUT 600)
 
 if(ASTROCONV_BUILD_SERVING)
   # The server and clients: in-process and over loopback (reliability table, reloads, TLS).
-  add_executable(astroconv_server_tests server_test.cc)
+  add_executable(astroconv_server_tests server/server_test.cc server/validation_test.cc)
   target_link_libraries(astroconv_server_tests PRIVATE astroconv_server astroconv_client astroconv::core GTest::gtest_main astroconv_warnings)
   target_compile_definitions(astroconv_server_tests PRIVATE ASTROCONV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(astroconv_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -24,7 +24,7 @@
 // to 2.5e-9; every block's sum is
 // accumulated in double. Each term is so right to a few float roundings, and the roundings do
 // not share a sign. The tolerance is the issue's, 1e-5 * max(1, |value|) against libsvm's
-// svm_predict_values on the exported model (tests/evaluator_test.cc; docs/BENCHMARKS.md has the
+// svm_predict_values on the exported model (tests/core/eval/evaluator_test.cc; docs/BENCHMARKS.md has the
 // worst difference on the real 10,100-run bundle). A query whose scaled values are so far out of
 // the training range that a D could overflow the fixed point is evaluated in double instead
 // (slower, never seen with reachable targets).

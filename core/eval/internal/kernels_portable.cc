@@ -1,5 +1,5 @@
 // The fast evaluator's portable inner loops, built for the compiler's baseline: any CPU, and the
-// reference the vector loops are tested against (tests/evaluator_test.cc).
+// reference the vector loops are tested against (tests/core/eval/evaluator_test.cc).
 #include <cmath>
 #include <cstdint>
 

@@ -492,7 +492,7 @@ TEST_F(ServerTest, AnswersMatchTheBundleAndRankOrdersBestFirst) {
     double sum = 0;
     for (int i = 0; i < kRobots; ++i) {
       const double reference = bundle->Decision(i, t.data(), p.data());
-      // The fast evaluator's tolerance (core/eval/fast_evaluator.h; tests/evaluator_test.cc).
+      // The fast evaluator's tolerance (core/eval/fast_evaluator.h; tests/core/eval/evaluator_test.cc).
       EXPECT_NEAR(resp.robots(i).decision_value(), reference, 1e-5 * std::max(1.0, std::abs(reference)));
       EXPECT_EQ(resp.robots(i).converges(), resp.robots(i).decision_value() > 0);
       sum += resp.robots(i).probability();

@@ -1,0 +1,167 @@
+// core/learn: metrics, SVM training, folds and the k-NN baseline.
+#include <libsvm/svm.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "core/base/random.h"
+#include "core/learn/bundle_builder.h"
+#include "core/learn/cross_validation.h"
+#include "core/learn/knn.h"
+#include "core/learn/metrics.h"
+#include "core/learn/svm_training.h"
+#include "core/learn/trainer.h"
+#include "core/model/calibration.h"
+#include "core/model/features.h"
+#include "core/model/libsvm_export.h"
+#include "core/model/model_bundle.h"
+#include "gtest/gtest.h"
+#include "tests/synthetic_dataset.h"
+#include "tests/test_paths.h"
+
+namespace astroconv {
+namespace {
+
+TEST(Metrics, HandComputed) {
+  Confusion c;
+  c.tp = 6; c.fn = 2; c.tn = 3; c.fp = 1;
+  const Metrics m = FromConfusion(c, 0.5);
+  EXPECT_DOUBLE_EQ(m.tpr, 0.75);
+  EXPECT_DOUBLE_EQ(m.tnr, 0.75);
+  EXPECT_DOUBLE_EQ(m.ba, 0.75);
+  EXPECT_DOUBLE_EQ(m.precision, 6.0 / 7.0);
+  EXPECT_NEAR(m.f1, 2 * (6.0 / 7) * 0.75 / (6.0 / 7 + 0.75), 1e-12);
+  EXPECT_DOUBLE_EQ(RocAuc({0.1, 0.4, 0.35, 0.8}, {0, 0, 1, 1}), 0.75);
+  EXPECT_DOUBLE_EQ(RocAuc({1, 1, 1, 1}, {0, 1, 0, 1}), 0.5);  // ties count half
+  EXPECT_TRUE(std::isnan(RocAuc({1, 2}, {1, 1})));
+  EXPECT_TRUE(std::isnan(FromConfusion(Confusion{}, 0).tpr));
+  EXPECT_DOUBLE_EQ(FiniteMean({1.0, std::nan(""), 3.0}), 2.0);
+}
+
+// Issue 14 §1: the swarm-rate agreement figures on hand-computed cases.
+TEST(SwarmRateAgreement, PerfectConstantAndReversedPredictors) {
+  // Two groups of 4: simulated means 0.75 and 0.55; best 0.9 and 0.7; worst 0.6 and 0.4.
+  const std::vector<double> sim = {0.7, 0.8, 0.9, 0.6, 0.5, 0.7, 0.4, 0.6, 0.99};  // the 9th: a remainder
+  const SwarmRateAgreement perfect = AgreeSwarmRates(sim, sim, 0.7, 4);
+  EXPECT_EQ(perfect.runs, 9);
+  EXPECT_NEAR(perfect.r, 1.0, 1e-12);
+  EXPECT_NEAR(perfect.r2, 1.0, 1e-12);
+  EXPECT_EQ(perfect.mae_pp, 0.0);
+  EXPECT_EQ(perfect.groups, 2);
+  EXPECT_NEAR(perfect.selection_gain_pp, 100.0 * ((0.9 - 0.75) + (0.7 - 0.55)) / 2, 1e-9);  // 15 pp
+  EXPECT_NEAR(perfect.oracle_gain_pp, perfect.selection_gain_pp, 1e-12);
+  EXPECT_NEAR(perfect.sd_predicted_pp, perfect.sd_simulated_pp, 1e-12);
+  // MAE of the constant 0.7: |0, .1, .2, .1, .2, 0, .3, .1, .29| / 9.
+  EXPECT_NEAR(perfect.mae_constant_pp, 100.0 * 1.29 / 9.0, 1e-9);
+
+  const std::vector<double> constant(sim.size(), 0.66);
+  const SwarmRateAgreement flat = AgreeSwarmRates(constant, sim, 0.66, 4);
+  EXPECT_TRUE(std::isnan(flat.r));
+  EXPECT_EQ(flat.sd_predicted_pp, 0.0);
+  EXPECT_NEAR(flat.mae_pp, flat.mae_constant_pp, 1e-12);
+  // All tied: the first run of each group is picked (0.7 and 0.5).
+  EXPECT_NEAR(flat.selection_gain_pp, 100.0 * ((0.7 - 0.75) + (0.5 - 0.55)) / 2, 1e-9);
+
+  std::vector<double> reversed;
+  for (double v : sim) reversed.push_back(1.0 - v);
+  const SwarmRateAgreement worst = AgreeSwarmRates(reversed, sim, 0.7, 4);
+  EXPECT_NEAR(worst.r, -1.0, 1e-12);
+  EXPECT_NEAR(worst.selection_gain_pp, 100.0 * ((0.6 - 0.75) + (0.4 - 0.55)) / 2, 1e-9);  // -15 pp
+  EXPECT_NEAR(worst.oracle_gain_pp, 15.0, 1e-9);
+  EXPECT_NEAR(worst.bias_pp, 100.0 * (1.0 - 2.0 * (6.19 / 9.0)), 1e-9);
+
+  const SwarmRateAgreement few = AgreeSwarmRates({0.5, 0.6}, {0.5, 0.7}, 0.6, 16);
+  EXPECT_EQ(few.groups, 0);
+  EXPECT_TRUE(std::isnan(few.selection_gain_pp));
+  EXPECT_NEAR(few.r, 1.0, 1e-12);
+}
+
+TEST(Svm, SeparableCaseIsLearntAlmostPerfectly) {
+  // Robot converges exactly when its own target is on the +x side of its base: a rule the
+  // features make easy to separate.
+  const FocalPlane plane = *FocalPlane::Hexagonal(7);
+  const Dataset d = SyntheticDataset(plane, 400, Scenario::kConstrained, [&](const Assignment& a, int i) {
+    return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x;
+  });
+  const FeatureBuilder features(plane, false);
+  const auto folds = MakeFolds(d.runs(), 5, 1);
+  for (int robot : {0, 3}) {
+    std::vector<Metrics> m;
+    for (size_t f = 0; f < folds.size(); ++f) {
+      auto r = SvmFold(d, features, robot, Hyper{1.0, 1.0, 0}, folds, f);
+      ASSERT_TRUE(r.ok()) << r.status();
+      m.push_back(r->metrics);
+    }
+    EXPECT_GT(MeanMetrics(m).ba, 0.93) << robot;
+  }
+}
+
+TEST(Svm, NoiseIsNotLearnt) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(7);
+  Rng noise(9);
+  const Dataset d = SyntheticDataset(plane, 300, Scenario::kConstrained, [&](const Assignment&, int) { return noise.Uniform() < 0.5; });
+  const FeatureBuilder features(plane, false);
+  const auto folds = MakeFolds(d.runs(), 5, 1);
+  std::vector<Metrics> m;
+  for (size_t f = 0; f < folds.size(); ++f) m.push_back(SvmFold(d, features, 0, Hyper{1.0, 1.0, 0}, folds, f)->metrics);
+  EXPECT_LT(MeanMetrics(m).ba, 0.62);
+}
+
+TEST(Svm, OneClassGivesAConstantModel) {
+  auto m = TrainRbfSvm({0, 1, 2, 3}, 2, {1, 1}, SvmParams{});
+  ASSERT_TRUE(m.ok());
+  EXPECT_TRUE(m->coef.empty());
+  EXPECT_GT(DecisionValue(*m, nullptr, std::vector<double>{5, 5}.data()), 0.0);
+  EXPECT_EQ(TrainRbfSvm({0, 1}, 2, {1, 0}, SvmParams{}).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(Folds, EveryRunTestedOnce) {
+  const auto folds = MakeFolds(103, 10, 4);
+  std::vector<int> seen(103, 0);
+  for (const auto& f : folds) {
+    EXPECT_GE(f.size(), 10u);
+    EXPECT_LE(f.size(), 11u);
+    for (int r : f) ++seen[static_cast<size_t>(r)];
+  }
+  for (int s : seen) EXPECT_EQ(s, 1);
+  EXPECT_EQ(TrainingRuns(folds, 2).size(), 103 - folds[2].size());
+  EXPECT_NE(MakeFolds(103, 10, 5)[0], folds[0]);
+  const auto sample = SampleRobotsPerType(FocalPlane::SdssV487(), 3, 1);
+  EXPECT_EQ(sample.size(), 12u);
+}
+
+// Three runs, hand-computed: with K = 1 the nearest run's outcome decides.
+TEST(Knn, HandComputedSmallCase) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(1);  // one robot: its neighbourhood is itself
+  DatasetHeader h;
+  h.layout = "hex-1";
+  h.bases = {{0, 0}};
+  std::vector<RunRecord> runs;
+  auto run = [&](double x, int conv) {
+    RunRecord r;
+    r.targets = {{x, 10.0}};
+    r.parity = {Parity::kClockwise};
+    r.converged = {static_cast<std::uint8_t>(conv)};
+    runs.push_back(r);
+  };
+  run(0.0, 1);
+  run(1.0, 1);
+  run(10.0, 0);
+  run(0.4, 1);   // query: nearest is run 0 (converged)
+  run(9.0, 0);   // query: nearest is run 2
+  const Dataset d = *Dataset::FromRuns(h, runs);
+  const KnnBaseline k1(plane, KnnParams{1, 36.0, 0.5});
+  auto p = k1.Predict(d, {0, 1, 2}, d, {3, 4}, {0});
+  EXPECT_DOUBLE_EQ(p[0][0], 1.0);
+  EXPECT_DOUBLE_EQ(p[1][0], 0.0);
+  // K = 3: conv 2, nonconv 1, w = 2/1: p = 2 / (2 + 2 * 1) = 0.5.
+  const KnnBaseline k3(plane, KnnParams{3, 36.0, 0.5});
+  EXPECT_DOUBLE_EQ(k3.Predict(d, {0, 1, 2}, d, {3}, {0})[0][0], 0.5);
+  // Neighbourhoods: robots within 36 mm.
+  const KnnBaseline big(FocalPlane::SdssV487());
+  EXPECT_EQ(big.Neighbourhood(0).size(), 7u);
+}
+
+}  // namespace
+}  // namespace astroconv
