@@ -6,6 +6,7 @@ option(ASTROCONV_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ASTROCONV_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(ASTROCONV_BUILD_SERVING "Build the gRPC server and clients" ON)
 option(ASTROCONV_FUZZ "Build the libFuzzer targets with ASan and UBSan (clang; scripts/fuzz.sh)" OFF)
+option(ASTROCONV_TSAN "Build with ThreadSanitizer (scripts/tsan.sh)" OFF)
 set(ASTROCONV_EVALUATOR_ARCH "x86-64-v3" CACHE STRING
     "-march for the evaluator's AVX2 loops, core/eval/internal/kernels_avx2.cc (empty: no AVX2 loops)")
 
@@ -24,6 +25,10 @@ find_package(ZLIB REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
 
+if(ASTROCONV_TSAN)
+  add_compile_options(-fsanitize=thread -g)
+  add_link_options(-fsanitize=thread)
+endif()
 if(ASTROCONV_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fsanitize=fuzzer-no-link -g)
   add_link_options(-fsanitize=address,undefined)

@@ -1,5 +1,5 @@
-// astroconv: the offline program (layout, simulate, dataset, render; later train, evaluate,
-// tune, bundle).
+// astroconv: the offline program (layout, simulate, dataset, render, train, evaluate, tune,
+// bundle, field): each command returns a Status, which main turns into the exit code.
 #include <cstdio>
 #include <string>
 #include <utility>

@@ -3,8 +3,9 @@
 # compared byte for byte:  scripts/equivalence.sh BIN_DIR OUT_DIR, then diff -r OUT_A OUT_B.
 #   - simulate: outcome checksums of fixed jobs (both scenarios, and the real wok when
 #     ../shared/data/sdss-v-wok or $ASTROCONV_WOK_DIR is there);
-#   - train: bundles trained by the same command (paper and clearance features): the SHA-256 of
-#     four robots' exported libsvm models and `bundle inspect`;
+#   - train: bundles trained by the same command (paper and clearance features): their bytes (but
+#     the creation time and the checksum trailer), four robots' exported libsvm models and
+#     `bundle inspect`;
 #   - the serving evaluator: every probability of 25 Predicts (12,175 robot queries) and the
 #     scores of 1,000 ranked candidates on the default bundle, and of 5 Predicts and 200 ranked
 #     candidates on each bundle trained here, through astroconv-server and astroconv-client;
@@ -73,6 +74,15 @@ for b in c g k; do
     echo "$r $(sha256sum < "$WORK/$b.$r.libsvm")"
   done > "$OUT/bundle-$b.sha256"
   "$A" bundle inspect "$WORK/$b.bundle" --json | strip > "$OUT/bundle-inspect-$b.json"
+  # The bundle's bytes but for its creation time and checksum trailer, with the scratch folder's
+  # name (in the recorded command and data path) masked: byte-identical bundles.
+  python3 - "$WORK/$b.bundle" "$WORK" > "$OUT/bundle-bytes-$b.sha256" <<'PY'
+import hashlib, re, sys
+data = open(sys.argv[1], "rb").read()[:-8]
+data = data.replace(sys.argv[2].encode(), b"W" * len(sys.argv[2]))
+data = re.sub(rb"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", b"T" * 20, data)
+print(len(data), hashlib.sha256(data).hexdigest())
+PY
 done
 
 "$A" evaluate --data "$WORK/constrained.h5" --folds 3 --sample-per-type 1 --report "$WORK/report" --threads 2 --quiet --json | strip > "$OUT/evaluate.json"

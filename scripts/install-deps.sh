@@ -15,8 +15,8 @@ packages=(
   libgrpc++-dev libgrpc-dev protobuf-compiler protobuf-compiler-grpc libprotobuf-dev prometheus-cpp-dev
   python3 python3-grpcio python3-protobuf python3-h5py python3-numpy
   # tests and benchmarks: TLS certificates (openssl), /metrics (curl), fuzzers (clang, libFuzzer
-  # and the sanitizers' runtimes)
-  libgtest-dev libgmock-dev libbenchmark-dev openssl curl clang libclang-rt-14-dev
+  # and the sanitizers' runtimes), the thread-safety analysis (clang) and clang-format
+  libgtest-dev libgmock-dev libbenchmark-dev openssl curl clang libclang-rt-14-dev clang-format
   # operations tests: the container image without a Docker engine, a single-node Slurm cluster,
   # the Kubernetes manifests
   buildah debootstrap slurm-wlm munge python3-yaml

@@ -550,7 +550,10 @@ TEST_F(ServerTest, HotReloadUnderLoadFailsNoCall) {
     });
   }
   for (int k = 0; k < 10; ++k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    // At least 5 calls between reloads, however slow the machine (or ThreadSanitizer) is.
+    for (int wait = 0; wait < 1000 && calls.load() < 5 * (k + 1); ++wait) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     // Replace the file atomically (as `astroconv train` does), then reload.
     std::filesystem::copy_file(k % 2 == 0 ? *gen_b_ : *gen_a_, live + ".tmp", std::filesystem::copy_options::overwrite_existing);
     std::filesystem::rename(live + ".tmp", live);
