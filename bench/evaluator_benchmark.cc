@@ -37,7 +37,8 @@ struct LibsvmModel {
     const size_t d = static_cast<size_t>(m.svm.dimension), n = m.svm.coef.size();
     nodes.resize(n * (d + 1));
     for (size_t k = 0; k < n; ++k) {
-      for (size_t j = 0; j < d; ++j) nodes[k * (d + 1) + j] = {static_cast<int>(j + 1), features[k * d + j]};
+      for (size_t j = 0; j < d; ++j)
+        nodes[k * (d + 1) + j] = {static_cast<int>(j + 1), features[k * d + j]};
       nodes[k * (d + 1) + d] = {-1, 0.0};
     }
     // libsvm keeps the first label's support vectors first.
@@ -67,8 +68,8 @@ struct LibsvmModel {
 
 struct Fixture {
   std::shared_ptr<const ModelBundle> bundle;
-  std::unique_ptr<FastEvaluator> evaluator;    // one core per query
-  std::unique_ptr<FastEvaluator> evaluator2;   // two cores per query
+  std::unique_ptr<FastEvaluator> evaluator;   // one core per query
+  std::unique_ptr<FastEvaluator> evaluator2;  // two cores per query
   std::vector<std::unique_ptr<LibsvmModel>> libsvm;
   std::vector<Assignment> queries;
   std::unique_ptr<FocalPlane> plane;
@@ -81,7 +82,8 @@ struct Fixture {
       const std::string path = env ? env : "models/default.bundle";
       auto b = ModelBundle::Load(path);
       if (!b.ok()) {
-        std::fprintf(stderr, "evaluator_benchmark: %s\n", std::string(b.status().message()).c_str());
+        std::fprintf(stderr, "evaluator_benchmark: %s\n",
+                     std::string(b.status().message()).c_str());
         std::exit(2);
       }
       x->bundle = std::make_shared<const ModelBundle>(*std::move(b));
@@ -90,26 +92,32 @@ struct Fixture {
       if (const char* isa = std::getenv("ASTROCONV_EVALUATOR_ISA"); isa != nullptr) {
         auto parsed = ParseEvaluatorIsa(isa);
         if (!parsed.ok()) {
-          std::fprintf(stderr, "evaluator_benchmark: %s\n", std::string(parsed.status().message()).c_str());
+          std::fprintf(stderr, "evaluator_benchmark: %s\n",
+                       std::string(parsed.status().message()).c_str());
           std::exit(2);
         }
         options.isa = *parsed;
       }
       auto e = FastEvaluator::Create(x->bundle, options);
       if (!e.ok()) {
-        std::fprintf(stderr, "evaluator_benchmark: %s\n", std::string(e.status().message()).c_str());
+        std::fprintf(stderr, "evaluator_benchmark: %s\n",
+                     std::string(e.status().message()).c_str());
         std::exit(2);
       }
       x->evaluator = *std::move(e);
       options.threads = 2;
       x->evaluator2 = *FastEvaluator::Create(x->bundle, options);
-      x->plane = std::make_unique<FocalPlane>(*FocalPlane::FromBases(x->bundle->info().layout, x->bundle->bases()));
+      x->plane = std::make_unique<FocalPlane>(
+          *FocalPlane::FromBases(x->bundle->info().layout, x->bundle->bases()));
       SamplerOptions so;
       so.scenario = x->bundle->info().scenario;
-      x->sampler = std::make_unique<TargetSampler>(*x->plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
+      x->sampler = std::make_unique<TargetSampler>(*x->plane, ArmLengths{}, CollisionModel{},
+                                                   PoseGrid{}, so);
       for (int q = 0; q < 64; ++q) x->queries.push_back(x->Query(q));
-      std::fprintf(stderr, "bundle %s: %d robots, %ld support vectors, %d stored runs; inner loop %s\n", path.c_str(),
-                   x->bundle->robots(), x->bundle->support_vectors(), x->bundle->stored_runs(), x->evaluator->isa());
+      std::fprintf(stderr,
+                   "bundle %s: %d robots, %ld support vectors, %d stored runs; inner loop %s\n",
+                   path.c_str(), x->bundle->robots(), x->bundle->support_vectors(),
+                   x->bundle->stored_runs(), x->evaluator->isa());
       return x;
     }();
     return *f;
@@ -124,7 +132,8 @@ struct Fixture {
 
   void BuildLibsvm() {
     if (!libsvm.empty()) return;
-    for (int i = 0; i < bundle->robots(); ++i) libsvm.push_back(std::make_unique<LibsvmModel>(*bundle, i));
+    for (int i = 0; i < bundle->robots(); ++i)
+      libsvm.push_back(std::make_unique<LibsvmModel>(*bundle, i));
   }
 };
 
@@ -144,7 +153,13 @@ void BM_FastEvaluatorQuery(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
   state.counters["support_vectors"] = static_cast<double>(f.bundle->support_vectors());
 }
-BENCHMARK(BM_FastEvaluatorQuery)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime();
+BENCHMARK(BM_FastEvaluatorQuery)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0)
+    ->UseRealTime();
 
 // RankAssignments' inner loop: a batch of candidate assignments per pass over the data.
 void BM_FastEvaluatorBatch(benchmark::State& state) {
@@ -167,7 +182,13 @@ void BM_FastEvaluatorBatch(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * batch);
 }
-BENCHMARK(BM_FastEvaluatorBatch)->ArgNames({"batch", "threads"})->Args({16, 1})->Args({16, 2})->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime();
+BENCHMARK(BM_FastEvaluatorBatch)
+    ->ArgNames({"batch", "threads"})
+    ->Args({16, 1})
+    ->Args({16, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0)
+    ->UseRealTime();
 
 // RankAssignments as a planner uses it: a base assignment and variants that each re-draw the
 // targets of 4 robots (the planner reassigning a few fibres). Models whose neighbourhoods did not
@@ -200,7 +221,13 @@ void BM_FastEvaluatorPlannerVariants(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * batch);
 }
-BENCHMARK(BM_FastEvaluatorPlannerVariants)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime();
+BENCHMARK(BM_FastEvaluatorPlannerVariants)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0)
+    ->UseRealTime();
 
 // The baseline: libsvm's svm_predict_values on each robot's model, features built per robot.
 double LibsvmQuery(Fixture& f, const Assignment& a, std::vector<double>& values) {
@@ -216,7 +243,8 @@ double LibsvmQuery(Fixture& f, const Assignment& a, std::vector<double>& values)
     for (size_t j = 0; j < d; ++j) nodes[j] = {static_cast<int>(j + 1), x[j]};
     nodes[d] = {-1, 0.0};
     double value = -m.svm.rho;
-    if (!m.svm.sv_rows.empty()) svm_predict_values(&f.libsvm[static_cast<size_t>(i)]->model, nodes, &value);
+    if (!m.svm.sv_rows.empty())
+      svm_predict_values(&f.libsvm[static_cast<size_t>(i)]->model, nodes, &value);
     values[static_cast<size_t>(i)] = value;
     sum += value;
   }
@@ -240,7 +268,8 @@ void BM_LibsvmQuery(benchmark::State& state) {
     LibsvmQuery(f, a, reference);
     f.evaluator->Evaluate(a.targets.data(), a.parity.data(), 1, *ws, fast.data());
     for (size_t i = 0; i < reference.size(); ++i) {
-      worst = std::max(worst, std::abs(fast[i] - reference[i]) / std::max(1.0, std::abs(reference[i])));
+      worst =
+          std::max(worst, std::abs(fast[i] - reference[i]) / std::max(1.0, std::abs(reference[i])));
       if (std::abs(reference[i]) > 1e-5 && (fast[i] > 0) != (reference[i] > 0)) ++disagreements;
     }
   }

@@ -14,7 +14,8 @@ void BM_SegmentDistance(benchmark::State& state) {
   Rng rng(1);
   std::vector<Segment> segs(1024);
   for (auto& s : segs) {
-    s = {{rng.Uniform(-10, 10), rng.Uniform(-10, 10)}, {rng.Uniform(-10, 10), rng.Uniform(-10, 10)}};
+    s = {{rng.Uniform(-10, 10), rng.Uniform(-10, 10)},
+         {rng.Uniform(-10, 10), rng.Uniform(-10, 10)}};
   }
   size_t k = 0;
   for (auto _ : state) {

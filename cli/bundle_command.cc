@@ -24,7 +24,9 @@ constexpr char kUsage[] =
 absl::Status Inspect(const std::vector<std::string>& args) {
   Flags flags;
   const std::string cmd = "bundle inspect";
-  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, "astroconv bundle inspect BUNDLE [--json]", args, {{"json", false, "print JSON"}}, flags));
+  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on,
+                             ParseOrHelp(cmd, "astroconv bundle inspect BUNDLE [--json]", args,
+                                         {{"json", false, "print JSON"}}, flags));
   if (!go_on) return absl::OkStatus();  // --help printed
   if (flags.positional().size() != 1) return absl::InvalidArgumentError("give exactly one BUNDLE");
   const std::string path = flags.positional()[0];
@@ -37,45 +39,80 @@ absl::Status Inspect(const std::vector<std::string>& args) {
   if (flags.Has("json")) {
     JsonWriter w;
     w.BeginObject()
-        .Key("bundle").String(path)
-        .Key("format_version").Int(b->format_version())
-        .Key("checksum").String(b->checksum())
-        .Key("bytes").Int(static_cast<int64_t>(std::filesystem::file_size(path)))
-        .Key("layout").String(i.layout)
-        .Key("scenario").String(ScenarioName(i.scenario))
-        .Key("robots").Int(b->robots())
-        .Key("support_vectors").Int(b->support_vectors())
-        .Key("stored_runs").Int(b->stored_runs())
-        .Key("parity_encoding").BeginArray().Double(i.encoding.clockwise).Double(i.encoding.counter_clockwise).EndArray()
-        .Key("features").String(FeatureSetName(i.features.set))
-        .Key("clearance_clip_mm").Double(i.features.clearance_clip_mm)
-        .Key("hyperparameters").BeginObject();
+        .Key("bundle")
+        .String(path)
+        .Key("format_version")
+        .Int(b->format_version())
+        .Key("checksum")
+        .String(b->checksum())
+        .Key("bytes")
+        .Int(static_cast<int64_t>(std::filesystem::file_size(path)))
+        .Key("layout")
+        .String(i.layout)
+        .Key("scenario")
+        .String(ScenarioName(i.scenario))
+        .Key("robots")
+        .Int(b->robots())
+        .Key("support_vectors")
+        .Int(b->support_vectors())
+        .Key("stored_runs")
+        .Int(b->stored_runs())
+        .Key("parity_encoding")
+        .BeginArray()
+        .Double(i.encoding.clockwise)
+        .Double(i.encoding.counter_clockwise)
+        .EndArray()
+        .Key("features")
+        .String(FeatureSetName(i.features.set))
+        .Key("clearance_clip_mm")
+        .Double(i.features.clearance_clip_mm)
+        .Key("hyperparameters")
+        .BeginObject();
     for (const auto& [t, h] : i.hyper.entries()) {
-      w.Key(absl::StrFormat("%d", t)).BeginObject().Key("omega1").Double(h.omega1).Key("sigma").Double(h.sigma).EndObject();
+      w.Key(absl::StrFormat("%d", t))
+          .BeginObject()
+          .Key("omega1")
+          .Double(h.omega1)
+          .Key("sigma")
+          .Double(h.sigma)
+          .EndObject();
     }
     w.EndObject().Key("neighbourhood_types").BeginObject();
     for (auto [t, c] : nt) w.Key(absl::StrFormat("%d", t)).Int(c);
     w.EndObject()
-        .Key("calibration").String(i.calibration)
-        .Key("training_data").String(i.training_data)
-        .Key("training_checksum").String(i.training_checksum)
-        .Key("training_runs").Int(i.training_runs)
-        .Key("calibration_runs").Int(i.calibration_runs)
-        .Key("command").String(i.command)
-        .Key("created_utc").String(i.created_utc)
+        .Key("calibration")
+        .String(i.calibration)
+        .Key("training_data")
+        .String(i.training_data)
+        .Key("training_checksum")
+        .String(i.training_checksum)
+        .Key("training_runs")
+        .Int(i.training_runs)
+        .Key("calibration_runs")
+        .Int(i.calibration_runs)
+        .Key("command")
+        .String(i.command)
+        .Key("created_utc")
+        .String(i.created_utc)
         .EndObject();
     std::printf("%s\n", w.str().c_str());
     return absl::OkStatus();
   }
-  std::printf("%s: astroconv model bundle v%u, checksum %s\n", path.c_str(), b->format_version(), b->checksum().c_str());
-  std::printf("layout %s, %s scenario, %d robots, %ld support vectors over %d stored runs\n", i.layout.c_str(),
-              std::string(ScenarioName(i.scenario)).c_str(), b->robots(), b->support_vectors(), b->stored_runs());
+  std::printf("%s: astroconv model bundle v%u, checksum %s\n", path.c_str(), b->format_version(),
+              b->checksum().c_str());
+  std::printf("layout %s, %s scenario, %d robots, %ld support vectors over %d stored runs\n",
+              i.layout.c_str(), std::string(ScenarioName(i.scenario)).c_str(), b->robots(),
+              b->support_vectors(), b->stored_runs());
   std::printf("features: %s", std::string(FeatureSetName(i.features.set)).c_str());
-  if (i.features.set == FeatureSet::kClearance) std::printf(" (clearances clipped to %.3g mm)", i.features.clearance_clip_mm);
+  if (i.features.set == FeatureSet::kClearance)
+    std::printf(" (clearances clipped to %.3g mm)", i.features.clearance_clip_mm);
   std::printf("\n");
-  for (const auto& [t, h] : i.hyper.entries()) std::printf("  NT%d: omega1 %.4g, sigma %.4g (%d robots)\n", t, h.omega1, h.sigma, nt.count(t) ? nt.at(t) : 0);
-  std::printf("trained on %s (outcome checksum %s): %d runs, %d held out for calibration (%s)\n", i.training_data.c_str(),
-              i.training_checksum.c_str(), i.training_runs, i.calibration_runs, i.calibration.c_str());
+  for (const auto& [t, h] : i.hyper.entries())
+    std::printf("  NT%d: omega1 %.4g, sigma %.4g (%d robots)\n", t, h.omega1, h.sigma,
+                nt.count(t) ? nt.at(t) : 0);
+  std::printf("trained on %s (outcome checksum %s): %d runs, %d held out for calibration (%s)\n",
+              i.training_data.c_str(), i.training_checksum.c_str(), i.training_runs,
+              i.calibration_runs, i.calibration.c_str());
   std::printf("made %s by: %s\n", i.created_utc.c_str(), i.command.c_str());
   return absl::OkStatus();
 }
@@ -83,8 +120,11 @@ absl::Status Inspect(const std::vector<std::string>& args) {
 absl::Status ExportLibsvm(const std::vector<std::string>& args) {
   Flags flags;
   const std::string cmd = "bundle export-libsvm";
-  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, "astroconv bundle export-libsvm BUNDLE --robot ID --out FILE", args,
-                   {{"robot", true, "robot id"}, {"out", true, "libsvm model file to write"}}, flags));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      const bool go_on,
+      ParseOrHelp(cmd, "astroconv bundle export-libsvm BUNDLE --robot ID --out FILE", args,
+                  {{"robot", true, "robot id"}, {"out", true, "libsvm model file to write"}},
+                  flags));
   if (!go_on) return absl::OkStatus();  // --help printed
   if (flags.positional().size() != 1 || !flags.Has("robot") || !flags.Has("out")) {
     return absl::InvalidArgumentError("give BUNDLE, --robot ID and --out FILE");
@@ -92,7 +132,8 @@ absl::Status ExportLibsvm(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(auto b, ModelBundle::Load(flags.positional()[0]));
   ASTROCONV_ASSIGN_OR_RETURN(auto robot, flags.Int("robot", 0, 0, b.robots() - 1));
   ASTROCONV_RETURN_IF_ERROR(WriteLibsvmModel(b, static_cast<int>(robot), flags.Get("out")));
-  std::printf("wrote robot %lld's model (%zu support vectors) to %s\n", robot, b.model(static_cast<int>(robot)).svm.coef.size(), flags.Get("out").c_str());
+  std::printf("wrote robot %lld's model (%zu support vectors) to %s\n", robot,
+              b.model(static_cast<int>(robot)).svm.coef.size(), flags.Get("out").c_str());
   return absl::OkStatus();
 }
 
@@ -103,9 +144,13 @@ absl::Status ExportLibsvm(const std::vector<std::string>& args) {
 absl::Status Merge(const std::vector<std::string>& args) {
   Flags flags;
   const std::string cmd = "bundle merge";
-  ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, "astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...", args,
-                   {{"data", true, "the dataset the shards were trained on"}, {"out", true, "bundle to write"},
-                    {"json", false, "print JSON"}}, flags));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      const bool go_on,
+      ParseOrHelp(cmd, "astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...", args,
+                  {{"data", true, "the dataset the shards were trained on"},
+                   {"out", true, "bundle to write"},
+                   {"json", false, "print JSON"}},
+                  flags));
   if (!go_on) return absl::OkStatus();  // --help printed
   if (!flags.Has("data") || !flags.Has("out") || flags.positional().empty()) {
     return absl::InvalidArgumentError("give --data DATASET, --out BUNDLE and the model shards");
@@ -119,28 +164,32 @@ absl::Status Merge(const std::vector<std::string>& args) {
     ASTROCONV_ASSIGN_OR_RETURN(auto shard, LoadModelShard(path));
     const BundleInfo& i = shard.info;
     auto mismatch = [&](const char* what) {
-      return absl::FailedPreconditionError(absl::StrFormat("%s: its %s differs from %s's", path, what,
-                                                                            flags.positional()[0]));
+      return absl::FailedPreconditionError(
+          absl::StrFormat("%s: its %s differs from %s's", path, what, flags.positional()[0]));
     };
-    if (i.training_checksum != data.OutcomeChecksum() || shard.dataset_runs != data.runs() || shard.robots != data.robots()) {
-      return absl::FailedPreconditionError(absl::StrFormat(
-                                  "%s was not trained on %s (outcome checksum %s, not %s)", path, flags.Get("data"),
-                                  i.training_checksum, data.OutcomeChecksum()));
+    if (i.training_checksum != data.OutcomeChecksum() || shard.dataset_runs != data.runs() ||
+        shard.robots != data.robots()) {
+      return absl::FailedPreconditionError(
+          absl::StrFormat("%s was not trained on %s (outcome checksum %s, not %s)", path,
+                          flags.Get("data"), i.training_checksum, data.OutcomeChecksum()));
     }
     if (first) {
       info = i;
       first = false;
     } else if (i.hyper.entries() != info.hyper.entries()) {
       return mismatch("hyperparameter table");
-    } else if (i.features.set != info.features.set || i.features.clearance_clip_mm != info.features.clearance_clip_mm) {
+    } else if (i.features.set != info.features.set ||
+               i.features.clearance_clip_mm != info.features.clearance_clip_mm) {
       return mismatch("feature set");
-    } else if (i.training_runs != info.training_runs || i.calibration_runs != info.calibration_runs) {
+    } else if (i.training_runs != info.training_runs ||
+               i.calibration_runs != info.calibration_runs) {
       return mismatch("calibration split");
     }
     for (size_t k = 0; k < shard.models.size(); ++k) {
       const size_t r = static_cast<size_t>(shard.first_robot) + k;
       if (!from[r].empty()) {
-        return absl::FailedPreconditionError(absl::StrFormat("robot %d is in %s and in %s", r, from[r], path));
+        return absl::FailedPreconditionError(
+            absl::StrFormat("robot %d is in %s and in %s", r, from[r], path));
       }
       from[r] = path;
       models[r] = std::move(shard.models[k]);
@@ -159,16 +208,22 @@ absl::Status Merge(const std::vector<std::string>& args) {
   if (flags.Has("json")) {
     JsonWriter w;
     w.BeginObject()
-        .Key("robots").Int((reloaded)->robots())
-        .Key("shards").Int(static_cast<int64_t>(flags.positional().size()))
-        .Key("support_vectors").Int((reloaded)->support_vectors())
-        .Key("bundle").String(flags.Get("out"))
-        .Key("bundle_checksum").String((reloaded)->checksum())
+        .Key("robots")
+        .Int((reloaded)->robots())
+        .Key("shards")
+        .Int(static_cast<int64_t>(flags.positional().size()))
+        .Key("support_vectors")
+        .Int((reloaded)->support_vectors())
+        .Key("bundle")
+        .String(flags.Get("out"))
+        .Key("bundle_checksum")
+        .String((reloaded)->checksum())
         .EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
-    std::printf("merged %zu shards into %s: %d robots, %ld support vectors (%s)\n", flags.positional().size(),
-                flags.Get("out").c_str(), (reloaded)->robots(), (reloaded)->support_vectors(), (reloaded)->checksum().c_str());
+    std::printf("merged %zu shards into %s: %d robots, %ld support vectors (%s)\n",
+                flags.positional().size(), flags.Get("out").c_str(), (reloaded)->robots(),
+                (reloaded)->support_vectors(), (reloaded)->checksum().c_str());
   }
   return absl::OkStatus();
 }
@@ -182,7 +237,8 @@ absl::Status BundleCommand(const std::vector<std::string>& args) {
   if (args[0] == "inspect") return Inspect(rest);
   if (args[0] == "export-libsvm") return ExportLibsvm(rest);
   if (args[0] == "merge") return Merge(rest);
-  return absl::InvalidArgumentError(absl::StrFormat("unknown action '%s'\nusage: %s", args[0], kUsage));
+  return absl::InvalidArgumentError(
+      absl::StrFormat("unknown action '%s'\nusage: %s", args[0], kUsage));
 }
 
 }  // namespace astroconv::cli

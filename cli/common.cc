@@ -20,7 +20,8 @@ std::string g_command_line;
 std::vector<FlagSpec> LayoutFlagSpecs() {
   return {
       {"layout", true, "sdss-v-487 (default), sdss-v-apo (needs --wok-dir) or hex-N"},
-      {"wok-dir", true, "folder with SDSS-V's wokCoords.csv, positionerTable.csv, fiducialCoords.csv"},
+      {"wok-dir", true,
+       "folder with SDSS-V's wokCoords.csv, positionerTable.csv, fiducialCoords.csv"},
       {"robots", true, "N: an N-robot hexagonal layout (same as --layout hex-N)"},
   };
 }
@@ -31,8 +32,10 @@ std::vector<FlagSpec> SimulatorFlagSpecs() {
       {"fiducial-radius-mm", true, "fiducial radius (default 1.5)"},
       {"repulsion-gain", true, "potential-field repulsion gain (default 0.01)"},
       {"repulsion-range-mm", true, "clearance below which repulsion acts (default 1.0)"},
-      {"arrived-attraction", true, "attraction factor of robots that reached their target (default 0.1)"},
-      {"deadlock-window", true, "steps without any robot getting closer that end a run (default 200)"},
+      {"arrived-attraction", true,
+       "attraction factor of robots that reached their target (default 0.1)"},
+      {"deadlock-window", true,
+       "steps without any robot getting closer that end a run (default 200)"},
       {"max-steps", true, "time limit of a run in steps (default 10000)"},
   };
 }
@@ -55,8 +58,10 @@ std::vector<FlagSpec> JobFlagSpecs() {
 
 std::vector<FlagSpec> FeatureFlagSpecs() {
   return {
-      {"features", true, "feature set: paper (eq. cons/gen, default) or clearance (paper + target-pose clearances)"},
-      {"clearance-clip", true, "clearance features are clipped to [0, MM] (default 1 = the simulator's repulsion range)"},
+      {"features", true,
+       "feature set: paper (eq. cons/gen, default) or clearance (paper + target-pose clearances)"},
+      {"clearance-clip", true,
+       "clearance features are clipped to [0, MM] (default 1 = the simulator's repulsion range)"},
   };
 }
 
@@ -122,10 +127,14 @@ absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags) {
 std::string SamplerJson(const SamplerOptions& options, double r_max_mm) {
   JsonWriter w;
   w.BeginObject()
-      .Key("decollide").Bool(options.decollide)
-      .Key("r_max_mm").Double(r_max_mm)
-      .Key("max_draws_per_robot").Int(options.max_draws_per_robot)
-      .Key("max_restarts").Int(options.max_restarts)
+      .Key("decollide")
+      .Bool(options.decollide)
+      .Key("r_max_mm")
+      .Double(r_max_mm)
+      .Key("max_draws_per_robot")
+      .Int(options.max_draws_per_robot)
+      .Key("max_restarts")
+      .Int(options.max_restarts)
       .EndObject();
   return w.str();
 }
@@ -141,7 +150,8 @@ absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
     ASTROCONV_ASSIGN_OR_RETURN(auto set, ParseFeatureSet(flags.Get("features")));
     in.feature_options.set = set;
   }
-  ASTROCONV_ASSIGN_OR_RETURN(auto clip, flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      auto clip, flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0));
   in.feature_options.clearance_clip_mm = clip;
   in.features = std::make_unique<FeatureBuilder>(*in.plane, h.scenario == Scenario::kGeneralized,
                                                  ParityEncoding{}, in.feature_options);
@@ -158,8 +168,8 @@ absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std:
   auto bundle = std::make_shared<const ModelBundle>(std::move(loaded));
   auto evaluator = FastEvaluator::Create(bundle);
   if (!evaluator.ok()) {
-    return absl::Status(evaluator.status().code(),
-                        absl::StrFormat("%s cannot be served: %s", path, evaluator.status().message()));
+    return absl::Status(evaluator.status().code(), absl::StrFormat("%s cannot be served: %s", path,
+                                                                   evaluator.status().message()));
   }
   return bundle;
 }
@@ -171,7 +181,8 @@ absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const Mode
   if (!servable.ok()) {
     std::error_code ignored;
     std::filesystem::remove(path, ignored);
-    return absl::Status(servable.status().code(), absl::StrFormat("%s (the file was removed)", servable.status().message()));
+    return absl::Status(servable.status().code(),
+                        absl::StrFormat("%s (the file was removed)", servable.status().message()));
   }
   return servable;
 }
@@ -179,12 +190,16 @@ absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const Mode
 int ExitCode(const std::string& command, const absl::Status& status) {
   if (status.ok()) return kExitOk;
   if (!status.message().empty()) {
-    std::fprintf(stderr, "astroconv %s: %s\n", command.c_str(), std::string(status.message()).c_str());
+    std::fprintf(stderr, "astroconv %s: %s\n", command.c_str(),
+                 std::string(status.message()).c_str());
   }
   switch (status.code()) {
-    case absl::StatusCode::kCancelled: return kExitInterrupted;
-    case absl::StatusCode::kInvalidArgument: return kExitUsage;
-    default: return kExitFailure;
+    case absl::StatusCode::kCancelled:
+      return kExitInterrupted;
+    case absl::StatusCode::kInvalidArgument:
+      return kExitUsage;
+    default:
+      return kExitFailure;
   }
 }
 
@@ -196,8 +211,8 @@ void SetCommandLine(int argc, char** argv) {
 }
 
 absl::StatusOr<bool> ParseOrHelp(const std::string& command, const std::string& usage,
-                                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
-                                 Flags& flags) {
+                                 const std::vector<std::string>& args,
+                                 const std::vector<FlagSpec>& specs, Flags& flags) {
   for (const auto& a : args) {
     if (a == "--help" || a == "-h") {
       std::printf("usage: %s\n\nflags:\n%s", usage.c_str(), FlagHelp(specs).c_str());
@@ -206,7 +221,8 @@ absl::StatusOr<bool> ParseOrHelp(const std::string& command, const std::string& 
   }
   auto parsed = Flags::Parse(command, args, specs);
   if (!parsed.ok()) {
-    return absl::Status(parsed.status().code(), absl::StrFormat("%s\nusage: %s", parsed.status().message(), usage));
+    return absl::Status(parsed.status().code(),
+                        absl::StrFormat("%s\nusage: %s", parsed.status().message(), usage));
   }
   flags = *std::move(parsed);
   return true;

@@ -39,7 +39,8 @@ std::vector<FlagSpec> SamplerFlagSpecs();
 std::vector<FlagSpec> JobFlagSpecs();
 // --threads in [1, 1024], default the number of cores.
 absl::StatusOr<int> ThreadsFromFlags(const Flags& flags);
-// --features paper|clearance and --clearance-clip MM (train, evaluate, tune; core/model/features.h).
+// --features paper|clearance and --clearance-clip MM (train, evaluate, tune;
+// core/model/features.h).
 std::vector<FlagSpec> FeatureFlagSpecs();
 
 absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags);
@@ -84,8 +85,8 @@ void SetCommandLine(int argc, char** argv);
 // command stops there, successfully). Error: INVALID_ARGUMENT, the message followed by a line
 // "usage: <usage>".
 absl::StatusOr<bool> ParseOrHelp(const std::string& command, const std::string& usage,
-                                 const std::vector<std::string>& args, const std::vector<FlagSpec>& specs,
-                                 Flags& flags);
+                                 const std::vector<std::string>& args,
+                                 const std::vector<FlagSpec>& specs, Flags& flags);
 
 }  // namespace astroconv::cli
 

@@ -1,4 +1,5 @@
-// astroconv field: a field of targets for the planner loop, generated or imported (core/plan/field.h).
+// astroconv field: a field of targets for the planner loop, generated or imported
+// (core/plan/field.h).
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -14,7 +15,8 @@ namespace astroconv::cli {
 namespace {
 
 constexpr char kUsage[] =
-    "astroconv field [--layout ...] [--targets-per-robot D] [--priorities K] [--seed S] --out FIELD.csv [--json]\n"
+    "astroconv field [--layout ...] [--targets-per-robot D] [--priorities K] [--seed S] --out "
+    "FIELD.csv [--json]\n"
     "       astroconv field import --csv FILE [--layout ...] [--out FIELD.csv] [--json]";
 
 // The summary both forms print: counts, and the targets per priority.
@@ -26,12 +28,18 @@ void PrintSummary(const Field& field, const std::string& out, bool json, bool im
   if (json) {
     JsonWriter w;
     w.BeginObject()
-        .Key("targets").Int(n)
-        .Key("robots").Int(field.robots())
-        .Key("reachable_pairs").Int(field.reachable_pairs())
-        .Key("mean_robots_per_target").Double(mean)
-        .Key("priorities").Int(field.priorities())
-        .Key("targets_per_priority").BeginArray();
+        .Key("targets")
+        .Int(n)
+        .Key("robots")
+        .Int(field.robots())
+        .Key("reachable_pairs")
+        .Int(field.reachable_pairs())
+        .Key("mean_robots_per_target")
+        .Double(mean)
+        .Key("priorities")
+        .Int(field.priorities())
+        .Key("targets_per_priority")
+        .BeginArray();
     for (long long c : per_priority) w.Int(c);
     w.EndArray();
     if (imported) w.Key("skipped").Int(field.skipped());
@@ -40,11 +48,14 @@ void PrintSummary(const Field& field, const std::string& out, bool json, bool im
     std::printf("%s\n", w.str().c_str());
     return;
   }
-  std::printf("field of %d targets for %d robots: %lld reachable (robot, target) pairs, %.2f robots per target",
-              n, field.robots(), field.reachable_pairs(), mean);
+  std::printf(
+      "field of %d targets for %d robots: %lld reachable (robot, target) pairs, %.2f robots per "
+      "target",
+      n, field.robots(), field.reachable_pairs(), mean);
   if (imported) std::printf("; %d targets out of every robot's reach skipped", field.skipped());
   std::printf("\ntargets per priority (1 = most wanted):");
-  for (size_t k = 0; k < per_priority.size(); ++k) std::printf(" %zu: %lld", k + 1, per_priority[k]);
+  for (size_t k = 0; k < per_priority.size(); ++k)
+    std::printf(" %zu: %lld", k + 1, per_priority[k]);
   std::printf("%s\n", out.empty() ? "" : (" -> " + out).c_str());
 }
 
@@ -75,12 +86,15 @@ absl::Status Import(const std::vector<std::string>& args) {
 }  // namespace
 
 absl::Status FieldCommand(const std::vector<std::string>& args) {
-  if (!args.empty() && args[0] == "import") return Import(std::vector<std::string>(args.begin() + 1, args.end()));
+  if (!args.empty() && args[0] == "import")
+    return Import(std::vector<std::string>(args.begin() + 1, args.end()));
   const std::string cmd = "field";
   std::vector<FlagSpec> specs = LayoutFlagSpecs();
   for (FlagSpec s : std::vector<FlagSpec>{
-           {"targets-per-robot", true, "targets in the field per robot (default 2: ~3 robots reach a point)"},
-           {"priorities", true, "priority levels, 1 = most wanted; level k drawn with weight k (default 3)"},
+           {"targets-per-robot", true,
+            "targets in the field per robot (default 2: ~3 robots reach a point)"},
+           {"priorities", true,
+            "priority levels, 1 = most wanted; level k drawn with weight k (default 3)"},
            {"seed", true, "seed of the field (default 1)"},
            {"out", true, "the field CSV to write: target_id,x_mm,y_mm,priority"},
            {"json", false, "print one JSON summary object"},

@@ -39,10 +39,12 @@ int main(int argc, char** argv) {
   }
   // The name a failure is reported under: the command, with its action where it has actions.
   std::string name = command;
-  if (!args.empty() && ((command == "dataset" && (args[0] == "summary" || args[0] == "export" || args[0] == "import" ||
-                                                  args[0] == "merge")) ||
-                        (command == "bundle" && (args[0] == "inspect" || args[0] == "export-libsvm" || args[0] == "merge")) ||
-                        (command == "field" && args[0] == "import"))) {
+  if (!args.empty() &&
+      ((command == "dataset" && (args[0] == "summary" || args[0] == "export" ||
+                                 args[0] == "import" || args[0] == "merge")) ||
+       (command == "bundle" &&
+        (args[0] == "inspect" || args[0] == "export-libsvm" || args[0] == "merge")) ||
+       (command == "field" && args[0] == "import"))) {
     name += " " + args[0];
   }
   using Command = absl::Status (*)(const std::vector<std::string>&);

@@ -20,8 +20,9 @@ namespace astroconv::cli {
 // null) is updated by whichever worker finishes a task, under a lock. After a task fails no new
 // task starts; the result is the failure of the lowest k (every lower k has run by then, so it
 // is the same whatever the threads), or OK.
-inline absl::Status ParallelFor(int count, int threads, const std::function<absl::Status(int)>& task,
-                                Progress* progress, long already = 0) {
+inline absl::Status ParallelFor(int count, int threads,
+                                const std::function<absl::Status(int)>& task, Progress* progress,
+                                long already = 0) {
   std::atomic<int> next{0};
   std::atomic<long> done{0};
   std::atomic<bool> failed{false};

@@ -20,8 +20,12 @@ std::string Duration(double s) {
 }  // namespace
 
 Progress::Progress(std::string label, long total, long already, bool enabled)
-    : label_(std::move(label)), total_(total), already_(already), enabled_(enabled),
-      tty_(isatty(STDERR_FILENO) != 0), start_(std::chrono::steady_clock::now()),
+    : label_(std::move(label)),
+      total_(total),
+      already_(already),
+      enabled_(enabled),
+      tty_(isatty(STDERR_FILENO) != 0),
+      start_(std::chrono::steady_clock::now()),
       last_print_(start_) {}
 
 void Progress::Update(long done) {
@@ -39,7 +43,8 @@ void Progress::Finish(long done) {
 }
 
 void Progress::Print(long done, bool final_line) {
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double rate = elapsed > 0 ? static_cast<double>(done - already_) / elapsed : 0.0;
   const double eta = rate > 0 ? static_cast<double>(total_ - done) / rate : -1.0;
   const double frac = total_ > 0 ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
@@ -48,9 +53,9 @@ void Progress::Print(long done, bool final_line) {
     const int filled = static_cast<int>(frac * kWidth);
     std::string bar(static_cast<size_t>(filled), '#');
     bar += std::string(static_cast<size_t>(kWidth - filled), '.');
-    std::fprintf(stderr, "\r%s [%s] %ld/%ld %5.1f%%  %.1f/s  ETA %s   %s", label_.c_str(), bar.c_str(),
-                 done, total_, 100.0 * frac, rate, final_line ? Duration(0).c_str() : Duration(eta).c_str(),
-                 final_line ? "\n" : "");
+    std::fprintf(stderr, "\r%s [%s] %ld/%ld %5.1f%%  %.1f/s  ETA %s   %s", label_.c_str(),
+                 bar.c_str(), done, total_, 100.0 * frac, rate,
+                 final_line ? Duration(0).c_str() : Duration(eta).c_str(), final_line ? "\n" : "");
   } else {
     std::fprintf(stderr, "%s: %ld/%ld (%.1f%%), %.1f/s, elapsed %s, ETA %s\n", label_.c_str(), done,
                  total_, 100.0 * frac, rate, Duration(elapsed).c_str(),

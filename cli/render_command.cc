@@ -15,7 +15,8 @@ namespace astroconv::cli {
 namespace {
 
 constexpr char kUsage[] =
-    "astroconv render (--data FILE | [--layout ...] [--scenario S] [--seed S]) [--run K] --out FILE.png|FILE.svg [--size PX]";
+    "astroconv render (--data FILE | [--layout ...] [--scenario S] [--seed S]) [--run K] --out "
+    "FILE.png|FILE.svg [--size PX]";
 
 // A number field of the flat JSON object the simulator parameters are stored as.
 double JsonNumber(const std::string& json, const std::string& key, double fallback) {
@@ -54,18 +55,22 @@ absl::Status RenderCommand(const std::vector<std::string>& args) {
   if (flags.Has("data")) {
     ASTROCONV_ASSIGN_OR_RETURN(auto d, Dataset::Load(flags.Get("data"), /*allow_incomplete=*/true));
     if (run_index >= d.runs() || !d.done(static_cast<int>(run_index))) {
-      return absl::InvalidArgumentError(absl::StrFormat("run %d is not in %s (%d runs)", run_index, flags.Get("data"), d.runs()));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("run %d is not in %s (%d runs)", run_index, flags.Get("data"), d.runs()));
     }
-    ASTROCONV_ASSIGN_OR_RETURN(auto p, FocalPlane::FromBases(d.header().layout, d.header().bases, d.header().fiducials));
+    ASTROCONV_ASSIGN_OR_RETURN(
+        auto p, FocalPlane::FromBases(d.header().layout, d.header().bases, d.header().fiducials));
     plane = std::move(p);
     record = d.Run(static_cast<int>(run_index));
     const std::string& sp = d.header().simulator_params;
-    options.collision.buffer_mm = JsonNumber(sp, "collision_buffer_mm", options.collision.buffer_mm);
-    options.collision.fiducial_radius_mm = JsonNumber(sp, "fiducial_radius_mm", options.collision.fiducial_radius_mm);
+    options.collision.buffer_mm =
+        JsonNumber(sp, "collision_buffer_mm", options.collision.buffer_mm);
+    options.collision.fiducial_radius_mm =
+        JsonNumber(sp, "fiducial_radius_mm", options.collision.fiducial_radius_mm);
     options.arms.alpha_mm = JsonNumber(sp, "alpha_len_mm", options.arms.alpha_mm);
     options.arms.beta_mm = JsonNumber(sp, "beta_len_mm", options.arms.beta_mm);
-    options.title = absl::StrFormat("%s run %d (%s, %s)", flags.Get("data"), run_index, d.header().layout,
-                                    ScenarioName(d.header().scenario));
+    options.title = absl::StrFormat("%s run %d (%s, %s)", flags.Get("data"), run_index,
+                                    d.header().layout, ScenarioName(d.header().scenario));
   } else {
     ASTROCONV_ASSIGN_OR_RETURN(auto p, LayoutFromFlags(flags));
     plane = std::move(p);
@@ -80,13 +85,15 @@ absl::Status RenderCommand(const std::vector<std::string>& args) {
     record = MakeRunRecord(assignment, result);
     options.arms = params.arms;
     options.collision = params.collision;
-    options.title = absl::StrFormat("%s, %s, seed %d, run %d: %s after %d steps", plane->name(), ScenarioName(so.scenario),
-                                    seed, run_index, StopReasonName(result.stop_reason), result.steps);
+    options.title = absl::StrFormat("%s, %s, seed %d, run %d: %s after %d steps", plane->name(),
+                                    ScenarioName(so.scenario), seed, run_index,
+                                    StopReasonName(result.stop_reason), result.steps);
   }
   ASTROCONV_RETURN_IF_ERROR(RenderRunToFile(*plane, record, options, flags.Get("out")));
   int converged = 0;
   for (auto c : record.converged) converged += c;
-  std::printf("wrote %s: %d of %zu robots converged\n", flags.Get("out").c_str(), converged, record.converged.size());
+  std::printf("wrote %s: %d of %zu robots converged\n", flags.Get("out").c_str(), converged,
+              record.converged.size());
   return absl::OkStatus();
 }
 

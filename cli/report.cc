@@ -15,7 +15,8 @@ absl::Status WriteDataFile(const std::string& path, const std::string& header,
   if (!out) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", path));
   out << "# " << header << "\n";
   for (const auto& row : rows) {
-    for (size_t k = 0; k < row.size(); ++k) out << (k ? " " : "") << absl::StrFormat("%.6g", row[k]);
+    for (size_t k = 0; k < row.size(); ++k)
+      out << (k ? " " : "") << absl::StrFormat("%.6g", row[k]);
     out << "\n";
   }
   return out ? absl::OkStatus() : absl::DataLossError(absl::StrFormat("%s: write failed", path));

@@ -30,8 +30,10 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv simulate --scenario constrained|generalized --runs N --seed S [--out FILE "
-    "[--resume|--overwrite]] [--first-run K] [--threads T] [--layout ...] [--json] [--trajectory FILE.csv]\n"
-    "       astroconv simulate --assignment FILE.csv [--out FILE [--resume|--overwrite]] [--scenario ...] [--json] ...";
+    "[--resume|--overwrite]] [--first-run K] [--threads T] [--layout ...] [--json] [--trajectory "
+    "FILE.csv]\n"
+    "       astroconv simulate --assignment FILE.csv [--out FILE [--resume|--overwrite]] "
+    "[--scenario ...] [--json] ...";
 
 std::atomic<bool> g_interrupted{false};
 
@@ -41,8 +43,8 @@ extern "C" void OnSignal(int) { g_interrupted.store(true); }
 // as the sampler's decollide would; the scenario is --scenario's when given, else constrained
 // when every parity of the file is the same. Errors name the file, the assignment and the robot.
 absl::StatusOr<AssignmentFile> LoadGivenAssignments(const Flags& flags, const FocalPlane& plane,
-                                                    const SimulatorParams& params, const PoseGrid& grid,
-                                                    SamplerOptions& options) {
+                                                    const SimulatorParams& params,
+                                                    const PoseGrid& grid, SamplerOptions& options) {
   const std::string path = flags.Get("assignment");
   ASTROCONV_ASSIGN_OR_RETURN(auto file, ReadAssignmentCsv(path, plane, options.constrained_parity));
   const Parity first = file.assignments[0].parity[0];
@@ -50,17 +52,22 @@ absl::StatusOr<AssignmentFile> LoadGivenAssignments(const Flags& flags, const Fo
   for (const Assignment& a : file.assignments) {
     for (Parity p : a.parity) one_parity &= p == first;
   }
-  if (!flags.Has("scenario")) options.scenario = one_parity ? Scenario::kConstrained : Scenario::kGeneralized;
+  if (!flags.Has("scenario"))
+    options.scenario = one_parity ? Scenario::kConstrained : Scenario::kGeneralized;
   if (options.scenario == Scenario::kConstrained) {
     if (!one_parity) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s: the constrained scenario needs one parity for every robot, "
-                                                        "and the file's parities differ", path));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s: the constrained scenario needs one parity for every robot, "
+                          "and the file's parities differ",
+                          path));
     }
     options.constrained_parity = first;
   }
   for (size_t k = 0; k < file.assignments.size(); ++k) {
-    if (auto s = CheckAssignment(file.assignments[k], plane, params.arms, params.collision, grid); !s.ok()) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s: assignment %d: %s", path, file.candidates[k], s.message()));
+    if (auto s = CheckAssignment(file.assignments[k], plane, params.arms, params.collision, grid);
+        !s.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s: assignment %d: %s", path, file.candidates[k], s.message()));
     }
   }
   return file;
@@ -80,9 +87,12 @@ std::string GivenJson(const AssignmentFile& file, const std::string& path) {
   }
   JsonWriter w;
   w.BeginObject()
-      .Key("assignment_file").String(std::filesystem::absolute(path).string())
-      .Key("assignments").Int(static_cast<int64_t>(file.assignments.size()))
-      .Key("assignment_checksum").String(h.Hex())
+      .Key("assignment_file")
+      .String(std::filesystem::absolute(path).string())
+      .Key("assignments")
+      .Int(static_cast<int64_t>(file.assignments.size()))
+      .Key("assignment_checksum")
+      .String(h.Hex())
       .EndObject();
   return w.str();
 }
@@ -100,7 +110,8 @@ absl::Status WriteTrajectory(const Simulator& sim, const Assignment& assignment,
   const double step_deg = sim.grid().step_deg();
   result = sim.Run(assignment, [&](int step, const std::vector<GridPose>& poses) {
     for (size_t i = 0; i < poses.size(); ++i) {
-      out << absl::StrFormat("%d,%d,%.1f,%.1f\n", step, i, poses[i].alpha * step_deg, poses[i].beta * step_deg);
+      out << absl::StrFormat("%d,%d,%.1f,%.1f\n", step, i, poses[i].alpha * step_deg,
+                             poses[i].beta * step_deg);
     }
   });
   if (!out) return absl::DataLossError(absl::StrFormat("%s: write failed", path));
@@ -108,8 +119,9 @@ absl::Status WriteTrajectory(const Simulator& sim, const Assignment& assignment,
 }
 
 // The dataset header of the job (compared on --resume).
-DatasetHeader JobHeader(const FocalPlane& plane, const Simulator& sim, const SamplerOptions& sampler_options,
-                        const TargetSampler& sampler, std::uint64_t seed, long long runs, long long first_run,
+DatasetHeader JobHeader(const FocalPlane& plane, const Simulator& sim,
+                        const SamplerOptions& sampler_options, const TargetSampler& sampler,
+                        std::uint64_t seed, long long runs, long long first_run,
                         const AssignmentFile* given, const std::string& assignment_path) {
   DatasetHeader header;
   header.layout = plane.name();
@@ -134,8 +146,9 @@ DatasetHeader JobHeader(const FocalPlane& plane, const Simulator& sim, const Sam
 // Simulates the `pending` runs on `threads` threads and records each as it finishes (in `stats`,
 // and in `writer`, flushed after every batch: a killed job loses only the runs in flight). Stops
 // early on SIGINT/SIGTERM (the runs done are kept) or on the first failure, which it returns.
-absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const Simulator& sim, const TargetSampler& sampler,
-                            std::uint64_t seed, long long first_run, const AssignmentFile* given, DatasetWriter* writer,
+absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const Simulator& sim,
+                            const TargetSampler& sampler, std::uint64_t seed, long long first_run,
+                            const AssignmentFile* given, DatasetWriter* writer,
                             std::vector<RunSummary>& stats, long& done_count, bool show_progress) {
   absl::Status failure;
   std::signal(SIGINT, OnSignal);
@@ -145,7 +158,8 @@ absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const 
   std::deque<Finished> finished;
   std::atomic<size_t> next{0};
   std::atomic<bool> stop{false};
-  int workers_left = static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), std::max<size_t>(pending.size(), 1)));
+  int workers_left = static_cast<int>(
+      std::min<size_t>(static_cast<size_t>(threads), std::max<size_t>(pending.size(), 1)));
   std::vector<std::thread> workers;
   if (!pending.empty()) {
     for (int t = 0; t < workers_left; ++t) {
@@ -154,8 +168,9 @@ absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const 
           const size_t k = next.fetch_add(1);
           if (k >= pending.size()) break;
           const int index = pending[k];
-          absl::StatusOr<RunRecord> record = SimulateJobRun(
-              sim, sampler, seed, first_run, index, given ? &given->assignments[static_cast<size_t>(index)] : nullptr);
+          absl::StatusOr<RunRecord> record =
+              SimulateJobRun(sim, sampler, seed, first_run, index,
+                             given ? &given->assignments[static_cast<size_t>(index)] : nullptr);
           std::lock_guard<std::mutex> lock(mu);
           finished.push_back({index, std::move(record)});
           cv.notify_one();
@@ -169,17 +184,22 @@ absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const 
     workers_left = 0;
   }
 
-  Progress progress("simulate", static_cast<long>(stats.size()), done_count, show_progress && !pending.empty());
+  Progress progress("simulate", static_cast<long>(stats.size()), done_count,
+                    show_progress && !pending.empty());
   while (true) {
     std::unique_lock<std::mutex> lock(mu);
-    cv.wait_for(lock, std::chrono::milliseconds(200), [&] { return !finished.empty() || workers_left == 0; });
+    cv.wait_for(lock, std::chrono::milliseconds(200),
+                [&] { return !finished.empty() || workers_left == 0; });
     std::deque<Finished> batch;
     batch.swap(finished);
     const bool all_stopped = workers_left == 0;
     lock.unlock();
     for (Finished& f : batch) {
       if (!f.record.ok()) {
-        if (failure.ok()) failure = absl::Status(f.record.status().code(), absl::StrFormat("run %d: %s", f.index, f.record.status().message()));
+        if (failure.ok())
+          failure =
+              absl::Status(f.record.status().code(),
+                           absl::StrFormat("run %d: %s", f.index, f.record.status().message()));
         stop.store(true);
         continue;
       }
@@ -211,9 +231,10 @@ absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const 
 }
 
 // The summary on stdout: one JSON object with --json, else a few lines.
-void PrintSummary(const Flags& flags, const JobSummary& summary, const FocalPlane& plane, Scenario scenario,
-                  const DatasetHeader& header, std::uint64_t seed, long long first_run, int threads,
-                  const AssignmentFile* given, long this_invocation, double seconds) {
+void PrintSummary(const Flags& flags, const JobSummary& summary, const FocalPlane& plane,
+                  Scenario scenario, const DatasetHeader& header, std::uint64_t seed,
+                  long long first_run, int threads, const AssignmentFile* given,
+                  long this_invocation, double seconds) {
   const int robots = plane.robot_count();
   const size_t n_runs = static_cast<size_t>(summary.runs);
   const std::string out = flags.Get("out");
@@ -225,24 +246,42 @@ void PrintSummary(const Flags& flags, const JobSummary& summary, const FocalPlan
   if (flags.Has("json")) {
     JsonWriter w;
     w.BeginObject()
-        .Key("runs").Int(static_cast<int64_t>(n_runs))
-        .Key("robots").Int(robots)
-        .Key("scenario").String(ScenarioName(scenario))
-        .Key("mean_convergence").Double(mean)
-        .Key("collisions").Int(collisions)
-        .Key("seconds").Double(seconds)
-        .Key("outcome_checksum").String(checksum)
-        .Key("layout").String(plane.name())
-        .Key("seed").UInt(header.seed)
-        .Key("first_run").Int(first_run)
-        .Key("threads").Int(threads)
-        .Key("runs_this_invocation").Int(this_invocation)
-        .Key("runs_per_second").Double(seconds > 0 ? static_cast<double>(this_invocation) / seconds : 0.0)
-        .Key("non_converged_progressing_share").Double(progressing_share)
-        .Key("stop_reasons").BeginObject()
-        .Key("all_converged").Int(reasons[0])
-        .Key("deadlock").Int(reasons[1])
-        .Key("time_limit").Int(reasons[2])
+        .Key("runs")
+        .Int(static_cast<int64_t>(n_runs))
+        .Key("robots")
+        .Int(robots)
+        .Key("scenario")
+        .String(ScenarioName(scenario))
+        .Key("mean_convergence")
+        .Double(mean)
+        .Key("collisions")
+        .Int(collisions)
+        .Key("seconds")
+        .Double(seconds)
+        .Key("outcome_checksum")
+        .String(checksum)
+        .Key("layout")
+        .String(plane.name())
+        .Key("seed")
+        .UInt(header.seed)
+        .Key("first_run")
+        .Int(first_run)
+        .Key("threads")
+        .Int(threads)
+        .Key("runs_this_invocation")
+        .Int(this_invocation)
+        .Key("runs_per_second")
+        .Double(seconds > 0 ? static_cast<double>(this_invocation) / seconds : 0.0)
+        .Key("non_converged_progressing_share")
+        .Double(progressing_share)
+        .Key("stop_reasons")
+        .BeginObject()
+        .Key("all_converged")
+        .Int(reasons[0])
+        .Key("deadlock")
+        .Int(reasons[1])
+        .Key("time_limit")
+        .Int(reasons[2])
         .EndObject();
     w.Key("source").String(header.source);
     if (given) {
@@ -255,14 +294,19 @@ void PrintSummary(const Flags& flags, const JobSummary& summary, const FocalPlan
     w.EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
-    std::printf("simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %d threads)\n",
-                n_runs, std::string(ScenarioName(scenario)).c_str(), plane.name().c_str(), robots,
-                static_cast<unsigned long long>(seed), seconds,
-                seconds > 0 ? static_cast<double>(this_invocation) / seconds : 0.0, threads);
-    std::printf("mean convergence %.4f; collisions %ld; stops: %ld all converged, %ld deadlock, %ld time limit\n",
-                mean, collisions, reasons[0], reasons[1], reasons[2]);
-    std::printf("non-converged robots still progressing at the end: %.2f%%\n", 100.0 * progressing_share);
-    std::printf("outcome checksum %s%s\n", checksum.c_str(), out.empty() ? "" : (" -> " + out).c_str());
+    std::printf(
+        "simulated %zu %s runs on %s (%d robots), seed %llu, in %.1f s (%.1f runs/s, %d threads)\n",
+        n_runs, std::string(ScenarioName(scenario)).c_str(), plane.name().c_str(), robots,
+        static_cast<unsigned long long>(seed), seconds,
+        seconds > 0 ? static_cast<double>(this_invocation) / seconds : 0.0, threads);
+    std::printf(
+        "mean convergence %.4f; collisions %ld; stops: %ld all converged, %ld deadlock, %ld time "
+        "limit\n",
+        mean, collisions, reasons[0], reasons[1], reasons[2]);
+    std::printf("non-converged robots still progressing at the end: %.2f%%\n",
+                100.0 * progressing_share);
+    std::printf("outcome checksum %s%s\n", checksum.c_str(),
+                out.empty() ? "" : (" -> " + out).c_str());
   }
 }
 
@@ -275,16 +319,19 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
   for (FlagSpec s : std::vector<FlagSpec>{
            {"runs", true, "number of runs (default 100)"},
            {"seed", true, "job seed; run k uses a seed derived from (seed, k) (default 1)"},
-           {"first-run", true, "simulate runs first-run .. first-run + runs - 1 of the job (a shard; default 0)"},
+           {"first-run", true,
+            "simulate runs first-run .. first-run + runs - 1 of the job (a shard; default 0)"},
            {"out", true, "dataset file to write (HDF5); without it only the summary is printed"},
            {"resume", false, "continue an interrupted job in --out (same flags)"},
            {"overwrite", false, "replace an existing --out file"},
            {"threads", true, "worker threads (default: all cores)"},
            {"json", false, "print one JSON summary object on stdout"},
-           {"trajectory", true, "with --runs 1: write every step as step,robot_id,alpha_deg,beta_deg"},
+           {"trajectory", true,
+            "with --runs 1: write every step as step,robot_id,alpha_deg,beta_deg"},
            {"assignment", true,
             "simulate the assignments of this CSV (robot_id,x_mm,y_mm[,parity][,candidate|run_id]; "
-            "core/plan/assignment_file.h) instead of random ones: one run each, in candidate order"},
+            "core/plan/assignment_file.h) instead of random ones: one run each, in candidate "
+            "order"},
            {"verify-collisions", false, "check every robot pair after every step (slow)"},
            {"quiet", false, "no progress output"},
        }) {
@@ -318,22 +365,24 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
   if (flags.Has("assignment")) {
     for (const char* f : {"runs", "seed", "first-run"}) {
       if (flags.Has(f)) {
-        return absl::InvalidArgumentError(absl::StrFormat(
-                                    "--%s does not go with --assignment (the file gives the runs)", f));
+        return absl::InvalidArgumentError(
+            absl::StrFormat("--%s does not go with --assignment (the file gives the runs)", f));
       }
     }
-    ASTROCONV_ASSIGN_OR_RETURN(auto file, LoadGivenAssignments(flags, plane, params, sim.grid(), sampler_options));
+    ASTROCONV_ASSIGN_OR_RETURN(
+        auto file, LoadGivenAssignments(flags, plane, params, sim.grid(), sampler_options));
     given = std::move(file);
     runs = static_cast<long long>(given->assignments.size());
   }
   if (flags.Has("trajectory") && runs != 1) {
     return absl::InvalidArgumentError(given ? "--trajectory needs a file of one assignment"
-                                                             : "--trajectory needs --runs 1");
+                                            : "--trajectory needs --runs 1");
   }
   const TargetSampler sampler(plane, params.arms, params.collision, sim.grid(), sampler_options);
 
   const DatasetHeader header =
-      JobHeader(plane, sim, sampler_options, sampler, *seed, runs, first_run, given ? &*given : nullptr, flags.Get("assignment"));
+      JobHeader(plane, sim, sampler_options, sampler, *seed, runs, first_run,
+                given ? &*given : nullptr, flags.Get("assignment"));
 
   const size_t n_runs = static_cast<size_t>(runs);
   std::vector<RunSummary> stats(n_runs);
@@ -343,16 +392,18 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
     if (flags.Has("resume") && std::filesystem::exists(out)) {
       ASTROCONV_ASSIGN_OR_RETURN(auto existing, Dataset::Load(out, /*allow_incomplete=*/true));
       if (auto s = existing.header().SameJob(header); !s.ok()) {
-        return absl::FailedPreconditionError(absl::StrFormat(
-                                    "%s: %s; resume with the flags of the original job", out, s.message()));
+        return absl::FailedPreconditionError(
+            absl::StrFormat("%s: %s; resume with the flags of the original job", out, s.message()));
       }
       for (size_t i = 0; i < n_runs; ++i) {
-        if (existing.done(static_cast<int>(i))) stats[i] = SummarizeRun(existing.Run(static_cast<int>(i)));
+        if (existing.done(static_cast<int>(i)))
+          stats[i] = SummarizeRun(existing.Run(static_cast<int>(i)));
       }
       ASTROCONV_ASSIGN_OR_RETURN(auto w, DatasetWriter::OpenForResume(out, header));
       writer = std::move(w);
     } else {
-      ASTROCONV_ASSIGN_OR_RETURN(auto w, DatasetWriter::Create(out, header, flags.Has("overwrite")));
+      ASTROCONV_ASSIGN_OR_RETURN(auto w,
+                                 DatasetWriter::Create(out, header, flags.Has("overwrite")));
       writer = std::move(w);
     }
   }
@@ -365,7 +416,9 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
   const auto start = std::chrono::steady_clock::now();
   if (flags.Has("trajectory")) {
     Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(first_run)));
-    ASTROCONV_ASSIGN_OR_RETURN(auto assignment, given ? absl::StatusOr<Assignment>(given->assignments[0]) : sampler.Sample(rng));
+    ASTROCONV_ASSIGN_OR_RETURN(
+        auto assignment,
+        given ? absl::StatusOr<Assignment>(given->assignments[0]) : sampler.Sample(rng));
     absl::StatusOr<RunResult> result = absl::UnknownError("not run");
     ASTROCONV_RETURN_IF_ERROR(WriteTrajectory(sim, assignment, flags.Get("trajectory"), result));
     if (!result.ok()) return result.status();
@@ -379,22 +432,28 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
   // Runs already in the file and the trajectory's run (done above) count as done.
   long done_count = static_cast<long>(n_runs - pending.size());
 
-  const absl::Status failure = RunPendingRuns(pending, threads, sim, sampler, *seed, first_run, given ? &*given : nullptr,
-                                              writer.get(), stats, done_count, !flags.Has("quiet"));
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const absl::Status failure =
+      RunPendingRuns(pending, threads, sim, sampler, *seed, first_run, given ? &*given : nullptr,
+                     writer.get(), stats, done_count, !flags.Has("quiet"));
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!failure.ok()) return failure;
   if (done_count < static_cast<long>(n_runs)) {
     return absl::CancelledError(absl::StrFormat(
         "interrupted with %ld of %zu runs done%s", done_count, n_runs,
-        out.empty() ? "" : absl::StrFormat("; they are saved in %s: continue with the same command and --resume", out)));
+        out.empty()
+            ? ""
+            : absl::StrFormat("; they are saved in %s: continue with the same command and --resume",
+                              out)));
   }
 
   const JobSummary summary = SummarizeJob(stats, plane.robot_count());
-  PrintSummary(flags, summary, plane, sampler_options.scenario, header, *seed, first_run, threads, given ? &*given : nullptr,
-               static_cast<long>(n_runs) - already, seconds);
+  PrintSummary(flags, summary, plane, sampler_options.scenario, header, *seed, first_run, threads,
+               given ? &*given : nullptr, static_cast<long>(n_runs) - already, seconds);
   const long collisions = summary.collisions;
   if (collisions > 0) {
-    return absl::InternalError(absl::StrFormat("%ld robot collisions in the simulated runs (a simulator defect)", collisions));
+    return absl::InternalError(absl::StrFormat(
+        "%ld robot collisions in the simulated runs (a simulator defect)", collisions));
   }
   return absl::OkStatus();
 }

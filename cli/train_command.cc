@@ -23,8 +23,8 @@ namespace astroconv::cli {
 namespace {
 
 constexpr char kUsage[] =
-    "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] [--shard K/N] [--threads T] [--json]";
-
+    "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] "
+    "[--shard K/N] [--threads T] [--json]";
 
 }  // namespace
 
@@ -35,8 +35,9 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
       {"hyper", true, "hyperparameter CSV (astroconv tune); default: the paper's Table 1/2 case I"},
       {"calibration-fraction", true, "runs held out to calibrate the probabilities (default 0.1)"},
       {"seed", true, "seed of the calibration split (default 1)"},
-      {"shard", true, "K/N: train only the K-th of N contiguous robot ranges and write a model shard to --out "
-                      "(astroconv bundle merge assembles the shards; deploy/slurm)"},
+      {"shard", true,
+       "K/N: train only the K-th of N contiguous robot ranges and write a model shard to --out "
+       "(astroconv bundle merge assembles the shards; deploy/slurm)"},
   };
   for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
@@ -44,7 +45,8 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   const std::string cmd = "train";
   ASTROCONV_ASSIGN_OR_RETURN(const bool go_on, ParseOrHelp(cmd, kUsage, args, specs, flags));
   if (!go_on) return absl::OkStatus();  // --help printed
-  if (!flags.Has("data") || !flags.Has("out")) return absl::InvalidArgumentError("--data and --out are required");
+  if (!flags.Has("data") || !flags.Has("out"))
+    return absl::InvalidArgumentError("--data and --out are required");
   ASTROCONV_ASSIGN_OR_RETURN(auto fraction, flags.Double("calibration-fraction", 0.1, 0.01, 0.5));
   ASTROCONV_ASSIGN_OR_RETURN(auto seed, flags.UInt64("seed", 1));
   ASTROCONV_ASSIGN_OR_RETURN(auto threads, ThreadsFromFlags(flags));
@@ -55,7 +57,8 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   const FeatureBuilder& features = *input.features;
   const HyperTable& hyper = input.hyper;
   const Scenario scenario = data->header().scenario;
-  if (data->runs() < 10) return absl::InvalidArgumentError("a dataset of at least 10 runs is needed");
+  if (data->runs() < 10)
+    return absl::InvalidArgumentError("a dataset of at least 10 runs is needed");
   std::vector<int> train_runs, calib_runs;
   SplitRuns(data->runs(), fraction, seed, train_runs, calib_runs);
 
@@ -65,23 +68,30 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   int shard_k = 0, shard_n = 0;
   if (flags.Has("shard")) {
     const std::string spec = flags.Get("shard");
-    if (std::sscanf(spec.c_str(), "%d/%d", &shard_k, &shard_n) != 2 || shard_n < 1 || shard_k < 0 || shard_k >= shard_n ||
-        spec != absl::StrFormat("%d/%d", shard_k, shard_n)) {
-      return absl::InvalidArgumentError(absl::StrFormat("--shard: '%s' is not K/N with 0 <= K < N", spec));
+    if (std::sscanf(spec.c_str(), "%d/%d", &shard_k, &shard_n) != 2 || shard_n < 1 || shard_k < 0 ||
+        shard_k >= shard_n || spec != absl::StrFormat("%d/%d", shard_k, shard_n)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("--shard: '%s' is not K/N with 0 <= K < N", spec));
     }
     first = static_cast<int>(static_cast<long long>(robots) * shard_k / shard_n);
     last = static_cast<int>(static_cast<long long>(robots) * (shard_k + 1) / shard_n);
   }
   const int count = last - first;
-  std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(count), absl::UnknownError(""));
+  std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(count),
+                                                 absl::UnknownError(""));
   Progress progress("train", count, 0, !flags.Has("quiet"));
-  ASTROCONV_RETURN_IF_ERROR(ParallelFor(count, threads, [&](int k) {
-    const int i = first + k;
-    models[static_cast<size_t>(k)] = TrainRobot(*data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
-    return models[static_cast<size_t>(k)].status();
-  }, &progress));
+  ASTROCONV_RETURN_IF_ERROR(ParallelFor(
+      count, threads,
+      [&](int k) {
+        const int i = first + k;
+        models[static_cast<size_t>(k)] = TrainRobot(
+            *data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
+        return models[static_cast<size_t>(k)].status();
+      },
+      &progress));
   std::vector<RobotModel> trained;
-  for (auto& m : models) trained.push_back(*std::move(m));  // all OK: ParallelFor returned the first failure
+  for (auto& m : models)
+    trained.push_back(*std::move(m));  // all OK: ParallelFor returned the first failure
   BundleInfo info;
   info.layout = data->header().layout;
   info.scenario = scenario;
@@ -103,48 +113,70 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
     long svs = 0;
     for (const RobotModel& m : shard.models) svs += static_cast<long>(m.svm.sv_rows.size());
     ASTROCONV_RETURN_IF_ERROR(SaveModelShard(shard, flags.Get("out")));
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (flags.Has("json")) {
       JsonWriter w;
       w.BeginObject()
-          .Key("robots").Int(count)
-          .Key("first_robot").Int(first)
-          .Key("shard").String(flags.Get("shard"))
-          .Key("seconds").Double(secs)
-          .Key("support_vectors").Int(svs)
-          .Key("models").String(flags.Get("out"))
+          .Key("robots")
+          .Int(count)
+          .Key("first_robot")
+          .Int(first)
+          .Key("shard")
+          .String(flags.Get("shard"))
+          .Key("seconds")
+          .Double(secs)
+          .Key("support_vectors")
+          .Int(svs)
+          .Key("models")
+          .String(flags.Get("out"))
           .EndObject();
       std::printf("%s\n", w.str().c_str());
     } else {
-      std::printf("trained robots %d..%d (shard %s) in %.1f s: %ld support vectors, model shard %s\n", first, last - 1,
-                  flags.Get("shard").c_str(), secs, svs, flags.Get("out").c_str());
+      std::printf(
+          "trained robots %d..%d (shard %s) in %.1f s: %ld support vectors, model shard %s\n",
+          first, last - 1, flags.Get("shard").c_str(), secs, svs, flags.Get("out").c_str());
     }
     return absl::OkStatus();
   }
   ASTROCONV_ASSIGN_OR_RETURN(auto bundle, BuildBundle(info, *data, std::move(trained)));
   // Verifies what was written, with the server's checks.
   ASTROCONV_ASSIGN_OR_RETURN(auto reloaded, SaveServableBundle(bundle, flags.Get("out")));
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (flags.Has("json")) {
     JsonWriter w;
     w.BeginObject()
-        .Key("robots").Int(robots)
-        .Key("seconds").Double(seconds)
-        .Key("support_vectors").Int((reloaded)->support_vectors())
-        .Key("bundle").String(flags.Get("out"))
-        .Key("bundle_checksum").String((reloaded)->checksum())
-        .Key("bundle_bytes").Int(static_cast<int64_t>(std::filesystem::file_size(flags.Get("out"))))
-        .Key("scenario").String(ScenarioName(scenario))
-        .Key("features").String(FeatureSetName(info.features.set))
-        .Key("training_runs").Int(info.training_runs)
-        .Key("calibration_runs").Int(info.calibration_runs)
-        .Key("stored_runs").Int((reloaded)->stored_runs())
+        .Key("robots")
+        .Int(robots)
+        .Key("seconds")
+        .Double(seconds)
+        .Key("support_vectors")
+        .Int((reloaded)->support_vectors())
+        .Key("bundle")
+        .String(flags.Get("out"))
+        .Key("bundle_checksum")
+        .String((reloaded)->checksum())
+        .Key("bundle_bytes")
+        .Int(static_cast<int64_t>(std::filesystem::file_size(flags.Get("out"))))
+        .Key("scenario")
+        .String(ScenarioName(scenario))
+        .Key("features")
+        .String(FeatureSetName(info.features.set))
+        .Key("training_runs")
+        .Int(info.training_runs)
+        .Key("calibration_runs")
+        .Int(info.calibration_runs)
+        .Key("stored_runs")
+        .Int((reloaded)->stored_runs())
         .EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
-    std::printf("trained %d robots on %d runs (%d held out for calibration) in %.1f s: %ld support vectors, bundle %s (%s)\n",
-                robots, info.training_runs, info.calibration_runs, seconds, (reloaded)->support_vectors(),
-                flags.Get("out").c_str(), (reloaded)->checksum().c_str());
+    std::printf(
+        "trained %d robots on %d runs (%d held out for calibration) in %.1f s: %ld support "
+        "vectors, bundle %s (%s)\n",
+        robots, info.training_runs, info.calibration_runs, seconds, (reloaded)->support_vectors(),
+        flags.Get("out").c_str(), (reloaded)->checksum().c_str());
   }
   return absl::OkStatus();
 }

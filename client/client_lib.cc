@@ -26,13 +26,15 @@ absl::StatusOr<std::string> ReadAll(const std::string& path, const char* what) {
   return ss.str();
 }
 
-absl::Status JsonInto(const std::string& text, const std::string& path, google::protobuf::Message* message) {
+absl::Status JsonInto(const std::string& text, const std::string& path,
+                      google::protobuf::Message* message) {
   google::protobuf::util::JsonParseOptions options;
   options.ignore_unknown_fields = false;
   auto status = google::protobuf::util::JsonStringToMessage(text, message, options);
   if (!status.ok()) {
     return absl::InvalidArgumentError(absl::StrFormat("%s: not a valid %s in JSON: %s", path,
-                                                      message->GetDescriptor()->name(), std::string(status.message())));
+                                                      message->GetDescriptor()->name(),
+                                                      std::string(status.message())));
   }
   return absl::OkStatus();
 }
@@ -46,7 +48,9 @@ absl::StatusOr<v1::Assignment> ParseCsv(const std::string& path) {
   auto x_col = table->Column("x_mm");
   auto y_col = table->Column("y_mm");
   for (const auto& c : {id_col, x_col, y_col}) {
-    if (!c.ok()) return absl::InvalidArgumentError(absl::StrFormat("%s (expected the header robot_id,x_mm,y_mm[,parity])", c.status().message()));
+    if (!c.ok())
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s (expected the header robot_id,x_mm,y_mm[,parity])", c.status().message()));
   }
   auto parity_col = table->Column("parity");
   v1::Assignment a;
@@ -64,7 +68,8 @@ absl::StatusOr<v1::Assignment> ParseCsv(const std::string& path) {
     if (parity_col.ok() && !table->rows[row][static_cast<size_t>(*parity_col)].empty()) {
       auto p = ParseParity(table->rows[row][static_cast<size_t>(*parity_col)]);
       if (!p.ok()) {
-        return absl::InvalidArgumentError(absl::StrFormat("%s:%d: column 'parity': %s", path, table->line_numbers[row], p.status().message()));
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "%s:%d: column 'parity': %s", path, table->line_numbers[row], p.status().message()));
       }
       t->set_parity(*p == Parity::kClockwise ? v1::PARITY_CLOCKWISE : v1::PARITY_COUNTER_CLOCKWISE);
     }
@@ -84,7 +89,8 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const ChannelOptions&
   if (o.tls_ca.empty() && o.tls_cert.empty()) {
     creds = grpc::InsecureChannelCredentials();
   } else {
-    if (o.tls_cert.empty() != o.tls_key.empty()) return absl::InvalidArgumentError("--tls-cert and --tls-key go together");
+    if (o.tls_cert.empty() != o.tls_key.empty())
+      return absl::InvalidArgumentError("--tls-cert and --tls-key go together");
     grpc::SslCredentialsOptions ssl;
     if (!o.tls_ca.empty()) {
       auto ca = ReadAll(o.tls_ca, "--tls-ca");
@@ -131,7 +137,9 @@ absl::StatusOr<v1::Assignment> RandomAssignment(const v1::ModelInfo& info, std::
   if (!plane.ok()) return plane.status();
   SamplerOptions so;
   so.scenario = info.scenario() == "generalized" ? Scenario::kGeneralized : Scenario::kConstrained;
-  so.constrained_parity = info.constrained_parity() == v1::PARITY_COUNTER_CLOCKWISE ? Parity::kCounterClockwise : Parity::kClockwise;
+  so.constrained_parity = info.constrained_parity() == v1::PARITY_COUNTER_CLOCKWISE
+                              ? Parity::kCounterClockwise
+                              : Parity::kClockwise;
   const TargetSampler sampler(*plane, ArmLengths{}, CollisionModel{}, PoseGrid{}, so);
   Rng rng(RunSeed(seed, 0));
   auto drawn = sampler.Sample(rng);
@@ -144,7 +152,8 @@ absl::StatusOr<v1::Assignment> RandomAssignment(const v1::ModelInfo& info, std::
     t->set_x_mm(drawn->targets[i].x);
     t->set_y_mm(drawn->targets[i].y);
     if (so.scenario == Scenario::kGeneralized) {
-      t->set_parity(drawn->parity[i] == Parity::kClockwise ? v1::PARITY_CLOCKWISE : v1::PARITY_COUNTER_CLOCKWISE);
+      t->set_parity(drawn->parity[i] == Parity::kClockwise ? v1::PARITY_CLOCKWISE
+                                                           : v1::PARITY_COUNTER_CLOCKWISE);
     }
   }
   return a;

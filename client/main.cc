@@ -1,9 +1,9 @@
 // astroconv-client: the operator's command line for astroconv-server (docs/SERVING.md).
-//   astroconv-client [--target ADDR] predict --assignment FILE | --random --seed S [--json] [--map F]
-//   astroconv-client [--target ADDR] rank --candidates FILE | --random N --seed S [--top K] [--json]
-//   astroconv-client [--target ADDR] info [--json]
-//   astroconv-client [--target ADDR] health [--service NAME] [--json]
-//   astroconv-client [--target ADDR] bench --requests N --concurrency C [--json]
+//   astroconv-client [--target ADDR] predict --assignment FILE | --random --seed S [--json] [--map
+//   F] astroconv-client [--target ADDR] rank --candidates FILE | --random N --seed S [--top K]
+//   [--json] astroconv-client [--target ADDR] info [--json] astroconv-client [--target ADDR] health
+//   [--service NAME] [--json] astroconv-client [--target ADDR] bench --requests N --concurrency C
+//   [--json]
 // Exit codes: 0 OK, 1 the call failed (the gRPC code and message are printed), 2 bad usage,
 // 3 health NOT_SERVING.
 #include <algorithm>
@@ -33,8 +33,10 @@ namespace ac = astroconv::client;
 namespace v1 = astroconv::v1;
 
 constexpr char kUsage[] =
-    "astroconv-client [--target ADDR] [--tls-ca F [--tls-cert F --tls-key F]] [--deadline-ms MS] COMMAND ...\n"
-    "  predict --assignment FILE (JSON or CSV) | --random --seed S  [--threshold R] [--json] [--map FILE.svg|png]\n"
+    "astroconv-client [--target ADDR] [--tls-ca F [--tls-cert F --tls-key F]] [--deadline-ms MS] "
+    "COMMAND ...\n"
+    "  predict --assignment FILE (JSON or CSV) | --random --seed S  [--threshold R] [--json] "
+    "[--map FILE.svg|png]\n"
     "  rank    --candidates FILE (JSON) | --random N --seed S  [--top K] [--threshold R] [--json]\n"
     "  info    [--json]\n"
     "  health  [--service NAME] [--json]\n"
@@ -65,7 +67,8 @@ std::string CodeName(grpc::StatusCode c) {
 }
 
 int Failed(const char* what, const grpc::Status& s) {
-  std::fprintf(stderr, "astroconv-client: %s failed: %s: %s\n", what, CodeName(s.error_code()).c_str(), s.error_message().c_str());
+  std::fprintf(stderr, "astroconv-client: %s failed: %s: %s\n", what,
+               CodeName(s.error_code()).c_str(), s.error_message().c_str());
   return kExitFailure;
 }
 
@@ -85,11 +88,14 @@ absl::StatusOr<v1::ModelInfo> Info(const Context& c) {
   c.Prepare(ctx);
   v1::ModelInfo info;
   const grpc::Status s = stub->GetModelInfo(&ctx, v1::ModelInfoRequest(), &info);
-  if (!s.ok()) return absl::UnavailableError(absl::StrFormat("GetModelInfo failed: %s: %s", CodeName(s.error_code()), s.error_message()));
+  if (!s.ok())
+    return absl::UnavailableError(absl::StrFormat("GetModelInfo failed: %s: %s",
+                                                  CodeName(s.error_code()), s.error_message()));
   return info;
 }
 
-int DrawMap(const v1::ModelInfo& info, const v1::Assignment& a, const v1::PredictResponse& r, const std::string& path) {
+int DrawMap(const v1::ModelInfo& info, const v1::Assignment& a, const v1::PredictResponse& r,
+            const std::string& path) {
   std::vector<astroconv::Vec2> bases;
   for (const auto& b : info.bases()) bases.push_back({b.x_mm(), b.y_mm()});
   auto plane = astroconv::FocalPlane::FromBases(info.layout(), bases);
@@ -106,22 +112,30 @@ int DrawMap(const v1::ModelInfo& info, const v1::Assignment& a, const v1::Predic
     const size_t id = static_cast<size_t>(t.robot_id());
     if (id >= n) continue;
     run.targets[id] = {t.x_mm(), t.y_mm()};
-    run.parity[id] = t.parity() == v1::PARITY_COUNTER_CLOCKWISE ? astroconv::Parity::kCounterClockwise : astroconv::Parity::kClockwise;
-    if (info.scenario() == "constrained" && info.constrained_parity() == v1::PARITY_COUNTER_CLOCKWISE) {
+    run.parity[id] = t.parity() == v1::PARITY_COUNTER_CLOCKWISE
+                         ? astroconv::Parity::kCounterClockwise
+                         : astroconv::Parity::kClockwise;
+    if (info.scenario() == "constrained" &&
+        info.constrained_parity() == v1::PARITY_COUNTER_CLOCKWISE) {
       run.parity[id] = astroconv::Parity::kCounterClockwise;
     }
     // Drawn at its target: the map shows the proposed configuration and the prediction.
-    if (auto pose = astroconv::InverseKinematics(astroconv::ArmLengths{}, bases[id], run.targets[id], run.parity[id]); pose.ok()) {
+    if (auto pose = astroconv::InverseKinematics(astroconv::ArmLengths{}, bases[id],
+                                                 run.targets[id], run.parity[id]);
+        pose.ok()) {
       run.final_alpha_deg[id] = static_cast<float>(pose->alpha_deg);
       run.final_beta_deg[id] = static_cast<float>(pose->beta_deg);
     }
   }
   for (const auto& p : r.robots()) {
-    if (static_cast<size_t>(p.robot_id()) < n) run.converged[static_cast<size_t>(p.robot_id())] = p.converges() ? 1 : 0;
+    if (static_cast<size_t>(p.robot_id()) < n)
+      run.converged[static_cast<size_t>(p.robot_id())] = p.converges() ? 1 : 0;
   }
   astroconv::RenderOptions ro;
-  ro.title = absl::StrFormat("%s: predicted convergence %.3f (%d of %d), bundle %s", a.label().empty() ? "assignment" : a.label(),
-                             r.predicted_convergence_rate(), r.predicted_converging(), r.robots_total(), r.bundle().bundle_id());
+  ro.title =
+      absl::StrFormat("%s: predicted convergence %.3f (%d of %d), bundle %s",
+                      a.label().empty() ? "assignment" : a.label(), r.predicted_convergence_rate(),
+                      r.predicted_converging(), r.robots_total(), r.bundle().bundle_id());
   if (auto s = astroconv::RenderRunToFile(*plane, run, ro, path); !s.ok()) {
     std::fprintf(stderr, "astroconv-client: --map: %s\n", std::string(s.message()).c_str());
     return kExitUsage;
@@ -130,14 +144,19 @@ int DrawMap(const v1::ModelInfo& info, const v1::Assignment& a, const v1::Predic
 }
 
 int Predict(const Context& c, const std::vector<std::string>& args) {
-  const std::vector<FlagSpec> specs = {{"assignment", true, "JSON or CSV file"}, {"random", false, "a random assignment"},
-                                       {"seed", true, "seed of --random (default 1)"}, {"threshold", true, "min rate"},
-                                       {"json", false, "print the response as JSON"}, {"map", true, "draw FILE.svg or FILE.png"}};
+  const std::vector<FlagSpec> specs = {
+      {"assignment", true, "JSON or CSV file"},       {"random", false, "a random assignment"},
+      {"seed", true, "seed of --random (default 1)"}, {"threshold", true, "min rate"},
+      {"json", false, "print the response as JSON"},  {"map", true, "draw FILE.svg or FILE.png"}};
   auto f = Flags::Parse("predict", args, specs);
   if (!f.ok()) return Usage(std::string(f.status().message()));
-  if (f->Has("assignment") == f->Has("random")) return Usage("predict: give --assignment FILE or --random");
+  if (f->Has("assignment") == f->Has("random"))
+    return Usage("predict: give --assignment FILE or --random");
   auto info = Info(c);
-  if (!info.ok()) return std::fprintf(stderr, "astroconv-client: %s\n", std::string(info.status().message()).c_str()), kExitFailure;
+  if (!info.ok())
+    return std::fprintf(stderr, "astroconv-client: %s\n",
+                        std::string(info.status().message()).c_str()),
+           kExitFailure;
   v1::PredictRequest req;
   if (f->Has("assignment")) {
     auto a = ac::ReadAssignmentFile(f->Get("assignment"));
@@ -158,25 +177,32 @@ int Predict(const Context& c, const std::vector<std::string>& args) {
   const grpc::Status s = stub->Predict(&ctx, req, &resp);
   if (!s.ok()) return Failed("Predict", s);
   if (f->Has("map")) {
-    if (int code = DrawMap(*info, req.assignment(), resp, f->Get("map")); code != kExitOk) return code;
+    if (int code = DrawMap(*info, req.assignment(), resp, f->Get("map")); code != kExitOk)
+      return code;
   }
   if (f->Has("json")) {
     std::printf("%s\n", ac::ToJson(resp).c_str());
     return kExitOk;
   }
-  std::printf("bundle %s (%s, %s)\n", resp.bundle().bundle_id().c_str(), info->layout().c_str(), info->scenario().c_str());
-  std::printf("predicted swarm convergence rate %.4f: %d of %d robots predicted to converge", resp.predicted_convergence_rate(),
-              resp.predicted_converging(), resp.robots_total());
-  if (resp.has_meets_threshold()) std::printf(" (threshold %.3f %s)", req.min_convergence_rate(), resp.meets_threshold() ? "met" : "NOT met");
-  std::printf("\n%6s %10s %10s %6s %10s %8s\n", "robot", "x_mm", "y_mm", "conv", "decision", "P(conv)");
+  std::printf("bundle %s (%s, %s)\n", resp.bundle().bundle_id().c_str(), info->layout().c_str(),
+              info->scenario().c_str());
+  std::printf("predicted swarm convergence rate %.4f: %d of %d robots predicted to converge",
+              resp.predicted_convergence_rate(), resp.predicted_converging(), resp.robots_total());
+  if (resp.has_meets_threshold())
+    std::printf(" (threshold %.3f %s)", req.min_convergence_rate(),
+                resp.meets_threshold() ? "met" : "NOT met");
+  std::printf("\n%6s %10s %10s %6s %10s %8s\n", "robot", "x_mm", "y_mm", "conv", "decision",
+              "P(conv)");
   std::vector<const v1::RobotTarget*> by_id(static_cast<size_t>(resp.robots_total()), nullptr);
   for (const auto& t : req.assignment().targets()) {
-    if (t.robot_id() >= 0 && t.robot_id() < resp.robots_total()) by_id[static_cast<size_t>(t.robot_id())] = &t;
+    if (t.robot_id() >= 0 && t.robot_id() < resp.robots_total())
+      by_id[static_cast<size_t>(t.robot_id())] = &t;
   }
   for (const auto& p : resp.robots()) {
     const v1::RobotTarget* t = by_id[static_cast<size_t>(p.robot_id())];
-    std::printf("%6d %10.3f %10.3f %6s %10.4f %8.4f\n", p.robot_id(), t ? t->x_mm() : 0.0, t ? t->y_mm() : 0.0,
-                p.converges() ? "yes" : "no", p.decision_value(), p.probability());
+    std::printf("%6d %10.3f %10.3f %6s %10.4f %8.4f\n", p.robot_id(), t ? t->x_mm() : 0.0,
+                t ? t->y_mm() : 0.0, p.converges() ? "yes" : "no", p.decision_value(),
+                p.probability());
   }
   if (f->Has("map")) std::printf("map: %s\n", f->Get("map").c_str());
   return kExitOk;
@@ -184,12 +210,15 @@ int Predict(const Context& c, const std::vector<std::string>& args) {
 
 int Rank(const Context& c, const std::vector<std::string>& args) {
   const std::vector<FlagSpec> specs = {{"candidates", true, "JSON file {\"candidates\": [...]}"},
-                                       {"random", true, "N random candidates"}, {"seed", true, "first seed (default 1)"},
-                                       {"top", true, "keep the best K"}, {"threshold", true, "min rate"},
+                                       {"random", true, "N random candidates"},
+                                       {"seed", true, "first seed (default 1)"},
+                                       {"top", true, "keep the best K"},
+                                       {"threshold", true, "min rate"},
                                        {"json", false, "print the response as JSON"}};
   auto f = Flags::Parse("rank", args, specs);
   if (!f.ok()) return Usage(std::string(f.status().message()));
-  if (f->Has("candidates") == f->Has("random")) return Usage("rank: give --candidates FILE or --random N");
+  if (f->Has("candidates") == f->Has("random"))
+    return Usage("rank: give --candidates FILE or --random N");
   v1::RankRequest req;
   if (f->Has("candidates")) {
     auto r = ac::ReadCandidatesFile(f->Get("candidates"));
@@ -197,10 +226,14 @@ int Rank(const Context& c, const std::vector<std::string>& args) {
     req = *std::move(r);
   } else {
     auto info = Info(c);
-    if (!info.ok()) return std::fprintf(stderr, "astroconv-client: %s\n", std::string(info.status().message()).c_str()), kExitFailure;
+    if (!info.ok())
+      return std::fprintf(stderr, "astroconv-client: %s\n",
+                          std::string(info.status().message()).c_str()),
+             kExitFailure;
     auto n = f->Int("random", 1, 1, 100000);
     auto seed = f->UInt64("seed", 1);
-    if (!n.ok() || !seed.ok()) return Usage(std::string((!n.ok() ? n.status() : seed.status()).message()));
+    if (!n.ok() || !seed.ok())
+      return Usage(std::string((!n.ok() ? n.status() : seed.status()).message()));
     for (long long k = 0; k < *n; ++k) {
       auto a = ac::RandomAssignment(*info, *seed + static_cast<std::uint64_t>(k));
       if (!a.ok()) return Usage(std::string(a.status().message()));
@@ -219,18 +252,21 @@ int Rank(const Context& c, const std::vector<std::string>& args) {
   v1::RankResponse resp;
   const auto t0 = std::chrono::steady_clock::now();
   const grpc::Status s = stub->RankAssignments(&ctx, req, &resp);
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (!s.ok()) return Failed("RankAssignments", s);
   if (f->Has("json")) {
     std::printf("%s\n", ac::ToJson(resp).c_str());
     return kExitOk;
   }
-  std::printf("%d candidates ranked in %.1f ms by bundle %s\n%5s %6s %-24s %8s %6s\n", resp.candidates(), ms,
-              resp.bundle().bundle_id().c_str(), "rank", "index", "label", "rate", "conv");
+  std::printf("%d candidates ranked in %.1f ms by bundle %s\n%5s %6s %-24s %8s %6s\n",
+              resp.candidates(), ms, resp.bundle().bundle_id().c_str(), "rank", "index", "label",
+              "rate", "conv");
   int rank = 1;
   for (const auto& r : resp.ranked()) {
-    std::printf("%5d %6d %-24s %8.4f %6d%s\n", rank++, r.index(), r.label().c_str(), r.predicted_convergence_rate(),
-                r.predicted_converging(), r.has_meets_threshold() ? (r.meets_threshold() ? "  meets" : "  below") : "");
+    std::printf("%5d %6d %-24s %8.4f %6d%s\n", rank++, r.index(), r.label().c_str(),
+                r.predicted_convergence_rate(), r.predicted_converging(),
+                r.has_meets_threshold() ? (r.meets_threshold() ? "  meets" : "  below") : "");
   }
   return kExitOk;
 }
@@ -239,30 +275,38 @@ int InfoCommand(const Context& c, const std::vector<std::string>& args) {
   auto f = Flags::Parse("info", args, {{"json", false, "print JSON"}});
   if (!f.ok()) return Usage(std::string(f.status().message()));
   auto info = Info(c);
-  if (!info.ok()) return std::fprintf(stderr, "astroconv-client: %s\n", std::string(info.status().message()).c_str()), kExitFailure;
+  if (!info.ok())
+    return std::fprintf(stderr, "astroconv-client: %s\n",
+                        std::string(info.status().message()).c_str()),
+           kExitFailure;
   if (f->Has("json")) {
     v1::ModelInfo brief = *info;
     brief.clear_bases();  // 487 rows; `info` is for people and scripts asking what is served
     std::printf("%s\n", ac::ToJson(brief).c_str());
     return kExitOk;
   }
-  std::printf("bundle %s (format v%u) %s\n", info->bundle().bundle_id().c_str(), info->bundle().format_version(),
-              info->bundle().path().c_str());
-  std::printf("layout %s, %s scenario, %d robots, features %s, %lld support vectors over %d runs\n", info->layout().c_str(),
-              info->scenario().c_str(), info->robots(), info->features().c_str(),
-              static_cast<long long>(info->support_vectors()), info->stored_runs());
+  std::printf("bundle %s (format v%u) %s\n", info->bundle().bundle_id().c_str(),
+              info->bundle().format_version(), info->bundle().path().c_str());
+  std::printf("layout %s, %s scenario, %d robots, features %s, %lld support vectors over %d runs\n",
+              info->layout().c_str(), info->scenario().c_str(), info->robots(),
+              info->features().c_str(), static_cast<long long>(info->support_vectors()),
+              info->stored_runs());
   for (const auto& h : info->hyperparameters()) {
     std::printf("  NT%d: omega1 %.4g, sigma %.4g\n", h.neighbourhood_type(), h.omega1(), h.sigma());
   }
-  std::printf("trained on %s (checksum %s): %d runs, %d for calibration (%s)\nmade %s by: %s\nloaded %s in %.3f s\n",
-              info->training_data().c_str(), info->training_checksum().c_str(), info->training_runs(),
-              info->calibration_runs(), info->calibration().c_str(), info->created_utc().c_str(), info->command().c_str(),
-              info->loaded_utc().c_str(), info->load_seconds());
+  std::printf(
+      "trained on %s (checksum %s): %d runs, %d for calibration (%s)\nmade %s by: %s\nloaded %s in "
+      "%.3f s\n",
+      info->training_data().c_str(), info->training_checksum().c_str(), info->training_runs(),
+      info->calibration_runs(), info->calibration().c_str(), info->created_utc().c_str(),
+      info->command().c_str(), info->loaded_utc().c_str(), info->load_seconds());
   return kExitOk;
 }
 
 int Health(const Context& c, const std::vector<std::string>& args) {
-  auto f = Flags::Parse("health", args, {{"service", true, "service name (default: the whole server)"}, {"json", false, "print JSON"}});
+  auto f = Flags::Parse("health", args,
+                        {{"service", true, "service name (default: the whole server)"},
+                         {"json", false, "print JSON"}});
   if (!f.ok()) return Usage(std::string(f.status().message()));
   auto stub = grpc::health::v1::Health::NewStub(c.channel);
   grpc::ClientContext ctx;
@@ -272,30 +316,39 @@ int Health(const Context& c, const std::vector<std::string>& args) {
   grpc::health::v1::HealthCheckResponse resp;
   const grpc::Status s = stub->Check(&ctx, req, &resp);
   if (!s.ok()) return Failed("Health.Check", s);
-  const std::string status = grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status());
+  const std::string status =
+      grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status());
   if (f->Has("json")) {
     std::printf("{\"service\":\"%s\",\"status\":\"%s\"}\n", req.service().c_str(), status.c_str());
   } else {
     std::printf("%s\n", status.c_str());
   }
-  return resp.status() == grpc::health::v1::HealthCheckResponse::SERVING ? kExitOk : kExitNotServing;
+  return resp.status() == grpc::health::v1::HealthCheckResponse::SERVING ? kExitOk
+                                                                         : kExitNotServing;
 }
 
 int Bench(const Context& c, const std::vector<std::string>& args) {
-  const std::vector<FlagSpec> specs = {{"requests", true, "calls in all (default 1000)"},
-                                       {"concurrency", true, "calls in flight (default 1)"},
-                                       {"seed", true, "first seed of the random assignments (default 1)"},
-                                       {"json", false, "print JSON"}};
+  const std::vector<FlagSpec> specs = {
+      {"requests", true, "calls in all (default 1000)"},
+      {"concurrency", true, "calls in flight (default 1)"},
+      {"seed", true, "first seed of the random assignments (default 1)"},
+      {"json", false, "print JSON"}};
   auto f = Flags::Parse("bench", args, specs);
   if (!f.ok()) return Usage(std::string(f.status().message()));
   auto requests = f->Int("requests", 1000, 1, 100000000);
   auto concurrency = f->Int("concurrency", 1, 1, 1024);
   auto seed = f->UInt64("seed", 1);
   if (!requests.ok() || !concurrency.ok() || !seed.ok()) {
-    return Usage(std::string((!requests.ok() ? requests.status() : !concurrency.ok() ? concurrency.status() : seed.status()).message()));
+    return Usage(std::string((!requests.ok()      ? requests.status()
+                              : !concurrency.ok() ? concurrency.status()
+                                                  : seed.status())
+                                 .message()));
   }
   auto info = Info(c);
-  if (!info.ok()) return std::fprintf(stderr, "astroconv-client: %s\n", std::string(info.status().message()).c_str()), kExitFailure;
+  if (!info.ok())
+    return std::fprintf(stderr, "astroconv-client: %s\n",
+                        std::string(info.status().message()).c_str()),
+           kExitFailure;
   // Distinct assignments, so that no cache anywhere sees the same query twice in a row.
   std::vector<v1::PredictRequest> pool(32);
   for (size_t k = 0; k < pool.size(); ++k) {
@@ -320,14 +373,18 @@ int Bench(const Context& c, const std::vector<std::string>& args) {
   std::vector<std::thread> workers;
   for (int w = 0; w < conc; ++w) {
     workers.emplace_back([&, w] {
-      auto stub = v1::ConvergencePredictor::NewStub(channels[static_cast<size_t>(w) % channels.size()]);
+      auto stub =
+          v1::ConvergencePredictor::NewStub(channels[static_cast<size_t>(w) % channels.size()]);
       for (int i = next++; i < n; i = next++) {
         grpc::ClientContext ctx;
         c.Prepare(ctx);
         v1::PredictResponse resp;
         const auto s0 = std::chrono::steady_clock::now();
-        const grpc::Status s = stub->Predict(&ctx, pool[static_cast<size_t>(i) % pool.size()], &resp);
-        latency[static_cast<size_t>(i)] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - s0).count();
+        const grpc::Status s =
+            stub->Predict(&ctx, pool[static_cast<size_t>(i) % pool.size()], &resp);
+        latency[static_cast<size_t>(i)] =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - s0)
+                .count();
         if (!s.ok()) {
           ++errors;
           int expected = -1;
@@ -340,18 +397,26 @@ int Bench(const Context& c, const std::vector<std::string>& args) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::vector<double> sorted = latency;
   std::sort(sorted.begin(), sorted.end());
-  auto pct = [&](double p) { return sorted[std::min(sorted.size() - 1, static_cast<size_t>(p * static_cast<double>(sorted.size())))]; };
+  auto pct = [&](double p) {
+    return sorted[std::min(sorted.size() - 1,
+                           static_cast<size_t>(p * static_cast<double>(sorted.size())))];
+  };
   const double qps = n / wall;
   if (f->Has("json")) {
-    std::printf("{\"requests\":%d,\"errors\":%d,\"p50_ms\":%.4f,\"p90_ms\":%.4f,\"p99_ms\":%.4f,\"qps\":%.2f,"
-                "\"concurrency\":%d,\"seconds\":%.3f,\"robots\":%d,\"bundle\":\"%s\"}\n",
-                n, errors.load(), pct(0.5), pct(0.9), pct(0.99), qps, conc, wall, info->robots(),
-                info->bundle().bundle_id().c_str());
+    std::printf(
+        "{\"requests\":%d,\"errors\":%d,\"p50_ms\":%.4f,\"p90_ms\":%.4f,\"p99_ms\":%.4f,\"qps\":%."
+        "2f,"
+        "\"concurrency\":%d,\"seconds\":%.3f,\"robots\":%d,\"bundle\":\"%s\"}\n",
+        n, errors.load(), pct(0.5), pct(0.9), pct(0.99), qps, conc, wall, info->robots(),
+        info->bundle().bundle_id().c_str());
   } else {
-    std::printf("%d requests (%d robots each), concurrency %d, %.2f s: %.1f queries/s, %d errors\n", n, info->robots(), conc,
-                wall, qps, errors.load());
-    std::printf("latency ms: p50 %.3f  p90 %.3f  p99 %.3f  max %.3f\n", pct(0.5), pct(0.9), pct(0.99), sorted.back());
-    if (errors > 0) std::printf("first error: %s\n", CodeName(static_cast<grpc::StatusCode>(first_error_code.load())).c_str());
+    std::printf("%d requests (%d robots each), concurrency %d, %.2f s: %.1f queries/s, %d errors\n",
+                n, info->robots(), conc, wall, qps, errors.load());
+    std::printf("latency ms: p50 %.3f  p90 %.3f  p99 %.3f  max %.3f\n", pct(0.5), pct(0.9),
+                pct(0.99), sorted.back());
+    if (errors > 0)
+      std::printf("first error: %s\n",
+                  CodeName(static_cast<grpc::StatusCode>(first_error_code.load())).c_str());
   }
   return errors > 0 ? kExitFailure : kExitOk;
 }
@@ -377,14 +442,16 @@ int main(int argc, char** argv) {
     return Usage("no command");
   }
   const std::string command = args[k];
-  const std::vector<std::string> rest(args.begin() + static_cast<std::ptrdiff_t>(k + 1), args.end());
-  const std::vector<FlagSpec> specs = {{"target", true, "server address (default $ASTROCONV_TARGET or localhost:50051)"},
-                                       {"tls-ca", true, "PEM roots: connect with TLS"},
-                                       {"tls-cert", true, "client certificate (mTLS)"},
-                                       {"tls-key", true, "client key (mTLS)"},
-                                       {"tls-server-name", true, "name to check in the server's certificate"},
-                                       {"deadline-ms", true, "per-call deadline (default 5000)"},
-                                       {"help", false, "usage"}};
+  const std::vector<std::string> rest(args.begin() + static_cast<std::ptrdiff_t>(k + 1),
+                                      args.end());
+  const std::vector<FlagSpec> specs = {
+      {"target", true, "server address (default $ASTROCONV_TARGET or localhost:50051)"},
+      {"tls-ca", true, "PEM roots: connect with TLS"},
+      {"tls-cert", true, "client certificate (mTLS)"},
+      {"tls-key", true, "client key (mTLS)"},
+      {"tls-server-name", true, "name to check in the server's certificate"},
+      {"deadline-ms", true, "per-call deadline (default 5000)"},
+      {"help", false, "usage"}};
   auto g = Flags::Parse("astroconv-client", global, specs);
   if (!g.ok()) return Usage(std::string(g.status().message()));
   Flags gf = *std::move(g);

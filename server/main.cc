@@ -6,8 +6,8 @@
 #include <signal.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <string>
 #include <thread>
@@ -29,7 +29,8 @@ namespace srv = astroconv::server;
 constexpr char kUsage[] =
     "astroconv-server --models BUNDLE --listen ADDR [--threads N] [--metrics-listen ADDR]\n"
     "                 [--tls-cert F --tls-key F [--tls-client-ca F]] [--log-format text|json]\n"
-    "Every flag can also be set by an environment variable: --metrics-listen by ASTROCONV_METRICS_LISTEN, ...;\n"
+    "Every flag can also be set by an environment variable: --metrics-listen by "
+    "ASTROCONV_METRICS_LISTEN, ...;\n"
     "flags win. SIGHUP reloads the bundle; SIGTERM/SIGINT shut down gracefully.";
 
 std::vector<FlagSpec> Specs() {
@@ -43,11 +44,15 @@ std::vector<FlagSpec> Specs() {
       {"tls-key", true, "server private key, PEM"},
       {"tls-client-ca", true, "CA bundle, PEM: require and verify client certificates (mTLS)"},
       {"log-format", true, "text (default) or json"},
-      {"max-message-bytes", true, "largest request (default: the largest legitimate request for the bundle's robots and --max-candidates, 12.7 MB for 487 robots); larger: RESOURCE_EXHAUSTED"},
+      {"max-message-bytes", true,
+       "largest request (default: the largest legitimate request for the bundle's robots and "
+       "--max-candidates, 12.7 MB for 487 robots); larger: RESOURCE_EXHAUSTED"},
       {"max-candidates", true, "most candidates per RankAssignments call (default 1024)"},
-      {"max-queue", true, "calls waiting for an evaluator thread before RESOURCE_EXHAUSTED (default 256)"},
+      {"max-queue", true,
+       "calls waiting for an evaluator thread before RESOURCE_EXHAUSTED (default 256)"},
       {"shutdown-grace", true, "seconds in-flight calls get to finish on SIGTERM (default 10)"},
-      {"watch-interval", true, "seconds between checks of the bundle file for changes (default 1; 0: off)"},
+      {"watch-interval", true,
+       "seconds between checks of the bundle file for changes (default 1; 0: off)"},
       {"port-file", true, "write the bound port here once serving (for port 0)"},
       {"help", false, "this text"},
   };
@@ -71,7 +76,8 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   const std::vector<FlagSpec> specs = Specs();
-  auto parsed = Flags::Parse("astroconv-server", std::vector<std::string>(argv + 1, argv + argc), specs);
+  auto parsed =
+      Flags::Parse("astroconv-server", std::vector<std::string>(argv + 1, argv + argc), specs);
   if (!parsed.ok()) return Fail(std::string(parsed.status().message()) + "\n" + kUsage, 2);
   Flags flags = *std::move(parsed);
   if (flags.Has("help")) {
@@ -80,12 +86,14 @@ int main(int argc, char** argv) {
   }
   const std::vector<std::string> from_env = flags.FillFromEnvironment(specs, "ASTROCONV_");
   const std::string log_format = flags.Get("log-format", "text");
-  if (log_format != "text" && log_format != "json") return Fail("--log-format: expected text or json, got '" + log_format + "'", 2);
+  if (log_format != "text" && log_format != "json")
+    return Fail("--log-format: expected text or json, got '" + log_format + "'", 2);
   srv::InitLogging(log_format == "json" ? srv::LogFormat::kJson : srv::LogFormat::kText);
 
   srv::ServerOptions o;
   o.models = flags.Get("models");
-  if (o.models.empty()) return Fail(std::string("--models (or ASTROCONV_MODELS) is required\n") + kUsage, 2);
+  if (o.models.empty())
+    return Fail(std::string("--models (or ASTROCONV_MODELS) is required\n") + kUsage, 2);
   o.listen = flags.Get("listen", o.listen);
   o.metrics_listen = flags.Get("metrics-listen");
   o.tls_cert = flags.Get("tls-cert");
@@ -98,8 +106,9 @@ int main(int argc, char** argv) {
   auto query_threads = flags.Int("query-threads", o.query_threads, 1, 64);
   auto grace = flags.Double("shutdown-grace", 10.0, 0.0, 3600.0);
   auto watch = flags.Double("watch-interval", 1.0, 0.0, 3600.0);
-  for (const absl::Status& s : {threads.status(), max_bytes.status(), max_candidates.status(), max_queue.status(),
-                                query_threads.status(), grace.status(), watch.status()}) {
+  for (const absl::Status& s :
+       {threads.status(), max_bytes.status(), max_candidates.status(), max_queue.status(),
+        query_threads.status(), grace.status(), watch.status()}) {
     if (!s.ok()) return Fail(std::string(s.message()), 2);
   }
   o.threads = static_cast<int>(*threads);
@@ -111,20 +120,25 @@ int main(int argc, char** argv) {
   auto server = srv::ConvergenceServer::Start(o);
   if (!server.ok()) {
     srv::LogError("cannot start", {{"error", std::string(server.status().message())}});
-    return Fail(std::string(server.status().message()), server.status().code() == absl::StatusCode::kInvalidArgument ? 2 : 1);
+    return Fail(std::string(server.status().message()),
+                server.status().code() == absl::StatusCode::kInvalidArgument ? 2 : 1);
   }
   const auto model = (*server)->model();
-  const double startup = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  srv::LogInfo("serving", {{"listen", o.listen}, {"port", std::to_string((*server)->port())},
-                           {"bundle", model->ref.bundle_id()}, {"path", o.models},
-                           {"robots", std::to_string(model->rules.robots())},
-                           {"scenario", std::string(astroconv::ScenarioName(model->rules.scenario))},
-                           {"tls", o.tls_cert.empty() ? "off" : (o.tls_client_ca.empty() ? "tls" : "mtls")},
-                           {"metrics", o.metrics_listen.empty() ? "off" : o.metrics_listen},
-                           {"load_seconds", absl::StrFormat("%.3f", model->load_seconds)},
-                           {"startup_seconds", absl::StrFormat("%.3f", startup)},
-                           {"max_message_bytes", std::to_string((*server)->options().max_message_bytes)},
-                           {"env", absl::StrJoin(from_env, ",")}});
+  const double startup =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  srv::LogInfo("serving",
+               {{"listen", o.listen},
+                {"port", std::to_string((*server)->port())},
+                {"bundle", model->ref.bundle_id()},
+                {"path", o.models},
+                {"robots", std::to_string(model->rules.robots())},
+                {"scenario", std::string(astroconv::ScenarioName(model->rules.scenario))},
+                {"tls", o.tls_cert.empty() ? "off" : (o.tls_client_ca.empty() ? "tls" : "mtls")},
+                {"metrics", o.metrics_listen.empty() ? "off" : o.metrics_listen},
+                {"load_seconds", absl::StrFormat("%.3f", model->load_seconds)},
+                {"startup_seconds", absl::StrFormat("%.3f", startup)},
+                {"max_message_bytes", std::to_string((*server)->options().max_message_bytes)},
+                {"env", absl::StrJoin(from_env, ",")}});
   if (flags.Has("port-file")) {
     const std::string tmp = flags.Get("port-file") + ".tmp";
     std::ofstream(tmp) << (*server)->port() << "\n";
@@ -133,7 +147,8 @@ int main(int argc, char** argv) {
 
   const long long interval_ms = *watch > 0 ? static_cast<long long>(*watch * 1000) : 1000;
   for (;;) {
-    timespec timeout{static_cast<time_t>(interval_ms / 1000), static_cast<long>((interval_ms % 1000) * 1000000)};
+    timespec timeout{static_cast<time_t>(interval_ms / 1000),
+                     static_cast<long>((interval_ms % 1000) * 1000000)};
     const int sig = sigtimedwait(&signals, nullptr, &timeout);
     if (sig == SIGHUP) {
       (void)(*server)->Reload("SIGHUP");

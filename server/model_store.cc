@@ -1,21 +1,23 @@
 #include "server/model_store.h"
 
-#include <optional>
 #include <chrono>
+#include <optional>
 
 #include "core/base/utc_time.h"
 #include "core/plane/focal_plane.h"
 
 namespace astroconv::server {
 
-absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path, int max_candidates,
+absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path,
+                                                                   int max_candidates,
                                                                    int query_threads) {
   const auto start = std::chrono::steady_clock::now();
   auto bundle = ModelBundle::Load(path);
   if (!bundle.ok()) return bundle.status();
   auto model = std::make_shared<ServedModel>();
   model->bundle = std::make_shared<const ModelBundle>(*std::move(bundle));
-  auto evaluator = FastEvaluator::Create(model->bundle, {.threads = query_threads, .isa = std::nullopt});
+  auto evaluator =
+      FastEvaluator::Create(model->bundle, {.threads = query_threads, .isa = std::nullopt});
   if (!evaluator.ok()) return evaluator.status();
   model->evaluator = *std::move(evaluator);
   const ModelBundle& b = *model->bundle;
@@ -29,7 +31,8 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::st
   model->ref.set_format_version(b.format_version());
   model->ref.set_path(path);
   model->loaded_utc = UtcTimestamp();
-  model->load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  model->load_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return std::shared_ptr<const ServedModel>(std::move(model));
 }
 
@@ -69,8 +72,9 @@ v1::ModelInfo ModelInfoOf(const ServedModel& model) {
   info.set_max_reach_mm(model.rules.arms.max_reach_mm());
   info.set_min_reach_mm(model.rules.arms.min_reach_mm());
   if (model.rules.scenario == Scenario::kConstrained) {
-    info.set_constrained_parity(model.rules.constrained_parity == Parity::kClockwise ? v1::PARITY_CLOCKWISE
-                                                                                   : v1::PARITY_COUNTER_CLOCKWISE);
+    info.set_constrained_parity(model.rules.constrained_parity == Parity::kClockwise
+                                    ? v1::PARITY_CLOCKWISE
+                                    : v1::PARITY_COUNTER_CLOCKWISE);
   }
   return info;
 }

@@ -31,7 +31,8 @@ struct ServedModel {
 // Loads and checks `path` (the bundle's own checksum, then the evaluator's build).
 // Errors: those of ModelBundle::Load and FastEvaluator::Create.
 // `query_threads`: cores one query may use (FastEvaluator::Create).
-absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path, int max_candidates,
+absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path,
+                                                                   int max_candidates,
                                                                    int query_threads = 1);
 
 // The model info a GetModelInfo call returns.

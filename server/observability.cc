@@ -19,7 +19,8 @@ void InitLogging(LogFormat format) {
   g_format = format;
   auto logger = spdlog::stderr_logger_mt("astroconv-server");
   if (format == LogFormat::kJson) {
-    logger->set_pattern(R"({"ts":"%Y-%m-%dT%H:%M:%S.%eZ","level":"%l",%v})", spdlog::pattern_time_type::utc);
+    logger->set_pattern(R"({"ts":"%Y-%m-%dT%H:%M:%S.%eZ","level":"%l",%v})",
+                        spdlog::pattern_time_type::utc);
   } else {
     logger->set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v", spdlog::pattern_time_type::utc);
   }
@@ -27,7 +28,8 @@ void InitLogging(LogFormat format) {
   spdlog::set_default_logger(logger);
 }
 
-void Log(int level, const std::string& message, const std::vector<std::pair<std::string, std::string>>& fields) {
+void Log(int level, const std::string& message,
+         const std::vector<std::pair<std::string, std::string>>& fields) {
   std::string line;
   if (g_format == LogFormat::kJson) {
     line = "\"msg\":";
@@ -45,9 +47,15 @@ void Log(int level, const std::string& message, const std::vector<std::pair<std:
   spdlog::log(static_cast<spdlog::level::level_enum>(level), "{}", line);
 }
 
-void LogInfo(const std::string& m, const std::vector<std::pair<std::string, std::string>>& f) { Log(spdlog::level::info, m, f); }
-void LogWarn(const std::string& m, const std::vector<std::pair<std::string, std::string>>& f) { Log(spdlog::level::warn, m, f); }
-void LogError(const std::string& m, const std::vector<std::pair<std::string, std::string>>& f) { Log(spdlog::level::err, m, f); }
+void LogInfo(const std::string& m, const std::vector<std::pair<std::string, std::string>>& f) {
+  Log(spdlog::level::info, m, f);
+}
+void LogWarn(const std::string& m, const std::vector<std::pair<std::string, std::string>>& f) {
+  Log(spdlog::level::warn, m, f);
+}
+void LogError(const std::string& m, const std::vector<std::pair<std::string, std::string>>& f) {
+  Log(spdlog::level::err, m, f);
+}
 
 Metrics::Metrics()
     : registry_(std::make_shared<prometheus::Registry>()),
@@ -95,8 +103,8 @@ void Metrics::RecordRequest(const std::string& method, const std::string& code, 
     MutexLock lock(&mu_);
     auto it = histograms_.find(method);
     if (it == histograms_.end()) {
-      const prometheus::Histogram::BucketBoundaries buckets = {0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075, 0.01,
-                                                               0.02,   0.05,  0.1,   0.25,  0.5,   1.0,    2.5};
+      const prometheus::Histogram::BucketBoundaries buckets = {
+          0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5};
       it = histograms_.emplace(method, &latency_.Add({{"method", method}}, buckets)).first;
     }
     h = it->second;
@@ -104,7 +112,8 @@ void Metrics::RecordRequest(const std::string& method, const std::string& code, 
   h->Observe(seconds);
 }
 
-void Metrics::SetBundle(const std::string& bundle_id, const std::string& path, double load_seconds) {
+void Metrics::SetBundle(const std::string& bundle_id, const std::string& path,
+                        double load_seconds) {
   MutexLock lock(&mu_);
   if (bundle_gauge_ != nullptr) bundle_.Remove(bundle_gauge_);
   bundle_gauge_ = &bundle_.Add({{"bundle_id", bundle_id}, {"path", path}});
@@ -112,7 +121,9 @@ void Metrics::SetBundle(const std::string& bundle_id, const std::string& path, d
   load_seconds_.Set(load_seconds);
 }
 
-void Metrics::RecordReload(bool ok) { reloads_.Add({{"result", ok ? "ok" : "failed"}}).Increment(); }
+void Metrics::RecordReload(bool ok) {
+  reloads_.Add({{"result", ok ? "ok" : "failed"}}).Increment();
+}
 
 void Metrics::SetServing(bool serving) { serving_.Set(serving ? 1 : 0); }
 

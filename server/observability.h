@@ -27,10 +27,14 @@ enum class LogFormat { kText, kJson };
 void InitLogging(LogFormat format);
 
 // One log line with structured fields.
-void Log(int spdlog_level, const std::string& message, const std::vector<std::pair<std::string, std::string>>& fields = {});
-void LogInfo(const std::string& message, const std::vector<std::pair<std::string, std::string>>& fields = {});
-void LogWarn(const std::string& message, const std::vector<std::pair<std::string, std::string>>& fields = {});
-void LogError(const std::string& message, const std::vector<std::pair<std::string, std::string>>& fields = {});
+void Log(int spdlog_level, const std::string& message,
+         const std::vector<std::pair<std::string, std::string>>& fields = {});
+void LogInfo(const std::string& message,
+             const std::vector<std::pair<std::string, std::string>>& fields = {});
+void LogWarn(const std::string& message,
+             const std::vector<std::pair<std::string, std::string>>& fields = {});
+void LogError(const std::string& message,
+              const std::vector<std::pair<std::string, std::string>>& fields = {});
 
 class Metrics {
  public:

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <limits>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -25,7 +25,8 @@ absl::StatusOr<std::string> ReadFile(const std::string& path, const char* what) 
   if (!in) return absl::InvalidArgumentError(absl::StrFormat("%s %s: cannot read", what, path));
   std::stringstream ss;
   ss << in.rdbuf();
-  if (ss.str().empty()) return absl::InvalidArgumentError(absl::StrFormat("%s %s: empty", what, path));
+  if (ss.str().empty())
+    return absl::InvalidArgumentError(absl::StrFormat("%s %s: empty", what, path));
   return ss.str();
 }
 
@@ -34,7 +35,8 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const Serve
     return absl::InvalidArgumentError("--tls-cert and --tls-key go together");
   }
   if (o.tls_cert.empty()) {
-    if (!o.tls_client_ca.empty()) return absl::InvalidArgumentError("--tls-client-ca needs --tls-cert and --tls-key");
+    if (!o.tls_client_ca.empty())
+      return absl::InvalidArgumentError("--tls-client-ca needs --tls-cert and --tls-key");
     return grpc::InsecureServerCredentials();
   }
   auto cert = ReadFile(o.tls_cert, "--tls-cert");
@@ -65,7 +67,8 @@ int SendLimit(int receive_limit, int robots) {
   // Responses are the server's own: a Predict answer is ~26 bytes a robot, GetModelInfo ~40,
   // RankAssignments ~300 a candidate; never below the request limit.
   const long long floor = (4LL << 20) + 64LL * robots;
-  return static_cast<int>(std::min<long long>(std::max<long long>(receive_limit, floor), std::numeric_limits<int>::max()));
+  return static_cast<int>(std::min<long long>(std::max<long long>(receive_limit, floor),
+                                              std::numeric_limits<int>::max()));
 }
 
 ConvergenceServer::ConvergenceServer(ServerOptions options) : options_(std::move(options)) {}
@@ -83,7 +86,8 @@ ConvergenceServer::FileId ConvergenceServer::Identify(const std::string& path) {
   return id;
 }
 
-absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(const ServerOptions& options) {
+absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(
+    const ServerOptions& options) {
   std::unique_ptr<ConvergenceServer> s(new ConvergenceServer(options));
   auto credentials = Credentials(options);
   if (!credentials.ok()) return credentials.status();
@@ -95,13 +99,16 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(cons
   if (!model.ok()) return model.status();
   s->store_.Set(*model);
   if (s->options_.max_message_bytes <= 0) {
-    s->options_.max_message_bytes = DefaultMessageLimit((*model)->rules.robots(), options.max_candidates);
+    s->options_.max_message_bytes =
+        DefaultMessageLimit((*model)->rules.robots(), options.max_candidates);
   }
   s->metrics_.SetBundle((*model)->ref.bundle_id(), options.models, (*model)->load_seconds);
   if (!options.metrics_listen.empty()) {
     if (auto st = s->metrics_.Expose(options.metrics_listen); !st.ok()) return st;
   }
-  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = options.threads > 0
+                          ? options.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   s->pool_ = std::make_unique<WorkerPool>(threads, options.max_queue);
   s->service_ = std::make_unique<ConvergenceService>(s->store_, *s->pool_, &s->metrics_);
 
@@ -136,21 +143,28 @@ absl::Status ConvergenceServer::Reload(const std::string& reason) {
   if (!model.ok()) {
     metrics_.RecordReload(false);
     LogError("reload refused; the old bundle keeps serving",
-             {{"reason", reason}, {"path", options_.models}, {"error", std::string(model.status().message())},
+             {{"reason", reason},
+              {"path", options_.models},
+              {"error", std::string(model.status().message())},
               {"serving_bundle", store_.Get()->ref.bundle_id()}});
     return model.status();
   }
-  const long long needed = MaxLegitimateRequestBytes((*model)->rules.robots(), options_.max_candidates);
+  const long long needed =
+      MaxLegitimateRequestBytes((*model)->rules.robots(), options_.max_candidates);
   if (needed > options_.max_message_bytes) {
-    LogWarn("the new bundle's largest request exceeds the message limit set at start; restart to raise it",
-            {{"largest_request_bytes", std::to_string(needed)},
-             {"max_message_bytes", std::to_string(options_.max_message_bytes)}});
+    LogWarn(
+        "the new bundle's largest request exceeds the message limit set at start; restart to raise "
+        "it",
+        {{"largest_request_bytes", std::to_string(needed)},
+         {"max_message_bytes", std::to_string(options_.max_message_bytes)}});
   }
   const std::string old_id = store_.Get()->ref.bundle_id();
   store_.Set(*model);
   metrics_.RecordReload(true);
   metrics_.SetBundle((*model)->ref.bundle_id(), options_.models, (*model)->load_seconds);
-  LogInfo("bundle reloaded", {{"reason", reason}, {"path", options_.models}, {"old_bundle", old_id},
+  LogInfo("bundle reloaded", {{"reason", reason},
+                              {"path", options_.models},
+                              {"old_bundle", old_id},
                               {"bundle", (*model)->ref.bundle_id()},
                               {"load_seconds", absl::StrFormat("%.3f", (*model)->load_seconds)}});
   return absl::OkStatus();
@@ -168,7 +182,8 @@ bool ConvergenceServer::ReloadIfChanged() {
 
 std::shared_ptr<grpc::Channel> ConvergenceServer::InProcessChannel() {
   grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(SendLimit(options_.max_message_bytes, store_.Get()->rules.robots()));
+  args.SetMaxReceiveMessageSize(
+      SendLimit(options_.max_message_bytes, store_.Get()->rules.robots()));
   args.SetMaxSendMessageSize(options_.max_message_bytes);
   return server_->InProcessChannel(args);
 }

@@ -4,10 +4,11 @@
 #ifndef ASTROCONV_SERVER_SERVER_H_
 #define ASTROCONV_SERVER_SERVER_H_
 
+#include <sys/stat.h>
+
 #include <chrono>
 #include <memory>
 #include <string>
-#include <sys/stat.h>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
@@ -20,18 +21,18 @@
 namespace astroconv::server {
 
 struct ServerOptions {
-  std::string models;                  // bundle path
+  std::string models;  // bundle path
   std::string listen = "0.0.0.0:50051";
-  int threads = 0;                     // evaluator threads (0: all cores)
-  std::string metrics_listen;          // empty: no /metrics endpoint
-  std::string tls_cert, tls_key;       // PEM files; both or neither
-  std::string tls_client_ca;           // PEM; requires and verifies client certificates (mTLS)
+  int threads = 0;                // evaluator threads (0: all cores)
+  std::string metrics_listen;     // empty: no /metrics endpoint
+  std::string tls_cert, tls_key;  // PEM files; both or neither
+  std::string tls_client_ca;      // PEM; requires and verifies client certificates (mTLS)
   // Largest request (0: DefaultMessageLimit of the bundle loaded at start); responses may be
   // up to SendLimit of it.
   int max_message_bytes = 0;
-  int max_candidates = 1024;           // RankAssignments
-  int max_queue = 256;                 // calls waiting for an evaluator thread
-  int query_threads = 2;               // cores one Predict may use when the others are idle
+  int max_candidates = 1024;  // RankAssignments
+  int max_queue = 256;        // calls waiting for an evaluator thread
+  int query_threads = 2;      // cores one Predict may use when the others are idle
 };
 
 // The default request size limit: the largest legitimate request for `robots` robots and

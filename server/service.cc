@@ -47,9 +47,11 @@ Scratch& ScratchFor(const std::shared_ptr<const ServedModel>& model, int batch) 
 // computed for it: it is what the caller sees, and so what the metrics count.
 grpc::Status CheckAlive(grpc::CallbackServerContext* context) {
   if (context->deadline() <= std::chrono::system_clock::now()) {
-    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED, "the call's deadline passed before it was answered");
+    return grpc::Status(grpc::StatusCode::DEADLINE_EXCEEDED,
+                        "the call's deadline passed before it was answered");
   }
-  if (context->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled");
+  if (context->IsCancelled())
+    return grpc::Status(grpc::StatusCode::CANCELLED, "the call was cancelled");
   return grpc::Status::OK;
 }
 
@@ -58,14 +60,15 @@ grpc::Status CheckAlive(grpc::CallbackServerContext* context) {
 // libprotobuf message goes to the server's log in its format instead of a raw line on stderr.
 thread_local std::string* t_parse_errors = nullptr;
 
-void ProtobufLog(google::protobuf::LogLevel level, const char* file, int line, const std::string& message) {
+void ProtobufLog(google::protobuf::LogLevel level, const char* file, int line,
+                 const std::string& message) {
   if (t_parse_errors != nullptr) {
     if (!t_parse_errors->empty()) *t_parse_errors += "; ";
     *t_parse_errors += message;
     return;
   }
-  Log(level >= google::protobuf::LOGLEVEL_ERROR ? spdlog::level::err : spdlog::level::warn, "libprotobuf: " + message,
-      {{"source", absl::StrFormat("%s:%d", file, line)}});
+  Log(level >= google::protobuf::LOGLEVEL_ERROR ? spdlog::level::err : spdlog::level::warn,
+      "libprotobuf: " + message, {{"source", absl::StrFormat("%s:%d", file, line)}});
 }
 
 // Parses a raw request body. A body that is not a valid encoding of the request type gets
@@ -79,12 +82,15 @@ grpc::Status ParseRequest(const grpc::ByteBuffer& bytes, Message& message) {
   const bool parsed = message.ParseFromZeroCopyStream(&reader) && reader.status().ok();
   t_parse_errors = nullptr;
   if (parsed) return grpc::Status::OK;
-  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                      absl::StrFormat("could not parse the request as %s: %s", Message::descriptor()->full_name(),
-                                      errors.empty() ? "not a valid protocol buffer encoding of it" : errors));
+  return grpc::Status(
+      grpc::StatusCode::INVALID_ARGUMENT,
+      absl::StrFormat("could not parse the request as %s: %s", Message::descriptor()->full_name(),
+                      errors.empty() ? "not a valid protocol buffer encoding of it" : errors));
 }
 
-grpc::Status NoModel() { return grpc::Status(grpc::StatusCode::UNAVAILABLE, "no bundle is loaded"); }
+grpc::Status NoModel() {
+  return grpc::Status(grpc::StatusCode::UNAVAILABLE, "no bundle is loaded");
+}
 
 struct Score {
   double rate = 0.0;
@@ -115,7 +121,8 @@ std::string StatusCodeName(grpc::StatusCode code) {
   return name.empty() ? "UNKNOWN" : name;
 }
 
-WorkerPool::WorkerPool(int threads, int max_queue) : max_queue_(static_cast<size_t>(std::max(1, max_queue))) {
+WorkerPool::WorkerPool(int threads, int max_queue)
+    : max_queue_(static_cast<size_t>(std::max(1, max_queue))) {
   for (int i = 0; i < std::max(1, threads); ++i) threads_.emplace_back([this] { Run(); });
 }
 
@@ -169,7 +176,10 @@ void WorkerPool::Run() {
 class ConvergenceService::Call final : public grpc::ServerUnaryReactor {
  public:
   Call(ConvergenceService& service, grpc::CallbackServerContext* context, const char* method)
-      : service_(service), context_(context), method_(method), start_(std::chrono::steady_clock::now()) {
+      : service_(service),
+        context_(context),
+        method_(method),
+        start_(std::chrono::steady_clock::now()) {
     service_.in_flight_.fetch_add(1);
   }
 
@@ -181,12 +191,14 @@ class ConvergenceService::Call final : public grpc::ServerUnaryReactor {
 
   void OnDone() override {
     if (context_->IsCancelled()) {  // the status was not delivered
-      code_ = context_->deadline() <= std::chrono::system_clock::now() ? grpc::StatusCode::DEADLINE_EXCEEDED
-                                                                     : grpc::StatusCode::CANCELLED;
+      code_ = context_->deadline() <= std::chrono::system_clock::now()
+                  ? grpc::StatusCode::DEADLINE_EXCEEDED
+                  : grpc::StatusCode::CANCELLED;
     }
     if (service_.metrics_ != nullptr) {
-      service_.metrics_->RecordRequest(method_, StatusCodeName(code_),
-                                       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count());
+      service_.metrics_->RecordRequest(
+          method_, StatusCodeName(code_),
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count());
     }
     service_.in_flight_.fetch_sub(1);
     delete this;
@@ -200,29 +212,34 @@ class ConvergenceService::Call final : public grpc::ServerUnaryReactor {
   grpc::StatusCode code_ = grpc::StatusCode::OK;
 };
 
-ConvergenceService::ConvergenceService(ModelStore& store, WorkerPool& pool, Metrics* metrics, ServiceOptions options)
+ConvergenceService::ConvergenceService(ModelStore& store, WorkerPool& pool, Metrics* metrics,
+                                       ServiceOptions options)
     : store_(store), pool_(pool), metrics_(metrics), options_(options) {
   static std::once_flag once;
   std::call_once(once, [] { google::protobuf::SetLogHandler(&ProtobufLog); });
 }
 
-grpc::ServerUnaryReactor* ConvergenceService::Dispatch(grpc::CallbackServerContext* context, const char* method,
-                                                       bool inline_work, std::function<grpc::Status()> work) {
+grpc::ServerUnaryReactor* ConvergenceService::Dispatch(grpc::CallbackServerContext* context,
+                                                       const char* method, bool inline_work,
+                                                       std::function<grpc::Status()> work) {
   Call* call = new Call(*this, context, method);
   if (inline_work) {
     call->Answer(work());
   } else if (!pool_.TrySubmit([work = std::move(work), call] { call->Answer(work()); })) {
-    call->Answer(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, "server busy: the request queue is full; retry with backoff"));
+    call->Answer(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                              "server busy: the request queue is full; retry with backoff"));
   }
   return call;
 }
 
-void ConvergenceService::LogRefusal(const char* method, const grpc::Status& status, const std::string& peer) {
+void ConvergenceService::LogRefusal(const char* method, const grpc::Status& status,
+                                    const std::string& peer) {
   // At most kRefusalsLoggedPerSecond lines a second: a client that sends garbage in a loop must
   // not flood the log. The next line logged says how many were left out.
   constexpr int kRefusalsLoggedPerSecond = 10;
   const long long second = std::chrono::duration_cast<std::chrono::seconds>(
-                               std::chrono::steady_clock::now().time_since_epoch()).count();
+                               std::chrono::steady_clock::now().time_since_epoch())
+                               .count();
   long long suppressed = 0;
   {
     MutexLock lock(&refusal_mu_);
@@ -248,7 +265,8 @@ template <class Request, class Response>
 grpc::Status ConvergenceService::Handle(
     grpc::CallbackServerContext* context, const char* method, const grpc::ByteBuffer& request_bytes,
     grpc::ByteBuffer& response_bytes,
-    grpc::Status (ConvergenceService::*run)(grpc::CallbackServerContext*, const Request&, Response&)) {
+    grpc::Status (ConvergenceService::*run)(grpc::CallbackServerContext*, const Request&,
+                                            Response&)) {
   // A call that expired or was cancelled while it waited is not parsed or evaluated.
   if (grpc::Status s = CheckAlive(context); !s.ok()) return s;
   Request request;
@@ -262,7 +280,8 @@ grpc::Status ConvergenceService::Handle(
   return grpc::SerializationTraits<Response>::Serialize(response, &response_bytes, &own_buffer);
 }
 
-grpc::ServerUnaryReactor* ConvergenceService::Predict(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+grpc::ServerUnaryReactor* ConvergenceService::Predict(grpc::CallbackServerContext* context,
+                                                      const grpc::ByteBuffer* request,
                                                       grpc::ByteBuffer* response) {
   return Dispatch(context, "Predict", false, [this, context, request, response] {
     return Handle(context, "Predict", *request, *response, &ConvergenceService::DoPredict);
@@ -270,14 +289,16 @@ grpc::ServerUnaryReactor* ConvergenceService::Predict(grpc::CallbackServerContex
 }
 
 grpc::ServerUnaryReactor* ConvergenceService::RankAssignments(grpc::CallbackServerContext* context,
-                                                              const grpc::ByteBuffer* request, grpc::ByteBuffer* response) {
+                                                              const grpc::ByteBuffer* request,
+                                                              grpc::ByteBuffer* response) {
   return Dispatch(context, "RankAssignments", false, [this, context, request, response] {
     return Handle(context, "RankAssignments", *request, *response, &ConvergenceService::DoRank);
   });
 }
 
 grpc::ServerUnaryReactor* ConvergenceService::GetModelInfo(grpc::CallbackServerContext* context,
-                                                           const grpc::ByteBuffer* request, grpc::ByteBuffer* response) {
+                                                           const grpc::ByteBuffer* request,
+                                                           grpc::ByteBuffer* response) {
   // No evaluation: answered on gRPC's thread.
   return Dispatch(context, "GetModelInfo", true, [this, context, request, response] {
     return Handle(context, "GetModelInfo", *request, *response, &ConvergenceService::DoModelInfo);
@@ -285,25 +306,34 @@ grpc::ServerUnaryReactor* ConvergenceService::GetModelInfo(grpc::CallbackServerC
 }
 
 grpc::Status ConvergenceService::DoModelInfo(grpc::CallbackServerContext* /*context*/,
-                                             const v1::ModelInfoRequest& /*request*/, v1::ModelInfo& response) {
+                                             const v1::ModelInfoRequest& /*request*/,
+                                             v1::ModelInfo& response) {
   const std::shared_ptr<const ServedModel> model = store_.Get();
   if (!model) return NoModel();
   response = ModelInfoOf(*model);
   return grpc::Status::OK;
 }
 
-grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* /*context*/, const v1::PredictRequest& request,
+grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* /*context*/,
+                                           const v1::PredictRequest& request,
                                            v1::PredictResponse& response) {
   const std::shared_ptr<const ServedModel> model = store_.Get();
   if (!model) return NoModel();
-  if (!request.has_assignment()) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "assignment: missing");
-  if (grpc::Status s = ValidateThreshold(request.has_min_convergence_rate(), request.min_convergence_rate()); !s.ok()) return s;
+  if (!request.has_assignment())
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "assignment: missing");
+  if (grpc::Status s =
+          ValidateThreshold(request.has_min_convergence_rate(), request.min_convergence_rate());
+      !s.ok())
+    return s;
   Scratch& s = ScratchFor(model, options_.rank_batch);
-  if (grpc::Status v = ToTargets(request.assignment(), model->rules, "assignment", s.targets.data(), s.parity.data()); !v.ok()) {
+  if (grpc::Status v = ToTargets(request.assignment(), model->rules, "assignment", s.targets.data(),
+                                 s.parity.data());
+      !v.ok()) {
     return v;
   }
   s.workspace->set_threads(QueryThreads());
-  model->evaluator->Evaluate(s.targets.data(), s.parity.data(), 1, *s.workspace, s.decisions.data());
+  model->evaluator->Evaluate(s.targets.data(), s.parity.data(), 1, *s.workspace,
+                             s.decisions.data());
   const int n = model->rules.robots();
   const Score score = Summarize(*model, s.decisions.data(), s.probabilities.data());
   if (!request.omit_robots()) {
@@ -320,13 +350,15 @@ grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* /*contex
   response.set_predicted_convergence_rate(score.rate);
   response.set_predicted_converging(score.converging);
   response.set_robots_total(n);
-  if (request.has_min_convergence_rate()) response.set_meets_threshold(score.rate >= request.min_convergence_rate());
+  if (request.has_min_convergence_rate())
+    response.set_meets_threshold(score.rate >= request.min_convergence_rate());
   *response.mutable_bundle() = model->ref;
   response.set_label(request.assignment().label());
   return grpc::Status::OK;
 }
 
-grpc::Status ConvergenceService::DoRank(grpc::CallbackServerContext* context, const v1::RankRequest& request,
+grpc::Status ConvergenceService::DoRank(grpc::CallbackServerContext* context,
+                                        const v1::RankRequest& request,
                                         v1::RankResponse& response) {
   const std::shared_ptr<const ServedModel> model = store_.Get();
   if (!model) return NoModel();
@@ -343,16 +375,19 @@ grpc::Status ConvergenceService::DoRank(grpc::CallbackServerContext* context, co
     const int count = std::min(batch, k - c0);
     for (int c = 0; c < count; ++c) {
       const size_t off = static_cast<size_t>(c) * static_cast<size_t>(n);
-      if (grpc::Status v = ToTargets(request.candidates(c0 + c), model->rules, absl::StrFormat("candidates[%d]", c0 + c),
-                                     &s.targets[off], &s.parity[off]);
+      if (grpc::Status v =
+              ToTargets(request.candidates(c0 + c), model->rules,
+                        absl::StrFormat("candidates[%d]", c0 + c), &s.targets[off], &s.parity[off]);
           !v.ok()) {
         return v;
       }
     }
     s.workspace->set_threads(QueryThreads());
-    model->evaluator->Evaluate(s.targets.data(), s.parity.data(), count, *s.workspace, s.decisions.data());
+    model->evaluator->Evaluate(s.targets.data(), s.parity.data(), count, *s.workspace,
+                               s.decisions.data());
     for (int c = 0; c < count; ++c) {
-      scores[static_cast<size_t>(c0 + c)] = Summarize(*model, &s.decisions[static_cast<size_t>(c) * static_cast<size_t>(n)]);
+      scores[static_cast<size_t>(c0 + c)] =
+          Summarize(*model, &s.decisions[static_cast<size_t>(c) * static_cast<size_t>(n)]);
     }
   }
   std::vector<int> order(static_cast<size_t>(k));
@@ -372,7 +407,8 @@ grpc::Status ConvergenceService::DoRank(grpc::CallbackServerContext* context, co
     out->set_predicted_convergence_rate(scores[static_cast<size_t>(idx)].rate);
     out->set_predicted_converging(scores[static_cast<size_t>(idx)].converging);
     if (request.has_min_convergence_rate()) {
-      out->set_meets_threshold(scores[static_cast<size_t>(idx)].rate >= request.min_convergence_rate());
+      out->set_meets_threshold(scores[static_cast<size_t>(idx)].rate >=
+                               request.min_convergence_rate());
     }
   }
   response.set_candidates(k);

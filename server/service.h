@@ -59,17 +59,22 @@ struct ServiceOptions {
 // the service parses the bytes itself and answers INVALID_ARGUMENT naming the request type.
 using RawConvergenceService = v1::ConvergencePredictor::WithRawCallbackMethod_Predict<
     v1::ConvergencePredictor::WithRawCallbackMethod_RankAssignments<
-        v1::ConvergencePredictor::WithRawCallbackMethod_GetModelInfo<v1::ConvergencePredictor::Service>>>;
+        v1::ConvergencePredictor::WithRawCallbackMethod_GetModelInfo<
+            v1::ConvergencePredictor::Service>>>;
 
 class ConvergenceService final : public RawConvergenceService {
  public:
-  ConvergenceService(ModelStore& store, WorkerPool& pool, Metrics* metrics, ServiceOptions options = {});
+  ConvergenceService(ModelStore& store, WorkerPool& pool, Metrics* metrics,
+                     ServiceOptions options = {});
 
-  grpc::ServerUnaryReactor* Predict(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+  grpc::ServerUnaryReactor* Predict(grpc::CallbackServerContext* context,
+                                    const grpc::ByteBuffer* request,
                                     grpc::ByteBuffer* response) override;
-  grpc::ServerUnaryReactor* RankAssignments(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+  grpc::ServerUnaryReactor* RankAssignments(grpc::CallbackServerContext* context,
+                                            const grpc::ByteBuffer* request,
                                             grpc::ByteBuffer* response) override;
-  grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+  grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context,
+                                         const grpc::ByteBuffer* request,
                                          grpc::ByteBuffer* response) override;
 
   // Calls taken and not yet done (their response sent, or the call cancelled).
@@ -78,22 +83,24 @@ class ConvergenceService final : public RawConvergenceService {
  private:
   class Call;
   template <class Request, class Response>
-  grpc::Status Handle(grpc::CallbackServerContext* context, const char* method, const grpc::ByteBuffer& request_bytes,
-                      grpc::ByteBuffer& response_bytes,
-                      grpc::Status (ConvergenceService::*run)(grpc::CallbackServerContext*, const Request&, Response&));
+  grpc::Status Handle(grpc::CallbackServerContext* context, const char* method,
+                      const grpc::ByteBuffer& request_bytes, grpc::ByteBuffer& response_bytes,
+                      grpc::Status (ConvergenceService::*run)(grpc::CallbackServerContext*,
+                                                              const Request&, Response&));
 
   grpc::Status DoPredict(grpc::CallbackServerContext* context, const v1::PredictRequest& request,
                          v1::PredictResponse& response);
-  grpc::Status DoRank(grpc::CallbackServerContext* context, const v1::RankRequest& request, v1::RankResponse& response);
-  grpc::Status DoModelInfo(grpc::CallbackServerContext* context, const v1::ModelInfoRequest& request,
-                           v1::ModelInfo& response);
+  grpc::Status DoRank(grpc::CallbackServerContext* context, const v1::RankRequest& request,
+                      v1::RankResponse& response);
+  grpc::Status DoModelInfo(grpc::CallbackServerContext* context,
+                           const v1::ModelInfoRequest& request, v1::ModelInfo& response);
   // The cores an evaluation may use now: all of its evaluator's while this is the pool's only
   // task, else 1 (each busy worker keeps its own core; no helper threads competing with them).
   int QueryThreads() const { return pool_.busy() <= 1 ? 1 << 20 : 1; }
   // Queues `work` on the pool (or runs it here when `inline_work`); answers the call with its
   // status and records in the metrics the status the caller gets.
-  grpc::ServerUnaryReactor* Dispatch(grpc::CallbackServerContext* context, const char* method, bool inline_work,
-                                     std::function<grpc::Status()> work);
+  grpc::ServerUnaryReactor* Dispatch(grpc::CallbackServerContext* context, const char* method,
+                                     bool inline_work, std::function<grpc::Status()> work);
 
   // Logs a request refused before validation (a body that does not parse), rate-limited.
   void LogRefusal(const char* method, const grpc::Status& status, const std::string& peer);

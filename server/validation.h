@@ -48,8 +48,8 @@ struct LayoutRules {
 
 // Fills targets[robot] and parity[robot] (robots() entries each) from `assignment`. `where`
 // prefixes the field names of messages ("assignment", "candidates[3]").
-grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rules, const std::string& where,
-                       Vec2* targets, Parity* parity);
+grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rules,
+                       const std::string& where, Vec2* targets, Parity* parity);
 
 grpc::Status ValidateThreshold(bool has_threshold, double threshold);
 

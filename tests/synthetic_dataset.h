@@ -16,7 +16,8 @@ namespace astroconv {
 // A dataset built in memory on a small layout: targets random in each annulus, and a
 // converged flag given by `rule(run targets, robot)`.
 template <typename Rule>
-Dataset SyntheticDataset(const FocalPlane& plane, int runs, Scenario scenario, Rule rule, std::uint64_t seed = 1) {
+Dataset SyntheticDataset(const FocalPlane& plane, int runs, Scenario scenario, Rule rule,
+                         std::uint64_t seed = 1) {
   DatasetHeader h;
   h.layout = plane.name();
   h.scenario = scenario;

@@ -3,12 +3,12 @@
 #ifndef ASTROCONV_TESTS_TEST_PATHS_H_
 #define ASTROCONV_TESTS_TEST_PATHS_H_
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
-
-#include <unistd.h>
 
 #include "gtest/gtest.h"
 

@@ -15,7 +15,8 @@ absl::StatusOr<int> CsvTable::Column(std::string_view name) const {
   for (size_t i = 0; i < header.size(); ++i) {
     if (header[i] == name) return static_cast<int>(i);
   }
-  return absl::InvalidArgumentError(absl::StrFormat("%s: no column '%s' in the header", path, name));
+  return absl::InvalidArgumentError(
+      absl::StrFormat("%s: no column '%s' in the header", path, name));
 }
 
 absl::StatusOr<double> CsvTable::Number(size_t row, int column) const {
@@ -25,8 +26,8 @@ absl::StatusOr<double> CsvTable::Number(size_t row, int column) const {
   auto [ptr, ec] = std::from_chars(field.data(), end, value);
   if (ec != std::errc() || ptr != end || !std::isfinite(value)) {
     return absl::InvalidArgumentError(
-        absl::StrFormat("%s:%d: column '%s': '%s' is not a finite number", path,
-                        line_numbers[row], header[static_cast<size_t>(column)], field));
+        absl::StrFormat("%s:%d: column '%s': '%s' is not a finite number", path, line_numbers[row],
+                        header[static_cast<size_t>(column)], field));
   }
   return value;
 }
@@ -37,9 +38,9 @@ absl::StatusOr<long long> CsvTable::Integer(size_t row, int column) const {
   const char* end = field.data() + field.size();
   auto [ptr, ec] = std::from_chars(field.data(), end, value);
   if (ec != std::errc() || ptr != end) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%s:%d: column '%s': '%s' is not an integer", path, line_numbers[row],
-                        header[static_cast<size_t>(column)], field));
+    return absl::InvalidArgumentError(absl::StrFormat("%s:%d: column '%s': '%s' is not an integer",
+                                                      path, line_numbers[row],
+                                                      header[static_cast<size_t>(column)], field));
   }
   return value;
 }
@@ -64,9 +65,9 @@ absl::StatusOr<CsvTable> ReadCsv(const std::string& path) {
       continue;
     }
     if (fields.size() != table.header.size()) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s:%d: %d fields, the header has %d", path, line_number, fields.size(),
-          table.header.size()));
+      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: %d fields, the header has %d", path,
+                                                        line_number, fields.size(),
+                                                        table.header.size()));
     }
     table.rows.push_back(std::move(fields));
     table.line_numbers.push_back(line_number);

@@ -2,8 +2,8 @@
 
 #include <cctype>
 #include <charconv>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
@@ -97,12 +97,14 @@ absl::StatusOr<double> Flags::Double(const std::string& name, double fallback, d
   return v;
 }
 
-std::vector<std::string> Flags::FillFromEnvironment(const std::vector<FlagSpec>& specs, const std::string& prefix) {
+std::vector<std::string> Flags::FillFromEnvironment(const std::vector<FlagSpec>& specs,
+                                                    const std::string& prefix) {
   std::vector<std::string> used;
   for (const FlagSpec& spec : specs) {
     if (Has(spec.name)) continue;
     std::string var = prefix;
-    for (char c : spec.name) var += c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    for (char c : spec.name)
+      var += c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
     const char* value = std::getenv(var.c_str());
     if (value == nullptr) continue;
     const std::string v = value;

@@ -12,10 +12,10 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 
-#define ASTROCONV_RETURN_IF_ERROR(expr)                                  \
-  do {                                                                   \
+#define ASTROCONV_RETURN_IF_ERROR(expr)                                   \
+  do {                                                                    \
     if (absl::Status astroconv_status_ = (expr); !astroconv_status_.ok()) \
-      return astroconv_status_;                                          \
+      return astroconv_status_;                                           \
   } while (false)
 
 #define ASTROCONV_STATUS_CONCAT_INNER(a, b) a##b

@@ -52,7 +52,8 @@ void SilenceHdf5() {
 }
 
 absl::Status Corrupt(const std::string& path, const std::string& what) {
-  return absl::DataLossError(absl::StrFormat("%s: %s (truncated or corrupt dataset file)", path, what));
+  return absl::DataLossError(
+      absl::StrFormat("%s: %s (truncated or corrupt dataset file)", path, what));
 }
 
 absl::Status WriteStringAttr(hid_t obj, const char* name, const std::string& value) {
@@ -61,7 +62,8 @@ absl::Status WriteStringAttr(hid_t obj, const char* name, const std::string& val
   H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
   H5Id space(H5Screate(H5S_SCALAR), H5Sclose);
   H5Id attr(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-  if (!attr.valid()) return absl::InternalError(absl::StrFormat("cannot create attribute %s", name));
+  if (!attr.valid())
+    return absl::InternalError(absl::StrFormat("cannot create attribute %s", name));
   std::string padded = value.empty() ? std::string(1, '\0') : value;
   if (H5Awrite(attr.get(), type.get(), padded.data()) < 0) {
     return absl::InternalError(absl::StrFormat("cannot write attribute %s", name));
@@ -112,16 +114,15 @@ absl::StatusOr<T> ReadScalarAttr(hid_t obj, const char* name, hid_t type, const 
 // Contiguous storage allocated when the file is made, no modification times: after creation,
 // writing a run touches only its own bytes, never the file's metadata, so a killed job cannot
 // corrupt what it had already written. `fill` zero-fills at creation (the done flags).
-absl::StatusOr<H5Id> CreateArray(hid_t loc, const char* name, hid_t type,
-                                 std::vector<hsize_t> dims, bool fill) {
+absl::StatusOr<H5Id> CreateArray(hid_t loc, const char* name, hid_t type, std::vector<hsize_t> dims,
+                                 bool fill) {
   H5Id space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
   H5Id dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
   H5Pset_layout(dcpl.get(), H5D_CONTIGUOUS);
   H5Pset_alloc_time(dcpl.get(), H5D_ALLOC_TIME_EARLY);
   H5Pset_fill_time(dcpl.get(), fill ? H5D_FILL_TIME_ALLOC : H5D_FILL_TIME_NEVER);
   H5Pset_obj_track_times(dcpl.get(), false);
-  H5Id ds(H5Dcreate2(loc, name, type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
-          H5Dclose);
+  H5Id ds(H5Dcreate2(loc, name, type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), H5Dclose);
   if (!ds.valid()) return absl::InternalError(absl::StrFormat("cannot create dataset %s", name));
   return ds;
 }
@@ -189,40 +190,51 @@ struct Layout {
 
 absl::Status WriteHeader(hid_t file, const DatasetHeader& header) {
   auto check = [](absl::Status s) { return s; };
-  for (auto s : {WriteStringAttr(file, "format", kDatasetFormatName),
-                 WriteScalarAttr<std::int32_t>(file, "format_version", H5T_NATIVE_INT32, kDatasetFormatVersion),
-                 WriteStringAttr(file, "layout", header.layout),
-                 WriteStringAttr(file, "scenario", std::string(ScenarioName(header.scenario))),
-                 WriteScalarAttr<std::int32_t>(file, "constrained_parity", H5T_NATIVE_INT32, static_cast<std::int32_t>(header.constrained_parity)),
-                 WriteScalarAttr<std::uint64_t>(file, "seed", H5T_NATIVE_UINT64, header.seed),
-                 WriteScalarAttr<std::int32_t>(file, "runs", H5T_NATIVE_INT32, header.runs),
-                 WriteScalarAttr<std::int32_t>(file, "robots", H5T_NATIVE_INT32, header.robots()),
-                 WriteStringAttr(file, "simulator_params", header.simulator_params),
-                 WriteStringAttr(file, "sampler", header.sampler),
-                 WriteStringAttr(file, "source", header.source),
-                 WriteStringAttr(file, "created_by", header.created_by),
-                 WriteStringAttr(file, "header_checksum", HashHex(header.Checksum()))}) {
+  for (auto s :
+       {WriteStringAttr(file, "format", kDatasetFormatName),
+        WriteScalarAttr<std::int32_t>(file, "format_version", H5T_NATIVE_INT32,
+                                      kDatasetFormatVersion),
+        WriteStringAttr(file, "layout", header.layout),
+        WriteStringAttr(file, "scenario", std::string(ScenarioName(header.scenario))),
+        WriteScalarAttr<std::int32_t>(file, "constrained_parity", H5T_NATIVE_INT32,
+                                      static_cast<std::int32_t>(header.constrained_parity)),
+        WriteScalarAttr<std::uint64_t>(file, "seed", H5T_NATIVE_UINT64, header.seed),
+        WriteScalarAttr<std::int32_t>(file, "runs", H5T_NATIVE_INT32, header.runs),
+        WriteScalarAttr<std::int32_t>(file, "robots", H5T_NATIVE_INT32, header.robots()),
+        WriteStringAttr(file, "simulator_params", header.simulator_params),
+        WriteStringAttr(file, "sampler", header.sampler),
+        WriteStringAttr(file, "source", header.source),
+        WriteStringAttr(file, "created_by", header.created_by),
+        WriteStringAttr(file, "header_checksum", HashHex(header.Checksum()))}) {
     if (!check(s).ok()) return s;
   }
   if (header.first_run != 0) {
-    ASTROCONV_RETURN_IF_ERROR(WriteScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, header.first_run));
+    ASTROCONV_RETURN_IF_ERROR(
+        WriteScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, header.first_run));
   }
   H5Id layout(H5Gcreate2(file, "layout", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
   if (!layout.valid()) return absl::InternalError("cannot create group layout");
-  ASTROCONV_ASSIGN_OR_RETURN(auto bases, CreateArray(layout.get(), "base_mm", H5T_IEEE_F64LE, {static_cast<hsize_t>(header.bases.size()), 2}, false));
-  ASTROCONV_RETURN_IF_ERROR(WriteRows(bases.get(), H5T_NATIVE_DOUBLE, 0, header.bases.size(), header.bases.data()));
-  ASTROCONV_ASSIGN_OR_RETURN(auto fids, CreateArray(layout.get(), "fiducial_mm", H5T_IEEE_F64LE, {static_cast<hsize_t>(header.fiducials.size()), 2}, false));
-  return WriteRows(fids.get(), H5T_NATIVE_DOUBLE, 0, header.fiducials.size(), header.fiducials.data());
+  ASTROCONV_ASSIGN_OR_RETURN(auto bases,
+                             CreateArray(layout.get(), "base_mm", H5T_IEEE_F64LE,
+                                         {static_cast<hsize_t>(header.bases.size()), 2}, false));
+  ASTROCONV_RETURN_IF_ERROR(
+      WriteRows(bases.get(), H5T_NATIVE_DOUBLE, 0, header.bases.size(), header.bases.data()));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      auto fids, CreateArray(layout.get(), "fiducial_mm", H5T_IEEE_F64LE,
+                             {static_cast<hsize_t>(header.fiducials.size()), 2}, false));
+  return WriteRows(fids.get(), H5T_NATIVE_DOUBLE, 0, header.fiducials.size(),
+                   header.fiducials.data());
 }
 
 absl::StatusOr<DatasetHeader> ReadHeader(hid_t file, const std::string& path) {
   ASTROCONV_ASSIGN_OR_RETURN(auto format, ReadStringAttr(file, "format", path));
   if (format != kDatasetFormatName) return Corrupt(path, "not an astroconv dataset");
-  ASTROCONV_ASSIGN_OR_RETURN(auto version, ReadScalarAttr<std::int32_t>(file, "format_version", H5T_NATIVE_INT32, path));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      auto version, ReadScalarAttr<std::int32_t>(file, "format_version", H5T_NATIVE_INT32, path));
   if (version != kDatasetFormatVersion) {
-    return absl::FailedPreconditionError(absl::StrFormat(
-        "%s: dataset format version %d; this astroconv reads version %d", path, version,
-        kDatasetFormatVersion));
+    return absl::FailedPreconditionError(
+        absl::StrFormat("%s: dataset format version %d; this astroconv reads version %d", path,
+                        version, kDatasetFormatVersion));
   }
   DatasetHeader h;
   auto layout = ReadStringAttr(file, "layout", path);
@@ -255,14 +267,16 @@ absl::StatusOr<DatasetHeader> ReadHeader(hid_t file, const std::string& path) {
   h.source = *source;
   h.created_by = *created;
   if (H5Aexists(file, "first_run") > 0) {
-    ASTROCONV_ASSIGN_OR_RETURN(auto first, ReadScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, path));
+    ASTROCONV_ASSIGN_OR_RETURN(
+        auto first, ReadScalarAttr<std::int32_t>(file, "first_run", H5T_NATIVE_INT32, path));
     if (first < 0) return Corrupt(path, "bad first_run attribute");
     h.first_run = first;
   }
   H5Id group(H5Gopen2(file, "layout", H5P_DEFAULT), H5Gclose);
   if (!group.valid()) return Corrupt(path, "missing group 'layout'");
   std::vector<double> bases;
-  ASTROCONV_RETURN_IF_ERROR(ReadArray(group.get(), "base_mm", H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(*robots), 2}, bases, path));
+  ASTROCONV_RETURN_IF_ERROR(ReadArray(group.get(), "base_mm", H5T_NATIVE_DOUBLE,
+                                      {static_cast<hsize_t>(*robots), 2}, bases, path));
   h.bases.resize(static_cast<size_t>(*robots));
   std::memcpy(static_cast<void*>(h.bases.data()), bases.data(), bases.size() * sizeof(double));
   {
@@ -273,9 +287,11 @@ absl::StatusOr<DatasetHeader> ReadHeader(hid_t file, const std::string& path) {
     if (H5Sget_simple_extent_ndims(space.get()) != 2) return Corrupt(path, "bad fiducial_mm shape");
     H5Sget_simple_extent_dims(space.get(), dims, nullptr);
     std::vector<double> f;
-    ASTROCONV_RETURN_IF_ERROR(ReadArray(group.get(), "fiducial_mm", H5T_NATIVE_DOUBLE, {dims[0], 2}, f, path));
+    ASTROCONV_RETURN_IF_ERROR(
+        ReadArray(group.get(), "fiducial_mm", H5T_NATIVE_DOUBLE, {dims[0], 2}, f, path));
     h.fiducials.resize(static_cast<size_t>(dims[0]));
-    if (!f.empty()) std::memcpy(static_cast<void*>(h.fiducials.data()), f.data(), f.size() * sizeof(double));
+    if (!f.empty())
+      std::memcpy(static_cast<void*>(h.fiducials.data()), f.data(), f.size() * sizeof(double));
   }
   if (HashHex(h.Checksum()) != *checksum) return Corrupt(path, "header checksum mismatch");
   return h;
@@ -294,7 +310,8 @@ std::uint64_t DatasetHeader::Checksum() const {
   h.UpdateValue(static_cast<std::uint8_t>(constrained_parity));
   h.UpdateValue(seed);
   h.UpdateValue(static_cast<std::int32_t>(runs));
-  if (first_run != 0) h.UpdateValue(static_cast<std::int32_t>(first_run));  // whole jobs hash as before
+  if (first_run != 0)
+    h.UpdateValue(static_cast<std::int32_t>(first_run));  // whole jobs hash as before
   h.UpdateValue(static_cast<std::int32_t>(robots()));
   for (const Vec2& b : bases) {
     h.UpdateValue(b.x);
@@ -330,7 +347,8 @@ absl::Status DatasetHeader::SameJob(const DatasetHeader& o) const {
   }
   if (fiducials.size() != o.fiducials.size()) return differ("fiducials");
   for (size_t i = 0; i < fiducials.size(); ++i) {
-    if (fiducials[i].x != o.fiducials[i].x || fiducials[i].y != o.fiducials[i].y) return differ("fiducials");
+    if (fiducials[i].x != o.fiducials[i].x || fiducials[i].y != o.fiducials[i].y)
+      return differ("fiducials");
   }
   if (simulator_params != o.simulator_params) return differ("simulator parameters");
   if (sampler != o.sampler) return differ("sampler parameters");
@@ -420,21 +438,28 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::OpenForResume(
     if (existing.done(i)) {
       w->done_[static_cast<size_t>(i)] = true;
       const RunRecord run = existing.Run(i);
-      w->outcome_hashes_[static_cast<size_t>(i)] = RunOutcomeHash(run.targets, run.parity, run.converged);
+      w->outcome_hashes_[static_cast<size_t>(i)] =
+          RunOutcomeHash(run.targets, run.parity, run.converged);
     }
   }
   w->h_->file = H5Id(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose);
-  if (!w->h_->file.valid()) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot open for writing", path));
+  if (!w->h_->file.valid())
+    return absl::PermissionDeniedError(absl::StrFormat("%s: cannot open for writing", path));
   H5Id runs(H5Gopen2(w->h_->file.get(), "runs", H5P_DEFAULT), H5Gclose);
   struct Spec {
     const char* name;
     H5Id* out;
   };
-  Spec specs[] = {{"targets_mm", &w->h_->targets},     {"parity", &w->h_->parity},
-                  {"converged", &w->h_->converged},    {"arrival_step", &w->h_->arrival},
-                  {"final_alpha_deg", &w->h_->final_alpha}, {"final_beta_deg", &w->h_->final_beta},
-                  {"steps", &w->h_->steps},            {"stop_reason", &w->h_->stop},
-                  {"collisions", &w->h_->collisions},  {"progressing", &w->h_->progressing},
+  Spec specs[] = {{"targets_mm", &w->h_->targets},
+                  {"parity", &w->h_->parity},
+                  {"converged", &w->h_->converged},
+                  {"arrival_step", &w->h_->arrival},
+                  {"final_alpha_deg", &w->h_->final_alpha},
+                  {"final_beta_deg", &w->h_->final_beta},
+                  {"steps", &w->h_->steps},
+                  {"stop_reason", &w->h_->stop},
+                  {"collisions", &w->h_->collisions},
+                  {"progressing", &w->h_->progressing},
                   {"checksum", &w->h_->checksum},
                   {"done", &w->h_->done}};
   for (Spec& s : specs) {
@@ -445,7 +470,8 @@ absl::StatusOr<std::unique_ptr<DatasetWriter>> DatasetWriter::OpenForResume(
   for (int i = 0; i < expected.runs; ++i) {
     if (!w->done_[static_cast<size_t>(i)]) {
       const std::uint8_t zero = 0;
-      ASTROCONV_RETURN_IF_ERROR(WriteRows(w->h_->done.get(), H5T_NATIVE_UINT8, static_cast<hsize_t>(i), 1, &zero));
+      ASTROCONV_RETURN_IF_ERROR(
+          WriteRows(w->h_->done.get(), H5T_NATIVE_UINT8, static_cast<hsize_t>(i), 1, &zero));
     }
   }
   return w;
@@ -460,7 +486,8 @@ absl::Status DatasetWriter::Write(int index, const RunRecord& run) {
   if (run.targets.size() != n || run.parity.size() != n || run.converged.size() != n ||
       run.arrival_step.size() != n || run.final_alpha_deg.size() != n ||
       run.final_beta_deg.size() != n) {
-    return absl::InvalidArgumentError(absl::StrFormat("run %d: per-robot arrays must have %d entries", index, robots_));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("run %d: per-robot arrays must have %d entries", index, robots_));
   }
   const hsize_t row = static_cast<hsize_t>(index);
   const std::uint64_t outcome = RunOutcomeHash(run.targets, run.parity, run.converged);
@@ -469,18 +496,20 @@ absl::Status DatasetWriter::Write(int index, const RunRecord& run) {
       RunIntegrity(outcome, run.arrival_step.data(), run.final_alpha_deg.data(),
                    run.final_beta_deg.data(), n, run.steps, stop, run.collisions, run.progressing);
   const std::uint8_t one = 1;
-  for (auto s : {WriteRows(h_->targets.get(), H5T_NATIVE_DOUBLE, row, 1, run.targets.data()),
-                 WriteRows(h_->parity.get(), H5T_NATIVE_UINT8, row, 1, run.parity.data()),
-                 WriteRows(h_->converged.get(), H5T_NATIVE_UINT8, row, 1, run.converged.data()),
-                 WriteRows(h_->arrival.get(), H5T_NATIVE_INT32, row, 1, run.arrival_step.data()),
-                 WriteRows(h_->final_alpha.get(), H5T_NATIVE_FLOAT, row, 1, run.final_alpha_deg.data()),
-                 WriteRows(h_->final_beta.get(), H5T_NATIVE_FLOAT, row, 1, run.final_beta_deg.data()),
-                 WriteRows(h_->steps.get(), H5T_NATIVE_INT32, row, 1, &run.steps),
-                 WriteRows(h_->stop.get(), H5T_NATIVE_UINT8, row, 1, &stop),
-                 WriteRows(h_->collisions.get(), H5T_NATIVE_INT32, row, 1, &run.collisions),
-                 WriteRows(h_->progressing.get(), H5T_NATIVE_INT32, row, 1, &run.progressing),
-                 WriteRows(h_->checksum.get(), H5T_NATIVE_UINT64, row, 1, &integrity)}) {
-    if (!s.ok()) return absl::InternalError(absl::StrFormat("%s: run %d: %s", path_, index, s.message()));
+  for (auto s :
+       {WriteRows(h_->targets.get(), H5T_NATIVE_DOUBLE, row, 1, run.targets.data()),
+        WriteRows(h_->parity.get(), H5T_NATIVE_UINT8, row, 1, run.parity.data()),
+        WriteRows(h_->converged.get(), H5T_NATIVE_UINT8, row, 1, run.converged.data()),
+        WriteRows(h_->arrival.get(), H5T_NATIVE_INT32, row, 1, run.arrival_step.data()),
+        WriteRows(h_->final_alpha.get(), H5T_NATIVE_FLOAT, row, 1, run.final_alpha_deg.data()),
+        WriteRows(h_->final_beta.get(), H5T_NATIVE_FLOAT, row, 1, run.final_beta_deg.data()),
+        WriteRows(h_->steps.get(), H5T_NATIVE_INT32, row, 1, &run.steps),
+        WriteRows(h_->stop.get(), H5T_NATIVE_UINT8, row, 1, &stop),
+        WriteRows(h_->collisions.get(), H5T_NATIVE_INT32, row, 1, &run.collisions),
+        WriteRows(h_->progressing.get(), H5T_NATIVE_INT32, row, 1, &run.progressing),
+        WriteRows(h_->checksum.get(), H5T_NATIVE_UINT64, row, 1, &integrity)}) {
+    if (!s.ok())
+      return absl::InternalError(absl::StrFormat("%s: run %d: %s", path_, index, s.message()));
   }
   // The done flag last, after the run's data reached the library.
   ASTROCONV_RETURN_IF_ERROR(WriteRows(h_->done.get(), H5T_NATIVE_UINT8, row, 1, &one));
@@ -508,7 +537,8 @@ absl::Status DatasetWriter::Close() {
 
 absl::StatusOr<Dataset> Dataset::Load(const std::string& path, bool allow_incomplete) {
   SilenceHdf5();
-  if (!std::filesystem::exists(path)) return absl::NotFoundError(absl::StrFormat("%s: no such file", path));
+  if (!std::filesystem::exists(path))
+    return absl::NotFoundError(absl::StrFormat("%s: no such file", path));
   if (H5Fis_hdf5(path.c_str()) <= 0) return Corrupt(path, "not an HDF5 file");
   H5Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.valid()) return Corrupt(path, "cannot open as HDF5");
@@ -520,23 +550,27 @@ absl::StatusOr<Dataset> Dataset::Load(const std::string& path, bool allow_incomp
   H5Id runs(H5Gopen2(file.get(), "runs", H5P_DEFAULT), H5Gclose);
   if (!runs.valid()) return Corrupt(path, "missing group 'runs'");
   std::vector<double> targets;
-  for (auto s : {ReadArray(runs.get(), "targets_mm", H5T_NATIVE_DOUBLE, {n, r, 2}, targets, path),
-                 ReadArray(runs.get(), "parity", H5T_NATIVE_UINT8, {n, r}, d.parity_, path),
-                 ReadArray(runs.get(), "converged", H5T_NATIVE_UINT8, {n, r}, d.converged_, path),
-                 ReadArray(runs.get(), "arrival_step", H5T_NATIVE_INT32, {n, r}, d.arrival_, path),
-                 ReadArray(runs.get(), "final_alpha_deg", H5T_NATIVE_FLOAT, {n, r}, d.final_alpha_, path),
-                 ReadArray(runs.get(), "final_beta_deg", H5T_NATIVE_FLOAT, {n, r}, d.final_beta_, path),
-                 ReadArray(runs.get(), "steps", H5T_NATIVE_INT32, {n}, d.steps_, path),
-                 ReadArray(runs.get(), "stop_reason", H5T_NATIVE_UINT8, {n}, d.stop_, path),
-                 ReadArray(runs.get(), "collisions", H5T_NATIVE_INT32, {n}, d.collisions_, path),
-                 ReadArray(runs.get(), "progressing", H5T_NATIVE_INT32, {n}, d.progressing_, path),
-                 ReadArray(runs.get(), "done", H5T_NATIVE_UINT8, {n}, d.done_, path)}) {
+  for (auto s :
+       {ReadArray(runs.get(), "targets_mm", H5T_NATIVE_DOUBLE, {n, r, 2}, targets, path),
+        ReadArray(runs.get(), "parity", H5T_NATIVE_UINT8, {n, r}, d.parity_, path),
+        ReadArray(runs.get(), "converged", H5T_NATIVE_UINT8, {n, r}, d.converged_, path),
+        ReadArray(runs.get(), "arrival_step", H5T_NATIVE_INT32, {n, r}, d.arrival_, path),
+        ReadArray(runs.get(), "final_alpha_deg", H5T_NATIVE_FLOAT, {n, r}, d.final_alpha_, path),
+        ReadArray(runs.get(), "final_beta_deg", H5T_NATIVE_FLOAT, {n, r}, d.final_beta_, path),
+        ReadArray(runs.get(), "steps", H5T_NATIVE_INT32, {n}, d.steps_, path),
+        ReadArray(runs.get(), "stop_reason", H5T_NATIVE_UINT8, {n}, d.stop_, path),
+        ReadArray(runs.get(), "collisions", H5T_NATIVE_INT32, {n}, d.collisions_, path),
+        ReadArray(runs.get(), "progressing", H5T_NATIVE_INT32, {n}, d.progressing_, path),
+        ReadArray(runs.get(), "done", H5T_NATIVE_UINT8, {n}, d.done_, path)}) {
     if (!s.ok()) return s;
   }
   std::vector<std::uint64_t> checksums;
-  ASTROCONV_RETURN_IF_ERROR(ReadArray(runs.get(), "checksum", H5T_NATIVE_UINT64, {n}, checksums, path));
+  ASTROCONV_RETURN_IF_ERROR(
+      ReadArray(runs.get(), "checksum", H5T_NATIVE_UINT64, {n}, checksums, path));
   d.targets_.resize(static_cast<size_t>(n * r));
-  if (!targets.empty()) std::memcpy(static_cast<void*>(d.targets_.data()), targets.data(), targets.size() * sizeof(double));
+  if (!targets.empty())
+    std::memcpy(static_cast<void*>(d.targets_.data()), targets.data(),
+                targets.size() * sizeof(double));
   d.outcome_hash_.assign(static_cast<size_t>(n), 0);
   const size_t rs = static_cast<size_t>(r);
   int complete = 0;
@@ -544,8 +578,11 @@ absl::StatusOr<Dataset> Dataset::Load(const std::string& path, bool allow_incomp
     if (d.done_[i] > 1) return Corrupt(path, absl::StrFormat("run %d: bad done flag", i));
     if (d.done_[i] == 0) continue;
     const size_t o = i * rs;
-    const std::uint64_t outcome = OutcomeHashRaw(&d.targets_[o], &d.parity_[o], &d.converged_[o], rs);
-    const std::uint64_t integrity = RunIntegrity(outcome, &d.arrival_[o], &d.final_alpha_[o], &d.final_beta_[o], rs, d.steps_[i], d.stop_[i], d.collisions_[i], d.progressing_[i]);
+    const std::uint64_t outcome =
+        OutcomeHashRaw(&d.targets_[o], &d.parity_[o], &d.converged_[o], rs);
+    const std::uint64_t integrity =
+        RunIntegrity(outcome, &d.arrival_[o], &d.final_alpha_[o], &d.final_beta_[o], rs,
+                     d.steps_[i], d.stop_[i], d.collisions_[i], d.progressing_[i]);
     if (integrity != checksums[i]) {
       if (allow_incomplete) {
         d.done_[i] = 0;  // a run torn by a crash: to be redone
@@ -577,16 +614,20 @@ absl::StatusOr<Dataset> Dataset::FromRuns(DatasetHeader header, std::vector<RunR
   for (size_t i = 0; i < runs.size(); ++i) {
     RunRecord& run = runs[i];
     if (run.targets.size() != r || run.parity.size() != r || run.converged.size() != r) {
-      return absl::InvalidArgumentError(absl::StrFormat("run %d: per-robot arrays must have %d entries", i, r));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("run %d: per-robot arrays must have %d entries", i, r));
     }
     if (run.arrival_step.empty()) run.arrival_step.assign(r, -1);
-    if (run.final_alpha_deg.empty()) run.final_alpha_deg.assign(r, std::numeric_limits<float>::quiet_NaN());
-    if (run.final_beta_deg.empty()) run.final_beta_deg.assign(r, std::numeric_limits<float>::quiet_NaN());
+    if (run.final_alpha_deg.empty())
+      run.final_alpha_deg.assign(r, std::numeric_limits<float>::quiet_NaN());
+    if (run.final_beta_deg.empty())
+      run.final_beta_deg.assign(r, std::numeric_limits<float>::quiet_NaN());
     d.targets_.insert(d.targets_.end(), run.targets.begin(), run.targets.end());
     for (Parity p : run.parity) d.parity_.push_back(static_cast<std::uint8_t>(p));
     d.converged_.insert(d.converged_.end(), run.converged.begin(), run.converged.end());
     d.arrival_.insert(d.arrival_.end(), run.arrival_step.begin(), run.arrival_step.end());
-    d.final_alpha_.insert(d.final_alpha_.end(), run.final_alpha_deg.begin(), run.final_alpha_deg.end());
+    d.final_alpha_.insert(d.final_alpha_.end(), run.final_alpha_deg.begin(),
+                          run.final_alpha_deg.end());
     d.final_beta_.insert(d.final_beta_.end(), run.final_beta_deg.begin(), run.final_beta_deg.end());
     d.steps_.push_back(run.steps);
     d.stop_.push_back(static_cast<std::uint8_t>(run.stop_reason));
@@ -617,12 +658,17 @@ const RunRecord Dataset::Run(int run) const {
   RunRecord r;
   const size_t n = static_cast<size_t>(robots());
   const size_t o = static_cast<size_t>(run) * n;
-  r.targets.assign(targets_.begin() + static_cast<std::ptrdiff_t>(o), targets_.begin() + static_cast<std::ptrdiff_t>(o + n));
+  r.targets.assign(targets_.begin() + static_cast<std::ptrdiff_t>(o),
+                   targets_.begin() + static_cast<std::ptrdiff_t>(o + n));
   for (size_t k = 0; k < n; ++k) r.parity.push_back(static_cast<Parity>(parity_[o + k]));
-  r.converged.assign(converged_.begin() + static_cast<std::ptrdiff_t>(o), converged_.begin() + static_cast<std::ptrdiff_t>(o + n));
-  r.arrival_step.assign(arrival_.begin() + static_cast<std::ptrdiff_t>(o), arrival_.begin() + static_cast<std::ptrdiff_t>(o + n));
-  r.final_alpha_deg.assign(final_alpha_.begin() + static_cast<std::ptrdiff_t>(o), final_alpha_.begin() + static_cast<std::ptrdiff_t>(o + n));
-  r.final_beta_deg.assign(final_beta_.begin() + static_cast<std::ptrdiff_t>(o), final_beta_.begin() + static_cast<std::ptrdiff_t>(o + n));
+  r.converged.assign(converged_.begin() + static_cast<std::ptrdiff_t>(o),
+                     converged_.begin() + static_cast<std::ptrdiff_t>(o + n));
+  r.arrival_step.assign(arrival_.begin() + static_cast<std::ptrdiff_t>(o),
+                        arrival_.begin() + static_cast<std::ptrdiff_t>(o + n));
+  r.final_alpha_deg.assign(final_alpha_.begin() + static_cast<std::ptrdiff_t>(o),
+                           final_alpha_.begin() + static_cast<std::ptrdiff_t>(o + n));
+  r.final_beta_deg.assign(final_beta_.begin() + static_cast<std::ptrdiff_t>(o),
+                          final_beta_.begin() + static_cast<std::ptrdiff_t>(o + n));
   r.steps = steps_[static_cast<size_t>(run)];
   r.stop_reason = static_cast<StopReason>(stop_[static_cast<size_t>(run)]);
   r.collisions = collisions_[static_cast<size_t>(run)];

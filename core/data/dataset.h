@@ -113,11 +113,15 @@ class Dataset {
   int completed_runs() const;
 
   Vec2 target(int run, int robot) const { return targets_[Index(run, robot)]; }
-  Parity parity(int run, int robot) const { return static_cast<Parity>(parity_[Index(run, robot)]); }
+  Parity parity(int run, int robot) const {
+    return static_cast<Parity>(parity_[Index(run, robot)]);
+  }
   bool converged(int run, int robot) const { return converged_[Index(run, robot)] != 0; }
   const RunRecord Run(int run) const;
   std::int32_t steps(int run) const { return steps_[static_cast<size_t>(run)]; }
-  StopReason stop_reason(int run) const { return static_cast<StopReason>(stop_[static_cast<size_t>(run)]); }
+  StopReason stop_reason(int run) const {
+    return static_cast<StopReason>(stop_[static_cast<size_t>(run)]);
+  }
   std::int32_t collisions(int run) const { return collisions_[static_cast<size_t>(run)]; }
   std::int32_t progressing(int run) const { return progressing_[static_cast<size_t>(run)]; }
 

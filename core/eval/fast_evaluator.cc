@@ -22,11 +22,13 @@ bool Available(EvaluatorIsa isa) {
 #endif
     case EvaluatorIsa::kAvx2:
 #if defined(__x86_64__)
-      return internal::Avx2Built() && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+      return internal::Avx2Built() && __builtin_cpu_supports("avx2") &&
+             __builtin_cpu_supports("fma");
 #else
       return false;
 #endif
-    case EvaluatorIsa::kPortable: return true;
+    case EvaluatorIsa::kPortable:
+      return true;
   }
   return false;
 }
@@ -35,9 +37,12 @@ bool Available(EvaluatorIsa isa) {
 
 const char* EvaluatorIsaName(EvaluatorIsa isa) {
   switch (isa) {
-    case EvaluatorIsa::kAvx512: return "avx512";
-    case EvaluatorIsa::kAvx2: return "avx2";
-    case EvaluatorIsa::kPortable: break;
+    case EvaluatorIsa::kAvx512:
+      return "avx512";
+    case EvaluatorIsa::kAvx2:
+      return "avx2";
+    case EvaluatorIsa::kPortable:
+      break;
   }
   return "portable";
 }
@@ -46,7 +51,8 @@ absl::StatusOr<EvaluatorIsa> ParseEvaluatorIsa(std::string_view name) {
   for (EvaluatorIsa isa : {EvaluatorIsa::kAvx512, EvaluatorIsa::kAvx2, EvaluatorIsa::kPortable}) {
     if (name == EvaluatorIsaName(isa)) return isa;
   }
-  return absl::InvalidArgumentError(absl::StrFormat("evaluator instruction set must be avx512, avx2 or portable, got '%s'", name));
+  return absl::InvalidArgumentError(absl::StrFormat(
+      "evaluator instruction set must be avx512, avx2 or portable, got '%s'", name));
 }
 
 EvaluatorIsa BestEvaluatorIsa() {
@@ -59,22 +65,26 @@ EvaluatorIsa BestEvaluatorIsa() {
 FastEvaluator::FastEvaluator(std::unique_ptr<internal::Evaluator> impl) : impl_(std::move(impl)) {}
 FastEvaluator::~FastEvaluator() = default;
 
-absl::StatusOr<std::unique_ptr<FastEvaluator>> FastEvaluator::Create(std::shared_ptr<const ModelBundle> bundle,
-                                                                     Options options) {
+absl::StatusOr<std::unique_ptr<FastEvaluator>> FastEvaluator::Create(
+    std::shared_ptr<const ModelBundle> bundle, Options options) {
   const EvaluatorIsa isa = options.isa.value_or(BestEvaluatorIsa());
   if (!Available(isa)) {
     return absl::FailedPreconditionError(absl::StrFormat(
         "the evaluator's %s loops need a CPU with %s and a build for x86-64", EvaluatorIsaName(isa),
         isa == EvaluatorIsa::kAvx512 ? "AVX-512F" : "AVX2 and FMA"));
   }
-  ASTROCONV_ASSIGN_OR_RETURN(auto impl, internal::Evaluator::Create(std::move(bundle), std::max(1, options.threads), isa));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      auto impl, internal::Evaluator::Create(std::move(bundle), std::max(1, options.threads), isa));
   return std::unique_ptr<FastEvaluator>(new FastEvaluator(std::move(impl)));
 }
 
-FastEvaluator::Workspace::Workspace(std::unique_ptr<internal::WorkspaceBuffers> buffers) : buffers_(std::move(buffers)) {}
+FastEvaluator::Workspace::Workspace(std::unique_ptr<internal::WorkspaceBuffers> buffers)
+    : buffers_(std::move(buffers)) {}
 FastEvaluator::Workspace::~Workspace() = default;
 int FastEvaluator::Workspace::max_batch() const { return buffers_->max_batch; }
-void FastEvaluator::Workspace::set_threads(int n) { buffers_->threads = std::clamp(n, 1, buffers_->max_threads); }
+void FastEvaluator::Workspace::set_threads(int n) {
+  buffers_->threads = std::clamp(n, 1, buffers_->max_threads);
+}
 
 std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_batch) const {
   return std::unique_ptr<Workspace>(new Workspace(impl_->NewWorkspace(max_batch)));
@@ -84,10 +94,13 @@ const ModelBundle& FastEvaluator::bundle() const { return impl_->bundle(); }
 const char* FastEvaluator::isa() const { return EvaluatorIsaName(impl_->isa()); }
 int FastEvaluator::robots() const { return impl_->robots(); }
 
-void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, Workspace& ws, double* out) const {
+void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, Workspace& ws,
+                             double* out) const {
   impl_->Evaluate(targets, parity, count, *ws.buffers_, out);
 }
 
-double FastEvaluator::Probability(int robot, double decision) const { return impl_->Probability(robot, decision); }
+double FastEvaluator::Probability(int robot, double decision) const {
+  return impl_->Probability(robot, decision);
+}
 
 }  // namespace astroconv

@@ -24,9 +24,9 @@
 // to 2.5e-9; every block's sum is
 // accumulated in double. Each term is so right to a few float roundings, and the roundings do
 // not share a sign. The tolerance is the issue's, 1e-5 * max(1, |value|) against libsvm's
-// svm_predict_values on the exported model (tests/core/eval/evaluator_test.cc; docs/BENCHMARKS.md has the
-// worst difference on the real 10,100-run bundle). A query whose scaled values are so far out of
-// the training range that a D could overflow the fixed point is evaluated in double instead
+// svm_predict_values on the exported model (tests/core/eval/evaluator_test.cc; docs/BENCHMARKS.md
+// has the worst difference on the real 10,100-run bundle). A query whose scaled values are so far
+// out of the training range that a D could overflow the fixed point is evaluated in double instead
 // (slower, never seen with reachable targets).
 //
 // One model's pass over a block is a chain of dependent operations (sum, exp, accumulation, the
@@ -88,8 +88,8 @@ class FastEvaluator {
   // Errors: FAILED_PRECONDITION when two models scale the same robot's coordinates differently
   // (models trained on different runs cannot share terms; `astroconv train` never makes such a
   // bundle), or when options.isa is one this CPU or build lacks (naming it).
-  static absl::StatusOr<std::unique_ptr<FastEvaluator>> Create(std::shared_ptr<const ModelBundle> bundle,
-                                                               Options options = {});
+  static absl::StatusOr<std::unique_ptr<FastEvaluator>> Create(
+      std::shared_ptr<const ModelBundle> bundle, Options options = {});
   ~FastEvaluator();
 
   // Per-caller buffers for up to `max_batch` assignments at once.
@@ -117,7 +117,8 @@ class FastEvaluator {
   // Decision values of every robot for `count` assignments: targets[c * robots + j] and
   // parity[c * robots + j] (ignored by constrained bundles), out[c * robots + i].
   // Requires count <= ws.max_batch(). Targets need not be reachable (the caller validates).
-  void Evaluate(const Vec2* targets, const Parity* parity, int count, Workspace& ws, double* out) const;
+  void Evaluate(const Vec2* targets, const Parity* parity, int count, Workspace& ws,
+                double* out) const;
 
   // The calibrated P(converge) of robot i for decision value f.
   double Probability(int robot, double decision) const;

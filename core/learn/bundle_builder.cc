@@ -4,7 +4,8 @@
 
 namespace astroconv {
 
-absl::StatusOr<ModelBundle> BuildBundle(BundleInfo info, const Dataset& training, std::vector<RobotModel> models) {
+absl::StatusOr<ModelBundle> BuildBundle(BundleInfo info, const Dataset& training,
+                                        std::vector<RobotModel> models) {
   SupportVectorRuns runs;
   runs.bases = training.header().bases;
   runs.target = [&training](int run, int robot) { return training.target(run, robot); };

@@ -13,7 +13,8 @@
 namespace astroconv {
 
 // Error: INVALID_ARGUMENT unless there is one model per robot of `training`, in robot order.
-absl::StatusOr<ModelBundle> BuildBundle(BundleInfo info, const Dataset& training, std::vector<RobotModel> models);
+absl::StatusOr<ModelBundle> BuildBundle(BundleInfo info, const Dataset& training,
+                                        std::vector<RobotModel> models);
 
 }  // namespace astroconv
 

@@ -29,7 +29,8 @@ std::vector<std::vector<int>> MakeFolds(int runs, int k, std::uint64_t seed) {
   return folds;
 }
 
-void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out) {
+void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train,
+               std::vector<int>& held_out) {
   std::vector<int> order(static_cast<size_t>(n));
   std::iota(order.begin(), order.end(), 0);
   Rng rng(seed);
@@ -52,7 +53,8 @@ std::vector<int> TrainingRuns(const std::vector<std::vector<int>>& folds, size_t
 
 std::vector<int> SampleRobotsPerType(const FocalPlane& plane, int per_type, std::uint64_t seed) {
   std::map<int, std::vector<int>> by_type;
-  for (const RobotSite& r : plane.robots()) by_type[static_cast<int>(r.neighbours.size())].push_back(r.id);
+  for (const RobotSite& r : plane.robots())
+    by_type[static_cast<int>(r.neighbours.size())].push_back(r.id);
   Rng rng(seed);
   std::vector<int> out;
   for (auto& [type, ids] : by_type) {
@@ -67,12 +69,15 @@ std::vector<int> SampleRobotsPerType(const FocalPlane& plane, int per_type, std:
 absl::StatusOr<FoldResult> SvmFold(const Dataset& data, const FeatureBuilder& features, int robot,
                                    const Hyper& hyper, const std::vector<std::vector<int>>& folds,
                                    size_t f) {
-  ASTROCONV_ASSIGN_OR_RETURN(auto model, TrainRobot(data, features, robot, hyper, TrainingRuns(folds, f), {}));
+  ASTROCONV_ASSIGN_OR_RETURN(auto model,
+                             TrainRobot(data, features, robot, hyper, TrainingRuns(folds, f), {}));
   const std::vector<double> sv = SupportVectorFeatures(model, data, features);
-  return ScoreFold(Decisions(model, sv, features, data, folds[f]), RobotLabels(data, robot, folds[f]), 0.0, true);
+  return ScoreFold(Decisions(model, sv, features, data, folds[f]),
+                   RobotLabels(data, robot, folds[f]), 0.0, true);
 }
 
-std::vector<FoldResult> KnnFold(const KnnBaseline& knn, const Dataset& data, const std::vector<int>& robots,
+std::vector<FoldResult> KnnFold(const KnnBaseline& knn, const Dataset& data,
+                                const std::vector<int>& robots,
                                 const std::vector<std::vector<int>>& folds, size_t f) {
   const auto p = knn.Predict(data, TrainingRuns(folds, f), data, folds[f], robots);
   std::vector<FoldResult> out;
@@ -80,7 +85,8 @@ std::vector<FoldResult> KnnFold(const KnnBaseline& knn, const Dataset& data, con
   for (size_t r = 0; r < robots.size(); ++r) {
     std::vector<double> scores(folds[f].size());
     for (size_t q = 0; q < scores.size(); ++q) scores[q] = p[q][r];
-    out.push_back(ScoreFold(std::move(scores), RobotLabels(data, robots[r], folds[f]), knn.params().threshold, false));
+    out.push_back(ScoreFold(std::move(scores), RobotLabels(data, robots[r], folds[f]),
+                            knn.params().threshold, false));
   }
   return out;
 }

@@ -26,7 +26,8 @@ std::vector<int> TrainingRuns(const std::vector<std::vector<int>>& folds, size_t
 
 // Splits runs 0..n-1 by a seeded shuffle: `fraction` of them (rounded) held out, the rest for
 // training (both ascending).
-void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train, std::vector<int>& held_out);
+void SplitRuns(int n, double fraction, std::uint64_t seed, std::vector<int>& train,
+               std::vector<int>& held_out);
 
 // Up to `per_type` robots of each neighbourhood type, chosen by a seeded shuffle; ascending.
 std::vector<int> SampleRobotsPerType(const FocalPlane& plane, int per_type, std::uint64_t seed);
@@ -45,7 +46,8 @@ absl::StatusOr<FoldResult> SvmFold(const Dataset& data, const FeatureBuilder& fe
 
 // The k-NN baseline learnt from every fold but `f`, scoring fold `f` for each of `robots`
 // (probability >= the baseline's threshold: converges); one result per robot, in order.
-std::vector<FoldResult> KnnFold(const KnnBaseline& knn, const Dataset& data, const std::vector<int>& robots,
+std::vector<FoldResult> KnnFold(const KnnBaseline& knn, const Dataset& data,
+                                const std::vector<int>& robots,
                                 const std::vector<std::vector<int>>& folds, size_t f);
 
 // Metrics of held-out scores thresholded at `threshold` (predicted converged when >= it, or

@@ -26,14 +26,15 @@ namespace astroconv {
 // Runs task(k) for k in [0, count), in any order and on any threads, and returns the first
 // failure (by k) or OK; `stage` names the work for progress reports. Thread pools live at the
 // program edges (cli/parallel.h); the default, SequentialRunner, runs them in order.
-using ParallelRunner =
-    std::function<absl::Status(std::string_view stage, int count, const std::function<absl::Status(int)>& task)>;
-absl::Status SequentialRunner(std::string_view stage, int count, const std::function<absl::Status(int)>& task);
+using ParallelRunner = std::function<absl::Status(std::string_view stage, int count,
+                                                  const std::function<absl::Status(int)>& task)>;
+absl::Status SequentialRunner(std::string_view stage, int count,
+                              const std::function<absl::Status(int)>& task);
 
 struct EvaluationOptions {
   int folds = 10;
-  std::uint64_t seed = 1;       // folds, and the swarm-rate split (seed + 7919, seed + 104729)
-  std::vector<int> robots;      // cross-validated robots, ascending
+  std::uint64_t seed = 1;   // folds, and the swarm-rate split (seed + 7919, seed + 104729)
+  std::vector<int> robots;  // cross-validated robots, ascending
   int knn_k = 51;
   // The swarm rate: `rate_fraction` of the runs held out for testing, as many again for the
   // calibration; every robot is trained on the rest.
@@ -49,13 +50,13 @@ struct PooledScores {
 
 struct RobotEvaluation {
   int robot = 0;
-  int nt = 0;          // neighbourhood type
-  Metrics svm, knn;    // means over the folds
+  int nt = 0;        // neighbourhood type
+  Metrics svm, knn;  // means over the folds
 };
 
 struct TypeEvaluation {
   int robots = 0;
-  Metrics svm, knn;    // means over the type's robots
+  Metrics svm, knn;  // means over the type's robots
 };
 
 struct SwarmRateEvaluation {
@@ -71,7 +72,7 @@ struct Evaluation {
   int knn_k = 0;
   std::vector<RobotEvaluation> robots;  // in EvaluationOptions::robots order
   std::map<int, TypeEvaluation> per_type;
-  Metrics svm_swarm, knn_swarm;         // means over the robots
+  Metrics svm_swarm, knn_swarm;  // means over the robots
   // Each type's mean weighted by its share of the layout's robots: the whole swarm's mean
   // estimated from a stratified sample.
   Metrics svm_weighted, knn_weighted;
@@ -81,8 +82,9 @@ struct Evaluation {
 
 // Errors: INVALID_ARGUMENT for more folds than runs, no robots or a robot out of the layout;
 // a training failure (naming the robot).
-absl::StatusOr<Evaluation> Evaluate(const Dataset& data, const FocalPlane& plane, const FeatureBuilder& features,
-                                    const HyperTable& hyper, const EvaluationOptions& options,
+absl::StatusOr<Evaluation> Evaluate(const Dataset& data, const FocalPlane& plane,
+                                    const FeatureBuilder& features, const HyperTable& hyper,
+                                    const EvaluationOptions& options,
                                     const ParallelRunner& run = SequentialRunner);
 
 // The paper's argument for scaling parity (§4.2): the explained variance ratios of one robot's
@@ -93,8 +95,8 @@ struct ParityPca {
   int parities = 0;  // parity features of that robot
   std::vector<double> ratios_pm1, ratios_configured;
 };
-ParityPca ParityScalingPca(const Dataset& data, const FocalPlane& plane, const FeatureBuilder& features,
-                           const std::vector<int>& robots);
+ParityPca ParityScalingPca(const Dataset& data, const FocalPlane& plane,
+                           const FeatureBuilder& features, const std::vector<int>& robots);
 
 }  // namespace astroconv
 

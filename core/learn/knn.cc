@@ -47,7 +47,8 @@ std::vector<std::vector<double>> KnnBaseline::Predict(const Dataset& train,
     // The training runs' targets over this neighbourhood, contiguous.
     std::vector<Vec2> train_targets(nt * m);
     for (size_t t = 0; t < nt; ++t) {
-      for (size_t h = 0; h < m; ++h) train_targets[t * m + h] = train.target(train_runs[t], hood[h]);
+      for (size_t h = 0; h < m; ++h)
+        train_targets[t * m + h] = train.target(train_runs[t], hood[h]);
     }
     // The robots asked about that this neighbourhood contains.
     std::vector<size_t> members;
@@ -68,12 +69,16 @@ std::vector<std::vector<double>> KnnBaseline::Predict(const Dataset& train,
         dist[t] = s;
         order[t] = static_cast<int>(t);
       }
-      std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k - 1), order.end(),
-                       [&](int a, int b) { return dist[static_cast<size_t>(a)] < dist[static_cast<size_t>(b)] ||
-                                                  (dist[static_cast<size_t>(a)] == dist[static_cast<size_t>(b)] && a < b); });
+      std::nth_element(
+          order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k - 1), order.end(),
+          [&](int a, int b) {
+            return dist[static_cast<size_t>(a)] < dist[static_cast<size_t>(b)] ||
+                   (dist[static_cast<size_t>(a)] == dist[static_cast<size_t>(b)] && a < b);
+          });
       for (size_t r : members) {
         long conv = 0;
-        for (size_t n = 0; n < k; ++n) conv += train.converged(train_runs[static_cast<size_t>(order[n])], robots[r]) ? 1 : 0;
+        for (size_t n = 0; n < k; ++n)
+          conv += train.converged(train_runs[static_cast<size_t>(order[n])], robots[r]) ? 1 : 0;
         const double nonconv = static_cast<double>(static_cast<long>(k) - conv);
         const double denom = static_cast<double>(conv) + weight[r] * nonconv;
         sum[qi][r] += denom > 0 ? static_cast<double>(conv) / denom : 0.0;

@@ -1,5 +1,5 @@
-// The weighted k-NN predictor of the paper's predecessor (Macktoobian et al., IEEE T-ASE, "data-driven
-// convergence prediction of astrobots swarms"; the authors' public MATLAB code
+// The weighted k-NN predictor of the paper's predecessor (Macktoobian et al., IEEE T-ASE,
+// "data-driven convergence prediction of astrobots swarms"; the authors' public MATLAB code
 // Matin-Macktoobian/kNN_Astrobots_Convergence_Prediction),
 // the baseline the SVMs are compared with. Lazy: every query scans the training runs.
 //

@@ -8,7 +8,9 @@
 namespace astroconv {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-double Ratio(long a, long b) { return b > 0 ? static_cast<double>(a) / static_cast<double>(b) : kNaN; }
+double Ratio(long a, long b) {
+  return b > 0 ? static_cast<double>(a) / static_cast<double>(b) : kNaN;
+}
 }  // namespace
 
 Metrics FromConfusion(const Confusion& c, double auc) {
@@ -67,7 +69,8 @@ std::vector<std::pair<double, double>> RocCurve(const std::vector<double>& score
       (labels[idx[j]] ? tp : fp) += 1;
       ++j;
     }
-    curve.emplace_back(static_cast<double>(fp) / static_cast<double>(neg), static_cast<double>(tp) / static_cast<double>(pos));
+    curve.emplace_back(static_cast<double>(fp) / static_cast<double>(neg),
+                       static_cast<double>(tp) / static_cast<double>(pos));
     i = j;
   }
   return curve;
@@ -91,17 +94,19 @@ Metrics MeanMetrics(const std::vector<Metrics>& values) {
     for (const auto& m : values) v.push_back(m.*f);
     return FiniteMean(v);
   };
-  return {field(&Metrics::tpr), field(&Metrics::tnr), field(&Metrics::ba),
-          field(&Metrics::precision), field(&Metrics::f1), field(&Metrics::auc)};
+  return {field(&Metrics::tpr),       field(&Metrics::tnr), field(&Metrics::ba),
+          field(&Metrics::precision), field(&Metrics::f1),  field(&Metrics::auc)};
 }
 
-SwarmRateAgreement AgreeSwarmRates(const std::vector<double>& predicted, const std::vector<double>& simulated,
-                                   double constant, int group) {
+SwarmRateAgreement AgreeSwarmRates(const std::vector<double>& predicted,
+                                   const std::vector<double>& simulated, double constant,
+                                   int group) {
   SwarmRateAgreement a;
   const size_t n = std::min(predicted.size(), simulated.size());
   a.runs = static_cast<int>(n);
   if (n == 0) {
-    a.r = a.r2 = a.mae_pp = a.bias_pp = a.mae_constant_pp = a.sd_simulated_pp = a.sd_predicted_pp = kNaN;
+    a.r = a.r2 = a.mae_pp = a.bias_pp = a.mae_constant_pp = a.sd_simulated_pp = a.sd_predicted_pp =
+        kNaN;
     a.selection_gain_pp = a.oracle_gain_pp = kNaN;
     return a;
   }

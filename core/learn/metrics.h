@@ -13,11 +13,16 @@ struct Confusion {
   long tp = 0, fp = 0, tn = 0, fn = 0;
 
   void Add(bool predicted, bool actual) {
-    if (predicted) (actual ? tp : fp) += 1;
-    else (actual ? fn : tn) += 1;
+    if (predicted)
+      (actual ? tp : fp) += 1;
+    else
+      (actual ? fn : tn) += 1;
   }
   Confusion& operator+=(const Confusion& o) {
-    tp += o.tp; fp += o.fp; tn += o.tn; fn += o.fn;
+    tp += o.tp;
+    fp += o.fp;
+    tn += o.tn;
+    fn += o.fn;
     return *this;
   }
 };
@@ -46,11 +51,12 @@ Metrics MeanMetrics(const std::vector<Metrics>& values);
 // Rates are fractions in [0, 1]; the _pp figures are percentage points.
 struct SwarmRateAgreement {
   int runs = 0;
-  double r = 0.0;                // Pearson correlation of predicted with simulated (NaN if either is constant)
-  double r2 = 0.0;               // r * r
-  double mae_pp = 0.0;           // mean |predicted - simulated|
-  double bias_pp = 0.0;          // mean (predicted - simulated)
-  double mae_constant_pp = 0.0;  // the same for a constant prediction (e.g. the training runs' mean)
+  double r = 0.0;   // Pearson correlation of predicted with simulated (NaN if either is constant)
+  double r2 = 0.0;  // r * r
+  double mae_pp = 0.0;   // mean |predicted - simulated|
+  double bias_pp = 0.0;  // mean (predicted - simulated)
+  double mae_constant_pp =
+      0.0;  // the same for a constant prediction (e.g. the training runs' mean)
   double sd_simulated_pp = 0.0;  // population standard deviations across the runs
   double sd_predicted_pp = 0.0;
   // Consecutive groups of `group` runs (a remainder is left out): in each, the gain over the
@@ -62,8 +68,9 @@ struct SwarmRateAgreement {
 };
 
 // `predicted` and `simulated` have one rate per run, in the same order (sizes must match).
-SwarmRateAgreement AgreeSwarmRates(const std::vector<double>& predicted, const std::vector<double>& simulated,
-                                   double constant, int group = 16);
+SwarmRateAgreement AgreeSwarmRates(const std::vector<double>& predicted,
+                                   const std::vector<double>& simulated, double constant,
+                                   int group = 16);
 
 }  // namespace astroconv
 

@@ -10,7 +10,8 @@ std::vector<double> ExplainedVarianceRatios(const std::vector<double>& rows, int
   const Eigen::Index d = dimension;
   const Eigen::Index n = d > 0 ? static_cast<Eigen::Index>(rows.size()) / d : 0;
   if (n < 2) return {};
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> x(rows.data(), n, d);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> x(
+      rows.data(), n, d);
   const Eigen::MatrixXd centred = x.rowwise() - x.colwise().mean();
   const Eigen::MatrixXd cov = (centred.transpose() * centred) / static_cast<double>(n - 1);
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(cov, Eigen::EigenvaluesOnly);

@@ -33,11 +33,13 @@ absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimensio
   const size_t d = static_cast<size_t>(dimension);
   const size_t n = labels.size();
   if (rows.size() != n * d) {
-    return absl::InvalidArgumentError(absl::StrFormat("%d feature values for %d rows of %d", rows.size(), n, d));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%d feature values for %d rows of %d", rows.size(), n, d));
   }
   if (n == 0) return absl::InvalidArgumentError("no training rows");
   if (!(p.omega1 > 0) || !(p.sigma > 0) || !(p.c > 0)) {
-    return absl::InvalidArgumentError(absl::StrFormat("bad SVM parameters: omega1 %g, sigma %g, C %g", p.omega1, p.sigma, p.c));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("bad SVM parameters: omega1 %g, sigma %g, C %g", p.omega1, p.sigma, p.c));
   }
   SilenceLibsvm();
   RbfSvm out;
@@ -95,7 +97,8 @@ absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimensio
   out.coef.resize(static_cast<size_t>(nsv));
   // libsvm groups support vectors by class; astroconv keeps them in row order.
   std::vector<std::pair<int, double>> sv(static_cast<size_t>(nsv));
-  for (int k = 0; k < nsv; ++k) sv[static_cast<size_t>(k)] = {indices[static_cast<size_t>(k)] - 1, sign * model->sv_coef[0][k]};
+  for (int k = 0; k < nsv; ++k)
+    sv[static_cast<size_t>(k)] = {indices[static_cast<size_t>(k)] - 1, sign * model->sv_coef[0][k]};
   std::sort(sv.begin(), sv.end());
   for (size_t k = 0; k < sv.size(); ++k) {
     out.sv_rows[k] = sv[k].first;

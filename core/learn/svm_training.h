@@ -13,8 +13,8 @@
 namespace astroconv {
 
 struct SvmParams {
-  double omega1 = 1.0;   // weight of class 1 (converged)
-  double sigma = 1.0;    // RBF width; gamma = 1 / (2 sigma^2)
+  double omega1 = 1.0;  // weight of class 1 (converged)
+  double sigma = 1.0;   // RBF width; gamma = 1 / (2 sigma^2)
   double c = 1.0;
   double cache_mb = 256;
   double tolerance = 1e-3;  // libsvm's eps (stopping tolerance)
@@ -26,7 +26,8 @@ struct SvmParams {
 // When every label is the same, the model is the constant decision +1 or -1 (no support
 // vectors). Errors: INVALID_ARGUMENT for inconsistent sizes or bad parameters (named).
 absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimension,
-                                   const std::vector<std::uint8_t>& labels, const SvmParams& params);
+                                   const std::vector<std::uint8_t>& labels,
+                                   const SvmParams& params);
 
 // Turns libsvm's progress output off (TrainRbfSvm does it on first use; thread-safe).
 void SilenceLibsvm();

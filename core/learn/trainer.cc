@@ -24,7 +24,8 @@ std::vector<double> RobotRows(const Dataset& data, const FeatureBuilder& feature
   return rows;
 }
 
-std::vector<std::uint8_t> RobotLabels(const Dataset& data, int robot, const std::vector<int>& runs) {
+std::vector<std::uint8_t> RobotLabels(const Dataset& data, int robot,
+                                      const std::vector<int>& runs) {
   std::vector<std::uint8_t> labels(runs.size());
   for (size_t r = 0; r < runs.size(); ++r) labels[r] = data.converged(runs[r], robot) ? 1 : 0;
   return labels;
@@ -43,17 +44,21 @@ absl::StatusOr<RobotModel> TrainRobot(const Dataset& data, const FeatureBuilder&
   const int d = features.Dimension(robot);
   std::vector<double> rows = RobotRows(data, features, robot, train_runs);
   m.scaling = features.FitScaling(robot, rows);
-  for (size_t r = 0; r < train_runs.size(); ++r) features.Scale(robot, m.scaling, &rows[r * static_cast<size_t>(d)]);
+  for (size_t r = 0; r < train_runs.size(); ++r)
+    features.Scale(robot, m.scaling, &rows[r * static_cast<size_t>(d)]);
   SvmParams params;
   params.omega1 = hyper.omega1;
   params.sigma = hyper.sigma;
   auto svm = TrainRbfSvm(rows, d, RobotLabels(data, robot, train_runs), params);
-  if (!svm.ok()) return absl::Status(svm.status().code(), absl::StrFormat("robot %d: %s", robot, svm.status().message()));
+  if (!svm.ok())
+    return absl::Status(svm.status().code(),
+                        absl::StrFormat("robot %d: %s", robot, svm.status().message()));
   m.svm = *std::move(svm);
   for (int& row : m.svm.sv_rows) row = train_runs[static_cast<size_t>(row)];  // rows -> runs
   if (!calibration_runs.empty()) {
     const std::vector<double> sv = SupportVectorFeatures(m, data, features);
-    m.platt = FitPlatt(Decisions(m, sv, features, data, calibration_runs), RobotLabels(data, robot, calibration_runs));
+    m.platt = FitPlatt(Decisions(m, sv, features, data, calibration_runs),
+                       RobotLabels(data, robot, calibration_runs));
   }
   return m;
 }
@@ -62,7 +67,8 @@ std::vector<double> SupportVectorFeatures(const RobotModel& model, const Dataset
                                           const FeatureBuilder& features) {
   std::vector<double> sv = RobotRows(training_data, features, model.robot, model.svm.sv_rows);
   const size_t d = static_cast<size_t>(model.svm.dimension);
-  for (size_t k = 0; k < model.svm.sv_rows.size(); ++k) features.Scale(model.robot, model.scaling, &sv[k * d]);
+  for (size_t k = 0; k < model.svm.sv_rows.size(); ++k)
+    features.Scale(model.robot, model.scaling, &sv[k * d]);
   return sv;
 }
 

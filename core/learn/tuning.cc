@@ -36,30 +36,40 @@ HyperTable Tuning::Case2() const {
   return HyperTable(std::move(h));
 }
 
-absl::StatusOr<Tuning> Tune(const Dataset& data, const FocalPlane& plane, const FeatureBuilder& features,
-                            const TuningOptions& options, const ParallelRunner& run) {
-  if (options.folds < 2 || options.folds > data.runs()) return absl::InvalidArgumentError("more folds than runs");
-  if (options.robots.empty() || options.omegas.empty() || options.sigmas.empty() || options.knn_ks.empty()) {
+absl::StatusOr<Tuning> Tune(const Dataset& data, const FocalPlane& plane,
+                            const FeatureBuilder& features, const TuningOptions& options,
+                            const ParallelRunner& run) {
+  if (options.folds < 2 || options.folds > data.runs())
+    return absl::InvalidArgumentError("more folds than runs");
+  if (options.robots.empty() || options.omegas.empty() || options.sigmas.empty() ||
+      options.knn_ks.empty()) {
     return absl::InvalidArgumentError("an empty robot sample or grid");
   }
   const std::vector<int>& robots = options.robots;
   const auto folds = MakeFolds(data.runs(), options.folds, options.seed);
-  const size_t nf = folds.size(), nr = robots.size(), nw = options.omegas.size(), ns = options.sigmas.size();
+  const size_t nf = folds.size(), nr = robots.size(), nw = options.omegas.size(),
+               ns = options.sigmas.size();
 
   // SVM grid: every (omega, sigma, robot, fold).
   std::vector<Metrics> cell(nw * ns * nr * nf);
   ASTROCONV_RETURN_IF_ERROR(run("tune: SVM grid", static_cast<int>(cell.size()), [&](int task) {
     size_t t = static_cast<size_t>(task);
-    const size_t f = t % nf; t /= nf;
-    const size_t r = t % nr; t /= nr;
-    const size_t si = t % ns; t /= ns;
+    const size_t f = t % nf;
+    t /= nf;
+    const size_t r = t % nr;
+    t /= nr;
+    const size_t si = t % ns;
+    t /= ns;
     const size_t wi = t;
     ASTROCONV_ASSIGN_OR_RETURN(const FoldResult fold,
-                               SvmFold(data, features, robots[r], Hyper{options.omegas[wi], options.sigmas[si], 0}, folds, f));
+                               SvmFold(data, features, robots[r],
+                                       Hyper{options.omegas[wi], options.sigmas[si], 0}, folds, f));
     cell[static_cast<size_t>(task)] = fold.metrics;
     return absl::OkStatus();
   }));
-  auto at = [&](size_t wi, size_t si, size_t r, size_t f) -> const Metrics& { return cell[((wi * ns + si) * nr + r) * nf + f]; };
+  auto at = [&](size_t wi, size_t si, size_t r, size_t f) -> const Metrics& {
+    return cell[((wi * ns + si) * nr + r) * nf + f];
+  };
   std::map<int, std::vector<size_t>> robots_of_nt;
   for (size_t r = 0; r < nr; ++r) robots_of_nt[plane.NeighbourhoodType(robots[r])].push_back(r);
   Tuning out;
@@ -94,8 +104,9 @@ absl::StatusOr<Tuning> Tune(const Dataset& data, const FocalPlane& plane, const 
   for (size_t ki = 0; ki < nk; ++ki) {
     std::vector<Metrics> per_robot;
     for (size_t r = 0; r < nr; ++r) {
-      per_robot.push_back(MeanMetrics(std::vector<Metrics>(km[ki].begin() + static_cast<std::ptrdiff_t>(r * nf),
-                                                           km[ki].begin() + static_cast<std::ptrdiff_t>((r + 1) * nf))));
+      per_robot.push_back(MeanMetrics(
+          std::vector<Metrics>(km[ki].begin() + static_cast<std::ptrdiff_t>(r * nf),
+                               km[ki].begin() + static_cast<std::ptrdiff_t>((r + 1) * nf))));
     }
     out.knn_ba[ki] = MeanMetrics(per_robot).ba;
   }

@@ -23,8 +23,8 @@ namespace astroconv {
 struct TuningOptions {
   int folds = 5;
   std::uint64_t seed = 1;
-  std::vector<int> robots;      // the sample, ascending
-  std::vector<double> omegas;   // the grid
+  std::vector<int> robots;     // the sample, ascending
+  std::vector<double> omegas;  // the grid
   std::vector<double> sigmas;
   std::vector<int> knn_ks;
 };
@@ -58,8 +58,9 @@ struct Tuning {
 
 // Errors: INVALID_ARGUMENT for more folds than runs, an empty grid or sample; a training
 // failure (naming the robot).
-absl::StatusOr<Tuning> Tune(const Dataset& data, const FocalPlane& plane, const FeatureBuilder& features,
-                            const TuningOptions& options, const ParallelRunner& run = SequentialRunner);
+absl::StatusOr<Tuning> Tune(const Dataset& data, const FocalPlane& plane,
+                            const FeatureBuilder& features, const TuningOptions& options,
+                            const ParallelRunner& run = SequentialRunner);
 
 }  // namespace astroconv
 

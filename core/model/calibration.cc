@@ -17,7 +17,8 @@ double Objective(const std::vector<double>& f, const std::vector<double>& t, dou
 
 }  // namespace
 
-PlattSigmoid FitPlatt(const std::vector<double>& decisions, const std::vector<std::uint8_t>& labels) {
+PlattSigmoid FitPlatt(const std::vector<double>& decisions,
+                      const std::vector<std::uint8_t>& labels) {
   const size_t n = std::min(decisions.size(), labels.size());
   double pos = 0, neg = 0;
   for (size_t i = 0; i < n; ++i) (labels[i] ? pos : neg) += 1.0;

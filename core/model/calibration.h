@@ -25,7 +25,8 @@ struct PlattSigmoid {
 
 // Fits the sigmoid to `decisions` with labels 0/1 (1 = converged). With no samples, or one
 // class only, returns the sigmoid through the empirical rate at f = 0 with the default slope.
-PlattSigmoid FitPlatt(const std::vector<double>& decisions, const std::vector<std::uint8_t>& labels);
+PlattSigmoid FitPlatt(const std::vector<double>& decisions,
+                      const std::vector<std::uint8_t>& labels);
 
 }  // namespace astroconv
 

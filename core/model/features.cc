@@ -64,7 +64,8 @@ std::optional<Segment> FeatureBuilder::TargetBetaArm(int id, Vec2 target, Parity
   return BetaArm(options_.arms, base, *pose);
 }
 
-double FeatureBuilder::ClippedClearance(const std::optional<Segment>& a, const std::optional<Segment>& b) const {
+double FeatureBuilder::ClippedClearance(const std::optional<Segment>& a,
+                                        const std::optional<Segment>& b) const {
   if (!a || !b) return options_.clearance_clip_mm;
   return std::clamp(options_.collision.RobotClearance(*a, *b), 0.0, options_.clearance_clip_mm);
 }

@@ -14,10 +14,9 @@
 #ifndef ASTROCONV_CORE_MODEL_FEATURES_H_
 #define ASTROCONV_CORE_MODEL_FEATURES_H_
 
-#include <vector>
-
 #include <optional>
 #include <string_view>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/plane/collision.h"
@@ -35,7 +34,8 @@ struct ParityEncoding {
 };
 
 // Min-max scaling of one coordinate feature to [-1, 1] (0 where the range is empty): the one
-// formula training, the bundle and the serving evaluator all use, so their values agree bit for bit.
+// formula training, the bundle and the serving evaluator all use, so their values agree bit for
+// bit.
 inline double MinMaxScale(double value, double min, double span) {
   return span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0;
 }
@@ -68,7 +68,9 @@ class FeatureBuilder {
   const ParityEncoding& encoding() const { return encoding_; }
   const FeatureOptions& options() const { return options_; }
   // Robot i first, then its neighbours ascending.
-  const std::vector<int>& Neighbourhood(int robot) const { return hoods_[static_cast<size_t>(robot)]; }
+  const std::vector<int>& Neighbourhood(int robot) const {
+    return hoods_[static_cast<size_t>(robot)];
+  }
   int Dimension(int robot) const;
 
   // Unscaled features of `robot` for one run (targets and parities indexed by robot id).
@@ -88,7 +90,8 @@ class FeatureBuilder {
  private:
   int PerRobot() const { return with_parity_ ? 3 : 2; }
   bool IsParity(int robot, int index) const {
-    return with_parity_ && index % 3 == 2 && index < PerRobot() * static_cast<int>(Neighbourhood(robot).size());
+    return with_parity_ && index % 3 == 2 &&
+           index < PerRobot() * static_cast<int>(Neighbourhood(robot).size());
   }
 
   bool with_parity_;

@@ -12,9 +12,17 @@ namespace astroconv {
 
 HyperTable HyperTable::PaperCaseI(Scenario scenario) {
   if (scenario == Scenario::kConstrained) {
-    return HyperTable({{2, {0.179, 0.84}}, {3, {0.167, 1.47}}, {4, {0.167, 0.86}}, {5, {0.216, 0.90}}, {6, {0.277, 0.86}}});
+    return HyperTable({{2, {0.179, 0.84}},
+                       {3, {0.167, 1.47}},
+                       {4, {0.167, 0.86}},
+                       {5, {0.216, 0.90}},
+                       {6, {0.277, 0.86}}});
   }
-  return HyperTable({{2, {0.110, 0.99}}, {3, {0.140, 0.99}}, {4, {0.200, 1.17}}, {5, {0.250, 1.55}}, {6, {0.290, 1.55}}});
+  return HyperTable({{2, {0.110, 0.99}},
+                     {3, {0.140, 0.99}},
+                     {4, {0.200, 1.17}},
+                     {5, {0.250, 1.55}},
+                     {6, {0.290, 1.55}}});
 }
 
 absl::StatusOr<HyperTable> HyperTable::ReadCsv(const std::string& path) {
@@ -34,19 +42,22 @@ absl::StatusOr<HyperTable> HyperTable::ReadCsv(const std::string& path) {
       if (!st.ok()) return st;
     }
     if (*t < 0 || *t > 64 || !(*omega > 0) || !(*sigma > 0)) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s:%d: need neighbourhood_type in [0, 64] and positive omega1, sigma", path, table.line_numbers[r]));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s:%d: need neighbourhood_type in [0, 64] and positive omega1, sigma",
+                          path, table.line_numbers[r]));
     }
     int knn_k = 0;
     if (auto kc = table.Column("knn_k"); kc.ok()) {
       ASTROCONV_ASSIGN_OR_RETURN(auto k, table.Integer(r, *kc));
       if (k < 1 || k > 100000) {
-        return absl::InvalidArgumentError(absl::StrFormat("%s:%d: knn_k must be in [1, 100000]", path, table.line_numbers[r]));
+        return absl::InvalidArgumentError(
+            absl::StrFormat("%s:%d: knn_k must be in [1, 100000]", path, table.line_numbers[r]));
       }
       knn_k = static_cast<int>(k);
     }
     if (!by_nt.emplace(static_cast<int>(*t), Hyper{*omega, *sigma, knn_k}).second) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: neighbourhood type %d given twice", path, table.line_numbers[r], *t));
+      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: neighbourhood type %d given twice",
+                                                        path, table.line_numbers[r], *t));
     }
   }
   if (by_nt.empty()) return absl::InvalidArgumentError(absl::StrFormat("%s: no rows", path));

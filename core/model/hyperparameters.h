@@ -31,7 +31,8 @@ class HyperTable {
   explicit HyperTable(std::map<int, Hyper> by_nt) : by_nt_(std::move(by_nt)) {}
 
   // Paper Table 1 case I (constrained) or Table 2 case I (generalized), omega_1 / sigma per
-  // neighbour count: Macktoobian et al., JATIS 7(1) 018003 (2021), e.g. constrained NT6 0.277 / 0.86.
+  // neighbour count: Macktoobian et al., JATIS 7(1) 018003 (2021), e.g. constrained NT6 0.277 /
+  // 0.86.
   static HyperTable PaperCaseI(Scenario scenario);
   // Errors: NOT_FOUND, INVALID_ARGUMENT naming the line.
   static absl::StatusOr<HyperTable> ReadCsv(const std::string& path);

@@ -13,7 +13,8 @@ std::string LibsvmModelText(const ModelBundle& bundle, int robot) {
   size_t positive = 0, negative = 0;
   for (double c : m.svm.coef) (c > 0 ? positive : negative) += 1;
   std::string out = "svm_type c_svc\nkernel_type rbf\n";
-  out += absl::StrFormat("gamma %.17g\nnr_class 2\ntotal_sv %d\nrho %.17g\n", m.svm.gamma, m.svm.coef.size(), m.svm.rho);
+  out += absl::StrFormat("gamma %.17g\nnr_class 2\ntotal_sv %d\nrho %.17g\n", m.svm.gamma,
+                         m.svm.coef.size(), m.svm.rho);
   out += absl::StrFormat("label 1 -1\nnr_sv %d %d\nSV\n", positive, negative);
   // libsvm lists the support vectors of its first label (1) first.
   for (int pass = 0; pass < 2; ++pass) {
@@ -29,7 +30,8 @@ std::string LibsvmModelText(const ModelBundle& bundle, int robot) {
 
 absl::Status WriteLibsvmModel(const ModelBundle& bundle, int robot, const std::string& path) {
   if (robot < 0 || robot >= bundle.robots()) {
-    return absl::InvalidArgumentError(absl::StrFormat("robot %d is not in the bundle (0..%d)", robot, bundle.robots() - 1));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("robot %d is not in the bundle (0..%d)", robot, bundle.robots() - 1));
   }
   std::ofstream out(path);
   if (!out) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", path));

@@ -40,7 +40,8 @@ class Writer {
 // Reads what Writer wrote, naming the field when the bytes run out or a value is impossible.
 class Reader {
  public:
-  Reader(const std::string& bytes, size_t end, std::string path) : b_(bytes), end_(end), path_(std::move(path)) {}
+  Reader(const std::string& bytes, size_t end, std::string path)
+      : b_(bytes), end_(end), path_(std::move(path)) {}
 
   template <typename T>
   absl::Status Get(T& v, const char* field) {
@@ -100,21 +101,24 @@ absl::Status WriteWithChecksum(Writer& w, const std::string& path) {
 }
 
 // Reads a whole file and verifies its magic and checksum trailer.
-absl::StatusOr<std::string> ReadVerified(const std::string& path, const char magic[8], const char* what) {
+absl::StatusOr<std::string> ReadVerified(const std::string& path, const char magic[8],
+                                         const char* what) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return absl::NotFoundError(absl::StrFormat("%s %s: cannot open", what, path));
   std::stringstream ss;
   ss << in.rdbuf();
   std::string bytes = ss.str();
   if (bytes.size() < 8 + 4 + 8 || std::memcmp(bytes.data(), magic, 8) != 0) {
-    return absl::DataLossError(absl::StrFormat("%s %s: not an astroconv %s (bad magic)", what, path, what));
+    return absl::DataLossError(
+        absl::StrFormat("%s %s: not an astroconv %s (bad magic)", what, path, what));
   }
   std::uint64_t stored = 0;
   std::memcpy(&stored, bytes.data() + bytes.size() - 8, 8);
   Fnv1a64 h;
   h.Update(bytes.data(), bytes.size() - 8);
   if (h.value() != stored) {
-    return absl::DataLossError(absl::StrFormat("%s %s: checksum mismatch (truncated or corrupt file)", what, path));
+    return absl::DataLossError(
+        absl::StrFormat("%s %s: checksum mismatch (truncated or corrupt file)", what, path));
   }
   return bytes;
 }
@@ -208,7 +212,8 @@ void PutModel(Writer& w, const RobotModel& m) {
 }
 
 // One model, robot `k` of `robots`, its support vectors indexing `runs` runs.
-absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robots, std::uint32_t runs, RobotModel& m) {
+absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robots,
+                      std::uint32_t runs, RobotModel& m) {
   std::uint32_t hood = 0, dim = 0, nsv = 0;
   const std::string where = absl::StrFormat("model %d", k);
   ASTROCONV_RETURN_IF_ERROR(r.Get(m.robot, "model.robot"));
@@ -220,12 +225,14 @@ absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robot
   if (hood == 0 || hood > 64) return r.Bad(where + ": bad neighbourhood size");
   ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.neighbourhood, hood, "model.neighbourhood"));
   for (int id : m.neighbourhood) {
-    if (id < 0 || id >= static_cast<int>(robots)) return r.Bad(where + ": neighbour id out of range");
+    if (id < 0 || id >= static_cast<int>(robots))
+      return r.Bad(where + ": neighbour id out of range");
   }
   ASTROCONV_RETURN_IF_ERROR(r.Get(dim, "model.dimension"));
   const std::uint32_t per_robot = i.scenario == Scenario::kGeneralized ? 3 : 2;
   const std::uint32_t extra = i.features.set == FeatureSet::kClearance ? hood - 1 : 0;
-  if (dim != per_robot * hood + extra) return r.Bad(where + ": dimension does not match the neighbourhood");
+  if (dim != per_robot * hood + extra)
+    return r.Bad(where + ": dimension does not match the neighbourhood");
   m.svm.dimension = static_cast<int>(dim);
   ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.scaling.min, dim, "model.scaling_min"));
   ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.scaling.max, dim, "model.scaling_max"));
@@ -233,7 +240,8 @@ absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robot
   ASTROCONV_RETURN_IF_ERROR(r.Get(m.svm.rho, "model.rho"));
   ASTROCONV_RETURN_IF_ERROR(r.Get(m.platt.a, "model.platt_a"));
   ASTROCONV_RETURN_IF_ERROR(r.Get(m.platt.b, "model.platt_b"));
-  if (!(m.svm.gamma > 0) || !std::isfinite(m.svm.rho) || !std::isfinite(m.platt.a) || !std::isfinite(m.platt.b)) {
+  if (!(m.svm.gamma > 0) || !std::isfinite(m.svm.rho) || !std::isfinite(m.platt.a) ||
+      !std::isfinite(m.platt.b)) {
     return r.Bad(where + ": gamma, rho or calibration is not a finite number");
   }
   ASTROCONV_RETURN_IF_ERROR(r.Get(nsv, "model.support_vectors"));
@@ -241,7 +249,8 @@ absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robot
   ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.svm.coef, nsv, "model.coefficients"));
   for (double& c : m.svm.coef) c = ServedPrecision(c);
   for (int run : m.svm.sv_rows) {
-    if (run < 0 || run >= static_cast<int>(runs)) return r.Bad(where + ": support vector run out of range");
+    if (run < 0 || run >= static_cast<int>(runs))
+      return r.Bad(where + ": support vector run out of range");
   }
   return absl::OkStatus();
 }
@@ -252,7 +261,8 @@ absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const SupportVec
                                                std::vector<RobotModel> models) {
   const int robots = static_cast<int>(training.bases.size());
   if (static_cast<int>(models.size()) != robots) {
-    return absl::InvalidArgumentError(absl::StrFormat("%d models for %d robots", models.size(), robots));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%d models for %d robots", models.size(), robots));
   }
   ModelBundle b;
   b.info_ = std::move(info);
@@ -260,7 +270,9 @@ absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const SupportVec
   // The runs any model refers to, in increasing order, and each model's rows remapped.
   std::map<int, int> compact;
   for (size_t i = 0; i < models.size(); ++i) {
-    if (models[i].robot != static_cast<int>(i)) return absl::InvalidArgumentError(absl::StrFormat("model %d is robot %d's", i, models[i].robot));
+    if (models[i].robot != static_cast<int>(i))
+      return absl::InvalidArgumentError(
+          absl::StrFormat("model %d is robot %d's", i, models[i].robot));
     for (int run : models[i].svm.sv_rows) compact.emplace(run, 0);
   }
   int next = 0;
@@ -307,8 +319,9 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   std::uint32_t version = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(version, "format_version"));
   if (version != 1 && version != kBundleFormatVersion) {
-    return absl::FailedPreconditionError(absl::StrFormat(
-        "bundle %s: format version %d; this astroconv reads versions 1 to %d", path, version, kBundleFormatVersion));
+    return absl::FailedPreconditionError(
+        absl::StrFormat("bundle %s: format version %d; this astroconv reads versions 1 to %d", path,
+                        version, kBundleFormatVersion));
   }
   ModelBundle b;
   b.format_version_ = version;
@@ -321,8 +334,10 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   std::uint32_t runs = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(runs, "runs"));
   ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.run_source_, runs, "run_source"));
-  ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.run_targets_, static_cast<size_t>(runs) * robots, "run_targets"));
-  ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.run_parity_, static_cast<size_t>(runs) * robots, "run_parity"));
+  ASTROCONV_RETURN_IF_ERROR(
+      r.GetArray(b.run_targets_, static_cast<size_t>(runs) * robots, "run_targets"));
+  ASTROCONV_RETURN_IF_ERROR(
+      r.GetArray(b.run_parity_, static_cast<size_t>(runs) * robots, "run_parity"));
   for (std::uint8_t p : b.run_parity_) {
     if (p > 1) return r.Bad("run parity is not 0 or 1");
   }
@@ -332,7 +347,8 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   }
   if (!r.AtEnd()) return r.Bad("unexpected bytes after the last model");
   b.checksum_ = HashHex(stored);
-  if (auto s = b.InitFeatures(); !s.ok()) return absl::DataLossError(absl::StrFormat("%s: %s", path, s.message()));
+  if (auto s = b.InitFeatures(); !s.ok())
+    return absl::DataLossError(absl::StrFormat("%s: %s", path, s.message()));
   return b;
 }
 
@@ -344,13 +360,16 @@ long ModelBundle::support_vectors() const {
 
 absl::Status ModelBundle::InitFeatures() {
   auto plane = FocalPlane::FromBases(info_.layout, bases_);
-  if (!plane.ok()) return absl::DataLossError(absl::StrFormat("bundle: bad robot bases: %s", plane.status().message()));
-  features_ = std::make_shared<const FeatureBuilder>(*plane, info_.scenario == Scenario::kGeneralized,
-                                                     info_.encoding, info_.features);
+  if (!plane.ok())
+    return absl::DataLossError(
+        absl::StrFormat("bundle: bad robot bases: %s", plane.status().message()));
+  features_ = std::make_shared<const FeatureBuilder>(
+      *plane, info_.scenario == Scenario::kGeneralized, info_.encoding, info_.features);
   for (const RobotModel& m : models_) {
     if (features_->Neighbourhood(m.robot) != m.neighbourhood ||
         features_->Dimension(m.robot) != m.svm.dimension) {
-      return absl::DataLossError(absl::StrFormat("bundle: model %d: its neighbourhood does not match the layout", m.robot));
+      return absl::DataLossError(absl::StrFormat(
+          "bundle: model %d: its neighbourhood does not match the layout", m.robot));
     }
   }
   return absl::OkStatus();
@@ -407,7 +426,8 @@ absl::StatusOr<ModelShard> LoadModelShard(const std::string& path) {
   std::uint32_t version = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(version, "format_version"));
   if (version != 1) {
-    return absl::FailedPreconditionError(absl::StrFormat("model shard %s: format version %d; this astroconv reads version 1", path, version));
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "model shard %s: format version %d; this astroconv reads version 1", path, version));
   }
   ModelShard shard;
   ASTROCONV_RETURN_IF_ERROR(GetInfo(r, kBundleFormatVersion, shard.info));
@@ -416,13 +436,15 @@ absl::StatusOr<ModelShard> LoadModelShard(const std::string& path) {
   ASTROCONV_RETURN_IF_ERROR(r.Get(first, "first_robot"));
   ASTROCONV_RETURN_IF_ERROR(r.Get(count, "models"));
   ASTROCONV_RETURN_IF_ERROR(r.Get(runs, "dataset_runs"));
-  if (robots == 0 || robots > 1'000'000 || first >= robots || count > robots - first) return r.Bad("bad robot range");
+  if (robots == 0 || robots > 1'000'000 || first >= robots || count > robots - first)
+    return r.Bad("bad robot range");
   shard.robots = static_cast<int>(robots);
   shard.first_robot = static_cast<int>(first);
   shard.dataset_runs = static_cast<int>(runs);
   shard.models.resize(count);
   for (std::uint32_t k = 0; k < count; ++k) {
-    ASTROCONV_RETURN_IF_ERROR(GetModel(r, shard.info, static_cast<int>(first + k), robots, runs, shard.models[k]));
+    ASTROCONV_RETURN_IF_ERROR(
+        GetModel(r, shard.info, static_cast<int>(first + k), robots, runs, shard.models[k]));
   }
   if (!r.AtEnd()) return r.Bad("unexpected bytes after the last model");
   return shard;

@@ -87,7 +87,9 @@ class ModelBundle {
   // Support-vector runs: their index in the training dataset, and their targets and parities.
   int run_source(int run) const { return run_source_[static_cast<size_t>(run)]; }
   Vec2 run_target(int run, int robot) const { return run_targets_[Index(run, robot)]; }
-  Parity run_parity(int run, int robot) const { return static_cast<Parity>(run_parity_[Index(run, robot)]); }
+  Parity run_parity(int run, int robot) const {
+    return static_cast<Parity>(run_parity_[Index(run, robot)]);
+  }
   long support_vectors() const;
   // FNV-1a of the file's content: names the bundle in logs and responses.
   const std::string& checksum() const { return checksum_; }
@@ -126,7 +128,7 @@ class ModelBundle {
 // u32 first_robot, u32 model count, u32 dataset runs, the models as in a bundle, FNV-1a trailer.
 struct ModelShard {
   BundleInfo info;
-  int robots = 0;        // of the layout
+  int robots = 0;  // of the layout
   int first_robot = 0;
   int dataset_runs = 0;  // runs of the training dataset (support vectors index them)
   std::vector<RobotModel> models;

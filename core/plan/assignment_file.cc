@@ -43,13 +43,15 @@ absl::StatusOr<AssignmentFile> ReadAssignmentCsv(const std::string& path, const 
     if (parity_col >= 0) {
       auto p = ParseParity(table.rows[row][static_cast<size_t>(parity_col)]);
       if (!p.ok()) {
-        return absl::InvalidArgumentError(absl::StrFormat("%s:%d: column 'parity': %s", path, line, p.status().message()));
+        return absl::InvalidArgumentError(
+            absl::StrFormat("%s:%d: column 'parity': %s", path, line, p.status().message()));
       }
       parity = *p;
     }
     if (robot < 0 || robot >= static_cast<long long>(robots)) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: robot_id %d is not in layout %s (0..%d)", path, line,
-                                                        robot, plane.name(), robots - 1));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s:%d: robot_id %d is not in layout %s (0..%d)", path, line, robot,
+                          plane.name(), robots - 1));
     }
     Assignment& a = by_id[candidate];
     std::vector<int>& lines = line_of[candidate];
@@ -60,8 +62,9 @@ absl::StatusOr<AssignmentFile> ReadAssignmentCsv(const std::string& path, const 
     }
     const size_t k = static_cast<size_t>(robot);
     if (lines[k] != 0) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: robot %d is given twice in assignment %d (also line %d)",
-                                                        path, line, robot, candidate, lines[k]));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s:%d: robot %d is given twice in assignment %d (also line %d)", path,
+                          line, robot, candidate, lines[k]));
     }
     lines[k] = line;
     a.targets[k] = {x, y};
@@ -74,8 +77,8 @@ absl::StatusOr<AssignmentFile> ReadAssignmentCsv(const std::string& path, const 
     const std::vector<int>& lines = line_of[id];
     for (size_t k = 0; k < robots; ++k) {
       if (lines[k] == 0) {
-        return absl::InvalidArgumentError(
-            absl::StrFormat("%s: assignment %d has no row for robot %d (every robot exactly once)", path, id, k));
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "%s: assignment %d has no row for robot %d (every robot exactly once)", path, id, k));
       }
     }
     out.candidates.push_back(id);

@@ -21,9 +21,9 @@
 namespace astroconv {
 
 struct AssignmentFile {
-  std::vector<long long> candidates;     // the candidate (or run) ids, ascending
-  std::vector<Assignment> assignments;   // one per id, targets indexed by robot id
-  bool has_parity = false;               // the file had a parity column
+  std::vector<long long> candidates;    // the candidate (or run) ids, ascending
+  std::vector<Assignment> assignments;  // one per id, targets indexed by robot id
+  bool has_parity = false;              // the file had a parity column
 };
 
 // Reads `path` for `plane`. Errors: NOT_FOUND for a missing file; INVALID_ARGUMENT naming the

@@ -19,8 +19,10 @@ namespace {
 // are in its cell and the 8 around it.
 class ReachIndex {
  public:
-  ReachIndex(const FocalPlane& plane, const ArmLengths& arms) : plane_(plane), arms_(arms), cell_(arms.max_reach_mm()) {
-    for (const RobotSite& r : plane.robots()) cells_[Key(Cell(r.base.x), Cell(r.base.y))].push_back(r.id);
+  ReachIndex(const FocalPlane& plane, const ArmLengths& arms)
+      : plane_(plane), arms_(arms), cell_(arms.max_reach_mm()) {
+    for (const RobotSite& r : plane.robots())
+      cells_[Key(Cell(r.base.x), Cell(r.base.y))].push_back(r.id);
   }
 
   // The robots that reach `p`, ascending.
@@ -52,14 +54,15 @@ class ReachIndex {
 
 }  // namespace
 
-absl::StatusOr<Field> Field::Generate(const FocalPlane& plane, const ArmLengths& arms, const FieldOptions& options,
-                                      std::uint64_t seed) {
+absl::StatusOr<Field> Field::Generate(const FocalPlane& plane, const ArmLengths& arms,
+                                      const FieldOptions& options, std::uint64_t seed) {
   if (!(options.targets_per_robot > 0.0 && options.targets_per_robot <= 1000.0)) {
     return absl::InvalidArgumentError(
         absl::StrFormat("targets per robot: %g is not in (0, 1000]", options.targets_per_robot));
   }
   if (options.priorities < 1 || options.priorities > 100) {
-    return absl::InvalidArgumentError(absl::StrFormat("priorities: %d is not in 1..100", options.priorities));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("priorities: %d is not in 1..100", options.priorities));
   }
   if (plane.robot_count() == 0) return absl::InvalidArgumentError("the layout has no robots");
   const ReachIndex index(plane, arms);
@@ -75,7 +78,8 @@ absl::StatusOr<Field> Field::Generate(const FocalPlane& plane, const ArmLengths&
     const double r = radius * std::sqrt(rng.Uniform());
     const double phi = rng.Uniform(-M_PI, M_PI);
     // Rounded to the micrometre the CSV writes, so that a written field reads back the same.
-    const Vec2 p{std::round(r * std::cos(phi) * 1e6) / 1e6, std::round(r * std::sin(phi) * 1e6) / 1e6};
+    const Vec2 p{std::round(r * std::cos(phi) * 1e6) / 1e6,
+                 std::round(r * std::sin(phi) * 1e6) / 1e6};
     if (index.RobotsReaching(p).empty()) continue;
     // Priority k with probability k / (K (K + 1) / 2).
     double u = rng.Uniform() * total_weight;
@@ -98,10 +102,12 @@ absl::StatusOr<Field> Field::FromTargets(const FocalPlane& plane, const ArmLengt
   for (size_t k = 0; k < targets.size(); ++k) {
     const FieldTarget& t = targets[k];
     if (!std::isfinite(t.position.x) || !std::isfinite(t.position.y)) {
-      return absl::InvalidArgumentError(absl::StrFormat("target %d: coordinates are not finite", t.id));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("target %d: coordinates are not finite", t.id));
     }
     if (t.priority < 1) {
-      return absl::InvalidArgumentError(absl::StrFormat("target %d: priority %d is below 1", t.id, t.priority));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("target %d: priority %d is below 1", t.id, t.priority));
     }
     if (auto [it, fresh] = seen.emplace(t.id, k); !fresh) {
       return absl::InvalidArgumentError(absl::StrFormat("target %d is given twice", t.id));
@@ -121,7 +127,8 @@ absl::StatusOr<Field> Field::FromTargets(const FocalPlane& plane, const ArmLengt
   return f;
 }
 
-absl::StatusOr<Field> Field::ReadCsv(const std::string& path, const FocalPlane& plane, const ArmLengths& arms) {
+absl::StatusOr<Field> Field::ReadCsv(const std::string& path, const FocalPlane& plane,
+                                     const ArmLengths& arms) {
   ASTROCONV_ASSIGN_OR_RETURN(auto table, internal::ReadCsv(path));
   int columns[4];
   const char* names[4] = {"target_id", "x_mm", "y_mm", "priority"};
@@ -138,12 +145,12 @@ absl::StatusOr<Field> Field::ReadCsv(const std::string& path, const FocalPlane& 
     ASTROCONV_ASSIGN_OR_RETURN(auto y, table.Number(r, columns[2]));
     ASTROCONV_ASSIGN_OR_RETURN(auto priority, table.Integer(r, columns[3]));
     if (priority < 1 || priority > 1'000'000) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("%s:%d: column 'priority': %d is not in 1..1000000", path, line, priority));
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s:%d: column 'priority': %d is not in 1..1000000", path, line, priority));
     }
     if (auto [it, fresh] = line_of.emplace(id, line); !fresh) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("%s:%d: target_id %d is given twice (also line %d)", path, line, id, it->second));
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s:%d: target_id %d is given twice (also line %d)", path, line, id, it->second));
     }
     targets.push_back({id, {x, y}, static_cast<int>(priority)});
   }

@@ -1,6 +1,7 @@
 // Fields of targets for the planner loop (issue 13 §1): the science targets a target-assignment
 // planner chooses among for one observation, each with a priority, and which robots can reach
-// each. A field is what the planner has; an Assignment (core/sim/target_sampler.h) is what it chose.
+// each. A field is what the planner has; an Assignment (core/sim/target_sampler.h) is what it
+// chose.
 //
 // Generated fields: `targets_per_robot` x robots targets, uniform over the area the robots cover
 // (the union of their reach annuli: a point is drawn uniformly in the disk around the plane and
@@ -39,8 +40,8 @@ class Field {
  public:
   // A random field (see the header comment), the same for the same seed. Errors:
   // INVALID_ARGUMENT for options out of range.
-  static absl::StatusOr<Field> Generate(const FocalPlane& plane, const ArmLengths& arms, const FieldOptions& options,
-                                        std::uint64_t seed);
+  static absl::StatusOr<Field> Generate(const FocalPlane& plane, const ArmLengths& arms,
+                                        const FieldOptions& options, std::uint64_t seed);
   // A field from `targets`: those outside every robot's reach are left out and counted in
   // skipped(). Errors: INVALID_ARGUMENT for a duplicate id, a priority below 1 or a coordinate
   // that is not finite, naming the target.
@@ -49,7 +50,8 @@ class Field {
   // Reads a CSV with the columns target_id,x_mm,y_mm,priority (any order, others ignored), then
   // FromTargets. Errors: NOT_FOUND for a missing file; INVALID_ARGUMENT naming the file and line
   // of a malformed row.
-  static absl::StatusOr<Field> ReadCsv(const std::string& path, const FocalPlane& plane, const ArmLengths& arms);
+  static absl::StatusOr<Field> ReadCsv(const std::string& path, const FocalPlane& plane,
+                                       const ArmLengths& arms);
   // Writes target_id,x_mm,y_mm,priority, one target a line in field order. Error:
   // PERMISSION_DENIED / DATA_LOSS when the file cannot be written.
   absl::Status WriteCsv(const std::string& path) const;
@@ -57,9 +59,13 @@ class Field {
   const std::vector<FieldTarget>& targets() const { return targets_; }
   int robots() const { return static_cast<int>(targets_of_.size()); }
   // The robots that can reach target k (index into targets()), ascending.
-  const std::vector<int>& RobotsReaching(int k) const { return robots_reaching_[static_cast<size_t>(k)]; }
+  const std::vector<int>& RobotsReaching(int k) const {
+    return robots_reaching_[static_cast<size_t>(k)];
+  }
   // The targets (indices) robot r can reach, ascending.
-  const std::vector<int>& TargetsOf(int robot) const { return targets_of_[static_cast<size_t>(robot)]; }
+  const std::vector<int>& TargetsOf(int robot) const {
+    return targets_of_[static_cast<size_t>(robot)];
+  }
   // (robot, target) pairs where the robot can reach the target.
   long long reachable_pairs() const { return reachable_pairs_; }
   // The highest priority number in the field (1 when empty).

@@ -37,8 +37,9 @@ struct Assignment {
 // and no two robots' beta arms, nor a beta arm and a fiducial, colliding at their target poses
 // as the simulator holds them (rounded to `grid`), the rule the sampler's decollide keeps.
 // Error: INVALID_ARGUMENT naming the robot (and the other robot or the fiducial).
-absl::Status CheckAssignment(const Assignment& assignment, const FocalPlane& plane, const ArmLengths& arms,
-                             const CollisionModel& collision, const PoseGrid& grid);
+absl::Status CheckAssignment(const Assignment& assignment, const FocalPlane& plane,
+                             const ArmLengths& arms, const CollisionModel& collision,
+                             const PoseGrid& grid);
 
 }  // namespace astroconv
 

@@ -20,7 +20,8 @@ namespace {
 class Grid {
  public:
   Grid(const std::vector<Vec2>& points, double cell_mm) : cell_mm_(cell_mm) {
-    for (size_t i = 0; i < points.size(); ++i) cells_[Key(Cell(points[i].x), Cell(points[i].y))].push_back(static_cast<int>(i));
+    for (size_t i = 0; i < points.size(); ++i)
+      cells_[Key(Cell(points[i].x), Cell(points[i].y))].push_back(static_cast<int>(i));
   }
 
   // Calls f(index) for every point within the 3x3 cells around p.
@@ -68,16 +69,19 @@ absl::StatusOr<FocalPlane> FocalPlane::FromSites(std::string name, double pitch_
     robots[i].neighbours.clear();
     // Finite and within a kilometre (no focal plane is larger; the neighbour grid's integer
     // cells need the bound).
-    if (!(std::abs(robots[i].base.x) <= kMaxCoordinateMm) || !(std::abs(robots[i].base.y) <= kMaxCoordinateMm)) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("robot %d: base is not finite or beyond %g mm of the origin", i, kMaxCoordinateMm));
+    if (!(std::abs(robots[i].base.x) <= kMaxCoordinateMm) ||
+        !(std::abs(robots[i].base.y) <= kMaxCoordinateMm)) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "robot %d: base is not finite or beyond %g mm of the origin", i, kMaxCoordinateMm));
     }
   }
   for (size_t i = 0; i < fiducials.size(); ++i) {
     fiducials[i].id = static_cast<int>(i);
-    if (!(std::abs(fiducials[i].position.x) <= kMaxCoordinateMm) || !(std::abs(fiducials[i].position.y) <= kMaxCoordinateMm)) {
+    if (!(std::abs(fiducials[i].position.x) <= kMaxCoordinateMm) ||
+        !(std::abs(fiducials[i].position.y) <= kMaxCoordinateMm)) {
       return absl::InvalidArgumentError(
-          absl::StrFormat("fiducial %d: position is not finite or beyond %g mm of the origin", i, kMaxCoordinateMm));
+          absl::StrFormat("fiducial %d: position is not finite or beyond %g mm of the origin", i,
+                          kMaxCoordinateMm));
     }
   }
   const std::vector<Vec2> bases = Bases(robots);
@@ -89,7 +93,9 @@ absl::StatusOr<FocalPlane> FocalPlane::FromSites(std::string name, double pitch_
       const double d = Norm(bases[static_cast<size_t>(j)] - bases[i]);
       if (d < 1.0 && status.ok()) {
         status = absl::InvalidArgumentError(
-            absl::StrFormat("robots %d and %d have bases %.3f mm apart", std::min<size_t>(i, static_cast<size_t>(j)), std::max<size_t>(i, static_cast<size_t>(j)), d));
+            absl::StrFormat("robots %d and %d have bases %.3f mm apart",
+                            std::min<size_t>(i, static_cast<size_t>(j)),
+                            std::max<size_t>(i, static_cast<size_t>(j)), d));
       }
       if (std::abs(d - pitch_mm) <= kNeighbourToleranceMm) robots[i].neighbours.push_back(j);
     });
@@ -105,7 +111,8 @@ absl::StatusOr<FocalPlane> FocalPlane::FromSites(std::string name, double pitch_
 }
 
 absl::StatusOr<FocalPlane> FocalPlane::FromBases(std::string name, const std::vector<Vec2>& bases,
-                                                 const std::vector<Vec2>& fiducials, double pitch_mm) {
+                                                 const std::vector<Vec2>& fiducials,
+                                                 double pitch_mm) {
   std::vector<RobotSite> sites(bases.size());
   for (size_t i = 0; i < bases.size(); ++i) sites[i].base = bases[i];
   std::vector<Fiducial> fids(fiducials.size());
@@ -146,7 +153,8 @@ absl::StatusOr<FocalPlane> FocalPlane::Hexagonal(int robots, double pitch_mm, st
     return a.dist_key != b.dist_key ? a.dist_key < b.dist_key : a.angle_key < b.angle_key;
   });
   std::vector<RobotSite> out(static_cast<size_t>(robots));
-  for (int k = 0; k < robots; ++k) out[static_cast<size_t>(k)].base = sites[static_cast<size_t>(k)].p;
+  for (int k = 0; k < robots; ++k)
+    out[static_cast<size_t>(k)].base = sites[static_cast<size_t>(k)].p;
   if (name.empty()) name = absl::StrFormat("hex-%d", robots);
   return FromSites(std::move(name), pitch_mm, std::move(out), {});
 }
@@ -173,21 +181,22 @@ absl::StatusOr<FocalPlane> FocalPlane::LoadSdssWok(const std::string& wok_dir, s
     ASTROCONV_ASSIGN_OR_RETURN(auto y, wok.Number(r, *y_col));
     const std::string& hole = wok.rows[r][static_cast<size_t>(*hole_col)];
     if (!holes.emplace(hole, Vec2{x, y}).second) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: hole '%s' appears twice",
-                                                        wok.path, wok.line_numbers[r], hole));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s:%d: hole '%s' appears twice", wok.path, wok.line_numbers[r], hole));
     }
   }
 
   ASTROCONV_ASSIGN_OR_RETURN(auto p_hole, positioners.Column("holeID"));
-  ASTROCONV_RETURN_IF_ERROR(positioners.Column("positionerID").status());  // required, though not read
+  ASTROCONV_RETURN_IF_ERROR(
+      positioners.Column("positionerID").status());  // required, though not read
   std::vector<RobotSite> robots;
   for (size_t r = 0; r < positioners.rows.size(); ++r) {
     const std::string& hole = positioners.rows[r][static_cast<size_t>(p_hole)];
     auto it = holes.find(hole);
     if (it == holes.end()) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("%s:%d: hole '%s' is not in wokCoords.csv", positioners.path,
-                          positioners.line_numbers[r], hole));
+      return absl::InvalidArgumentError(absl::StrFormat("%s:%d: hole '%s' is not in wokCoords.csv",
+                                                        positioners.path,
+                                                        positioners.line_numbers[r], hole));
     }
     RobotSite site;
     site.base = it->second;
@@ -253,7 +262,9 @@ absl::StatusOr<FocalPlane> MakeLayout(std::string_view name, const std::string& 
   if (name.empty() || name == "sdss-v-487") return FocalPlane::SdssV487();
   if (name == "sdss-v-apo") {
     if (wok_dir.empty()) {
-      return absl::InvalidArgumentError("layout 'sdss-v-apo' needs --wok-dir DIR (the folder with wokCoords.csv, positionerTable.csv and fiducialCoords.csv)");
+      return absl::InvalidArgumentError(
+          "layout 'sdss-v-apo' needs --wok-dir DIR (the folder with wokCoords.csv, "
+          "positionerTable.csv and fiducialCoords.csv)");
     }
     return FocalPlane::LoadSdssWok(wok_dir, "sdss-v-apo");
   }
@@ -263,8 +274,8 @@ absl::StatusOr<FocalPlane> MakeLayout(std::string_view name, const std::string& 
     auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), n);
     if (ec == std::errc() && ptr == digits.data() + digits.size()) return FocalPlane::Hexagonal(n);
   }
-  return absl::InvalidArgumentError(absl::StrFormat(
-      "unknown layout '%s' (expected sdss-v-487, sdss-v-apo or hex-N)", name));
+  return absl::InvalidArgumentError(
+      absl::StrFormat("unknown layout '%s' (expected sdss-v-487, sdss-v-apo or hex-N)", name));
 }
 
 }  // namespace astroconv

@@ -75,9 +75,7 @@ class FocalPlane {
   const std::vector<Fiducial>& fiducials() const { return fiducials_; }
 
   // Neighbourhood type (NT) of a robot: its neighbour count.
-  int NeighbourhoodType(int id) const {
-    return static_cast<int>(robot(id).neighbours.size());
-  }
+  int NeighbourhoodType(int id) const { return static_cast<int>(robot(id).neighbours.size()); }
   // Robots per neighbourhood type.
   std::map<int, int> NeighbourhoodTypeCounts() const;
 

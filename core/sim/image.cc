@@ -24,14 +24,16 @@ void Chunk(std::string& out, const char type[4], const std::string& data) {
   std::string body(type, 4);
   body += data;
   out += body;
-  const uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()));
+  const uLong crc =
+      crc32(0L, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()));
   PutU32(out, static_cast<std::uint32_t>(crc));
 }
 
 }  // namespace
 
 Image::Image(int width, int height, Rgb background)
-    : width_(width), height_(height),
+    : width_(width),
+      height_(height),
       pixels_(static_cast<size_t>(width) * static_cast<size_t>(height), background) {}
 
 void Image::Blend(int x, int y, Rgb c, double coverage) {
@@ -59,12 +61,16 @@ void Image::Line(double x0, double y0, double x1, double y1, double width, Rgb c
   }
 }
 
-void Image::Disc(double cx, double cy, double radius, Rgb color) { Line(cx, cy, cx, cy, 2.0 * radius, color); }
+void Image::Disc(double cx, double cy, double radius, Rgb color) {
+  Line(cx, cy, cx, cy, 2.0 * radius, color);
+}
 
 void Image::Ring(double cx, double cy, double radius, double width, Rgb color) {
   const int r = static_cast<int>(std::ceil(radius + width + 1));
-  for (int y = std::max(0, static_cast<int>(cy) - r); y <= std::min(height_ - 1, static_cast<int>(cy) + r); ++y) {
-    for (int x = std::max(0, static_cast<int>(cx) - r); x <= std::min(width_ - 1, static_cast<int>(cx) + r); ++x) {
+  for (int y = std::max(0, static_cast<int>(cy) - r);
+       y <= std::min(height_ - 1, static_cast<int>(cy) + r); ++y) {
+    for (int x = std::max(0, static_cast<int>(cx) - r);
+         x <= std::min(width_ - 1, static_cast<int>(cx) + r); ++x) {
       const double d = std::abs(std::hypot(x + 0.5 - cx, y + 0.5 - cy) - radius);
       Blend(x, y, color, width / 2.0 + 0.5 - d);
     }

@@ -21,7 +21,9 @@ class Image {
 
   int width() const { return width_; }
   int height() const { return height_; }
-  Rgb at(int x, int y) const { return pixels_[static_cast<size_t>(y) * static_cast<size_t>(width_) + static_cast<size_t>(x)]; }
+  Rgb at(int x, int y) const {
+    return pixels_[static_cast<size_t>(y) * static_cast<size_t>(width_) + static_cast<size_t>(x)];
+  }
 
   // A line of the given width with round caps, blended over the image.
   void Line(double x0, double y0, double x1, double y1, double width, Rgb color);

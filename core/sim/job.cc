@@ -5,8 +5,9 @@
 
 namespace astroconv {
 
-absl::StatusOr<RunRecord> SimulateJobRun(const Simulator& sim, const TargetSampler& sampler, std::uint64_t seed,
-                                         std::int64_t first_run, int index, const Assignment* given) {
+absl::StatusOr<RunRecord> SimulateJobRun(const Simulator& sim, const TargetSampler& sampler,
+                                         std::uint64_t seed, std::int64_t first_run, int index,
+                                         const Assignment* given) {
   Assignment sampled;
   if (given == nullptr) {
     Rng rng(RunSeed(seed, static_cast<std::uint64_t>(first_run + index)));
@@ -43,7 +44,9 @@ JobSummary SummarizeJob(const std::vector<RunSummary>& runs, int robots) {
     hashes.push_back(s.outcome_hash);
   }
   out.mean_convergence = conv_sum / static_cast<double>(runs.size());
-  out.progressing_share = not_converged > 0 ? static_cast<double>(progressing) / static_cast<double>(not_converged) : 0.0;
+  out.progressing_share =
+      not_converged > 0 ? static_cast<double>(progressing) / static_cast<double>(not_converged)
+                        : 0.0;
   out.outcome_checksum = OutcomeChecksum(hashes);
   return out;
 }

@@ -20,8 +20,9 @@ namespace astroconv {
 // Run `index` of the job: the given assignment when `given` is not null, else the one the
 // sampler draws with RunSeed(seed, first_run + index); simulated. Errors: the sampler's or the
 // simulator's.
-absl::StatusOr<RunRecord> SimulateJobRun(const Simulator& sim, const TargetSampler& sampler, std::uint64_t seed,
-                                         std::int64_t first_run, int index, const Assignment* given);
+absl::StatusOr<RunRecord> SimulateJobRun(const Simulator& sim, const TargetSampler& sampler,
+                                         std::uint64_t seed, std::int64_t first_run, int index,
+                                         const Assignment* given);
 
 // What the summary keeps of one run.
 struct RunSummary {

@@ -50,14 +50,19 @@ Image RenderRunImage(const FocalPlane& plane, const RunRecord& run, const Render
     const Segment beta = BetaArm(o.arms, base, FinalPose(run, i));
     const bool ok = run.converged[i] != 0;
     img.Disc(f.X(base.x), f.Y(base.y), std::max(1.0, 1.0 * f.scale), kGrey);
-    img.Line(f.X(base.x), f.Y(base.y), f.X(beta.a.x), f.Y(beta.a.y), std::max(1.0, 0.8 * f.scale), kGrey);
-    img.Line(f.X(beta.a.x), f.Y(beta.a.y), f.X(beta.b.x), f.Y(beta.b.y), capsule_px, ok ? kGreen : kRed);
+    img.Line(f.X(base.x), f.Y(base.y), f.X(beta.a.x), f.Y(beta.a.y), std::max(1.0, 0.8 * f.scale),
+             kGrey);
+    img.Line(f.X(beta.a.x), f.Y(beta.a.y), f.X(beta.b.x), f.Y(beta.b.y), capsule_px,
+             ok ? kGreen : kRed);
     const Vec2 t = run.targets[i];
-    if (!ok) img.Line(f.X(beta.b.x), f.Y(beta.b.y), f.X(t.x), f.Y(t.y), std::max(1.0, 0.4 * f.scale), kOrange);
+    if (!ok)
+      img.Line(f.X(beta.b.x), f.Y(beta.b.y), f.X(t.x), f.Y(t.y), std::max(1.0, 0.4 * f.scale),
+               kOrange);
     img.Ring(f.X(t.x), f.Y(t.y), std::max(2.0, 1.0 * f.scale), 1.2, kBlack);
   }
   for (const auto& fid : plane.fiducials()) {
-    img.Disc(f.X(fid.position.x), f.Y(fid.position.y), std::max(2.0, o.collision.fiducial_radius_mm * f.scale), kBlack);
+    img.Disc(f.X(fid.position.x), f.Y(fid.position.y),
+             std::max(2.0, o.collision.fiducial_radius_mm * f.scale), kBlack);
   }
   return img;
 }
@@ -65,7 +70,8 @@ Image RenderRunImage(const FocalPlane& plane, const RunRecord& run, const Render
 std::string RenderRunSvg(const FocalPlane& plane, const RunRecord& run, const RenderOptions& o) {
   const Frame f = MakeFrame(plane, o);
   std::string s = absl::StrFormat(
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d %d\">\n"
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" viewBox=\"0 0 %d "
+      "%d\">\n"
       "<rect width=\"100%%\" height=\"100%%\" fill=\"white\"/>\n",
       o.size_px, o.size_px + 60, o.size_px, o.size_px + 60);
   int converged = 0;
@@ -82,23 +88,36 @@ std::string RenderRunSvg(const FocalPlane& plane, const RunRecord& run, const Re
     const Segment beta = BetaArm(o.arms, base, FinalPose(run, i));
     const bool ok = run.converged[i] != 0;
     const Vec2 t = run.targets[i];
-    s += absl::StrFormat("<g id=\"robot-%d\"><title>robot %d: %s</title>", i, i, ok ? "converged" : "not converged");
-    s += absl::StrFormat("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" stroke-width=\"%.2f\"/>",
-                         f.X(base.x), f.Y(base.y), f.X(beta.a.x), f.Y(beta.a.y), Hex(kGrey), std::max(1.0, 0.8 * f.scale));
-    s += absl::StrFormat("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" stroke-width=\"%.2f\" stroke-linecap=\"round\" opacity=\"0.85\"/>",
-                         f.X(beta.a.x), f.Y(beta.a.y), f.X(beta.b.x), f.Y(beta.b.y), Hex(ok ? kGreen : kRed), capsule_px);
+    s += absl::StrFormat("<g id=\"robot-%d\"><title>robot %d: %s</title>", i, i,
+                         ok ? "converged" : "not converged");
+    s += absl::StrFormat(
+        "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" "
+        "stroke-width=\"%.2f\"/>",
+        f.X(base.x), f.Y(base.y), f.X(beta.a.x), f.Y(beta.a.y), Hex(kGrey),
+        std::max(1.0, 0.8 * f.scale));
+    s += absl::StrFormat(
+        "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" stroke-width=\"%.2f\" "
+        "stroke-linecap=\"round\" opacity=\"0.85\"/>",
+        f.X(beta.a.x), f.Y(beta.a.y), f.X(beta.b.x), f.Y(beta.b.y), Hex(ok ? kGreen : kRed),
+        capsule_px);
     if (!ok) {
-      s += absl::StrFormat("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" stroke-width=\"1\" stroke-dasharray=\"3,2\"/>",
-                           f.X(beta.b.x), f.Y(beta.b.y), f.X(t.x), f.Y(t.y), Hex(kOrange));
+      s += absl::StrFormat(
+          "<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"%s\" stroke-width=\"1\" "
+          "stroke-dasharray=\"3,2\"/>",
+          f.X(beta.b.x), f.Y(beta.b.y), f.X(t.x), f.Y(t.y), Hex(kOrange));
     }
-    s += absl::StrFormat("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%.2f\" fill=\"none\" stroke=\"%s\" stroke-width=\"1\"/>",
-                         f.X(t.x), f.Y(t.y), std::max(2.0, 1.0 * f.scale), Hex(kBlack));
+    s += absl::StrFormat(
+        "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%.2f\" fill=\"none\" stroke=\"%s\" "
+        "stroke-width=\"1\"/>",
+        f.X(t.x), f.Y(t.y), std::max(2.0, 1.0 * f.scale), Hex(kBlack));
     s += "</g>\n";
   }
   for (const auto& fid : plane.fiducials()) {
-    s += absl::StrFormat("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%.2f\" fill=\"%s\"><title>fiducial %s</title></circle>\n",
-                         f.X(fid.position.x), f.Y(fid.position.y),
-                         std::max(2.0, o.collision.fiducial_radius_mm * f.scale), Hex(kBlack), fid.name);
+    s += absl::StrFormat(
+        "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%.2f\" fill=\"%s\"><title>fiducial "
+        "%s</title></circle>\n",
+        f.X(fid.position.x), f.Y(fid.position.y),
+        std::max(2.0, o.collision.fiducial_radius_mm * f.scale), Hex(kBlack), fid.name);
   }
   s += "</svg>\n";
   return s;
@@ -117,7 +136,8 @@ absl::Status RenderRunToFile(const FocalPlane& plane, const RunRecord& run,
     out << RenderRunSvg(plane, run, options);
     return out ? absl::OkStatus() : absl::DataLossError(absl::StrFormat("%s: write failed", path));
   }
-  return absl::InvalidArgumentError(absl::StrFormat("%s: the picture must be a .png or .svg file", path));
+  return absl::InvalidArgumentError(
+      absl::StrFormat("%s: the picture must be a .png or .svg file", path));
 }
 
 }  // namespace astroconv

@@ -24,7 +24,8 @@ struct RenderOptions {
 };
 
 // The run as an SVG document.
-std::string RenderRunSvg(const FocalPlane& plane, const RunRecord& run, const RenderOptions& options);
+std::string RenderRunSvg(const FocalPlane& plane, const RunRecord& run,
+                         const RenderOptions& options);
 // The run as a raster image (no text).
 Image RenderRunImage(const FocalPlane& plane, const RunRecord& run, const RenderOptions& options);
 

@@ -38,8 +38,8 @@ RunRecord MakeRunRecord(const Assignment& assignment, const RunResult& result);
 std::uint64_t RunOutcomeHash(const std::vector<Vec2>& targets, const std::vector<Parity>& parity,
                              const std::vector<std::uint8_t>& converged);
 // The same hash over raw arrays of `robots` entries (parity as one byte each).
-std::uint64_t OutcomeHashRaw(const Vec2* targets, const std::uint8_t* parity, const std::uint8_t* converged,
-                             size_t robots);
+std::uint64_t OutcomeHashRaw(const Vec2* targets, const std::uint8_t* parity,
+                             const std::uint8_t* converged, size_t robots);
 // The dataset's outcome checksum: FNV-1a-64 over the runs' outcome hashes in run order
 // (as little-endian uint64), so it depends only on targets, parities and outcomes.
 std::string OutcomeChecksum(const std::vector<std::uint64_t>& run_outcome_hashes);

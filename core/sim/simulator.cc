@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <functional>
+#include <limits>
 #include <numbers>
 #include <utility>
 
@@ -20,8 +20,8 @@ struct Move {
   int db;
 };
 // "Stay" first, so that among equally good moves a robot prefers not to move.
-constexpr Move kMoves[9] = {{0, 0},  {-1, -1}, {-1, 0}, {-1, 1}, {0, -1},
-                            {0, 1},  {1, -1},  {1, 0},  {1, 1}};
+constexpr Move kMoves[9] = {{0, 0}, {-1, -1}, {-1, 0}, {-1, 1}, {0, -1},
+                            {0, 1}, {1, -1},  {1, 0},  {1, 1}};
 
 int Sign(int v) { return (v > 0) - (v < 0); }
 
@@ -46,7 +46,9 @@ int RunResult::converged_count() const {
 }
 
 double RunResult::convergence_fraction() const {
-  return robots.empty() ? 0.0 : static_cast<double>(converged_count()) / static_cast<double>(robots.size());
+  return robots.empty()
+             ? 0.0
+             : static_cast<double>(converged_count()) / static_cast<double>(robots.size());
 }
 
 absl::StatusOr<Simulator> Simulator::Create(const FocalPlane& plane, const SimulatorParams& p) {
@@ -116,18 +118,30 @@ std::string Simulator::ParamsJson() const {
   const auto& p = params_;
   JsonWriter w;
   w.BeginObject()
-      .Key("alpha_len_mm").Double(p.arms.alpha_mm)
-      .Key("beta_len_mm").Double(p.arms.beta_mm)
-      .Key("collision_buffer_mm").Double(p.collision.buffer_mm)
-      .Key("fiducial_radius_mm").Double(p.collision.fiducial_radius_mm)
-      .Key("step_deg").Double(p.step_deg())
-      .Key("dt_s").Double(p.dt_s)
-      .Key("attraction_per_deg").Double(p.attraction_per_deg)
-      .Key("repulsion_gain").Double(p.repulsion_gain)
-      .Key("repulsion_range_mm").Double(p.repulsion_range_mm)
-      .Key("arrived_attraction_factor").Double(p.arrived_attraction_factor)
-      .Key("deadlock_window_steps").Int(p.deadlock_window_steps)
-      .Key("max_steps").Int(p.max_steps)
+      .Key("alpha_len_mm")
+      .Double(p.arms.alpha_mm)
+      .Key("beta_len_mm")
+      .Double(p.arms.beta_mm)
+      .Key("collision_buffer_mm")
+      .Double(p.collision.buffer_mm)
+      .Key("fiducial_radius_mm")
+      .Double(p.collision.fiducial_radius_mm)
+      .Key("step_deg")
+      .Double(p.step_deg())
+      .Key("dt_s")
+      .Double(p.dt_s)
+      .Key("attraction_per_deg")
+      .Double(p.attraction_per_deg)
+      .Key("repulsion_gain")
+      .Double(p.repulsion_gain)
+      .Key("repulsion_range_mm")
+      .Double(p.repulsion_range_mm)
+      .Key("arrived_attraction_factor")
+      .Double(p.arrived_attraction_factor)
+      .Key("deadlock_window_steps")
+      .Int(p.deadlock_window_steps)
+      .Key("max_steps")
+      .Int(p.max_steps)
       .EndObject();
   return w.str();
 }
@@ -139,7 +153,8 @@ std::string Simulator::ParamsJson() const {
 // until a pair could matter (the pair's "wake"), which gives the same outcome as looking.
 class Simulator::Coordination {
  public:
-  Coordination(const Simulator& sim, const Assignment& assignment, const TrajectoryObserver& observer);
+  Coordination(const Simulator& sim, const Assignment& assignment,
+               const TrajectoryObserver& observer);
   // The target poses on the grid. Error: INVALID_ARGUMENT naming a robot whose target is out of
   // its reach.
   absl::Status SetTargets();
@@ -219,8 +234,8 @@ class Simulator::Coordination {
   const std::vector<Fiducial>& fiducials_;
   const size_t nz_;
   const int turn_;
-  const double step_deg_, l1_, l2_, range_, gain_, att_per_step_, arrived_factor_, two_buffer_, fid_contact_, vmax_,
-      beta_sq_, inv_beta_sq_;
+  const double step_deg_, l1_, l2_, range_, gain_, att_per_step_, arrived_factor_, two_buffer_,
+      fid_contact_, vmax_, beta_sq_, inv_beta_sq_;
 
   // Per-robot state, in grid steps.
   std::vector<int> a_, b_, ta_, tb_, bmin_, bmax_;
@@ -293,9 +308,11 @@ Simulator::Coordination::Coordination(const Simulator& sim, const Assignment& as
 absl::Status Simulator::Coordination::SetTargets() {
   for (size_t i = 0; i < nz_; ++i) {
     base_[i] = sim_.plane_->robots()[i].base;
-    auto pose = InverseKinematics(params_.arms, base_[i], assignment_.targets[i], assignment_.parity[i]);
+    auto pose =
+        InverseKinematics(params_.arms, base_[i], assignment_.targets[i], assignment_.parity[i]);
     if (!pose.ok()) {
-      return absl::InvalidArgumentError(absl::StrFormat("robot %d: %s", i, pose.status().message()));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("robot %d: %s", i, pose.status().message()));
     }
     target_pose_[i] = *pose;
     const GridPose g = sim_.grid_.Round(*pose);
@@ -329,13 +346,14 @@ int Simulator::Coordination::CountCollisions() const {
   for (size_t i = 0; i < nz_; ++i) {
     for (const Partner& p : sim_.robot_partners_[i]) {
       if (static_cast<size_t>(p.other) > i &&
-          std::sqrt(SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)], beta_sq_, inv_beta_sq_)) <
-              two_buffer_) {
+          std::sqrt(SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)],
+                                                beta_sq_, inv_beta_sq_)) < two_buffer_) {
         ++c;
       }
     }
     for (const Partner& p : sim_.fiducial_partners_[i]) {
-      if (PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i]) < fid_contact_ * fid_contact_) {
+      if (PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i]) <
+          fid_contact_ * fid_contact_) {
         ++c;
       }
     }
@@ -429,8 +447,10 @@ void Simulator::Coordination::MoveRobotsWithNothingNear(int t) {
     }
     if (min_wake_[i] <= t) {
       int m = std::numeric_limits<int>::max();
-      for (const Partner& p : sim_.robot_partners_[i]) m = std::min(m, robot_wake_[static_cast<size_t>(p.pair)]);
-      for (const Partner& p : sim_.fiducial_partners_[i]) m = std::min(m, fiducial_wake_[static_cast<size_t>(p.pair)]);
+      for (const Partner& p : sim_.robot_partners_[i])
+        m = std::min(m, robot_wake_[static_cast<size_t>(p.pair)]);
+      for (const Partner& p : sim_.fiducial_partners_[i])
+        m = std::min(m, fiducial_wake_[static_cast<size_t>(p.pair)]);
       min_wake_[i] = m;
     }
     if (min_wake_[i] <= t) {
@@ -479,24 +499,26 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
   for (const Partner& p : sim_.robot_partners_[i]) {
     if (robot_wake_[static_cast<size_t>(p.pair)] > t) continue;
     ++result_.distance_checks;
-    const double c =
-        std::sqrt(SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)], beta_sq_, inv_beta_sq_)) -
-        two_buffer_;
+    const double c = std::sqrt(SegmentDistanceSqSameLength(
+                         seg_[i], seg_[static_cast<size_t>(p.other)], beta_sq_, inv_beta_sq_)) -
+                     two_buffer_;
     if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
     due_.push_back({p.other, p.pair, false, c});
   }
   for (const Partner& p : sim_.fiducial_partners_[i]) {
     if (fiducial_wake_[static_cast<size_t>(p.pair)] > t) continue;
     ++result_.distance_checks;
-    const double c =
-        std::sqrt(PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i])) - fid_contact_;
+    const double c = std::sqrt(PointSegmentDistanceSq(
+                         fiducials_[static_cast<size_t>(p.other)].position, seg_[i])) -
+                     fid_contact_;
     if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
     due_.push_back({p.other, p.pair, true, c});
   }
   return !due_.empty();
 }
 
-void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, int& best_b, Segment& best_seg) {
+void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, int& best_b,
+                                                       Segment& best_seg) {
   const size_t n_rel = relevant_.size();
   clear_best_.resize(n_rel);
   if (n_rel == 0) {
@@ -554,7 +576,8 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
         double d2;
         double contact;
         if (!dp.fiducial) {
-          d2 = SegmentDistanceSqSameLength(s, seg_[static_cast<size_t>(dp.other)], beta_sq_, inv_beta_sq_);
+          d2 = SegmentDistanceSqSameLength(s, seg_[static_cast<size_t>(dp.other)], beta_sq_,
+                                           inv_beta_sq_);
           contact = two_buffer_;
         } else {
           d2 = PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position, s);
@@ -588,7 +611,8 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
     best_a = a_[i];
     best_b = b_[i];
     best_seg = seg_[i];
-    for (size_t r = 0; r < n_rel; ++r) clear_best_[r] = due_[static_cast<size_t>(relevant_[r])].clearance;
+    for (size_t r = 0; r < n_rel; ++r)
+      clear_best_[r] = due_[static_cast<size_t>(relevant_[r])].clearance;
   }
 }
 
@@ -596,7 +620,8 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
 // others. A partner must look again when the pair next falls due, or now if this robot moved.
 void Simulator::Coordination::UpdateWakes(bool stays, std::uint64_t key, int t) {
   const size_t n_rel = relevant_.size();
-  for (size_t r = 0; r < n_rel; ++r) due_[static_cast<size_t>(relevant_[r])].clearance = clear_best_[r];
+  for (size_t r = 0; r < n_rel; ++r)
+    due_[static_cast<size_t>(relevant_[r])].clearance = clear_best_[r];
   for (size_t k = 0, r = 0; k < due_.size(); ++k) {
     DuePair& dp = due_[k];
     if (r < n_rel && relevant_[r] == static_cast<int>(k)) {
@@ -644,16 +669,19 @@ RunResult Simulator::Coordination::Finish(int steps) {
     o.final_pose = sim_.grid_.ToPose({a_[i], b_[i]});
     o.converged = WithinTolerance(i);
     o.arrival_step = o.converged ? arrival_[i] : -1;
-    o.progressing_at_end = !o.converged && last_improve_[i] > result_.steps - params_.deadlock_window_steps;
+    o.progressing_at_end =
+        !o.converged && last_improve_[i] > result_.steps - params_.deadlock_window_steps;
   }
   return std::move(result_);
 }
 
-absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment, const TrajectoryObserver& observer) const {
+absl::StatusOr<RunResult> Simulator::Run(const Assignment& assignment,
+                                         const TrajectoryObserver& observer) const {
   const size_t nz = static_cast<size_t>(plane_->robot_count());
   if (assignment.targets.size() != nz || assignment.parity.size() != nz) {
-    return absl::InvalidArgumentError(absl::StrFormat("assignment has %d targets and %d parities, the layout has %d robots",
-                                                      assignment.targets.size(), assignment.parity.size(), nz));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("assignment has %d targets and %d parities, the layout has %d robots",
+                        assignment.targets.size(), assignment.parity.size(), nz));
   }
   Coordination run(*this, assignment, observer);
   ASTROCONV_RETURN_IF_ERROR(run.SetTargets());

@@ -13,8 +13,8 @@ TargetSampler::TargetSampler(const FocalPlane& plane, const ArmLengths& arms,
                              const CollisionModel& collision, const PoseGrid& grid,
                              SamplerOptions options)
     : plane_(plane), arms_(arms), collision_(collision), grid_(grid), options_(options) {
-  r_max_mm_ = options_.r_max_mm > 0.0 ? options_.r_max_mm
-                                      : plane.MaxBaseRadiusMm() + arms.max_reach_mm();
+  r_max_mm_ =
+      options_.r_max_mm > 0.0 ? options_.r_max_mm : plane.MaxBaseRadiusMm() + arms.max_reach_mm();
   const size_t n = static_cast<size_t>(plane.robot_count());
   robot_partners_.resize(n);
   fiducial_partners_.resize(n);
@@ -70,7 +70,9 @@ absl::StatusOr<Assignment> TargetSampler::Sample(Rng& rng) const {
           }
           for (int f : fiducial_partners_[i]) {
             if (!clear) break;
-            if (collision_.FiducialCollides(plane_.fiducials()[static_cast<size_t>(f)].position, seg)) clear = false;
+            if (collision_.FiducialCollides(plane_.fiducials()[static_cast<size_t>(f)].position,
+                                            seg))
+              clear = false;
           }
         }
         if (!clear) continue;

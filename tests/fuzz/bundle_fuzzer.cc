@@ -17,7 +17,8 @@
 #include "core/model/model_bundle.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static const std::string path = "/tmp/astroconv-bundle-fuzz-" + std::to_string(getpid()) + ".bundle";
+  static const std::string path =
+      "/tmp/astroconv-bundle-fuzz-" + std::to_string(getpid()) + ".bundle";
   std::vector<std::uint8_t> bytes(data, data + size);
   if (bytes.size() >= 16) {
     astroconv::Fnv1a64 h;

@@ -24,19 +24,22 @@ const LayoutRules& Rules(bool generalized) {
     auto* r = new LayoutRules();
     const astroconv::FocalPlane plane = *astroconv::FocalPlane::Hexagonal(19);
     for (const auto& site : plane.robots()) r->bases.push_back(site.base);
-    r->scenario = generalized ? astroconv::Scenario::kGeneralized : astroconv::Scenario::kConstrained;
+    r->scenario =
+        generalized ? astroconv::Scenario::kGeneralized : astroconv::Scenario::kConstrained;
     r->max_candidates = 16;
     rules[generalized] = r;
   }
   return *rules[generalized];
 }
 
-void CheckAccepted(const astroconv::v1::Assignment& a, const LayoutRules& rules, const std::vector<Vec2>& targets) {
+void CheckAccepted(const astroconv::v1::Assignment& a, const LayoutRules& rules,
+                   const std::vector<Vec2>& targets) {
   // Accepted: every robot exactly once, finite, reachable.
   if (a.targets_size() != rules.robots()) std::abort();
   for (int i = 0; i < rules.robots(); ++i) {
     const Vec2 t = targets[static_cast<size_t>(i)];
-    if (!std::isfinite(t.x) || !std::isfinite(t.y) || !astroconv::IsReachable(rules.arms, rules.bases[static_cast<size_t>(i)], t)) {
+    if (!std::isfinite(t.x) || !std::isfinite(t.y) ||
+        !astroconv::IsReachable(rules.arms, rules.bases[static_cast<size_t>(i)], t)) {
       std::abort();
     }
   }
@@ -60,7 +63,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (rank.ParseFromArray(data + 1, static_cast<int>(size - 1))) {
     if (astroconv::server::ValidateRank(rank, rules).ok()) {
       for (int k = 0; k < rank.candidates_size(); ++k) {
-        if (astroconv::server::ToTargets(rank.candidates(k), rules, "candidates", targets.data(), parity.data()).ok()) {
+        if (astroconv::server::ToTargets(rank.candidates(k), rules, "candidates", targets.data(),
+                                         parity.data())
+                .ok()) {
           CheckAccepted(rank.candidates(k), rules, targets);
         }
       }
@@ -68,8 +73,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   astroconv::v1::PredictRequest predict;
   if (predict.ParseFromArray(data + 1, static_cast<int>(size - 1))) {
-    (void)astroconv::server::ValidateThreshold(predict.has_min_convergence_rate(), predict.min_convergence_rate());
-    if (astroconv::server::ToTargets(predict.assignment(), rules, "assignment", targets.data(), parity.data()).ok()) {
+    (void)astroconv::server::ValidateThreshold(predict.has_min_convergence_rate(),
+                                               predict.min_convergence_rate());
+    if (astroconv::server::ToTargets(predict.assignment(), rules, "assignment", targets.data(),
+                                     parity.data())
+            .ok()) {
       CheckAccepted(predict.assignment(), rules, targets);
     }
   }

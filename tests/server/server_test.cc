@@ -1,5 +1,7 @@
 // The server as its callers see it: a table of bad requests (over a loopback port and
 // in-process), hot reloads under load, a corrupt bundle on reload, TLS and mTLS.
+#include "server/server.h"
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -24,7 +26,6 @@
 #include "gtest/gtest.h"
 #include "prometheus/client_metric.h"
 #include "prometheus/metric_family.h"
-#include "server/server.h"
 #include "server/validation.h"
 #include "tests/synthetic_dataset.h"
 #include "tests/test_paths.h"
@@ -39,16 +40,21 @@ using server::WorkerPool;
 constexpr int kRobots = 19;
 
 // Trains and saves a small bundle (hex-19) for `scenario`; `seed` changes the data, hence the id.
-std::string MakeBundle(const std::string& dir, const std::string& name, Scenario scenario, std::uint64_t seed) {
+std::string MakeBundle(const std::string& dir, const std::string& name, Scenario scenario,
+                       std::uint64_t seed) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
-  const Dataset data = SyntheticDataset(plane, 120, scenario, [&](const Assignment& a, int i) {
-    return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x;
-  }, seed);
+  const Dataset data = SyntheticDataset(
+      plane, 120, scenario,
+      [&](const Assignment& a, int i) {
+        return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x;
+      },
+      seed);
   const FeatureBuilder features(plane, scenario == Scenario::kGeneralized);
   std::vector<int> train, calib;
   for (int r = 0; r < 120; ++r) (r % 6 == 0 ? calib : train).push_back(r);
   std::vector<RobotModel> models;
-  for (int i = 0; i < kRobots; ++i) models.push_back(*TrainRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, calib));
+  for (int i = 0; i < kRobots; ++i)
+    models.push_back(*TrainRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, calib));
   BundleInfo info;
   info.layout = plane.name();
   info.scenario = scenario;
@@ -87,7 +93,8 @@ class ServerTest : public ::testing::Test {
     return s.ok() ? *std::move(s) : nullptr;
   }
   static std::shared_ptr<grpc::Channel> Loopback(const ConvergenceServer& s) {
-    return grpc::CreateChannel("127.0.0.1:" + std::to_string(s.port()), grpc::InsecureChannelCredentials());
+    return grpc::CreateChannel("127.0.0.1:" + std::to_string(s.port()),
+                               grpc::InsecureChannelCredentials());
   }
   static std::string* dir_;
   static std::string* gen_a_;
@@ -123,8 +130,10 @@ grpc::Status CallRank(v1::ConvergencePredictor::Stub& stub, const v1::RankReques
 }
 
 // A PredictRequest from `a` changed by `edit`.
-BadCall Predict(std::string name, grpc::StatusCode code, std::string message, std::function<void(v1::PredictRequest&)> edit) {
-  return {std::move(name), code, std::move(message), [edit](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
+BadCall Predict(std::string name, grpc::StatusCode code, std::string message,
+                std::function<void(v1::PredictRequest&)> edit) {
+  return {std::move(name), code, std::move(message),
+          [edit](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
             v1::PredictRequest req;
             *req.mutable_assignment() = a;
             edit(req);
@@ -132,8 +141,10 @@ BadCall Predict(std::string name, grpc::StatusCode code, std::string message, st
           }};
 }
 
-BadCall Rank(std::string name, grpc::StatusCode code, std::string message, std::function<void(v1::RankRequest&)> edit) {
-  return {std::move(name), code, std::move(message), [edit](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
+BadCall Rank(std::string name, grpc::StatusCode code, std::string message,
+             std::function<void(v1::RankRequest&)> edit) {
+  return {std::move(name), code, std::move(message),
+          [edit](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
             v1::RankRequest req;
             for (int k = 0; k < 3; ++k) *req.add_candidates() = a;
             edit(req);
@@ -141,56 +152,91 @@ BadCall Rank(std::string name, grpc::StatusCode code, std::string message, std::
           }};
 }
 
-v1::RobotTarget* Robot(v1::PredictRequest& r, int k) { return r.mutable_assignment()->mutable_targets(k); }
+v1::RobotTarget* Robot(v1::PredictRequest& r, int k) {
+  return r.mutable_assignment()->mutable_targets(k);
+}
 
 std::vector<BadCall> BadCalls() {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
   using C = grpc::StatusCode;
   return {
-      Predict("no assignment", C::INVALID_ARGUMENT, "assignment: missing", [](auto& r) { r.clear_assignment(); }),
-      Predict("empty assignment", C::INVALID_ARGUMENT, "assignment.targets: empty", [](auto& r) { r.mutable_assignment()->clear_targets(); }),
-      Predict("one robot missing", C::INVALID_ARGUMENT, "robot 18 missing", [](auto& r) { r.mutable_assignment()->mutable_targets()->RemoveLast(); }),
-      Predict("robot given twice", C::INVALID_ARGUMENT, "robot 3 given twice", [](auto& r) { Robot(r, 5)->set_robot_id(3); }),
-      Predict("robot given twice, last", C::INVALID_ARGUMENT, "given twice", [](auto& r) { *r.mutable_assignment()->add_targets() = r.assignment().targets(0); }),
-      Predict("unknown robot id", C::INVALID_ARGUMENT, "unknown robot 19", [](auto& r) { Robot(r, 2)->set_robot_id(19); }),
-      Predict("huge robot id", C::INVALID_ARGUMENT, "unknown robot 2147483647", [](auto& r) { Robot(r, 2)->set_robot_id(2147483647); }),
-      Predict("negative robot id", C::INVALID_ARGUMENT, "unknown robot -1", [](auto& r) { Robot(r, 0)->set_robot_id(-1); }),
-      Predict("x NaN", C::INVALID_ARGUMENT, "(robot 4).x_mm: not a finite number", [=](auto& r) { Robot(r, 4)->set_x_mm(nan); }),
-      Predict("y NaN", C::INVALID_ARGUMENT, "(robot 7).y_mm: not a finite number", [=](auto& r) { Robot(r, 7)->set_y_mm(nan); }),
-      Predict("x +inf", C::INVALID_ARGUMENT, "(robot 1).x_mm", [=](auto& r) { Robot(r, 1)->set_x_mm(inf); }),
-      Predict("y -inf", C::INVALID_ARGUMENT, "(robot 9).y_mm", [=](auto& r) { Robot(r, 9)->set_y_mm(-inf); }),
-      Predict("last robot's y NaN", C::INVALID_ARGUMENT, "(robot 18).y_mm", [=](auto& r) { Robot(r, 18)->set_y_mm(nan); }),
-      Predict("target beyond reach", C::INVALID_ARGUMENT, "(robot 6): target", [](auto& r) { Robot(r, 6)->set_x_mm(Robot(r, 6)->x_mm() + 100); }),
-      Predict("target at the base (inside the annulus)", C::INVALID_ARGUMENT, "its reach is 7.6..22.4 mm",
-              [](auto& r) { Robot(r, 0)->set_x_mm(0.0); Robot(r, 0)->set_y_mm(0.0); }),
-      Predict("target far off the plane", C::INVALID_ARGUMENT, "(robot 2): target", [](auto& r) { Robot(r, 2)->set_y_mm(1e300); }),
+      Predict("no assignment", C::INVALID_ARGUMENT, "assignment: missing",
+              [](auto& r) { r.clear_assignment(); }),
+      Predict("empty assignment", C::INVALID_ARGUMENT, "assignment.targets: empty",
+              [](auto& r) { r.mutable_assignment()->clear_targets(); }),
+      Predict("one robot missing", C::INVALID_ARGUMENT, "robot 18 missing",
+              [](auto& r) { r.mutable_assignment()->mutable_targets()->RemoveLast(); }),
+      Predict("robot given twice", C::INVALID_ARGUMENT, "robot 3 given twice",
+              [](auto& r) { Robot(r, 5)->set_robot_id(3); }),
+      Predict("robot given twice, last", C::INVALID_ARGUMENT, "given twice",
+              [](auto& r) { *r.mutable_assignment()->add_targets() = r.assignment().targets(0); }),
+      Predict("unknown robot id", C::INVALID_ARGUMENT, "unknown robot 19",
+              [](auto& r) { Robot(r, 2)->set_robot_id(19); }),
+      Predict("huge robot id", C::INVALID_ARGUMENT, "unknown robot 2147483647",
+              [](auto& r) { Robot(r, 2)->set_robot_id(2147483647); }),
+      Predict("negative robot id", C::INVALID_ARGUMENT, "unknown robot -1",
+              [](auto& r) { Robot(r, 0)->set_robot_id(-1); }),
+      Predict("x NaN", C::INVALID_ARGUMENT, "(robot 4).x_mm: not a finite number",
+              [=](auto& r) { Robot(r, 4)->set_x_mm(nan); }),
+      Predict("y NaN", C::INVALID_ARGUMENT, "(robot 7).y_mm: not a finite number",
+              [=](auto& r) { Robot(r, 7)->set_y_mm(nan); }),
+      Predict("x +inf", C::INVALID_ARGUMENT, "(robot 1).x_mm",
+              [=](auto& r) { Robot(r, 1)->set_x_mm(inf); }),
+      Predict("y -inf", C::INVALID_ARGUMENT, "(robot 9).y_mm",
+              [=](auto& r) { Robot(r, 9)->set_y_mm(-inf); }),
+      Predict("last robot's y NaN", C::INVALID_ARGUMENT, "(robot 18).y_mm",
+              [=](auto& r) { Robot(r, 18)->set_y_mm(nan); }),
+      Predict("target beyond reach", C::INVALID_ARGUMENT, "(robot 6): target",
+              [](auto& r) { Robot(r, 6)->set_x_mm(Robot(r, 6)->x_mm() + 100); }),
+      Predict("target at the base (inside the annulus)", C::INVALID_ARGUMENT,
+              "its reach is 7.6..22.4 mm",
+              [](auto& r) {
+                Robot(r, 0)->set_x_mm(0.0);
+                Robot(r, 0)->set_y_mm(0.0);
+              }),
+      Predict("target far off the plane", C::INVALID_ARGUMENT, "(robot 2): target",
+              [](auto& r) { Robot(r, 2)->set_y_mm(1e300); }),
       Predict("parity missing (generalized)", C::INVALID_ARGUMENT, "(robot 3).parity: required",
               [](auto& r) { Robot(r, 3)->set_parity(v1::PARITY_UNSPECIFIED); }),
       Predict("parity invalid value", C::INVALID_ARGUMENT, "(robot 5).parity: invalid value 7",
               [](auto& r) { Robot(r, 5)->set_parity(static_cast<v1::Parity>(7)); }),
       Predict("parity negative value", C::INVALID_ARGUMENT, "parity: invalid value -2",
               [](auto& r) { Robot(r, 5)->set_parity(static_cast<v1::Parity>(-2)); }),
-      Predict("threshold above 1", C::INVALID_ARGUMENT, "min_convergence_rate: 1.5", [](auto& r) { r.set_min_convergence_rate(1.5); }),
-      Predict("threshold negative", C::INVALID_ARGUMENT, "min_convergence_rate", [](auto& r) { r.set_min_convergence_rate(-0.01); }),
-      Predict("threshold NaN", C::INVALID_ARGUMENT, "min_convergence_rate", [=](auto& r) { r.set_min_convergence_rate(nan); }),
-      Predict("coordinate of 1e308: bounded numbers, a finite distance", C::INVALID_ARGUMENT, "is 1e+308 mm from the robot's base",
-              [](auto& r) { Robot(r, 2)->set_x_mm(1e308); }),
-      Predict("label over 256 bytes", C::INVALID_ARGUMENT, "assignment.label: 257 bytes; a label has at most 256",
+      Predict("threshold above 1", C::INVALID_ARGUMENT, "min_convergence_rate: 1.5",
+              [](auto& r) { r.set_min_convergence_rate(1.5); }),
+      Predict("threshold negative", C::INVALID_ARGUMENT, "min_convergence_rate",
+              [](auto& r) { r.set_min_convergence_rate(-0.01); }),
+      Predict("threshold NaN", C::INVALID_ARGUMENT, "min_convergence_rate",
+              [=](auto& r) { r.set_min_convergence_rate(nan); }),
+      Predict("coordinate of 1e308: bounded numbers, a finite distance", C::INVALID_ARGUMENT,
+              "is 1e+308 mm from the robot's base", [](auto& r) { Robot(r, 2)->set_x_mm(1e308); }),
+      Predict("label over 256 bytes", C::INVALID_ARGUMENT,
+              "assignment.label: 257 bytes; a label has at most 256",
               [](auto& r) { r.mutable_assignment()->set_label(std::string(257, 'x')); }),
-      Predict("oversized message", C::RESOURCE_EXHAUSTED, "", [](auto& r) { r.mutable_assignment()->set_label(std::string(200000, 'x')); }),
-      Rank("no candidates", C::INVALID_ARGUMENT, "candidates: empty", [](auto& r) { r.clear_candidates(); }),
-      Rank("too many candidates", C::INVALID_ARGUMENT, "at most 8", [](auto& r) { while (r.candidates_size() < 9) *r.add_candidates() = r.candidates(0); }),
+      Predict("oversized message", C::RESOURCE_EXHAUSTED, "",
+              [](auto& r) { r.mutable_assignment()->set_label(std::string(200000, 'x')); }),
+      Rank("no candidates", C::INVALID_ARGUMENT, "candidates: empty",
+           [](auto& r) { r.clear_candidates(); }),
+      Rank("too many candidates", C::INVALID_ARGUMENT, "at most 8",
+           [](auto& r) {
+             while (r.candidates_size() < 9) *r.add_candidates() = r.candidates(0);
+           }),
       Rank("negative top_k", C::INVALID_ARGUMENT, "top_k: -1", [](auto& r) { r.set_top_k(-1); }),
-      Rank("threshold above 1", C::INVALID_ARGUMENT, "min_convergence_rate", [](auto& r) { r.set_min_convergence_rate(2.0); }),
+      Rank("threshold above 1", C::INVALID_ARGUMENT, "min_convergence_rate",
+           [](auto& r) { r.set_min_convergence_rate(2.0); }),
       Rank("a candidate with NaN", C::INVALID_ARGUMENT, "candidates[2].targets[4] (robot 4).x_mm",
            [=](auto& r) { r.mutable_candidates(2)->mutable_targets(4)->set_x_mm(nan); }),
-      Rank("a candidate with a robot missing", C::INVALID_ARGUMENT, "candidates[1].targets: robot 18 missing",
+      Rank("a candidate with a robot missing", C::INVALID_ARGUMENT,
+           "candidates[1].targets: robot 18 missing",
            [](auto& r) { r.mutable_candidates(1)->mutable_targets()->RemoveLast(); }),
-      Rank("an empty candidate", C::INVALID_ARGUMENT, "candidates[0].targets: empty", [](auto& r) { r.mutable_candidates(0)->clear_targets(); }),
-      Rank("a candidate's label over 256 bytes", C::INVALID_ARGUMENT, "candidates[1].label: 300 bytes",
+      Rank("an empty candidate", C::INVALID_ARGUMENT, "candidates[0].targets: empty",
+           [](auto& r) { r.mutable_candidates(0)->clear_targets(); }),
+      Rank("a candidate's label over 256 bytes", C::INVALID_ARGUMENT,
+           "candidates[1].label: 300 bytes",
            [](auto& r) { r.mutable_candidates(1)->set_label(std::string(300, 'y')); }),
-      Rank("oversized message", C::RESOURCE_EXHAUSTED, "", [](auto& r) { r.mutable_candidates(0)->set_label(std::string(200000, 'y')); }),
+      Rank("oversized message", C::RESOURCE_EXHAUSTED, "",
+           [](auto& r) { r.mutable_candidates(0)->set_label(std::string(200000, 'y')); }),
       {"deadline already passed", C::DEADLINE_EXCEEDED, "",
        [](v1::ConvergencePredictor::Stub& stub, const v1::Assignment& a) {
          v1::PredictRequest req;
@@ -207,7 +253,7 @@ std::vector<BadCall> BadCalls() {
 struct BadBody {
   std::string name;
   std::string bytes;
-  std::string message;  // for PredictRequest and RankRequest; "" where the body parses
+  std::string message;    // for PredictRequest and RankRequest; "" where the body parses
   bool model_info_fails;  // ModelInfoRequest has no fields: only wire-level damage fails it
 };
 
@@ -217,27 +263,34 @@ std::vector<BadBody> BadBodies(const v1::Assignment& valid) {
   const std::string encoded = whole.SerializeAsString();
   using namespace std::string_literals;
   return {
-      {"random bytes", "\x00\xff\x13\x77\x01\x02"s, "could not parse the request as astroconv.v1.", true},
-      {"a truncated message", encoded.substr(0, encoded.size() / 2), "could not parse the request as astroconv.v1.", true},
-      {"a wire type that does not exist (7)", "\x0f\x01"s, "could not parse the request as astroconv.v1.", true},
+      {"random bytes", "\x00\xff\x13\x77\x01\x02"s, "could not parse the request as astroconv.v1.",
+       true},
+      {"a truncated message", encoded.substr(0, encoded.size() / 2),
+       "could not parse the request as astroconv.v1.", true},
+      {"a wire type that does not exist (7)", "\x0f\x01"s,
+       "could not parse the request as astroconv.v1.", true},
       // Field 1 as a varint is an unknown field to protobuf: the message parses, without it.
       {"a wrong wire type for field 1", "\x08\x01"s, "", false},
-      {"an over-long varint", "\x18"s + std::string(10, '\xff') + "\x01"s, "could not parse the request as astroconv.v1.", true},
-      {"a length past the end", "\x0a\x7f\x01\x02\x03"s, "could not parse the request as astroconv.v1.", true},
+      {"an over-long varint", "\x18"s + std::string(10, '\xff') + "\x01"s,
+       "could not parse the request as astroconv.v1.", true},
+      {"a length past the end", "\x0a\x7f\x01\x02\x03"s,
+       "could not parse the request as astroconv.v1.", true},
       // Field 1 (the assignment, or the first candidate) with a label of bytes ff fe.
-      {"a label that is not UTF-8", "\x0a\x04\x12\x02\xff\xfe"s, "'astroconv.v1.Assignment.label' contains invalid UTF-8", false},
+      {"a label that is not UTF-8", "\x0a\x04\x12\x02\xff\xfe"s,
+       "'astroconv.v1.Assignment.label' contains invalid UTF-8", false},
   };
 }
 
-grpc::Status RawCall(grpc::GenericStub& generic, const std::string& method, const std::string& bytes) {
+grpc::Status RawCall(grpc::GenericStub& generic, const std::string& method,
+                     const std::string& bytes) {
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
   grpc::Slice slice(bytes);
   grpc::ByteBuffer request(&slice, 1), response;
   grpc::Status status;
   std::atomic<bool> done{false};
-  generic.UnaryCall(&ctx, "/astroconv.v1.ConvergencePredictor/" + method, grpc::StubOptions(), &request, &response,
-                    [&](grpc::Status s) {
+  generic.UnaryCall(&ctx, "/astroconv.v1.ConvergencePredictor/" + method, grpc::StubOptions(),
+                    &request, &response, [&](grpc::Status s) {
                       status = s;
                       done = true;
                     });
@@ -246,7 +299,8 @@ grpc::Status RawCall(grpc::GenericStub& generic, const std::string& method, cons
 }
 
 // The value of astroconv_requests_total{method, code} (0 when absent).
-double RequestsCounted(server::Metrics& metrics, const std::string& method, const std::string& code) {
+double RequestsCounted(server::Metrics& metrics, const std::string& method,
+                       const std::string& code) {
   for (const prometheus::MetricFamily& f : metrics.registry()->Collect()) {
     if (f.name != "astroconv_requests_total") continue;
     for (const prometheus::ClientMetric& m : f.metric) {
@@ -263,7 +317,8 @@ double RequestsCounted(server::Metrics& metrics, const std::string& method, cons
 
 // Waits up to 10 s for astroconv_requests_total{method, code} to reach `want`; true when it is
 // exactly `want` then.
-bool CountReaches(server::Metrics& metrics, const std::string& method, const std::string& code, double want) {
+bool CountReaches(server::Metrics& metrics, const std::string& method, const std::string& code,
+                  double want) {
   for (int k = 0; k < 1000 && RequestsCounted(metrics, method, code) < want; ++k) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
@@ -271,8 +326,8 @@ bool CountReaches(server::Metrics& metrics, const std::string& method, const std
 }
 
 // Issue 11 §3: gRPC 1.51's callback handler answered such bodies UNIMPLEMENTED with no message.
-void RunBadBodies(ConvergenceServer& s, const std::shared_ptr<grpc::Channel>& channel, const v1::Assignment& valid,
-                  const char* how) {
+void RunBadBodies(ConvergenceServer& s, const std::shared_ptr<grpc::Channel>& channel,
+                  const v1::Assignment& valid, const char* how) {
   grpc::GenericStub generic(channel);
   // The calls before were answered; let gRPC finish with them so that their counts are in.
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -280,22 +335,25 @@ void RunBadBodies(ConvergenceServer& s, const std::shared_ptr<grpc::Channel>& ch
     for (const std::string method : {"Predict", "RankAssignments"}) {
       const double before = RequestsCounted(s.metrics(), method, "INVALID_ARGUMENT");
       const grpc::Status st = RawCall(generic, method, b.bytes);
-      EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << how << ": " << method << ", " << b.name << ": "
-                                                                    << st.error_message();
-      EXPECT_NE(st.error_message().find(b.message), std::string::npos) << how << ": " << method << ", " << b.name
-                                                                       << ": " << st.error_message();
+      EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+          << how << ": " << method << ", " << b.name << ": " << st.error_message();
+      EXPECT_NE(st.error_message().find(b.message), std::string::npos)
+          << how << ": " << method << ", " << b.name << ": " << st.error_message();
       if (b.message.find("could not parse") == 0) {
         const std::string type = method == "Predict" ? "PredictRequest" : "RankRequest";
         EXPECT_NE(st.error_message().find(type), std::string::npos) << st.error_message();
       }
       // Counted when gRPC is done with the call, which may be just after the client has its status.
-      EXPECT_TRUE(CountReaches(s.metrics(), method, "INVALID_ARGUMENT", before + 1)) << how << ": " << method << ", " << b.name;
+      EXPECT_TRUE(CountReaches(s.metrics(), method, "INVALID_ARGUMENT", before + 1))
+          << how << ": " << method << ", " << b.name;
     }
     const grpc::Status info = RawCall(generic, "GetModelInfo", b.bytes);
     if (b.model_info_fails) {
       EXPECT_EQ(info.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << how << ": " << b.name;
-      EXPECT_NE(info.error_message().find("could not parse the request as astroconv.v1.ModelInfoRequest"),
-                std::string::npos) << info.error_message();
+      EXPECT_NE(
+          info.error_message().find("could not parse the request as astroconv.v1.ModelInfoRequest"),
+          std::string::npos)
+          << info.error_message();
     } else {
       EXPECT_TRUE(info.ok()) << how << ": " << b.name << ": " << info.error_message();
     }
@@ -303,14 +361,16 @@ void RunBadBodies(ConvergenceServer& s, const std::shared_ptr<grpc::Channel>& ch
 }
 
 // Runs the table against `channel`.
-void RunTable(const std::shared_ptr<grpc::Channel>& channel, const v1::Assignment& valid, const char* how) {
+void RunTable(const std::shared_ptr<grpc::Channel>& channel, const v1::Assignment& valid,
+              const char* how) {
   auto stub = v1::ConvergencePredictor::NewStub(channel);
   const std::vector<BadCall> table = BadCalls();
   ASSERT_GE(table.size(), 30u);
   for (const BadCall& b : table) {
     const grpc::Status s = b.call(*stub, valid);
     EXPECT_EQ(s.error_code(), b.code) << how << ": " << b.name << ": " << s.error_message();
-    EXPECT_NE(s.error_message().find(b.message), std::string::npos) << how << ": " << b.name << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(b.message), std::string::npos)
+        << how << ": " << b.name << ": " << s.error_message();
   }
   // A real unknown method, through the generic stub.
   grpc::GenericStub generic(channel);
@@ -319,8 +379,8 @@ void RunTable(const std::shared_ptr<grpc::Channel>& channel, const v1::Assignmen
   grpc::ByteBuffer request(&empty, 1), response;
   grpc::Status status;
   std::atomic<bool> done{false};
-  generic.UnaryCall(&ctx, "/astroconv.v1.ConvergencePredictor/Nope", grpc::StubOptions(), &request, &response,
-                    [&](grpc::Status s) {
+  generic.UnaryCall(&ctx, "/astroconv.v1.ConvergencePredictor/Nope", grpc::StubOptions(), &request,
+                    &response, [&](grpc::Status s) {
                       status = s;
                       done = true;
                     });
@@ -371,7 +431,8 @@ TEST_F(ServerTest, TheDefaultMessageLimitTakesTheLargestLegitimateRequest) {
   auto s = Start(*gen_a_, o);
   ASSERT_NE(s, nullptr);
   EXPECT_EQ(s->options().max_message_bytes, server::DefaultMessageLimit(kRobots, 8));
-  EXPECT_EQ(server::DefaultMessageLimit(kRobots, 8), server::MaxLegitimateRequestBytes(kRobots, 8) + 4096);
+  EXPECT_EQ(server::DefaultMessageLimit(kRobots, 8),
+            server::MaxLegitimateRequestBytes(kRobots, 8) + 4096);
   // 487 robots, 1024 candidates: ~12.7 MB (docs/SERVING.md).
   EXPECT_GT(server::MaxLegitimateRequestBytes(487, 1024), 12'000'000);
   EXPECT_LT(server::MaxLegitimateRequestBytes(487, 1024), 13'000'000);
@@ -383,7 +444,8 @@ TEST_F(ServerTest, TheDefaultMessageLimitTakesTheLargestLegitimateRequest) {
     *a = ValidAssignment(*s, 20 + static_cast<std::uint64_t>(c));
     a->set_label(std::string(server::kMaxLabelBytes, 'z'));
   }
-  EXPECT_LE(static_cast<long long>(widest.ByteSizeLong()), server::MaxLegitimateRequestBytes(kRobots, 8));
+  EXPECT_LE(static_cast<long long>(widest.ByteSizeLong()),
+            server::MaxLegitimateRequestBytes(kRobots, 8));
   auto stub = v1::ConvergencePredictor::NewStub(Loopback(*s));
   EXPECT_TRUE(CallRank(*stub, widest).ok());
 }
@@ -449,7 +511,8 @@ TEST_F(ServerTest, ShutdownWithAnIdleConnectionOpenIsPrompt) {
   ASSERT_TRUE(CallPredict(*stub, req).ok());  // the connection is up, and stays open, idle
   const auto start = std::chrono::steady_clock::now();
   s->Shutdown(10.0);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_LT(seconds, 2.0) << "the grace period is 10 s";
   EXPECT_FALSE(CallPredict(*stub, req, std::chrono::milliseconds(500)).ok());
 }
@@ -466,7 +529,8 @@ TEST_F(ServerTest, ConstrainedBundleRules) {
   req.mutable_assignment()->mutable_targets(2)->set_parity(v1::PARITY_COUNTER_CLOCKWISE);
   const grpc::Status bad = CallPredict(*stub, req);
   EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(bad.error_message().find("trained with PARITY_CLOCKWISE"), std::string::npos) << bad.error_message();
+  EXPECT_NE(bad.error_message().find("trained with PARITY_CLOCKWISE"), std::string::npos)
+      << bad.error_message();
 }
 
 TEST_F(ServerTest, AnswersMatchTheBundleAndRankOrdersBestFirst) {
@@ -487,13 +551,16 @@ TEST_F(ServerTest, AnswersMatchTheBundleAndRankOrdersBestFirst) {
     std::vector<Parity> p(kRobots);
     for (const auto& x : req.assignment().targets()) {
       t[static_cast<size_t>(x.robot_id())] = {x.x_mm(), x.y_mm()};
-      p[static_cast<size_t>(x.robot_id())] = x.parity() == v1::PARITY_CLOCKWISE ? Parity::kClockwise : Parity::kCounterClockwise;
+      p[static_cast<size_t>(x.robot_id())] =
+          x.parity() == v1::PARITY_CLOCKWISE ? Parity::kClockwise : Parity::kCounterClockwise;
     }
     double sum = 0;
     for (int i = 0; i < kRobots; ++i) {
       const double reference = bundle->Decision(i, t.data(), p.data());
-      // The fast evaluator's tolerance (core/eval/fast_evaluator.h; tests/core/eval/evaluator_test.cc).
-      EXPECT_NEAR(resp.robots(i).decision_value(), reference, 1e-5 * std::max(1.0, std::abs(reference)));
+      // The fast evaluator's tolerance (core/eval/fast_evaluator.h;
+      // tests/core/eval/evaluator_test.cc).
+      EXPECT_NEAR(resp.robots(i).decision_value(), reference,
+                  1e-5 * std::max(1.0, std::abs(reference)));
       EXPECT_EQ(resp.robots(i).converges(), resp.robots(i).decision_value() > 0);
       sum += resp.robots(i).probability();
     }
@@ -509,7 +576,8 @@ TEST_F(ServerTest, AnswersMatchTheBundleAndRankOrdersBestFirst) {
   ASSERT_EQ(ranked.ranked_size(), 4);
   EXPECT_EQ(ranked.candidates(), 6);
   for (int k = 1; k < ranked.ranked_size(); ++k) {
-    EXPECT_GE(ranked.ranked(k - 1).predicted_convergence_rate(), ranked.ranked(k).predicted_convergence_rate());
+    EXPECT_GE(ranked.ranked(k - 1).predicted_convergence_rate(),
+              ranked.ranked(k).predicted_convergence_rate());
   }
   grpc::ClientContext ictx;
   v1::ModelInfo info;
@@ -526,7 +594,8 @@ TEST_F(ServerTest, HotReloadUnderLoadFailsNoCall) {
   std::filesystem::copy_file(*gen_a_, live, std::filesystem::copy_options::overwrite_existing);
   auto s = Start(live);
   ASSERT_NE(s, nullptr);
-  const std::string id_a = ModelBundle::Load(*gen_a_)->checksum(), id_b = ModelBundle::Load(*gen_b_)->checksum();
+  const std::string id_a = ModelBundle::Load(*gen_a_)->checksum(),
+                    id_b = ModelBundle::Load(*gen_b_)->checksum();
   ASSERT_NE(id_a, id_b);
   const v1::Assignment valid = ValidAssignment(*s, 3);
   std::atomic<bool> stop{false};
@@ -544,7 +613,8 @@ TEST_F(ServerTest, HotReloadUnderLoadFailsNoCall) {
         const grpc::Status st = stub->Predict(&ctx, req, &resp);
         ++calls;
         if (!st.ok()) ++failures;
-        if (st.ok() && resp.bundle().bundle_id() != id_a && resp.bundle().bundle_id() != id_b) ++unknown_ids;
+        if (st.ok() && resp.bundle().bundle_id() != id_a && resp.bundle().bundle_id() != id_b)
+          ++unknown_ids;
         if (st.ok() && resp.bundle().bundle_id() == id_b) ++seen_b;
       }
     });
@@ -555,7 +625,8 @@ TEST_F(ServerTest, HotReloadUnderLoadFailsNoCall) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     // Replace the file atomically (as `astroconv train` does), then reload.
-    std::filesystem::copy_file(k % 2 == 0 ? *gen_b_ : *gen_a_, live + ".tmp", std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::copy_file(k % 2 == 0 ? *gen_b_ : *gen_a_, live + ".tmp",
+                               std::filesystem::copy_options::overwrite_existing);
     std::filesystem::rename(live + ".tmp", live);
     if (k < 5) {
       EXPECT_TRUE(s->Reload("test").ok());
@@ -621,7 +692,8 @@ TEST_F(ServerTest, HealthServingThenNotServingOnShutdown) {
   // Shut down while a call is in flight: it finishes; later calls are refused.
   auto stub = v1::ConvergencePredictor::NewStub(channel);
   v1::RankRequest rank;
-  for (int k = 0; k < 200; ++k) *rank.add_candidates() = ValidAssignment(*s, 10 + static_cast<std::uint64_t>(k % 5));
+  for (int k = 0; k < 200; ++k)
+    *rank.add_candidates() = ValidAssignment(*s, 10 + static_cast<std::uint64_t>(k % 5));
   grpc::Status in_flight;
   std::thread t([&] {
     grpc::ClientContext c;
@@ -647,16 +719,24 @@ class TlsTest : public ServerTest {
     std::filesystem::create_directories(*tls_);
     const std::string d = *tls_;
     const std::string script =
-        "cd '" + d + "' && "
-        "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=test-ca -keyout ca.key -out ca.pem && "
-        "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=other-ca -keyout other.key -out other.pem && "
-        "openssl req -newkey rsa:2048 -nodes -subj /CN=localhost -keyout server.key -out server.csr && "
+        "cd '" + d +
+        "' && "
+        "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=test-ca -keyout ca.key -out "
+        "ca.pem && "
+        "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=other-ca -keyout other.key "
+        "-out other.pem && "
+        "openssl req -newkey rsa:2048 -nodes -subj /CN=localhost -keyout server.key -out "
+        "server.csr && "
         "printf 'subjectAltName=DNS:localhost,IP:127.0.0.1\\n' > san.ext && "
-        "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 -extfile san.ext -out server.pem && "
-        "openssl req -newkey rsa:2048 -nodes -subj /CN=planner -keyout client.key -out client.csr && "
-        "openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 -out client.pem && "
+        "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 "
+        "-extfile san.ext -out server.pem && "
+        "openssl req -newkey rsa:2048 -nodes -subj /CN=planner -keyout client.key -out client.csr "
+        "&& "
+        "openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 -out "
+        "client.pem && "
         "openssl req -newkey rsa:2048 -nodes -subj /CN=intruder -keyout bad.key -out bad.csr && "
-        "openssl x509 -req -in bad.csr -CA other.pem -CAkey other.key -CAcreateserial -days 2 -out bad.pem";
+        "openssl x509 -req -in bad.csr -CA other.pem -CAkey other.key -CAcreateserial -days 2 -out "
+        "bad.pem";
     ok_ = std::system(("(" + script + ") >/dev/null 2>&1").c_str()) == 0;
   }
   static void TearDownTestSuite() {

@@ -44,13 +44,15 @@ std::string Check(const v1::Assignment& a, Scenario scenario = Scenario::kConstr
 TEST(Validation, AValidAssignmentFillsTheArraysByRobotId) {
   Vec2 targets[3];
   Parity parity[3];
-  ASSERT_TRUE(ToTargets(Valid(v1::PARITY_COUNTER_CLOCKWISE), Rules(Scenario::kGeneralized), "a", targets, parity).ok());
+  ASSERT_TRUE(ToTargets(Valid(v1::PARITY_COUNTER_CLOCKWISE), Rules(Scenario::kGeneralized), "a",
+                        targets, parity)
+                  .ok());
   for (int id = 0; id < 3; ++id) {
     EXPECT_EQ(targets[id].x, 30.0 * id + 10.0);
     EXPECT_EQ(parity[id], Parity::kCounterClockwise);
   }
-  EXPECT_EQ(Check(Valid()), "");                          // constrained: unspecified parity
-  EXPECT_EQ(Check(Valid(v1::PARITY_CLOCKWISE)), "");      // or the bundle's own
+  EXPECT_EQ(Check(Valid()), "");                      // constrained: unspecified parity
+  EXPECT_EQ(Check(Valid(v1::PARITY_CLOCKWISE)), "");  // or the bundle's own
 }
 
 TEST(Validation, EachRuleNamesTheFieldAndTheRobot) {
@@ -60,17 +62,21 @@ TEST(Validation, EachRuleNamesTheFieldAndTheRobot) {
   a.set_label(std::string(kMaxLabelBytes, 'x'));
   EXPECT_EQ(Check(a), "");
 
-  EXPECT_EQ(Check(v1::Assignment()), "assignment.targets: empty; give every robot of the layout (0..2) exactly once");
+  EXPECT_EQ(Check(v1::Assignment()),
+            "assignment.targets: empty; give every robot of the layout (0..2) exactly once");
 
   a = Valid();
   a.mutable_targets(1)->set_robot_id(3);
-  EXPECT_EQ(Check(a), "assignment.targets[1].robot_id: unknown robot 3 (the layout has robots 0..2)");
+  EXPECT_EQ(Check(a),
+            "assignment.targets[1].robot_id: unknown robot 3 (the layout has robots 0..2)");
   a.mutable_targets(1)->set_robot_id(-1);
-  EXPECT_EQ(Check(a), "assignment.targets[1].robot_id: unknown robot -1 (the layout has robots 0..2)");
+  EXPECT_EQ(Check(a),
+            "assignment.targets[1].robot_id: unknown robot -1 (the layout has robots 0..2)");
 
   a = Valid();
   a.mutable_targets(2)->set_robot_id(2);
-  EXPECT_EQ(Check(a), "assignment.targets[2].robot_id: robot 2 given twice (also assignment.targets[0])");
+  EXPECT_EQ(Check(a),
+            "assignment.targets[2].robot_id: robot 2 given twice (also assignment.targets[0])");
 
   a = Valid();
   a.mutable_targets(0)->set_x_mm(std::numeric_limits<double>::quiet_NaN());
@@ -81,25 +87,30 @@ TEST(Validation, EachRuleNamesTheFieldAndTheRobot) {
 
   a = Valid();
   a.mutable_targets(1)->set_x_mm(1e308);
-  EXPECT_EQ(Check(a), "assignment.targets[1] (robot 0): target (1e+308, 5) is 1e+308 mm from the robot's base; "
-                      "its reach is 7.6..22.4 mm");
+  EXPECT_EQ(
+      Check(a),
+      "assignment.targets[1] (robot 0): target (1e+308, 5) is 1e+308 mm from the robot's base; "
+      "its reach is 7.6..22.4 mm");
   a.mutable_targets(1)->set_x_mm(1.0);
   a.mutable_targets(1)->set_y_mm(1.0);
   EXPECT_NE(Check(a).find("is 1.414214 mm from the robot's base"), std::string::npos);
 
   EXPECT_EQ(Check(Valid(), Scenario::kGeneralized),
-            "assignment.targets[0] (robot 2).parity: required by a generalized bundle (PARITY_CLOCKWISE or "
+            "assignment.targets[0] (robot 2).parity: required by a generalized bundle "
+            "(PARITY_CLOCKWISE or "
             "PARITY_COUNTER_CLOCKWISE)");
   a = Valid();
   a.mutable_targets(0)->set_parity(static_cast<v1::Parity>(7));
   EXPECT_EQ(Check(a), "assignment.targets[0] (robot 2).parity: invalid value 7");
   EXPECT_EQ(Check(Valid(v1::PARITY_COUNTER_CLOCKWISE)),
-            "assignment.targets[0] (robot 2).parity: the constrained bundle was trained with PARITY_CLOCKWISE for "
+            "assignment.targets[0] (robot 2).parity: the constrained bundle was trained with "
+            "PARITY_CLOCKWISE for "
             "every robot");
 
   a = Valid();
   a.mutable_targets()->RemoveLast();
-  EXPECT_EQ(Check(a), "assignment.targets: robot 1 missing (2 of 3 robots given; every robot exactly once)");
+  EXPECT_EQ(Check(a),
+            "assignment.targets: robot 1 missing (2 of 3 robots given; every robot exactly once)");
 }
 
 TEST(Validation, ThresholdAndRankLimits) {
@@ -112,9 +123,11 @@ TEST(Validation, ThresholdAndRankLimits) {
   }
   const LayoutRules rules = Rules(Scenario::kConstrained);
   v1::RankRequest r;
-  EXPECT_EQ(ValidateRank(r, rules).error_message(), "candidates: empty; give at least one assignment");
+  EXPECT_EQ(ValidateRank(r, rules).error_message(),
+            "candidates: empty; give at least one assignment");
   for (int k = 0; k < 5; ++k) *r.add_candidates() = Valid();
-  EXPECT_EQ(ValidateRank(r, rules).error_message(), "candidates: 5 assignments; this server takes at most 4 per call");
+  EXPECT_EQ(ValidateRank(r, rules).error_message(),
+            "candidates: 5 assignments; this server takes at most 4 per call");
   r.mutable_candidates()->RemoveLast();
   EXPECT_TRUE(ValidateRank(r, rules).ok());
   r.set_top_k(-1);

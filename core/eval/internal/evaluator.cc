@@ -27,8 +27,8 @@ constexpr double kUnits2 = 1.0 / (16384.0 * 16384.0);
 
 // One source's squared distances over a block for `count` candidates, in the fixed point, by
 // the loops of `isa`.
-void SourceBlocks(EvaluatorIsa isa, const std::int16_t* v, int components, int count, const double* const* q,
-                  float root_unit, std::int32_t* const* out) {
+void SourceBlocks(EvaluatorIsa isa, const std::int16_t* v, int components, int count,
+                  const double* const* q, float root_unit, std::int32_t* const* out) {
   if (components >= 1 && components <= 3 && isa == EvaluatorIsa::kAvx512) {
     return SourceBlocksAvx512(v, components, count, q, root_unit, out);
   }
@@ -114,8 +114,8 @@ class Evaluator::Helpers {
 
 Evaluator::~Evaluator() = default;
 
-absl::StatusOr<std::unique_ptr<Evaluator>> Evaluator::Create(std::shared_ptr<const ModelBundle> bundle, int threads,
-                                                             EvaluatorIsa isa) {
+absl::StatusOr<std::unique_ptr<Evaluator>> Evaluator::Create(
+    std::shared_ptr<const ModelBundle> bundle, int threads, EvaluatorIsa isa) {
   std::unique_ptr<Evaluator> e(new Evaluator());
   e->bundle_ = std::move(bundle);
   e->isa_ = isa;
@@ -150,7 +150,9 @@ absl::Status Evaluator::RegisterSources() {
     components_.push_back(c);
     return static_cast<int>(components_.size()) - 1;
   };
-  auto same = [](const Component& c, double min, double span) { return c.min == min && c.span == span; };
+  auto same = [](const Component& c, double min, double span) {
+    return c.min == min && c.span == span;
+  };
   models_.resize(static_cast<size_t>(robots_));
   for (int i = 0; i < robots_; ++i) {
     const RobotModel& m = b.model(i);
@@ -175,10 +177,13 @@ absl::Status Evaluator::RegisterSources() {
         sources_.push_back(s);
         src = static_cast<int>(sources_.size()) - 1;
       } else {
-        const Component* c = &components_[static_cast<size_t>(sources_[static_cast<size_t>(src)].first_component)];
+        const Component* c =
+            &components_[static_cast<size_t>(sources_[static_cast<size_t>(src)].first_component)];
         if (!same(c[0], min_x, span_x) || !same(c[1], min_y, span_y)) {
-          return absl::FailedPreconditionError(absl::StrFormat(
-              "bundle: model %d scales robot %d's target differently from an earlier model (trained on different runs?)", i, j));
+          return absl::FailedPreconditionError(
+              absl::StrFormat("bundle: model %d scales robot %d's target differently from an "
+                              "earlier model (trained on different runs?)",
+                              i, j));
         }
       }
       out.sources.push_back(src);
@@ -192,13 +197,18 @@ absl::Status Evaluator::RegisterSources() {
       auto it = pair_source.find(key);
       if (it == pair_source.end()) {
         Source s;
-        s.first_component = add_component({Component::kClearance, key.first, key.second, min, span});
+        s.first_component =
+            add_component({Component::kClearance, key.first, key.second, min, span});
         s.components = 1;
         sources_.push_back(s);
         it = pair_source.emplace(key, static_cast<int>(sources_.size()) - 1).first;
-      } else if (!same(components_[static_cast<size_t>(sources_[static_cast<size_t>(it->second)].first_component)], min, span)) {
-        return absl::FailedPreconditionError(absl::StrFormat(
-            "bundle: models %d and %d scale their clearance differently (trained on different runs?)", i, j));
+      } else if (!same(components_[static_cast<size_t>(
+                           sources_[static_cast<size_t>(it->second)].first_component)],
+                       min, span)) {
+        return absl::FailedPreconditionError(
+            absl::StrFormat("bundle: models %d and %d scale their clearance differently (trained "
+                            "on different runs?)",
+                            i, j));
       }
       out.sources.push_back(it->second);
     }
@@ -226,8 +236,10 @@ absl::Status Evaluator::StoreSupportVectorValues() {
     for (size_t c = 0; c < components_.size(); ++c) {
       const double units = std::nearbyint(v[c] * kUnits);  // == ServedFeature(v) * kUnits
       if (!(std::abs(units) <= 32767.0)) {
-        return absl::FailedPreconditionError(absl::StrFormat(
-            "bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the bundle's scaling is broken", r, v[c]));
+        return absl::FailedPreconditionError(
+            absl::StrFormat("bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the "
+                            "bundle's scaling is broken",
+                            r, v[c]));
       }
       values_[ValueIndex(c, r)] = static_cast<std::int16_t>(units);
       max_abs_value_[c] = std::max(max_abs_value_[c], std::abs(units));
@@ -250,7 +262,8 @@ void Evaluator::ChooseFixedPointUnit() {
   for (const Source& so : sources_) {
     double bound = 0.0;
     for (int k = 0; k < so.components; ++k) {
-      const double reach = 1.25 * kUnits + max_abs_value_[static_cast<size_t>(so.first_component + k)];
+      const double reach =
+          1.25 * kUnits + max_abs_value_[static_cast<size_t>(so.first_component + k)];
       bound += reach * reach;
     }
     widest = std::max(widest, bound);
@@ -273,7 +286,8 @@ absl::Status Evaluator::StoreCoefficients() {
   for (int i = 0; i < robots_; ++i) {
     const RbfSvm& svm = b.model(i).svm;
     float* row = &dense[static_cast<size_t>(i) * pr];
-    for (size_t j = 0; j < svm.sv_rows.size(); ++j) row[svm.sv_rows[j]] += static_cast<float>(svm.coef[j]);
+    for (size_t j = 0; j < svm.sv_rows.size(); ++j)
+      row[svm.sv_rows[j]] += static_cast<float>(svm.coef[j]);
     std::map<float, int> count;
     for (size_t r = 0; r < pr; ++r) {
       if (row[r] != 0.0f) ++count[row[r]];
@@ -297,11 +311,13 @@ absl::Status Evaluator::StoreCoefficients() {
   for (int blk = 0; blk < blocks; ++blk) {
     for (int i = 0; i < robots_; ++i) {
       if (other_coefs_.size() > size_t{0xFFFF0000u}) {
-        return absl::FailedPreconditionError("bundle: too many distinct coefficients for the evaluator's 32-bit index");
+        return absl::FailedPreconditionError(
+            "bundle: too many distinct coefficients for the evaluator's 32-bit index");
       }
       const Model& m = models_[static_cast<size_t>(i)];
       const float* row = &dense[static_cast<size_t>(i) * pr + static_cast<size_t>(blk) * kB];
-      CoefBlock& cb = coef_blocks_[static_cast<size_t>(blk) * static_cast<size_t>(robots_) + static_cast<size_t>(i)];
+      CoefBlock& cb = coef_blocks_[static_cast<size_t>(blk) * static_cast<size_t>(robots_) +
+                                   static_cast<size_t>(i)];
       cb.first_other = static_cast<std::uint32_t>(other_coefs_.size());
       for (int r = 0; r < kB; ++r) {
         const std::uint64_t bit = std::uint64_t{1} << r;
@@ -329,12 +345,15 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
   ws->query.assign(static_cast<size_t>(ws->max_batch) * components_.size(), 0.0);
   // As many candidates together as keep their D buffers within ~512 KB of L2.
   const size_t d_bytes = sources_.size() * kB * sizeof(std::int32_t);
-  ws->group = static_cast<int>(std::clamp<size_t>(512 * 1024 / std::max<size_t>(d_bytes, 1), 1, kMaxGroup));
+  ws->group =
+      static_cast<int>(std::clamp<size_t>(512 * 1024 / std::max<size_t>(d_bytes, 1), 1, kMaxGroup));
   ws->group = std::min(ws->group, ws->max_batch);
   ws->d.assign(t * static_cast<size_t>(ws->group) * sources_.size() * kB, 0);
   ws->exact_d.assign(sources_.size() * kB, 0.0);
   ws->exact.assign(static_cast<size_t>(ws->max_batch), 0);
-  ws->acc.assign(static_cast<size_t>(Chunks()) * static_cast<size_t>(ws->max_batch) * static_cast<size_t>(robots_), 0.0);
+  ws->acc.assign(static_cast<size_t>(Chunks()) * static_cast<size_t>(ws->max_batch) *
+                     static_cast<size_t>(robots_),
+                 0.0);
   ws->arms.resize(static_cast<size_t>(robots_));
   const size_t b = static_cast<size_t>(ws->max_batch);
   ws->copy_from.assign(b * static_cast<size_t>(robots_), 0);
@@ -353,49 +372,68 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
   return ws;
 }
 
-void Evaluator::ComponentValues(const Vec2* targets, const Parity* parity, std::vector<std::optional<Segment>>& arms,
-                                    double* out) const {
+void Evaluator::ComponentValues(const Vec2* targets, const Parity* parity,
+                                std::vector<std::optional<Segment>>& arms, double* out) const {
   const FeatureBuilder& fb = bundle_->features();
   if (clearance_) {
-    for (int j = 0; j < robots_; ++j) arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
+    for (int j = 0; j < robots_; ++j)
+      arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
   }
   for (size_t c = 0; c < components_.size(); ++c) {
     const Component& k = components_[c];
     switch (k.kind) {
-      case Component::kX: out[c] = MinMaxScale(targets[k.robot].x, k.min, k.span); break;
-      case Component::kY: out[c] = MinMaxScale(targets[k.robot].y, k.min, k.span); break;
-      case Component::kParity: out[c] = fb.encoding().Value(parity[k.robot]); break;
+      case Component::kX:
+        out[c] = MinMaxScale(targets[k.robot].x, k.min, k.span);
+        break;
+      case Component::kY:
+        out[c] = MinMaxScale(targets[k.robot].y, k.min, k.span);
+        break;
+      case Component::kParity:
+        out[c] = fb.encoding().Value(parity[k.robot]);
+        break;
       case Component::kClearance:
-        out[c] = MinMaxScale(fb.ClippedClearance(arms[static_cast<size_t>(k.robot)], arms[static_cast<size_t>(k.other)]),
+        out[c] = MinMaxScale(fb.ClippedClearance(arms[static_cast<size_t>(k.robot)],
+                                                 arms[static_cast<size_t>(k.other)]),
                              k.min, k.span);
         break;
     }
   }
 }
 
-void Evaluator::ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws, double* q) const {
+void Evaluator::ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws,
+                           double* q) const {
   // The query is not rounded: the values FeatureBuilder::Scale gives, in units of the quantum.
   ComponentValues(targets, parity, ws.arms, q);
   for (size_t c = 0; c < components_.size(); ++c) q[c] *= kUnits;
 }
 
-void Evaluator::ModelBlocks(const Model& m, int count, const std::int32_t* const* bases, const CoefBlock& cb,
-                                double* const* out) const {
+void Evaluator::ModelBlocks(const Model& m, int count, const std::int32_t* const* bases,
+                            const CoefBlock& cb, double* const* out) const {
   const ModelArgs args = Args(m, cb);
-  if (args.ns <= 64 && isa_ == EvaluatorIsa::kAvx512) return ModelBlocksAvx512(args, count, bases, out);
+  if (args.ns <= 64 && isa_ == EvaluatorIsa::kAvx512)
+    return ModelBlocksAvx512(args, count, bases, out);
   if (args.ns <= 64 && isa_ == EvaluatorIsa::kAvx2) return ModelBlocksAvx2(args, count, bases, out);
   ModelBlocksPortable(args, count, bases, out);
 }
 
 ModelArgs Evaluator::Args(const Model& m, const CoefBlock& cb) const {
-  return {m.offsets.data(), static_cast<int>(m.offsets.size()), &cb, other_coefs_.data(), m.pos_value, m.neg_value,
-          m.scale_hi,       m.scale_lo,       m.neg_gamma_fixed};
+  return {m.offsets.data(),
+          static_cast<int>(m.offsets.size()),
+          &cb,
+          other_coefs_.data(),
+          m.pos_value,
+          m.neg_value,
+          m.scale_hi,
+          m.scale_lo,
+          m.neg_gamma_fixed};
 }
 
-bool Evaluator::ModelPair(const Model& m0, const Model& m1, const std::int32_t* base0, const std::int32_t* base1,
-                              const CoefBlock& cb0, const CoefBlock& cb1, double* out0,
-                              double* out1) const {
-  if (isa_ != EvaluatorIsa::kAvx512 || m0.offsets.size() != m1.offsets.size() || m0.offsets.size() > 64) return false;
+bool Evaluator::ModelPair(const Model& m0, const Model& m1, const std::int32_t* base0,
+                          const std::int32_t* base1, const CoefBlock& cb0, const CoefBlock& cb1,
+                          double* out0, double* out1) const {
+  if (isa_ != EvaluatorIsa::kAvx512 || m0.offsets.size() != m1.offsets.size() ||
+      m0.offsets.size() > 64)
+    return false;
   ModelPairAvx512(Args(m0, cb0), Args(m1, cb1), base0, base1, out0, out1);
   return true;
 }
@@ -516,29 +554,36 @@ void Evaluator::PlanBatch(int count, WorkspaceBuffers& ws) const {
         ws.model_mark[static_cast<size_t>(i)] |= bit;
       }
     }
-    for (int k = 0; k < nn; ++k) ws.group_need_mask[static_cast<size_t>(g) * ns + static_cast<size_t>(k)] = ws.mark[static_cast<size_t>(need[k])];
-    for (int k = 0; k < nt; ++k) ws.group_todo_mask[static_cast<size_t>(g) * nr + static_cast<size_t>(k)] = ws.model_mark[static_cast<size_t>(todo[k])];
+    for (int k = 0; k < nn; ++k)
+      ws.group_need_mask[static_cast<size_t>(g) * ns + static_cast<size_t>(k)] =
+          ws.mark[static_cast<size_t>(need[k])];
+    for (int k = 0; k < nt; ++k)
+      ws.group_todo_mask[static_cast<size_t>(g) * nr + static_cast<size_t>(k)] =
+          ws.model_mark[static_cast<size_t>(todo[k])];
     ws.group_need_count[static_cast<size_t>(g)] = nn;
     ws.group_todo_count[static_cast<size_t>(g)] = nt;
   }
 }
 
-void Evaluator::RunBlocks(int block_begin, int block_end, int count, const WorkspaceBuffers& ws, std::int32_t* d,
-                              double* acc) const {
+void Evaluator::RunBlocks(int block_begin, int block_end, int count, const WorkspaceBuffers& ws,
+                          std::int32_t* d, double* acc) const {
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
   const size_t ns = sources_.size();
   const size_t per_candidate = ns * kB;  // a candidate's D buffer
   const double* queries = ws.query.data();
   const int gs = ws.group;
-  const size_t block_lines = nc * kB * sizeof(std::int16_t) / 64;  // a block's stored values, in cache lines
+  const size_t block_lines =
+      nc * kB * sizeof(std::int16_t) / 64;  // a block's stored values, in cache lines
   // The model calls a block makes (the same in every block), over which the next block's values
   // are fetched, per_call lines each.
   size_t calls = 0;
   if (gs == 1) {
-    for (int c = 0; c < count; ++c) calls += static_cast<size_t>(ws.todo_count[static_cast<size_t>(c)]);
+    for (int c = 0; c < count; ++c)
+      calls += static_cast<size_t>(ws.todo_count[static_cast<size_t>(c)]);
   } else {
-    for (int g = 0; g * gs < count; ++g) calls += static_cast<size_t>(ws.group_todo_count[static_cast<size_t>(g)]);
+    for (int g = 0; g * gs < count; ++g)
+      calls += static_cast<size_t>(ws.group_todo_count[static_cast<size_t>(g)]);
   }
   const size_t per_call = calls > 0 ? (block_lines + calls - 1) / calls : 0;
   for (int b = block_begin; b < block_end; ++b) {
@@ -548,7 +593,8 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
     // this block's models run, spread over the model calls, so that its D pass does not wait for
     // them (one core, same run: a single query 2.16 -> 1.69 ms, a planner's variants 4.88 ->
     // 4.38 ms; random batches, whose D passes are a smaller part, neither gain nor lose).
-    const char* next = b + 1 < padded_runs_ / kB ? reinterpret_cast<const char*>(values + nc * kB) : nullptr;
+    const char* next =
+        b + 1 < padded_runs_ / kB ? reinterpret_cast<const char*>(values + nc * kB) : nullptr;
     size_t fetched = 0;
     auto prefetch = [&](size_t lines) {
       if (next == nullptr) return;
@@ -561,7 +607,8 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
         const double* qc = queries + static_cast<size_t>(c) * nc;
         double* ac = acc + static_cast<size_t>(c) * nr;
         for (int k = 0; k < ws.need_count[static_cast<size_t>(c)]; ++k) {
-          const size_t src = static_cast<size_t>(ws.need[static_cast<size_t>(c) * ns + static_cast<size_t>(k)]);
+          const size_t src =
+              static_cast<size_t>(ws.need[static_cast<size_t>(c) * ns + static_cast<size_t>(k)]);
           const Source& so = sources_[src];
           const size_t first = static_cast<size_t>(so.first_component);
           const double* q1 = qc + first;
@@ -575,8 +622,8 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
           const int i = todo[k];
           const Model& m = models_[static_cast<size_t>(i)];
           prefetch(per_call);
-          if (k + 1 < nt && ModelPair(m, models_[static_cast<size_t>(todo[k + 1])], base, base, coefs[i],
-                                      coefs[todo[k + 1]], ac + i, ac + todo[k + 1])) {
+          if (k + 1 < nt && ModelPair(m, models_[static_cast<size_t>(todo[k + 1])], base, base,
+                                      coefs[i], coefs[todo[k + 1]], ac + i, ac + todo[k + 1])) {
             ++k;
             prefetch(per_call);
             continue;
@@ -594,8 +641,10 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
       const double* q[kMaxGroup];
       std::int32_t* out[kMaxGroup];
       for (int k = 0; k < ws.group_need_count[static_cast<size_t>(g)]; ++k) {
-        const size_t src = static_cast<size_t>(ws.group_need[static_cast<size_t>(g) * ns + static_cast<size_t>(k)]);
-        const unsigned mask = ws.group_need_mask[static_cast<size_t>(g) * ns + static_cast<size_t>(k)];
+        const size_t src = static_cast<size_t>(
+            ws.group_need[static_cast<size_t>(g) * ns + static_cast<size_t>(k)]);
+        const unsigned mask =
+            ws.group_need_mask[static_cast<size_t>(g) * ns + static_cast<size_t>(k)];
         const Source& so = sources_[src];
         const size_t first = static_cast<size_t>(so.first_component);
         int m = 0;
@@ -617,12 +666,14 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
         const int i = todo[k];
         const unsigned mask = todo_mask[k];
         // Two models each needed by one candidate (a planner's variants): side by side.
-        if (k + 1 < nt && (mask & (mask - 1)) == 0 && (todo_mask[k + 1] & (todo_mask[k + 1] - 1)) == 0) {
+        if (k + 1 < nt && (mask & (mask - 1)) == 0 &&
+            (todo_mask[k + 1] & (todo_mask[k + 1] - 1)) == 0) {
           const int i1 = todo[k + 1];
           const int j0 = __builtin_ctz(mask), j1 = __builtin_ctz(todo_mask[k + 1]);
           if (ModelPair(models_[static_cast<size_t>(i)], models_[static_cast<size_t>(i1)],
-                        d + static_cast<size_t>(j0) * per_candidate, d + static_cast<size_t>(j1) * per_candidate, coefs[i],
-                        coefs[i1], acc + static_cast<size_t>(c0 + j0) * nr + static_cast<size_t>(i),
+                        d + static_cast<size_t>(j0) * per_candidate,
+                        d + static_cast<size_t>(j1) * per_candidate, coefs[i], coefs[i1],
+                        acc + static_cast<size_t>(c0 + j0) * nr + static_cast<size_t>(i),
                         acc + static_cast<size_t>(c0 + j1) * nr + static_cast<size_t>(i1))) {
             ++k;
             prefetch(per_call);
@@ -641,7 +692,8 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
   }
 }
 
-void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws, double* out) const {
+void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws,
+                         double* out) const {
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
   for (int c = 0; c < count; ++c) {
@@ -660,8 +712,9 @@ void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, W
   int parts = 1;
   if (helpers_ && ws.threads > 1 && blocks > 1 && helpers_->TryBegin()) parts = ws.threads;
   for (int ch = 0; ch < chunks; ++ch) {
-    std::fill_n(ws.acc.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(ch) * per_chunk_acc),
-                static_cast<size_t>(count) * nr, 0.0);
+    std::fill_n(
+        ws.acc.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(ch) * per_chunk_acc),
+        static_cast<size_t>(count) * nr, 0.0);
   }
   struct Args {
     const Evaluator* self;
@@ -672,12 +725,14 @@ void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, W
   } args{this, &ws, count, blocks, chunks, per_chunk_acc};
   auto part = [](void* raw, int k) {
     Args& x = *static_cast<Args*>(raw);
-    std::int32_t* d = x.ws->d.data() + static_cast<size_t>(k) * static_cast<size_t>(x.ws->group) * x.self->sources_.size() * kB;
+    std::int32_t* d = x.ws->d.data() + static_cast<size_t>(k) * static_cast<size_t>(x.ws->group) *
+                                           x.self->sources_.size() * kB;
     for (int ch = x.next.fetch_add(1, std::memory_order_relaxed); ch < x.chunks;
          ch = x.next.fetch_add(1, std::memory_order_relaxed)) {
       const int b0 = static_cast<int>(static_cast<long long>(x.blocks) * ch / x.chunks);
       const int b1 = static_cast<int>(static_cast<long long>(x.blocks) * (ch + 1) / x.chunks);
-      x.self->RunBlocks(b0, b1, x.count, *x.ws, d, x.ws->acc.data() + static_cast<size_t>(ch) * x.per_chunk_acc);
+      x.self->RunBlocks(b0, b1, x.count, *x.ws, d,
+                        x.ws->acc.data() + static_cast<size_t>(ch) * x.per_chunk_acc);
     }
   };
   if (parts > 1) {
@@ -694,13 +749,15 @@ void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, W
   }
   for (int c = 0; c < count; ++c) {
     if (ws.exact[static_cast<size_t>(c)]) {
-      EvaluateExactly(&ws.query[static_cast<size_t>(c) * nc], ws, out + static_cast<size_t>(c) * nr);
+      EvaluateExactly(&ws.query[static_cast<size_t>(c) * nc], ws,
+                      out + static_cast<size_t>(c) * nr);
       continue;
     }
     const int* copy = &ws.copy_from[static_cast<size_t>(c) * nr];
     for (size_t i = 0; i < nr; ++i) {
       // Models without support vectors are not in any plan: their acc stays 0 in every candidate.
-      const size_t from = models_[i].has_support_vectors ? static_cast<size_t>(copy[i]) : static_cast<size_t>(c);
+      const size_t from =
+          models_[i].has_support_vectors ? static_cast<size_t>(copy[i]) : static_cast<size_t>(c);
       out[static_cast<size_t>(c) * nr + i] = total[from * nr + i] - models_[i].rho;
     }
   }

@@ -24,41 +24,43 @@ struct WorkspaceBuffers {
   int max_batch = 0;
   int max_threads = 1;
   int threads = 1;
-  std::vector<double> query;    // max_batch x components
-  int group = 1;  // candidates evaluated together (kMaxGroup at most)
-  std::vector<std::int32_t> d;  // threads x group x sources x kBlockRuns
-  std::vector<double> exact_d;  // sources x kBlockRuns (queries evaluated in double)
-  std::vector<std::uint8_t> exact;  // max_batch: candidate c is evaluated in double
-  std::vector<double> acc;      // chunks x max_batch x robots
+  std::vector<double> query;                 // max_batch x components
+  int group = 1;                             // candidates evaluated together (kMaxGroup at most)
+  std::vector<std::int32_t> d;               // threads x group x sources x kBlockRuns
+  std::vector<double> exact_d;               // sources x kBlockRuns (queries evaluated in double)
+  std::vector<std::uint8_t> exact;           // max_batch: candidate c is evaluated in double
+  std::vector<double> acc;                   // chunks x max_batch x robots
   std::vector<std::optional<Segment>> arms;  // robots (clearance features)
   // Batches: the candidate whose result model i of candidate c copies (c: computed), and per
   // candidate the models and sources to compute.
-  std::vector<int> copy_from;   // max_batch x robots
-  std::vector<int> todo;        // max_batch x robots (first todo_count[c] used)
-  std::vector<int> todo_count;  // max_batch
-  std::vector<int> need;        // max_batch x sources (first need_count[c] used)
-  std::vector<int> need_count;  // max_batch
+  std::vector<int> copy_from;      // max_batch x robots
+  std::vector<int> todo;           // max_batch x robots (first todo_count[c] used)
+  std::vector<int> todo_count;     // max_batch
+  std::vector<int> need;           // max_batch x sources (first need_count[c] used)
+  std::vector<int> need_count;     // max_batch
   std::vector<std::uint8_t> mark;  // sources
   // Per group of candidates (g = c / group): the sources and models any of them needs, each
   // with the mask of those that do (bit c % group), the first *_count[g] of g's rows used.
-  std::vector<int> group_need;            // groups x sources
+  std::vector<int> group_need;  // groups x sources
   std::vector<std::uint8_t> group_need_mask;
-  std::vector<int> group_need_count;      // groups
-  std::vector<int> group_todo;            // groups x robots
+  std::vector<int> group_need_count;  // groups
+  std::vector<int> group_todo;        // groups x robots
   std::vector<std::uint8_t> group_todo_mask;
-  std::vector<int> group_todo_count;      // groups
-  std::vector<std::uint8_t> model_mark;   // robots
+  std::vector<int> group_todo_count;     // groups
+  std::vector<std::uint8_t> model_mark;  // robots
 };
 
 class Evaluator {
  public:
-  // `threads`: cores one query may use; `isa`: the inner loops (the caller checked the CPU has them).
-  static absl::StatusOr<std::unique_ptr<Evaluator>> Create(std::shared_ptr<const ModelBundle> bundle, int threads,
-                                                           EvaluatorIsa isa);
+  // `threads`: cores one query may use; `isa`: the inner loops (the caller checked the CPU has
+  // them).
+  static absl::StatusOr<std::unique_ptr<Evaluator>> Create(
+      std::shared_ptr<const ModelBundle> bundle, int threads, EvaluatorIsa isa);
   ~Evaluator();
 
   std::unique_ptr<WorkspaceBuffers> NewWorkspace(int max_batch) const;
-  void Evaluate(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws, double* out) const;
+  void Evaluate(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws,
+                double* out) const;
   double Probability(int robot, double decision) const;
   const ModelBundle& bundle() const { return *bundle_; }
   int robots() const { return robots_; }
@@ -78,8 +80,8 @@ class Evaluator {
   // 4. Each model's coefficients per block: its two most common values as masks, the rest listed.
   absl::Status StoreCoefficients();
   // The scaled value of every component for one assignment (`arms`: robots entries, scratch).
-  void ComponentValues(const Vec2* targets, const Parity* parity, std::vector<std::optional<Segment>>& arms,
-                       double* out) const;
+  void ComponentValues(const Vec2* targets, const Parity* parity,
+                       std::vector<std::optional<Segment>>& arms, double* out) const;
   // Writes the scaled query components of one assignment, in units of the feature quantum.
   void ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws, double* q) const;
   // The chunks of blocks that Evaluate's threads take in turn: kMaxChunks (~9 blocks each for
@@ -89,7 +91,8 @@ class Evaluator {
   // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc: for
   // candidate c, the ws.todo models, from the ws.need sources, ws.group candidates at a time
   // (the ws.group_* lists) so that they share each block's stored values and coefficients.
-  void RunBlocks(int block_begin, int block_end, int count, const WorkspaceBuffers& ws, std::int32_t* d, double* acc) const;
+  void RunBlocks(int block_begin, int block_end, int count, const WorkspaceBuffers& ws,
+                 std::int32_t* d, double* acc) const;
   // Whether scaled query q's squared distances all fit the fixed point (else EvaluateExactly).
   bool FitsFixedPoint(const double* q) const;
   // Every robot's decision value for scaled query q, in double throughout.
@@ -108,8 +111,9 @@ class Evaluator {
   // as ModelBlocks gives each, added to *out0 and *out1. False: nothing done.
   // The inner loops' view of model m over the block whose coefficients are cb.
   ModelArgs Args(const Model& m, const CoefBlock& cb) const;
-  bool ModelPair(const Model& m0, const Model& m1, const std::int32_t* base0, const std::int32_t* base1,
-                 const CoefBlock& cb0, const CoefBlock& cb1, double* out0, double* out1) const;
+  bool ModelPair(const Model& m0, const Model& m1, const std::int32_t* base0,
+                 const std::int32_t* base1, const CoefBlock& cb0, const CoefBlock& cb1,
+                 double* out0, double* out1) const;
 
   struct Source {
     int first_component = 0;
@@ -118,7 +122,7 @@ class Evaluator {
   struct Model {
     double neg_gamma = 0.0;        // -gamma in the squared feature quantum (EvaluateExactly)
     double neg_gamma_fixed = 0.0;  // -gamma in the fixed-point D unit
-    float scale_hi = 0.0f, scale_lo = 0.0f;  // ModelArgs
+    float scale_hi = 0.0f, scale_lo = 0.0f;    // ModelArgs
     float pos_value = 0.0f, neg_value = 0.0f;  // the model's most common coefficients (CoefBlock)
     double rho = 0.0;
     bool has_support_vectors = false;
@@ -145,7 +149,8 @@ class Evaluator {
   // Block-major, so that one block's data is contiguous: value of component c in run r at
   // [(r / kBlockRuns) * components + c] * kBlockRuns + r % kBlockRuns.
   size_t ValueIndex(size_t c, int run) const {
-    return ((static_cast<size_t>(run / kBlockRuns) * components_.size() + c) * kBlockRuns) + static_cast<size_t>(run % kBlockRuns);
+    return ((static_cast<size_t>(run / kBlockRuns) * components_.size() + c) * kBlockRuns) +
+           static_cast<size_t>(run % kBlockRuns);
   }
   // The support-vector runs' scaled values in units of kFeatureQuantum (ValueIndex): the
   // bundle's served features exactly. Queries are scaled to the same units (x 16384) and the
@@ -155,7 +160,7 @@ class Evaluator {
   // (block-major, then robot, then run; 16 zeros after the last, for whole-register loads).
   std::vector<CoefBlock> coef_blocks_;
   std::vector<float> other_coefs_;
-  std::vector<int> active_;    // models with support vectors
+  std::vector<int> active_;            // models with support vectors
   std::vector<double> max_abs_value_;  // components: the largest |stored value|, in quanta
   // The fixed-point D: D (squared quanta) * d_unit_ (a power of four; d_root_unit_ its root),
   // below d_limit_ / d_unit_ for every query FitsFixedPoint admits, so that the largest model's

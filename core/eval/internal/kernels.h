@@ -59,9 +59,10 @@ inline constexpr float kExp2Poly[7] = {1.0f,
 
 // The portable loops: the squared distances of any number of components, in the fixed point
 // (as SourceBlocksAvx512), and a model's block sum with the exp in double.
-void SourceBlocksPortable(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
-                          std::int32_t* const* out);
-void ModelBlocksPortable(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out);
+void SourceBlocksPortable(const std::int16_t* v, int components, int count, const double* const* q,
+                          float root_unit, std::int32_t* const* out);
+void ModelBlocksPortable(const ModelArgs& a, int count, const std::int32_t* const* bases,
+                         double* const* out);
 // One source's squared distances over a block in double, squared quanta (far-out queries).
 void SourceBlockExact(const std::int16_t* v, int components, const double* q, double* out);
 // Run r's coefficient in a block (`others` advanced past it when it is listed).
@@ -70,30 +71,32 @@ float CoefAt(const CoefBlock& cb, int r, float pos, float neg, const float*& oth
 // Whether the AVX2 loops were compiled in (x86-64 builds); the CPU must also have AVX2 and FMA.
 bool Avx2Built();
 // As the portable loops, for 1 to 3 components and a.ns <= 64.
-void SourceBlocksAvx2(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
-                      std::int32_t* const* out);
-void ModelBlocksAvx2(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out);
+void SourceBlocksAvx2(const std::int16_t* v, int components, int count, const double* const* q,
+                      float root_unit, std::int32_t* const* out);
+void ModelBlocksAvx2(const ModelArgs& a, int count, const std::int32_t* const* bases,
+                     double* const* out);
 
 // Whether the AVX-512 loops were compiled in (x86-64 builds); the CPU must also have AVX-512F.
 bool Avx512Built();
 
 // The block's sum for `count` candidates at once (their D buffers at bases[j]; the coefficients
 // decoded once), added to *out[j].
-void ModelBlocksAvx512(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out);
+void ModelBlocksAvx512(const ModelArgs& a, int count, const std::int32_t* const* bases,
+                       double* const* out);
 
 // Two models with the same source count (a0.ns == a1.ns) over a block, each for one candidate
 // (the D buffers at base0, base1: the same candidate or two), interleaved; the same sums as
 // ModelBlocksAvx512 gives each, added to *out0, *out1.
-void ModelPairAvx512(const ModelArgs& a0, const ModelArgs& a1, const std::int32_t* base0, const std::int32_t* base1,
-                     double* out0, double* out1);
+void ModelPairAvx512(const ModelArgs& a0, const ModelArgs& a1, const std::int32_t* base0,
+                     const std::int32_t* base1, double* out0, double* out1);
 
 // One source's squared distances over a block, in the fixed point, for `count` candidates: the
 // source's `components` (1 to 3) rows of kBlockRuns int16 quanta (read once) against each
 // candidate's q[j][0..components) (quanta), each difference times root_unit (a power of two:
 // the fixed-point unit is its square), rounded to int32 into out[j][0..kBlockRuns). The caller
 // makes sure that no sum can overflow (FastEvaluator::FitsFixedPoint).
-void SourceBlocksAvx512(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
-                        std::int32_t* const* out);
+void SourceBlocksAvx512(const std::int16_t* v, int components, int count, const double* const* q,
+                        float root_unit, std::int32_t* const* out);
 
 // Candidates evaluated together (D buffers and decoded coefficients shared).
 inline constexpr int kMaxGroup = 4;

@@ -43,16 +43,19 @@ AC_INLINE __m256 LaneMask(unsigned bits) {
 }
 // SourceBlocksAvx512's arithmetic, 8 runs a step.
 template <int NC>
-void SourceD(const std::int16_t* v, int count, const double* const* q, float root_unit, std::int32_t* const* out) {
+void SourceD(const std::int16_t* v, int count, const double* const* q, float root_unit,
+             std::int32_t* const* out) {
   const __m256 ru = _mm256_set1_ps(root_unit);
   __m256 qv[internal::kMaxGroup][NC];
   for (int j = 0; j < count; ++j) {
-    for (int k = 0; k < NC; ++k) qv[j][k] = _mm256_set1_ps(static_cast<float>(q[j][k] * static_cast<double>(root_unit)));
+    for (int k = 0; k < NC; ++k)
+      qv[j][k] = _mm256_set1_ps(static_cast<float>(q[j][k] * static_cast<double>(root_unit)));
   }
   for (int r = 0; r < kB; r += 8) {
     __m256 x[NC];
     for (int k = 0; k < NC; ++k) {
-      x[k] = _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(v + k * kB + r))));
+      x[k] = _mm256_cvtepi32_ps(
+          _mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(v + k * kB + r))));
     }
     if (count == 1) {  // as SourceBlocksAvx512: the same differences, one op fewer
       __m256 acc = _mm256_setzero_ps();
@@ -79,7 +82,8 @@ void SourceD(const std::int16_t* v, int count, const double* const* q, float roo
 // at -125, where 2^n is below anything a sum can hold) and the listed coefficients spread by a
 // permutation; NS the source count known at compile time (0: any, a.ns).
 template <int NS>
-void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out) {
+void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* const* bases,
+                  double* const* out) {
   const __m256 sh = _mm256_set1_ps(a.scale_hi), sl = _mm256_set1_ps(a.scale_lo);
   const __m256 pos = _mm256_set1_ps(a.pos_value), neg = _mm256_set1_ps(a.neg_value);
   const internal::CoefBlock& cb = *a.coef;
@@ -90,9 +94,11 @@ void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* c
     const unsigned mp = static_cast<unsigned>(cb.pos >> (8 * g)) & 0xFFu;
     const unsigned mn = static_cast<unsigned>(cb.neg >> (8 * g)) & 0xFFu;
     const unsigned mo = static_cast<unsigned>(cb.other >> (8 * g)) & 0xFFu;
-    const __m256 c = _mm256_or_ps(_mm256_and_ps(LaneMask(mp), pos), _mm256_and_ps(LaneMask(mn), neg));
-    const __m256 spread = _mm256_permutevar8x32_ps(_mm256_loadu_ps(others),
-                                                   _mm256_load_si256(reinterpret_cast<const __m256i*>(kExpand.index[mo])));
+    const __m256 c =
+        _mm256_or_ps(_mm256_and_ps(LaneMask(mp), pos), _mm256_and_ps(LaneMask(mn), neg));
+    const __m256 spread = _mm256_permutevar8x32_ps(
+        _mm256_loadu_ps(others),
+        _mm256_load_si256(reinterpret_cast<const __m256i*>(kExpand.index[mo])));
     coef[g] = _mm256_blendv_ps(c, spread, LaneMask(mo));
     others += __builtin_popcount(mo);
   }
@@ -105,16 +111,22 @@ void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* c
       __m256i s = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[0] + r));
       if constexpr (NS > 0) {
 #pragma GCC unroll 16
-        for (int t = 1; t < NS; ++t) s = _mm256_add_epi32(s, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
+        for (int t = 1; t < NS; ++t)
+          s = _mm256_add_epi32(s,
+                               _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
       } else {
-        for (int t = 1; t < ns; ++t) s = _mm256_add_epi32(s, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
+        for (int t = 1; t < ns; ++t)
+          s = _mm256_add_epi32(s,
+                               _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[t] + r)));
       }
       const __m256 sf = _mm256_cvtepi32_ps(s);
-      const __m256 n = _mm256_max_ps(_mm256_round_ps(_mm256_mul_ps(sf, sh), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC),
-                                     _mm256_set1_ps(-125.0f));
+      const __m256 n = _mm256_max_ps(
+          _mm256_round_ps(_mm256_mul_ps(sf, sh), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC),
+          _mm256_set1_ps(-125.0f));
       __m256 f = _mm256_fmsub_ps(sf, sh, n);
       f = _mm256_fmadd_ps(sf, sl, f);
-      const __m256i k = _mm256_add_epi32(_mm256_castps_si256(Exp2Reduced(f)), _mm256_slli_epi32(_mm256_cvtps_epi32(n), 23));
+      const __m256i k = _mm256_add_epi32(_mm256_castps_si256(Exp2Reduced(f)),
+                                         _mm256_slli_epi32(_mm256_cvtps_epi32(n), 23));
       sum = _mm256_fmadd_ps(coef[g], _mm256_castsi256_ps(k), sum);
     };
     __m256 sum0 = _mm256_setzero_ps(), sum1 = _mm256_setzero_ps();
@@ -123,8 +135,10 @@ void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* c
       step(g + 1, sum1);
     }
     const __m256d wide =
-        _mm256_add_pd(_mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum0)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum0, 1))),
-                      _mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum1)), _mm256_cvtps_pd(_mm256_extractf128_ps(sum1, 1))));
+        _mm256_add_pd(_mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum0)),
+                                    _mm256_cvtps_pd(_mm256_extractf128_ps(sum0, 1))),
+                      _mm256_add_pd(_mm256_cvtps_pd(_mm256_castps256_ps128(sum1)),
+                                    _mm256_cvtps_pd(_mm256_extractf128_ps(sum1, 1))));
     const __m128d h = _mm_add_pd(_mm256_castpd256_pd128(wide), _mm256_extractf128_pd(wide, 1));
     *out[j] += _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
   }
@@ -134,28 +148,43 @@ void ModelBlocksN(const internal::ModelArgs& a, int count, const std::int32_t* c
 
 bool Avx2Built() { return true; }
 
-void SourceBlocksAvx2(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
-                      std::int32_t* const* out) {
+void SourceBlocksAvx2(const std::int16_t* v, int components, int count, const double* const* q,
+                      float root_unit, std::int32_t* const* out) {
   switch (components) {
-    case 1: return SourceD<1>(v, count, q, root_unit, out);
-    case 2: return SourceD<2>(v, count, q, root_unit, out);
-    default: return SourceD<3>(v, count, q, root_unit, out);
+    case 1:
+      return SourceD<1>(v, count, q, root_unit, out);
+    case 2:
+      return SourceD<2>(v, count, q, root_unit, out);
+    default:
+      return SourceD<3>(v, count, q, root_unit, out);
   }
 }
 
-void ModelBlocksAvx2(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out) {
+void ModelBlocksAvx2(const ModelArgs& a, int count, const std::int32_t* const* bases,
+                     double* const* out) {
   switch (a.ns) {
-    case 1: return ModelBlocksN<1>(a, count, bases, out);
-    case 2: return ModelBlocksN<2>(a, count, bases, out);
-    case 3: return ModelBlocksN<3>(a, count, bases, out);
-    case 4: return ModelBlocksN<4>(a, count, bases, out);
-    case 5: return ModelBlocksN<5>(a, count, bases, out);
-    case 6: return ModelBlocksN<6>(a, count, bases, out);
-    case 7: return ModelBlocksN<7>(a, count, bases, out);
-    case 9: return ModelBlocksN<9>(a, count, bases, out);
-    case 11: return ModelBlocksN<11>(a, count, bases, out);
-    case 13: return ModelBlocksN<13>(a, count, bases, out);
-    default: return ModelBlocksN<0>(a, count, bases, out);
+    case 1:
+      return ModelBlocksN<1>(a, count, bases, out);
+    case 2:
+      return ModelBlocksN<2>(a, count, bases, out);
+    case 3:
+      return ModelBlocksN<3>(a, count, bases, out);
+    case 4:
+      return ModelBlocksN<4>(a, count, bases, out);
+    case 5:
+      return ModelBlocksN<5>(a, count, bases, out);
+    case 6:
+      return ModelBlocksN<6>(a, count, bases, out);
+    case 7:
+      return ModelBlocksN<7>(a, count, bases, out);
+    case 9:
+      return ModelBlocksN<9>(a, count, bases, out);
+    case 11:
+      return ModelBlocksN<11>(a, count, bases, out);
+    case 13:
+      return ModelBlocksN<13>(a, count, bases, out);
+    default:
+      return ModelBlocksN<0>(a, count, bases, out);
   }
 }
 
@@ -166,7 +195,8 @@ void ModelBlocksAvx2(const ModelArgs& a, int count, const std::int32_t* const* b
 namespace astroconv::internal {
 
 bool Avx2Built() { return false; }
-void SourceBlocksAvx2(const std::int16_t*, int, int, const double* const*, float, std::int32_t* const*) {}
+void SourceBlocksAvx2(const std::int16_t*, int, int, const double* const*, float,
+                      std::int32_t* const*) {}
 void ModelBlocksAvx2(const ModelArgs&, int, const std::int32_t* const*, double* const*) {}
 
 }  // namespace astroconv::internal

@@ -22,11 +22,13 @@ double SquaredDistance(const std::int16_t* v, int components, const double* q, i
 
 }  // namespace
 
-void SourceBlocksPortable(const std::int16_t* v, int components, int count, const double* const* q, float root_unit,
-                          std::int32_t* const* out) {
+void SourceBlocksPortable(const std::int16_t* v, int components, int count, const double* const* q,
+                          float root_unit, std::int32_t* const* out) {
   const double unit = static_cast<double>(root_unit) * static_cast<double>(root_unit);
   for (int j = 0; j < count; ++j) {
-    for (int r = 0; r < kB; ++r) out[j][r] = static_cast<std::int32_t>(std::nearbyint(SquaredDistance(v, components, q[j], r) * unit));
+    for (int r = 0; r < kB; ++r)
+      out[j][r] =
+          static_cast<std::int32_t>(std::nearbyint(SquaredDistance(v, components, q[j], r) * unit));
   }
 }
 
@@ -43,7 +45,8 @@ float CoefAt(const CoefBlock& cb, int r, float pos, float neg, const float*& oth
 }
 
 // The same exact sums as the vector loops, exp in double.
-void ModelBlocksPortable(const ModelArgs& a, int count, const std::int32_t* const* bases, double* const* out) {
+void ModelBlocksPortable(const ModelArgs& a, int count, const std::int32_t* const* bases,
+                         double* const* out) {
   for (int j = 0; j < count; ++j) {
     const float* others = a.others + a.coef->first_other;
     double sum = 0.0;

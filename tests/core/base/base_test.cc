@@ -15,11 +15,21 @@ namespace {
 TEST(JsonWriter, NestingSeparatorsAndValues) {
   JsonWriter w;
   w.BeginObject()
-      .Key("a").Int(-3)
-      .Key("b").BeginArray().UInt(18446744073709551615ull).Bool(true).Null().EndArray()
-      .Key("c").BeginObject().EndObject()
-      .Key("d").Raw("[1,2]")
-      .Key("e").String("x")
+      .Key("a")
+      .Int(-3)
+      .Key("b")
+      .BeginArray()
+      .UInt(18446744073709551615ull)
+      .Bool(true)
+      .Null()
+      .EndArray()
+      .Key("c")
+      .BeginObject()
+      .EndObject()
+      .Key("d")
+      .Raw("[1,2]")
+      .Key("e")
+      .String("x")
       .EndObject();
   EXPECT_EQ(w.str(), R"({"a":-3,"b":[18446744073709551615,true,null],"c":{},"d":[1,2],"e":"x"})");
 }
@@ -33,20 +43,27 @@ TEST(JsonWriter, StringsAreEscaped) {
 
 // Numbers read back exactly, in the shortest form; non-finite ones are null.
 TEST(JsonWriter, NumbersReadBackExactly) {
-  for (double v : {0.1, 1.0 / 3.0, -2.5e-300, 6.02214076e23, 0.7635181382614651, 1e21, 123456789.0}) {
+  for (double v :
+       {0.1, 1.0 / 3.0, -2.5e-300, 6.02214076e23, 0.7635181382614651, 1e21, 123456789.0}) {
     const std::string text = JsonNumber(v);
     EXPECT_EQ(std::strtod(text.c_str(), nullptr), v) << text;
   }
   EXPECT_EQ(JsonNumber(0.1), "0.1");
   JsonWriter w;
-  w.BeginArray().Double(std::numeric_limits<double>::quiet_NaN()).Double(-std::numeric_limits<double>::infinity()).Double(2.0).EndArray();
+  w.BeginArray()
+      .Double(std::numeric_limits<double>::quiet_NaN())
+      .Double(-std::numeric_limits<double>::infinity())
+      .Double(2.0)
+      .EndArray();
   EXPECT_EQ(w.str(), "[null,null,2]");
 }
 
-const std::vector<FlagSpec> kSpecs = {{"runs", true, "runs"}, {"json", false, "json"}, {"out-file", true, "file"}};
+const std::vector<FlagSpec> kSpecs = {
+    {"runs", true, "runs"}, {"json", false, "json"}, {"out-file", true, "file"}};
 
 TEST(Flags, FormsOfFlagsAndPositionals) {
-  auto f = Flags::Parse("simulate", {"--runs", "5", "data.h5", "--json", "--out-file=a=b", "--", "-x"}, kSpecs);
+  auto f = Flags::Parse("simulate",
+                        {"--runs", "5", "data.h5", "--json", "--out-file=a=b", "--", "-x"}, kSpecs);
   ASSERT_TRUE(f.ok()) << f.status();
   EXPECT_EQ(f->Get("runs"), "5");
   EXPECT_TRUE(f->Has("json"));

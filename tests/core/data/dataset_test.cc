@@ -24,7 +24,8 @@ class DatasetTest : public ::testing::Test {
     header_.fiducials = {{100.0, 0.0}};
     header_.simulator_params = sim_->ParamsJson();
     header_.created_by = "dataset_test";
-    const TargetSampler sampler(plane_, ArmLengths{}, CollisionModel{}, sim_->grid(), SamplerOptions{});
+    const TargetSampler sampler(plane_, ArmLengths{}, CollisionModel{}, sim_->grid(),
+                                SamplerOptions{});
     for (int i = 0; i < 3; ++i) {
       Rng rng(RunSeed(4, static_cast<std::uint64_t>(i)));
       const Assignment a = *sampler.Sample(rng);
@@ -128,7 +129,8 @@ TEST_F(DatasetTest, ResumeRefusesAnotherJob) {
 
 TEST_F(DatasetTest, ExistingFileIsNotOverwrittenByDefault) {
   const std::string path = WriteRuns("e.h5", {0});
-  EXPECT_EQ(DatasetWriter::Create(path, header_, false).status().code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_EQ(DatasetWriter::Create(path, header_, false).status().code(),
+            absl::StatusCode::kAlreadyExists);
   EXPECT_TRUE(DatasetWriter::Create(path, header_, true).ok());
 }
 

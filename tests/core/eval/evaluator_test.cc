@@ -25,19 +25,25 @@ namespace {
 
 constexpr int kRobots = 19;
 
-std::shared_ptr<const ModelBundle> TrainBundle(const FocalPlane& plane, Scenario scenario, FeatureSet set,
-                                               bool same_runs = true, int runs = 300, double clip_mm = 1.0) {
-  const Dataset data = SyntheticDataset(plane, runs, scenario, [&](const Assignment& a, int i) {
-    const Vec2 t = a.targets[static_cast<size_t>(i)], b = plane.robot(i).base;
-    // A noisy, non-linear rule of the robot's and a neighbour's targets.
-    const Vec2 n = a.targets[static_cast<size_t>((i + 1) % kRobots)];
-    return std::sin(0.3 * (t.x - b.x)) + 0.02 * n.y + (a.parity[static_cast<size_t>(i)] == Parity::kClockwise ? 0.3 : 0.0) >
-           0.1 * std::cos(static_cast<double>(i) * t.y);
-  }, 11);
+std::shared_ptr<const ModelBundle> TrainBundle(const FocalPlane& plane, Scenario scenario,
+                                               FeatureSet set, bool same_runs = true,
+                                               int runs = 300, double clip_mm = 1.0) {
+  const Dataset data = SyntheticDataset(
+      plane, runs, scenario,
+      [&](const Assignment& a, int i) {
+        const Vec2 t = a.targets[static_cast<size_t>(i)], b = plane.robot(i).base;
+        // A noisy, non-linear rule of the robot's and a neighbour's targets.
+        const Vec2 n = a.targets[static_cast<size_t>((i + 1) % kRobots)];
+        return std::sin(0.3 * (t.x - b.x)) + 0.02 * n.y +
+                   (a.parity[static_cast<size_t>(i)] == Parity::kClockwise ? 0.3 : 0.0) >
+               0.1 * std::cos(static_cast<double>(i) * t.y);
+      },
+      11);
   FeatureOptions options;
   options.set = set;
   options.clearance_clip_mm = clip_mm;
-  const FeatureBuilder features(plane, scenario == Scenario::kGeneralized, ParityEncoding{}, options);
+  const FeatureBuilder features(plane, scenario == Scenario::kGeneralized, ParityEncoding{},
+                                options);
   std::vector<RobotModel> models;
   for (int i = 0; i < kRobots; ++i) {
     std::vector<int> train, calib;
@@ -62,7 +68,8 @@ TargetSampler QuerySampler(const FocalPlane& plane, Scenario scenario) {
 
 // The AVX2 loops where this CPU has them (the portable ones elsewhere, compared twice then).
 EvaluatorIsa Avx2OrPortable() {
-  return BestEvaluatorIsa() == EvaluatorIsa::kPortable ? EvaluatorIsa::kPortable : EvaluatorIsa::kAvx2;
+  return BestEvaluatorIsa() == EvaluatorIsa::kPortable ? EvaluatorIsa::kPortable
+                                                       : EvaluatorIsa::kAvx2;
 }
 
 class EvaluatorVsLibsvm : public ::testing::TestWithParam<std::tuple<Scenario, FeatureSet>> {};
@@ -75,7 +82,8 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   auto evaluator = FastEvaluator::Create(bundle);
   ASSERT_TRUE(evaluator.ok()) << evaluator.status();
   auto evaluator_avx2 = FastEvaluator::Create(bundle, {.threads = 2, .isa = Avx2OrPortable()});
-  auto evaluator_portable = FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kPortable});
+  auto evaluator_portable =
+      FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kPortable});
   ASSERT_TRUE(evaluator_avx2.ok()) << evaluator_avx2.status();
   ASSERT_TRUE(evaluator_portable.ok()) << evaluator_portable.status();
   EXPECT_STREQ((*evaluator_portable)->isa(), "portable");
@@ -113,7 +121,8 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
       for (int i = 0; i < kRobots; ++i) {
         const RobotModel& m = bundle->model(i);
         std::vector<double> x(static_cast<size_t>(m.svm.dimension));
-        fb.Raw(i, &targets[static_cast<size_t>(c * kRobots)], &parity[static_cast<size_t>(c * kRobots)], x.data());
+        fb.Raw(i, &targets[static_cast<size_t>(c * kRobots)],
+               &parity[static_cast<size_t>(c * kRobots)], x.data());
         fb.Scale(i, m.scaling, x.data());
         std::vector<svm_node> nodes(x.size() + 1);
         for (size_t j = 0; j < x.size(); ++j) nodes[j] = {static_cast<int>(j + 1), x[j]};
@@ -123,8 +132,10 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
         const double ours = fast[static_cast<size_t>(c * kRobots + i)];
         const double tolerance = 1e-5 * std::max(1.0, std::abs(reference));
         ASSERT_LE(std::abs(ours - reference), tolerance) << "query " << q0 + c << " robot " << i;
-        ASSERT_LE(std::abs(fast2[static_cast<size_t>(c * kRobots + i)] - reference), tolerance) << "avx2, query " << q0 + c;
-        ASSERT_LE(std::abs(fast3[static_cast<size_t>(c * kRobots + i)] - reference), tolerance) << "portable, query " << q0 + c;
+        ASSERT_LE(std::abs(fast2[static_cast<size_t>(c * kRobots + i)] - reference), tolerance)
+            << "avx2, query " << q0 + c;
+        ASSERT_LE(std::abs(fast3[static_cast<size_t>(c * kRobots + i)] - reference), tolerance)
+            << "portable, query " << q0 + c;
         worst = std::max(worst, std::abs(ours - reference) / std::max(1.0, std::abs(reference)));
         if (std::abs(reference) <= 1e-5) {
           ++near_zero;
@@ -149,26 +160,31 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Combine(::testing::Values(Scenario::kConstrained, Scenario::kGeneralized),
                        ::testing::Values(FeatureSet::kPaper, FeatureSet::kClearance)),
     [](const auto& p) {
-      return std::string(ScenarioName(std::get<0>(p.param))) + "_" + std::string(FeatureSetName(std::get<1>(p.param)));
+      return std::string(ScenarioName(std::get<0>(p.param))) + "_" +
+             std::string(FeatureSetName(std::get<1>(p.param)));
     });
 
 // Evaluates `count` candidates in one batch, checks that each equals evaluating it alone, bit
 // for bit, and that the batch on one core equals it on all of the evaluator's, and returns the
 // batch's values.
 std::vector<double> BatchEqualToSingles(const FastEvaluator& e, const std::vector<Vec2>& targets,
-                                        const std::vector<Parity>& parity, int count, const std::string& label) {
+                                        const std::vector<Parity>& parity, int count,
+                                        const std::string& label) {
   auto ws = e.NewWorkspace(count);
   std::vector<double> batch(static_cast<size_t>(count * kRobots)), single(kRobots);
   e.Evaluate(targets.data(), parity.data(), count, *ws, batch.data());
   std::vector<double> one_core(batch.size());
   ws->set_threads(1);
   e.Evaluate(targets.data(), parity.data(), count, *ws, one_core.data());
-  for (size_t k = 0; k < batch.size(); ++k) EXPECT_EQ(batch[k], one_core[k]) << label << " one core, value " << k;
+  for (size_t k = 0; k < batch.size(); ++k)
+    EXPECT_EQ(batch[k], one_core[k]) << label << " one core, value " << k;
   auto ws1 = e.NewWorkspace(1);
   for (int c = 0; c < count; ++c) {
-    e.Evaluate(&targets[static_cast<size_t>(c * kRobots)], &parity[static_cast<size_t>(c * kRobots)], 1, *ws1, single.data());
+    e.Evaluate(&targets[static_cast<size_t>(c * kRobots)],
+               &parity[static_cast<size_t>(c * kRobots)], 1, *ws1, single.data());
     for (int i = 0; i < kRobots; ++i) {
-      EXPECT_EQ(batch[static_cast<size_t>(c * kRobots + i)], single[static_cast<size_t>(i)]) << label << " " << c << " " << i;
+      EXPECT_EQ(batch[static_cast<size_t>(c * kRobots + i)], single[static_cast<size_t>(i)])
+          << label << " " << c << " " << i;
     }
   }
   return batch;
@@ -198,8 +214,9 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
         a.parity[static_cast<size_t>(r)] = other.parity[static_cast<size_t>(r)];
       }
     }
-    if (c == 4) a = Assignment{std::vector<Vec2>(targets.end() - kRobots, targets.end()),
-                              std::vector<Parity>(parity.end() - kRobots, parity.end())};
+    if (c == 4)
+      a = Assignment{std::vector<Vec2>(targets.end() - kRobots, targets.end()),
+                     std::vector<Parity>(parity.end() - kRobots, parity.end())};
     targets.insert(targets.end(), a.targets.begin(), a.targets.end());
     parity.insert(parity.end(), a.parity.begin(), a.parity.end());
   }
@@ -238,7 +255,8 @@ TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
       targets.insert(targets.end(), a.targets.begin(), a.targets.end());
       parity.insert(parity.end(), a.parity.begin(), a.parity.end());
     }
-    const std::vector<double> batch = BatchEqualToSingles(**evaluator, targets, parity, kBatch, EvaluatorIsaName(isa));
+    const std::vector<double> batch =
+        BatchEqualToSingles(**evaluator, targets, parity, kBatch, EvaluatorIsaName(isa));
     const FeatureBuilder& fb = bundle->features();
     const std::string path = testing::TempDir("evaluator-far") + "/m.model";
     for (int i = 0; i < kRobots; ++i) {
@@ -255,7 +273,9 @@ TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
       double reference = 0.0;
       svm_predict_values(model, nodes.data(), &reference);
       svm_free_and_destroy_model(&model);
-      EXPECT_NEAR(batch[static_cast<size_t>(kRobots + i)], reference, 1e-9 * std::max(1.0, std::abs(reference))) << EvaluatorIsaName(isa) << " robot " << i;
+      EXPECT_NEAR(batch[static_cast<size_t>(kRobots + i)], reference,
+                  1e-9 * std::max(1.0, std::abs(reference)))
+          << EvaluatorIsaName(isa) << " robot " << i;
     }
   }
 }
@@ -263,7 +283,8 @@ TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
 // The instruction set is an option of Create: named ones parse, others are refused by name, and
 // an evaluator says which loops it runs.
 TEST(FastEvaluator, InstructionSetIsAnOptionOfCreate) {
-  for (const EvaluatorIsa isa : {EvaluatorIsa::kAvx512, EvaluatorIsa::kAvx2, EvaluatorIsa::kPortable}) {
+  for (const EvaluatorIsa isa :
+       {EvaluatorIsa::kAvx512, EvaluatorIsa::kAvx2, EvaluatorIsa::kPortable}) {
     EXPECT_EQ(*ParseEvaluatorIsa(EvaluatorIsaName(isa)), isa);
   }
   const auto bad = ParseEvaluatorIsa("sse2");
@@ -278,7 +299,8 @@ TEST(FastEvaluator, InstructionSetIsAnOptionOfCreate) {
   ASSERT_TRUE(portable.ok());
   EXPECT_STREQ((*portable)->isa(), "portable");
   if (BestEvaluatorIsa() != EvaluatorIsa::kAvx512) {  // a CPU without AVX-512F refuses it by name
-    const auto refused = FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kAvx512});
+    const auto refused =
+        FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kAvx512});
     EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition);
     EXPECT_NE(std::string(refused.status().message()).find("AVX-512F"), std::string::npos);
   }
@@ -296,10 +318,12 @@ TEST(FastEvaluator, ProbabilitiesAreTheBundlesSigmoids) {
 
 TEST(FastEvaluator, RefusesModelsScaledFromDifferentRuns) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
-  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kPaper, /*same_runs=*/false);
+  const auto bundle =
+      TrainBundle(plane, Scenario::kConstrained, FeatureSet::kPaper, /*same_runs=*/false);
   auto evaluator = FastEvaluator::Create(bundle);
   EXPECT_EQ(evaluator.status().code(), absl::StatusCode::kFailedPrecondition) << evaluator.status();
-  EXPECT_NE(evaluator.status().message().find("scales robot"), std::string::npos) << evaluator.status();
+  EXPECT_NE(evaluator.status().message().find("scales robot"), std::string::npos)
+      << evaluator.status();
 }
 
 // Issue 11 §2: a bundle trained on few runs, where a pair's clearance stays below the clip in
@@ -311,10 +335,11 @@ TEST(FastEvaluator, ClearanceBundlesOfFewRunsAreServable) {
   for (Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
     for (int runs : {3, 7, 12, 40}) {
       for (double clip_mm : {1.0, 30.0}) {  // 30 mm: no clearance ever reaches the clip
-        const auto bundle = TrainBundle(plane, scenario, FeatureSet::kClearance, true, runs, clip_mm);
+        const auto bundle =
+            TrainBundle(plane, scenario, FeatureSet::kClearance, true, runs, clip_mm);
         auto evaluator = FastEvaluator::Create(bundle);
-        EXPECT_TRUE(evaluator.ok()) << ScenarioName(scenario) << ", " << runs << " runs, clip " << clip_mm
-                                    << ": " << evaluator.status();
+        EXPECT_TRUE(evaluator.ok()) << ScenarioName(scenario) << ", " << runs << " runs, clip "
+                                    << clip_mm << ": " << evaluator.status();
       }
     }
   }

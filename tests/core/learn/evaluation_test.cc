@@ -20,11 +20,13 @@ class EvaluationTest : public ::testing::Test {
  protected:
   void SetUp() override {
     plane_ = *FocalPlane::Hexagonal(19);
-    data_ = std::make_unique<Dataset>(SyntheticDataset(plane_, 90, Scenario::kConstrained, [&](const Assignment& a, int i) {
-      return a.targets[static_cast<size_t>(i)].y > plane_.robot(i).base.y - 3.0;
-    }));
+    data_ = std::make_unique<Dataset>(
+        SyntheticDataset(plane_, 90, Scenario::kConstrained, [&](const Assignment& a, int i) {
+          return a.targets[static_cast<size_t>(i)].y > plane_.robot(i).base.y - 3.0;
+        }));
     features_ = std::make_unique<FeatureBuilder>(plane_, false);
-    hyper_ = HyperTable({{3, {0.8, 1.2, 0}}, {4, {0.8, 1.2, 0}}, {5, {0.8, 1.2, 0}}, {6, {0.8, 1.2, 0}}});
+    hyper_ = HyperTable(
+        {{3, {0.8, 1.2, 0}}, {4, {0.8, 1.2, 0}}, {5, {0.8, 1.2, 0}}, {6, {0.8, 1.2, 0}}});
     options_.folds = 3;
     options_.seed = 5;
     options_.robots = {0, 4, 7, 18};
@@ -39,7 +41,8 @@ class EvaluationTest : public ::testing::Test {
 };
 
 bool SameMetrics(const Metrics& a, const Metrics& b) {
-  for (double Metrics::*f : {&Metrics::tpr, &Metrics::tnr, &Metrics::ba, &Metrics::precision, &Metrics::f1, &Metrics::auc}) {
+  for (double Metrics::*f : {&Metrics::tpr, &Metrics::tnr, &Metrics::ba, &Metrics::precision,
+                             &Metrics::f1, &Metrics::auc}) {
     if (!(a.*f == b.*f) && !(std::isnan(a.*f) && std::isnan(b.*f))) return false;
   }
   return true;
@@ -59,7 +62,9 @@ TEST_F(EvaluationTest, FiguresAreTheFoldsMeans) {
     const int robot = options_.robots[r];
     std::vector<Metrics> svm, kn;
     for (size_t f = 0; f < folds.size(); ++f) {
-      svm.push_back(SvmFold(*data_, *features_, robot, hyper_.For(plane_.NeighbourhoodType(robot)), folds, f)->metrics);
+      svm.push_back(
+          SvmFold(*data_, *features_, robot, hyper_.For(plane_.NeighbourhoodType(robot)), folds, f)
+              ->metrics);
       kn.push_back(KnnFold(knn, *data_, {robot}, folds, f)[0].metrics);
     }
     EXPECT_EQ(e->robots[r].robot, robot);
@@ -86,7 +91,8 @@ TEST_F(EvaluationTest, FiguresAreTheFoldsMeans) {
 
 // A runner that spreads the tasks over threads (as the CLI's) gives the same figures.
 TEST_F(EvaluationTest, ThreadsDoNotChangeTheFigures) {
-  const ParallelRunner threaded = [](std::string_view, int count, const std::function<absl::Status(int)>& task) {
+  const ParallelRunner threaded = [](std::string_view, int count,
+                                     const std::function<absl::Status(int)>& task) {
     std::atomic<int> next{0};
     std::vector<std::thread> pool;
     for (int t = 0; t < 3; ++t) {
@@ -109,19 +115,23 @@ TEST_F(EvaluationTest, ThreadsDoNotChangeTheFigures) {
 TEST_F(EvaluationTest, BadOptionsAndFailuresAreReported) {
   EvaluationOptions o = options_;
   o.folds = 1000;
-  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, o).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, o).status().code(),
+            absl::StatusCode::kInvalidArgument);
   o = options_;
   o.robots = {19};
   const auto out = Evaluate(*data_, plane_, *features_, hyper_, o);
   EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(out.status().message().find("robot 19"), std::string_view::npos);
   o.robots = {};
-  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, o).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, o).status().code(),
+            absl::StatusCode::kInvalidArgument);
   // The runner's failure is the evaluation's.
-  const ParallelRunner failing = [](std::string_view, int, const std::function<absl::Status(int)>&) {
+  const ParallelRunner failing = [](std::string_view, int,
+                                    const std::function<absl::Status(int)>&) {
     return absl::CancelledError("stopped");
   };
-  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, options_, failing).status().code(), absl::StatusCode::kCancelled);
+  EXPECT_EQ(Evaluate(*data_, plane_, *features_, hyper_, options_, failing).status().code(),
+            absl::StatusCode::kCancelled);
   // Without the swarm rate there is none.
   o = options_;
   o.swarm_rate = false;
@@ -138,8 +148,8 @@ TEST(Tuning, PicksTheBestBalancedAccuracyAboveTheTprBound) {
     g.metrics = Metrics{tpr, 0, ba, 0, 0, 0};
     return g;
   };
-  const std::vector<GridPoint> grid = {point(0.2, 0.70, 0.74), point(0.4, 0.76, 0.70), point(0.6, 0.81, 0.72),
-                                       point(0.8, 0.90, 0.60)};
+  const std::vector<GridPoint> grid = {point(0.2, 0.70, 0.74), point(0.4, 0.76, 0.70),
+                                       point(0.6, 0.81, 0.72), point(0.8, 0.90, 0.60)};
   bool met = false;
   EXPECT_EQ(PickGridPoint(grid, 0.75, met).omega1, 0.6);
   EXPECT_TRUE(met);
@@ -178,7 +188,8 @@ TEST_F(EvaluationTest, TuneCoversTheGridAndPicksByTheRules) {
   EXPECT_EQ(t->knn_k, o.knn_ks[t->knn_best]);
   EXPECT_GE(t->knn_best_ba, t->knn_ba[1 - t->knn_best]);
   o.sigmas.clear();
-  EXPECT_EQ(Tune(*data_, plane_, *features_, o).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Tune(*data_, plane_, *features_, o).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

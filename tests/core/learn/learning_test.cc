@@ -25,7 +25,10 @@ namespace {
 
 TEST(Metrics, HandComputed) {
   Confusion c;
-  c.tp = 6; c.fn = 2; c.tn = 3; c.fp = 1;
+  c.tp = 6;
+  c.fn = 2;
+  c.tn = 3;
+  c.fp = 1;
   const Metrics m = FromConfusion(c, 0.5);
   EXPECT_DOUBLE_EQ(m.tpr, 0.75);
   EXPECT_DOUBLE_EQ(m.tnr, 0.75);
@@ -42,7 +45,8 @@ TEST(Metrics, HandComputed) {
 // Issue 14 §1: the swarm-rate agreement figures on hand-computed cases.
 TEST(SwarmRateAgreement, PerfectConstantAndReversedPredictors) {
   // Two groups of 4: simulated means 0.75 and 0.55; best 0.9 and 0.7; worst 0.6 and 0.4.
-  const std::vector<double> sim = {0.7, 0.8, 0.9, 0.6, 0.5, 0.7, 0.4, 0.6, 0.99};  // the 9th: a remainder
+  const std::vector<double> sim = {0.7, 0.8, 0.9, 0.6, 0.5,
+                                   0.7, 0.4, 0.6, 0.99};  // the 9th: a remainder
   const SwarmRateAgreement perfect = AgreeSwarmRates(sim, sim, 0.7, 4);
   EXPECT_EQ(perfect.runs, 9);
   EXPECT_NEAR(perfect.r, 1.0, 1e-12);
@@ -81,9 +85,10 @@ TEST(Svm, SeparableCaseIsLearntAlmostPerfectly) {
   // Robot converges exactly when its own target is on the +x side of its base: a rule the
   // features make easy to separate.
   const FocalPlane plane = *FocalPlane::Hexagonal(7);
-  const Dataset d = SyntheticDataset(plane, 400, Scenario::kConstrained, [&](const Assignment& a, int i) {
-    return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x;
-  });
+  const Dataset d =
+      SyntheticDataset(plane, 400, Scenario::kConstrained, [&](const Assignment& a, int i) {
+        return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x;
+      });
   const FeatureBuilder features(plane, false);
   const auto folds = MakeFolds(d.runs(), 5, 1);
   for (int robot : {0, 3}) {
@@ -100,11 +105,13 @@ TEST(Svm, SeparableCaseIsLearntAlmostPerfectly) {
 TEST(Svm, NoiseIsNotLearnt) {
   const FocalPlane plane = *FocalPlane::Hexagonal(7);
   Rng noise(9);
-  const Dataset d = SyntheticDataset(plane, 300, Scenario::kConstrained, [&](const Assignment&, int) { return noise.Uniform() < 0.5; });
+  const Dataset d = SyntheticDataset(plane, 300, Scenario::kConstrained,
+                                     [&](const Assignment&, int) { return noise.Uniform() < 0.5; });
   const FeatureBuilder features(plane, false);
   const auto folds = MakeFolds(d.runs(), 5, 1);
   std::vector<Metrics> m;
-  for (size_t f = 0; f < folds.size(); ++f) m.push_back(SvmFold(d, features, 0, Hyper{1.0, 1.0, 0}, folds, f)->metrics);
+  for (size_t f = 0; f < folds.size(); ++f)
+    m.push_back(SvmFold(d, features, 0, Hyper{1.0, 1.0, 0}, folds, f)->metrics);
   EXPECT_LT(MeanMetrics(m).ba, 0.62);
 }
 
@@ -113,7 +120,8 @@ TEST(Svm, OneClassGivesAConstantModel) {
   ASSERT_TRUE(m.ok());
   EXPECT_TRUE(m->coef.empty());
   EXPECT_GT(DecisionValue(*m, nullptr, std::vector<double>{5, 5}.data()), 0.0);
-  EXPECT_EQ(TrainRbfSvm({0, 1}, 2, {1, 0}, SvmParams{}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(TrainRbfSvm({0, 1}, 2, {1, 0}, SvmParams{}).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(Folds, EveryRunTestedOnce) {
@@ -148,8 +156,8 @@ TEST(Knn, HandComputedSmallCase) {
   run(0.0, 1);
   run(1.0, 1);
   run(10.0, 0);
-  run(0.4, 1);   // query: nearest is run 0 (converged)
-  run(9.0, 0);   // query: nearest is run 2
+  run(0.4, 1);  // query: nearest is run 0 (converged)
+  run(9.0, 0);  // query: nearest is run 2
   const Dataset d = *Dataset::FromRuns(h, runs);
   const KnnBaseline k1(plane, KnnParams{1, 36.0, 0.5});
   auto p = k1.Predict(d, {0, 1, 2}, d, {3, 4}, {0});

@@ -31,7 +31,8 @@ TEST(FeatureBuilder, LayoutOrderAndDimensions) {
   EXPECT_EQ(gen.Dimension(0), 21);
   std::vector<Vec2> targets(487);
   std::vector<Parity> parity(487, Parity::kClockwise);
-  for (int i = 0; i < 487; ++i) targets[static_cast<size_t>(i)] = {static_cast<double>(i), -static_cast<double>(i)};
+  for (int i = 0; i < 487; ++i)
+    targets[static_cast<size_t>(i)] = {static_cast<double>(i), -static_cast<double>(i)};
   parity[3] = Parity::kCounterClockwise;
   std::vector<double> f(21);
   gen.Raw(0, targets.data(), parity.data(), f.data());
@@ -47,18 +48,16 @@ TEST(FeatureBuilder, MinMaxScalingAndParityEncoding) {
   const FocalPlane plane = *FocalPlane::Hexagonal(2);
   const FeatureBuilder gen(plane, true, ParityEncoding{-0.5, 0.5});
   ASSERT_EQ(gen.Dimension(0), 6);
-  const std::vector<double> rows = {0, 10, 0, 5, 5, 1,
-                                    4, 20, 1, 5, 7, 0,
-                                    2, 15, 1, 5, 9, 1};
+  const std::vector<double> rows = {0, 10, 0, 5, 5, 1, 4, 20, 1, 5, 7, 0, 2, 15, 1, 5, 9, 1};
   const FeatureScaling s = gen.FitScaling(0, rows);
   std::vector<double> x = {4, 15, 1, 5, 9, 0};
   gen.Scale(0, s, x.data());
-  EXPECT_DOUBLE_EQ(x[0], 1.0);    // max -> 1
-  EXPECT_DOUBLE_EQ(x[1], 0.0);    // middle -> 0
-  EXPECT_DOUBLE_EQ(x[2], 0.5);    // parity 1 -> +0.5
-  EXPECT_DOUBLE_EQ(x[3], 0.0);    // constant feature -> 0
+  EXPECT_DOUBLE_EQ(x[0], 1.0);  // max -> 1
+  EXPECT_DOUBLE_EQ(x[1], 0.0);  // middle -> 0
+  EXPECT_DOUBLE_EQ(x[2], 0.5);  // parity 1 -> +0.5
+  EXPECT_DOUBLE_EQ(x[3], 0.0);  // constant feature -> 0
   EXPECT_DOUBLE_EQ(x[4], 1.0);
-  EXPECT_DOUBLE_EQ(x[5], -0.5);   // parity 0 -> -0.5
+  EXPECT_DOUBLE_EQ(x[5], -0.5);  // parity 0 -> -0.5
   std::vector<double> y = {0, 10, 0, 5, 5, 1};
   gen.Scale(0, s, y.data());
   EXPECT_DOUBLE_EQ(y[0], -1.0);
@@ -81,7 +80,8 @@ TEST(FeatureBuilder, ClearanceFeatures) {
   const ArmLengths arms;
   // Robot 0 at alpha 0, beta 90: beta arm (7.4, 0)-(7.4, 15). Robot 1 at alpha 180, beta 90:
   // beta arm (15, 0)-(15, -15). Closest points (7.4, 0) and (15, 0): 7.6 mm, clearance 3.6 mm.
-  std::vector<Vec2> t = {ForwardKinematics(arms, {0, 0}, {0, 90}), ForwardKinematics(arms, {22.4, 0}, {180, 90})};
+  std::vector<Vec2> t = {ForwardKinematics(arms, {0, 0}, {0, 90}),
+                         ForwardKinematics(arms, {22.4, 0}, {180, 90})};
   std::vector<Parity> p(2, Parity::kClockwise);
   std::vector<double> f(5);
   cons.Raw(0, t.data(), p.data(), f.data());
@@ -155,14 +155,17 @@ class BundleTest : public ::testing::Test {
   void SetUp() override {
     dir_ = testing::TempDir("bundle");
     plane_ = *FocalPlane::Hexagonal(19);
-    data_ = std::make_unique<Dataset>(SyntheticDataset(plane_, 120, Scenario::kGeneralized, [&](const Assignment& a, int i) {
-      return a.targets[static_cast<size_t>(i)].y > plane_.robot(i).base.y || a.parity[static_cast<size_t>(i)] == Parity::kClockwise;
-    }));
+    data_ = std::make_unique<Dataset>(
+        SyntheticDataset(plane_, 120, Scenario::kGeneralized, [&](const Assignment& a, int i) {
+          return a.targets[static_cast<size_t>(i)].y > plane_.robot(i).base.y ||
+                 a.parity[static_cast<size_t>(i)] == Parity::kClockwise;
+        }));
     const FeatureBuilder features(plane_, true);
     std::vector<int> train, calib;
     for (int r = 0; r < 120; ++r) (r % 5 == 0 ? calib : train).push_back(r);
     std::vector<RobotModel> models;
-    for (int i = 0; i < 19; ++i) models.push_back(*TrainRobot(*data_, features, i, Hyper{0.8, 1.2, 0}, train, calib));
+    for (int i = 0; i < 19; ++i)
+      models.push_back(*TrainRobot(*data_, features, i, Hyper{0.8, 1.2, 0}, train, calib));
     BundleInfo info;
     info.layout = "hex-19";
     info.scenario = Scenario::kGeneralized;
@@ -193,7 +196,8 @@ TEST_F(BundleTest, RoundTripGivesIdenticalDecisionValues) {
     const int run = static_cast<int>(rng.Below(120));
     const RunRecord r = data_->Run(run);
     for (int i = 0; i < 19; ++i) {
-      EXPECT_EQ(loaded->Decision(i, r.targets.data(), r.parity.data()), bundle_->Decision(i, r.targets.data(), r.parity.data()));
+      EXPECT_EQ(loaded->Decision(i, r.targets.data(), r.parity.data()),
+                bundle_->Decision(i, r.targets.data(), r.parity.data()));
     }
     EXPECT_EQ(loaded->model(3).platt.a, bundle_->model(3).platt.a);
   }
@@ -205,7 +209,8 @@ TEST_F(BundleTest, ClearanceFeaturesRoundTrip) {
   std::vector<int> train, calib;
   for (int r = 0; r < 120; ++r) (r % 5 == 0 ? calib : train).push_back(r);
   std::vector<RobotModel> models;
-  for (int i = 0; i < 19; ++i) models.push_back(*TrainRobot(*data_, features, i, Hyper{0.8, 1.2, 0}, train, calib));
+  for (int i = 0; i < 19; ++i)
+    models.push_back(*TrainRobot(*data_, features, i, Hyper{0.8, 1.2, 0}, train, calib));
   BundleInfo info = bundle_->info();
   info.features = options;
   const ModelBundle built = *BuildBundle(info, *data_, std::move(models));
@@ -218,7 +223,8 @@ TEST_F(BundleTest, ClearanceFeaturesRoundTrip) {
   for (int run : {0, 7, 33}) {
     const RunRecord r = data_->Run(run);
     for (int i = 0; i < 19; ++i) {
-      EXPECT_EQ(loaded->Decision(i, r.targets.data(), r.parity.data()), built.Decision(i, r.targets.data(), r.parity.data()));
+      EXPECT_EQ(loaded->Decision(i, r.targets.data(), r.parity.data()),
+                built.Decision(i, r.targets.data(), r.parity.data()));
     }
   }
 }

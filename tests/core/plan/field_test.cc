@@ -1,5 +1,5 @@
-// Fields of targets (core/plan/field.h): generation, reachability, priorities, the CSV round trip and
-// its errors.
+// Fields of targets (core/plan/field.h): generation, reachability, priorities, the CSV round trip
+// and its errors.
 #include "core/plan/field.h"
 
 #include <cmath>
@@ -71,10 +71,12 @@ TEST(Field, PrioritiesFollowTheirSharesAndSeedsRepeat) {
   }
   EXPECT_NE(a->targets()[0].position.x, c->targets()[0].position.x);
   options.priorities = 0;
-  EXPECT_EQ(Field::Generate(plane, ArmLengths{}, options, 1).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Field::Generate(plane, ArmLengths{}, options, 1).status().code(),
+            absl::StatusCode::kInvalidArgument);
   options.priorities = 3;
   options.targets_per_robot = -1;
-  EXPECT_EQ(Field::Generate(plane, ArmLengths{}, options, 1).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(Field::Generate(plane, ArmLengths{}, options, 1).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(Field, CsvRoundTripIsExact) {
@@ -103,12 +105,12 @@ TEST(Field, ImportSkipsUnreachableTargetsAndNamesBadLines) {
   // Target 5 lies at the base (in the annulus' hole), 6 far off the plane; columns in another
   // order, and an extra column, are fine.
   auto field = Field::ReadCsv(WriteTempFile("field-ok.csv",
-                                       "priority,note,target_id,x_mm,y_mm\n"
-                                       "1,a,10,15.0,0.0\n"
-                                       "2,b,11,-10.0,12.0\n"
-                                       "# a comment\n"
-                                       "3,c,5,0.0,0.0\n"
-                                       "1,d,6,900.0,0.0\n"),
+                                            "priority,note,target_id,x_mm,y_mm\n"
+                                            "1,a,10,15.0,0.0\n"
+                                            "2,b,11,-10.0,12.0\n"
+                                            "# a comment\n"
+                                            "3,c,5,0.0,0.0\n"
+                                            "1,d,6,900.0,0.0\n"),
                               plane, arms);
   ASSERT_TRUE(field.ok()) << field.status();
   EXPECT_EQ(field->targets().size(), 2u);
@@ -122,23 +124,26 @@ TEST(Field, ImportSkipsUnreachableTargetsAndNamesBadLines) {
     const char* message;
   };
   for (const Bad& b : {
-           Bad{"target_id,x_mm,y_mm,priority\n1,15,0,1\n2,abc,0,1\n", absl::StatusCode::kInvalidArgument,
+           Bad{"target_id,x_mm,y_mm,priority\n1,15,0,1\n2,abc,0,1\n",
+               absl::StatusCode::kInvalidArgument,
                ":3: column 'x_mm': 'abc' is not a finite number"},
-           Bad{"target_id,x_mm,y_mm,priority\n1,15,0,1\n1,16,0,2\n", absl::StatusCode::kInvalidArgument,
-               ":3: target_id 1 is given twice (also line 2)"},
+           Bad{"target_id,x_mm,y_mm,priority\n1,15,0,1\n1,16,0,2\n",
+               absl::StatusCode::kInvalidArgument, ":3: target_id 1 is given twice (also line 2)"},
            Bad{"target_id,x_mm,y_mm,priority\n1,15,0,0\n", absl::StatusCode::kInvalidArgument,
                ":2: column 'priority': 0 is not in 1..1000000"},
            Bad{"target_id,x_mm,y_mm,priority\n1.5,15,0,1\n", absl::StatusCode::kInvalidArgument,
                ":2: column 'target_id': '1.5' is not an integer"},
-           Bad{"target_id,x_mm,priority\n1,15,1\n", absl::StatusCode::kInvalidArgument, "no column 'y_mm'"},
+           Bad{"target_id,x_mm,priority\n1,15,1\n", absl::StatusCode::kInvalidArgument,
+               "no column 'y_mm'"},
            Bad{"target_id,x_mm,y_mm,priority\n1,15,0\n", absl::StatusCode::kInvalidArgument, ":2:"},
        }) {
     auto bad = Field::ReadCsv(WriteTempFile("field-bad.csv", b.text), plane, arms);
     EXPECT_EQ(bad.status().code(), b.code) << b.text << bad.status();
     EXPECT_NE(bad.status().message().find(b.message), std::string::npos) << bad.status();
   }
-  EXPECT_EQ(Field::ReadCsv(::testing::TempDir() + "/no-such-field.csv", plane, arms).status().code(),
-            absl::StatusCode::kNotFound);
+  EXPECT_EQ(
+      Field::ReadCsv(::testing::TempDir() + "/no-such-field.csv", plane, arms).status().code(),
+      absl::StatusCode::kNotFound);
 }
 
 }  // namespace

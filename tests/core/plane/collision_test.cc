@@ -18,7 +18,7 @@ TEST(CollisionModel, NeighboursFoldedDoNotCollide) {
 TEST(CollisionModel, ArmsPointingAtEachOtherCollide) {
   const ArmLengths arms;
   const CollisionModel model;
-  const Segment a = BetaArm(arms, {0, 0}, {0.0, 0.0});    // fibre at (22.4, 0)
+  const Segment a = BetaArm(arms, {0, 0}, {0.0, 0.0});       // fibre at (22.4, 0)
   const Segment b = BetaArm(arms, {22.4, 0}, {180.0, 0.0});  // fibre at (0, 0)
   EXPECT_TRUE(model.RobotsCollide(a, b));
   EXPECT_LT(model.RobotClearance(a, b), 0.0);

@@ -71,7 +71,8 @@ TEST(FocalPlane, RejectsCoincidentBases) {
   std::vector<RobotSite> sites(2);
   sites[0].base = {0, 0};
   sites[1].base = {0.5, 0};
-  EXPECT_EQ(FocalPlane::FromSites("x", 22.4, sites, {}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FocalPlane::FromSites("x", 22.4, sites, {}).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(FocalPlane, ReadsTheSdssVWokTables) {
@@ -93,7 +94,8 @@ TEST(FocalPlane, ReadsTheSdssVWokTables) {
   int one_pitch = 0;
   for (const Fiducial& f : plane->fiducials()) {
     double nearest = 1e9;
-    for (const RobotSite& r : plane->robots()) nearest = std::min(nearest, Norm(r.base - f.position));
+    for (const RobotSite& r : plane->robots())
+      nearest = std::min(nearest, Norm(r.base - f.position));
     EXPECT_GT(nearest, 22.3) << f.name;
     one_pitch += std::abs(nearest - 22.4) < 0.1 ? 1 : 0;
   }
@@ -104,12 +106,16 @@ class WokFiles : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = testing::TempDir("wok");
-    Write("wokCoords.csv", ",wokID,holeID,holeType,xWok,yWok\n0,w,R0C0,Boss,0,0\n1,w,R0C1,Boss,22.4,0\n2,w,R0C2,Fiducial,44.8,0\n");
+    Write("wokCoords.csv",
+          ",wokID,holeID,holeType,xWok,yWok\n0,w,R0C0,Boss,0,0\n1,w,R0C1,Boss,22.4,0\n2,w,R0C2,"
+          "Fiducial,44.8,0\n");
     Write("positionerTable.csv", ",positionerID,holeID\n0,10,R0C0\n1,11,R0C1\n");
     Write("fiducialCoords.csv", ",id,xWok,yWok,holeID\n0,F0,44.8,0,R0C2\n");
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
-  void Write(const std::string& name, const std::string& text) { std::ofstream(dir_ + "/" + name) << text; }
+  void Write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ + "/" + name) << text;
+  }
   std::string dir_;
 };
 
@@ -132,7 +138,8 @@ TEST_F(WokFiles, UnknownHoleIsReportedWithItsLine) {
   Write("positionerTable.csv", ",positionerID,holeID\n0,10,R0C0\n1,11,R9C9\n");
   auto plane = FocalPlane::LoadSdssWok(dir_);
   EXPECT_EQ(plane.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(plane.status().message().find("positionerTable.csv:3"), std::string::npos) << plane.status();
+  EXPECT_NE(plane.status().message().find("positionerTable.csv:3"), std::string::npos)
+      << plane.status();
   EXPECT_NE(plane.status().message().find("R9C9"), std::string::npos);
 }
 
@@ -176,9 +183,12 @@ namespace {
 
 // Found by the bundle fuzzer: a base far beyond any focal plane overflowed the neighbour grid.
 TEST(FocalPlane, BasesMustBeFiniteAndWithinAKilometre) {
-  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}, {9e182, 0}}).status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}, {0, std::nan("")}}).status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}}, {{-2e6, 0}}).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}, {9e182, 0}}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}, {0, std::nan("")}}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FocalPlane::FromBases("x", {{0, 0}}, {{-2e6, 0}}).status().code(),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_TRUE(FocalPlane::FromBases("x", {{0, 0}, {22.4, 0}}).ok());
 }
 

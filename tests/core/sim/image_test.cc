@@ -53,7 +53,9 @@ TEST(Png, ChunksCrcsAndPixelsDecode) {
   EXPECT_EQ(types.back(), "IEND");
   std::vector<unsigned char> raw(3 * (1 + 5 * 3));
   uLongf raw_size = static_cast<uLongf>(raw.size());
-  ASSERT_EQ(uncompress(raw.data(), &raw_size, reinterpret_cast<const Bytef*>(idat.data()), static_cast<uLong>(idat.size())), Z_OK);
+  ASSERT_EQ(uncompress(raw.data(), &raw_size, reinterpret_cast<const Bytef*>(idat.data()),
+                       static_cast<uLong>(idat.size())),
+            Z_OK);
   ASSERT_EQ(raw_size, raw.size());
   for (int y = 0; y < 3; ++y) {
     const unsigned char* row = &raw[static_cast<size_t>(y) * 16];

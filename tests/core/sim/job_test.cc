@@ -31,7 +31,8 @@ TEST(Job, RunKIsTheSeededDrawOrTheGivenAssignment) {
   EXPECT_EQ(given->converged, expected.converged);
   Assignment short_one = a;
   short_one.targets.pop_back();
-  EXPECT_EQ(SimulateJobRun(sim, sampler, 1, 0, 0, &short_one).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(SimulateJobRun(sim, sampler, 1, 0, 0, &short_one).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(Job, SummaryOfHandMadeRuns) {

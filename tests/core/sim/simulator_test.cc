@@ -13,7 +13,8 @@ Assignment SampleAssignment(const FocalPlane& plane, const Simulator& sim, Scena
                             std::uint64_t seed) {
   SamplerOptions options;
   options.scenario = scenario;
-  const TargetSampler sampler(plane, sim.params().arms, sim.params().collision, sim.grid(), options);
+  const TargetSampler sampler(plane, sim.params().arms, sim.params().collision, sim.grid(),
+                              options);
   Rng rng(seed);
   auto a = sampler.Sample(rng);
   ASTROCONV_CHECK(a.ok());
@@ -24,8 +25,12 @@ Assignment SampleAssignment(const FocalPlane& plane, const Simulator& sim, Scena
 // simulator's own bookkeeping: real trigonometry from the reported poses.
 class StepAuditor {
  public:
-  StepAuditor(const FocalPlane& p, const SimulatorParams& sp, const PoseGrid& g, const Assignment& a)
-      : plane(p), params(sp), grid(g), assignment(a),
+  StepAuditor(const FocalPlane& p, const SimulatorParams& sp, const PoseGrid& g,
+              const Assignment& a)
+      : plane(p),
+        params(sp),
+        grid(g),
+        assignment(a),
         pairs(p.RobotPairsWithin(sp.collision.RobotPairRangeMm(sp.arms))),
         fid_pairs(p.FiducialPairsWithin(sp.collision.FiducialRangeMm(sp.arms))) {}
 
@@ -54,8 +59,12 @@ class StepAuditor {
         }
       }
     }
-    for (auto [i, j] : pairs) collisions += params.collision.RobotsCollide(beta[static_cast<size_t>(i)], beta[static_cast<size_t>(j)]);
-    for (auto [i, f] : fid_pairs) collisions += params.collision.FiducialCollides(plane.fiducials()[static_cast<size_t>(f)].position, beta[static_cast<size_t>(i)]);
+    for (auto [i, j] : pairs)
+      collisions += params.collision.RobotsCollide(beta[static_cast<size_t>(i)],
+                                                   beta[static_cast<size_t>(j)]);
+    for (auto [i, f] : fid_pairs)
+      collisions += params.collision.FiducialCollides(
+          plane.fiducials()[static_cast<size_t>(f)].position, beta[static_cast<size_t>(i)]);
     previous = poses;
   }
 };
@@ -66,9 +75,11 @@ void ExpectCleanRuns(const FocalPlane& plane, Scenario scenario, int runs) {
   auto sim = Simulator::Create(plane, params);
   ASSERT_TRUE(sim.ok());
   for (int r = 0; r < runs; ++r) {
-    const Assignment a = SampleAssignment(plane, *sim, scenario, RunSeed(100, static_cast<std::uint64_t>(r)));
+    const Assignment a =
+        SampleAssignment(plane, *sim, scenario, RunSeed(100, static_cast<std::uint64_t>(r)));
     StepAuditor audit(plane, sim->params(), sim->grid(), a);
-    auto result = sim->Run(a, [&](int step, const std::vector<GridPose>& poses) { audit(step, poses); });
+    auto result =
+        sim->Run(a, [&](int step, const std::vector<GridPose>& poses) { audit(step, poses); });
     ASSERT_TRUE(result.ok());
     EXPECT_EQ(audit.collisions, 0) << plane.name() << " run " << r;
     EXPECT_EQ(audit.bad_moves, 0) << plane.name() << " run " << r;
@@ -116,7 +127,9 @@ TEST(Simulator, ConvergedRobotsAreWithinOneStepOfTheirTargets) {
   int converged = 0;
   for (int i = 0; i < plane.robot_count(); ++i) {
     const RobotOutcome& o = result->robots[static_cast<size_t>(i)];
-    auto target = InverseKinematics(sim->params().arms, plane.robot(i).base, a.targets[static_cast<size_t>(i)], a.parity[static_cast<size_t>(i)]);
+    auto target =
+        InverseKinematics(sim->params().arms, plane.robot(i).base,
+                          a.targets[static_cast<size_t>(i)], a.parity[static_cast<size_t>(i)]);
     double da = std::fmod(std::abs(o.final_pose.alpha_deg - target->alpha_deg), 360.0);
     da = std::min(da, 360.0 - da);
     const double db = std::abs(o.final_pose.beta_deg - target->beta_deg);
@@ -127,7 +140,8 @@ TEST(Simulator, ConvergedRobotsAreWithinOneStepOfTheirTargets) {
       EXPECT_GE(o.arrival_step, 1);
       EXPECT_LE(o.arrival_step, result->steps);
       const Vec2 fibre = ForwardKinematics(sim->params().arms, plane.robot(i).base, o.final_pose);
-      EXPECT_LT(Norm(fibre - a.targets[static_cast<size_t>(i)]), 0.06);  // 0.1 deg at 22.4 mm + rounding
+      EXPECT_LT(Norm(fibre - a.targets[static_cast<size_t>(i)]),
+                0.06);  // 0.1 deg at 22.4 mm + rounding
     } else {
       EXPECT_EQ(o.arrival_step, -1);
     }

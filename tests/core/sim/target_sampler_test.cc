@@ -53,7 +53,8 @@ TEST_F(SamplerTest, TargetsAreReachableAndRadiusSquaredIsUniform) {
   EXPECT_LT(KsDistance(angle), critical);
   // And the test can fail: r (not r^2) uniform is far from it.
   std::vector<double> r;
-  for (double v : r2) r.push_back((std::sqrt(lo + v * (hi - lo)) - std::sqrt(lo)) / (std::sqrt(hi) - std::sqrt(lo)));
+  for (double v : r2)
+    r.push_back((std::sqrt(lo + v * (hi - lo)) - std::sqrt(lo)) / (std::sqrt(hi) - std::sqrt(lo)));
   EXPECT_GT(KsDistance(r), critical);
 }
 
@@ -65,12 +66,15 @@ TEST_F(SamplerTest, DecollidedTargetPosesDoNotCollide) {
     ASSERT_TRUE(a.ok());
     std::vector<Segment> beta;
     for (int i = 0; i < plane_.robot_count(); ++i) {
-      auto pose = InverseKinematics(arms_, plane_.robot(i).base, a->targets[static_cast<size_t>(i)], a->parity[static_cast<size_t>(i)]);
+      auto pose = InverseKinematics(arms_, plane_.robot(i).base, a->targets[static_cast<size_t>(i)],
+                                    a->parity[static_cast<size_t>(i)]);
       ASSERT_TRUE(pose.ok());
       beta.push_back(BetaArm(arms_, plane_.robot(i).base, grid_.ToPose(grid_.Round(*pose))));
     }
     for (auto [i, j] : plane_.RobotPairsWithin(collision_.RobotPairRangeMm(arms_))) {
-      ASSERT_FALSE(collision_.RobotsCollide(beta[static_cast<size_t>(i)], beta[static_cast<size_t>(j)])) << i << " " << j;
+      ASSERT_FALSE(
+          collision_.RobotsCollide(beta[static_cast<size_t>(i)], beta[static_cast<size_t>(j)]))
+          << i << " " << j;
     }
   }
 }
@@ -84,9 +88,12 @@ TEST_F(SamplerTest, WithoutDecollisionSomeTargetPosesCollide) {
   ASSERT_TRUE(a.ok());
   int collisions = 0;
   for (auto [i, j] : plane_.RobotPairsWithin(collision_.RobotPairRangeMm(arms_))) {
-    auto pi = InverseKinematics(arms_, plane_.robot(i).base, a->targets[static_cast<size_t>(i)], a->parity[static_cast<size_t>(i)]);
-    auto pj = InverseKinematics(arms_, plane_.robot(j).base, a->targets[static_cast<size_t>(j)], a->parity[static_cast<size_t>(j)]);
-    collisions += collision_.RobotsCollide(BetaArm(arms_, plane_.robot(i).base, *pi), BetaArm(arms_, plane_.robot(j).base, *pj));
+    auto pi = InverseKinematics(arms_, plane_.robot(i).base, a->targets[static_cast<size_t>(i)],
+                                a->parity[static_cast<size_t>(i)]);
+    auto pj = InverseKinematics(arms_, plane_.robot(j).base, a->targets[static_cast<size_t>(j)],
+                                a->parity[static_cast<size_t>(j)]);
+    collisions += collision_.RobotsCollide(BetaArm(arms_, plane_.robot(i).base, *pi),
+                                           BetaArm(arms_, plane_.robot(j).base, *pj));
   }
   EXPECT_GT(collisions, 0);
 }
