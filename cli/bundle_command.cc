@@ -209,21 +209,21 @@ absl::Status Merge(const std::vector<std::string>& args) {
     JsonWriter w;
     w.BeginObject()
         .Key("robots")
-        .Int((reloaded)->robots())
+        .Int(reloaded->robots())
         .Key("shards")
         .Int(static_cast<int64_t>(flags.positional().size()))
         .Key("support_vectors")
-        .Int((reloaded)->support_vectors())
+        .Int(reloaded->support_vectors())
         .Key("bundle")
         .String(flags.Get("out"))
         .Key("bundle_checksum")
-        .String((reloaded)->checksum())
+        .String(reloaded->checksum())
         .EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
     std::printf("merged %zu shards into %s: %d robots, %ld support vectors (%s)\n",
-                flags.positional().size(), flags.Get("out").c_str(), (reloaded)->robots(),
-                (reloaded)->support_vectors(), (reloaded)->checksum().c_str());
+                flags.positional().size(), flags.Get("out").c_str(), reloaded->robots(),
+                reloaded->support_vectors(), reloaded->checksum().c_str());
   }
   return absl::OkStatus();
 }

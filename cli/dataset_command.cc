@@ -12,6 +12,7 @@
 #include "core/base/json_writer.h"
 #include "core/base/status_macros.h"
 #include "core/data/dataset.h"
+#include "core/sim/job.h"
 
 namespace astroconv::cli {
 namespace {
@@ -32,15 +33,15 @@ absl::Status Summary(const std::vector<std::string>& args) {
     return absl::InvalidArgumentError("give exactly one dataset FILE");
   const std::string path = flags.positional()[0];
   ASTROCONV_ASSIGN_OR_RETURN(auto d, Dataset::Load(path, /*allow_incomplete=*/true));
-  long collisions = 0, progressing = 0, not_converged = 0;
-  long reasons[3] = {0, 0, 0};
+  // The completed runs' collisions, stop reasons and progressing share (an interrupted job's
+  // file may hold fewer than its runs).
+  std::vector<RunSummary> done;
   for (int i = 0; i < d.runs(); ++i) {
-    if (!d.done(i)) continue;
-    collisions += d.collisions(i);
-    progressing += d.progressing(i);
-    for (int k = 0; k < d.robots(); ++k) not_converged += d.converged(i, k) ? 0 : 1;
-    ++reasons[static_cast<int>(d.stop_reason(i))];
+    if (d.done(i)) done.push_back(SummarizeRun(d.Run(i)));
   }
+  const JobSummary summary = SummarizeJob(done, d.robots());
+  const long collisions = summary.collisions;
+  const long* reasons = summary.stop_reasons;
   const auto& h = d.header();
   if (flags.Has("json")) {
     JsonWriter w;
@@ -70,9 +71,7 @@ absl::Status Summary(const std::vector<std::string>& args) {
         .Key("collisions")
         .Int(collisions)
         .Key("non_converged_progressing_share")
-        .Double(not_converged
-                    ? static_cast<double>(progressing) / static_cast<double>(not_converged)
-                    : 0.0)
+        .Double(summary.progressing_share)
         .Key("stop_reasons")
         .BeginObject()
         .Key("all_converged")
@@ -164,10 +163,10 @@ absl::Status Merge(const std::vector<std::string>& args) {
       auto writer, DatasetWriter::Create(flags.Get("out"), merged, flags.Has("overwrite")));
   for (const Shard& sh : shards) {
     for (int k = 0; k < sh.data->runs(); ++k) {
-      ASTROCONV_RETURN_IF_ERROR((writer)->Write(sh.header.first_run + k, sh.data->Run(k)));
+      ASTROCONV_RETURN_IF_ERROR(writer->Write(sh.header.first_run + k, sh.data->Run(k)));
     }
   }
-  ASTROCONV_RETURN_IF_ERROR((writer)->Close());
+  ASTROCONV_RETURN_IF_ERROR(writer->Close());
   ASTROCONV_ASSIGN_OR_RETURN(auto out, Dataset::Load(flags.Get("out")));
   if (flags.Has("json")) {
     JsonWriter w;

@@ -472,14 +472,9 @@ absl::Status EvaluateCommand(const std::vector<std::string>& args) {
   }
   options.swarm_rate = !flags.Has("no-rate");
   options.rate_fraction = *rate_fraction;
-  const bool show = !flags.Has("quiet");
-  const ParallelRunner runner = [&](std::string_view stage, int count,
-                                    const std::function<absl::Status(int)>& task) {
-    Progress progress(std::string(stage), count, 0, show);
-    return ParallelFor(count, *threads, task, &progress);
-  };
   ASTROCONV_ASSIGN_OR_RETURN(const Evaluation e,
-                             Evaluate(*data, *plane, features, hyper, options, runner));
+                             Evaluate(*data, *plane, features, hyper, options,
+                                      ProgressRunner(*threads, !flags.Has("quiet"))));
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 

@@ -7,12 +7,15 @@
 #include <atomic>
 #include <functional>
 #include <mutex>
+#include <string>
+#include <string_view>
 #include <thread>
 #include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "cli/progress.h"
+#include "core/base/parallel_runner.h"
 
 namespace astroconv::cli {
 
@@ -52,6 +55,16 @@ inline absl::Status ParallelFor(int count, int threads,
   for (auto& t : pool) t.join();
   if (progress) progress->Finish(already + done.load());
   return failure;
+}
+
+// A ParallelRunner for the core's computations: ParallelFor on `threads` threads, with a
+// progress line per stage (none when `show` is false).
+inline ParallelRunner ProgressRunner(int threads, bool show) {
+  return [threads, show](std::string_view stage, int count,
+                         const std::function<absl::Status(int)>& task) {
+    Progress progress(std::string(stage), count, 0, show);
+    return ParallelFor(count, threads, task, &progress);
+  };
 }
 
 }  // namespace astroconv::cli

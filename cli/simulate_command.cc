@@ -415,10 +415,9 @@ absl::Status SimulateCommand(const std::vector<std::string>& args) {
   const long already = static_cast<long>(n_runs - pending.size());
   const auto start = std::chrono::steady_clock::now();
   if (flags.Has("trajectory")) {
-    Rng rng(RunSeed(*seed, static_cast<std::uint64_t>(first_run)));
     ASTROCONV_ASSIGN_OR_RETURN(
-        auto assignment,
-        given ? absl::StatusOr<Assignment>(given->assignments[0]) : sampler.Sample(rng));
+        const Assignment assignment,
+        JobAssignment(sampler, *seed, first_run, 0, given ? &given->assignments[0] : nullptr));
     absl::StatusOr<RunResult> result = absl::UnknownError("not run");
     ASTROCONV_RETURN_IF_ERROR(WriteTrajectory(sim, assignment, flags.Get("trajectory"), result));
     if (!result.ok()) return result.status();

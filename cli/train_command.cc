@@ -152,11 +152,11 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         .Key("seconds")
         .Double(seconds)
         .Key("support_vectors")
-        .Int((reloaded)->support_vectors())
+        .Int(reloaded->support_vectors())
         .Key("bundle")
         .String(flags.Get("out"))
         .Key("bundle_checksum")
-        .String((reloaded)->checksum())
+        .String(reloaded->checksum())
         .Key("bundle_bytes")
         .Int(static_cast<int64_t>(std::filesystem::file_size(flags.Get("out"))))
         .Key("scenario")
@@ -168,15 +168,15 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         .Key("calibration_runs")
         .Int(info.calibration_runs)
         .Key("stored_runs")
-        .Int((reloaded)->stored_runs())
+        .Int(reloaded->stored_runs())
         .EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
     std::printf(
         "trained %d robots on %d runs (%d held out for calibration) in %.1f s: %ld support "
         "vectors, bundle %s (%s)\n",
-        robots, info.training_runs, info.calibration_runs, seconds, (reloaded)->support_vectors(),
-        flags.Get("out").c_str(), (reloaded)->checksum().c_str());
+        robots, info.training_runs, info.calibration_runs, seconds, reloaded->support_vectors(),
+        flags.Get("out").c_str(), reloaded->checksum().c_str());
   }
   return absl::OkStatus();
 }

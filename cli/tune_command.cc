@@ -198,13 +198,9 @@ absl::Status TuneCommand(const std::vector<std::string>& args) {
   options.sigmas = *sigmas;
   for (double k : *ks) options.knn_ks.push_back(static_cast<int>(k));
   SilenceLibsvm();
-  const bool show = !flags.Has("quiet");
-  const ParallelRunner runner = [&](std::string_view stage, int count,
-                                    const std::function<absl::Status(int)>& task) {
-    Progress progress(std::string(stage), count, 0, show);
-    return ParallelFor(count, *threads, task, &progress);
-  };
-  ASTROCONV_ASSIGN_OR_RETURN(const Tuning tuning, Tune(*data, *plane, features, options, runner));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      const Tuning tuning,
+      Tune(*data, *plane, features, options, ProgressRunner(*threads, !flags.Has("quiet"))));
   const size_t nr = options.robots.size(), nf = static_cast<size_t>(tuning.folds);
   const int knn_k = tuning.knn_k;
 

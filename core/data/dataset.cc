@@ -643,9 +643,9 @@ absl::Status Dataset::Save(const std::string& path, bool overwrite) const {
   ASTROCONV_ASSIGN_OR_RETURN(auto writer, DatasetWriter::Create(path, header_, overwrite));
   for (int i = 0; i < runs(); ++i) {
     if (!done(i)) continue;
-    ASTROCONV_RETURN_IF_ERROR((writer)->Write(i, Run(i)));
+    ASTROCONV_RETURN_IF_ERROR(writer->Write(i, Run(i)));
   }
-  return (writer)->Close();
+  return writer->Close();
 }
 
 int Dataset::completed_runs() const {

@@ -93,12 +93,6 @@ absl::StatusOr<SwarmRateEvaluation> EvaluateSwarmRate(const Dataset& data, const
 
 }  // namespace
 
-absl::Status SequentialRunner(std::string_view, int count,
-                              const std::function<absl::Status(int)>& task) {
-  for (int k = 0; k < count; ++k) ASTROCONV_RETURN_IF_ERROR(task(k));
-  return absl::OkStatus();
-}
-
 absl::StatusOr<Evaluation> Evaluate(const Dataset& data, const FocalPlane& plane,
                                     const FeatureBuilder& features, const HyperTable& hyper,
                                     const EvaluationOptions& options, const ParallelRunner& run) {

@@ -15,6 +15,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/base/parallel_runner.h"
 #include "core/data/dataset.h"
 #include "core/learn/metrics.h"
 #include "core/model/features.h"
@@ -22,14 +23,6 @@
 #include "core/plane/focal_plane.h"
 
 namespace astroconv {
-
-// Runs task(k) for k in [0, count), in any order and on any threads, and returns the first
-// failure (by k) or OK; `stage` names the work for progress reports. Thread pools live at the
-// program edges (cli/parallel.h); the default, SequentialRunner, runs them in order.
-using ParallelRunner = std::function<absl::Status(std::string_view stage, int count,
-                                                  const std::function<absl::Status(int)>& task)>;
-absl::Status SequentialRunner(std::string_view stage, int count,
-                              const std::function<absl::Status(int)>& task);
 
 struct EvaluationOptions {
   int folds = 10;

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/base/parallel_runner.h"
 #include "core/data/dataset.h"
-#include "core/learn/evaluation.h"
 #include "core/learn/metrics.h"
 #include "core/model/features.h"
 #include "core/model/hyperparameters.h"

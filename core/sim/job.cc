@@ -5,15 +5,19 @@
 
 namespace astroconv {
 
+absl::StatusOr<Assignment> JobAssignment(const TargetSampler& sampler, std::uint64_t seed,
+                                         std::int64_t first_run, int index,
+                                         const Assignment* given) {
+  if (given != nullptr) return *given;
+  Rng rng(RunSeed(seed, static_cast<std::uint64_t>(first_run + index)));
+  return sampler.Sample(rng);
+}
+
 absl::StatusOr<RunRecord> SimulateJobRun(const Simulator& sim, const TargetSampler& sampler,
                                          std::uint64_t seed, std::int64_t first_run, int index,
                                          const Assignment* given) {
-  Assignment sampled;
-  if (given == nullptr) {
-    Rng rng(RunSeed(seed, static_cast<std::uint64_t>(first_run + index)));
-    ASTROCONV_ASSIGN_OR_RETURN(sampled, sampler.Sample(rng));
-  }
-  const Assignment& assignment = given != nullptr ? *given : sampled;
+  ASTROCONV_ASSIGN_OR_RETURN(const Assignment assignment,
+                             JobAssignment(sampler, seed, first_run, index, given));
   ASTROCONV_ASSIGN_OR_RETURN(const RunResult result, sim.Run(assignment));
   return MakeRunRecord(assignment, result);
 }

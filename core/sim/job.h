@@ -17,6 +17,12 @@
 
 namespace astroconv {
 
+// The assignment of run `index` of a job: `given` when it is not null, else the sampler's draw
+// with RunSeed(seed, first_run + index). Error: the sampler's.
+absl::StatusOr<Assignment> JobAssignment(const TargetSampler& sampler, std::uint64_t seed,
+                                         std::int64_t first_run, int index,
+                                         const Assignment* given);
+
 // Run `index` of the job: the given assignment when `given` is not null, else the one the
 // sampler draws with RunSeed(seed, first_run + index); simulated. Errors: the sampler's or the
 // simulator's.
@@ -44,7 +50,8 @@ struct JobSummary {
   long stop_reasons[3] = {0, 0, 0};  // by StopReason
   std::string outcome_checksum;      // OutcomeChecksum of the runs' hashes, in run order
 };
-// Requires every run done.
+// Over `runs`, each of them done (the summary of an interrupted job: its done runs; with none,
+// the mean is NaN).
 JobSummary SummarizeJob(const std::vector<RunSummary>& runs, int robots);
 
 }  // namespace astroconv
