@@ -1,18 +1,19 @@
 #!/usr/bin/env bash
-# Clang's thread-safety analysis over every source file that uses a mutex: each member a mutex
+# Clang's thread-safety analysis over every source file of the build: each member a mutex
 # protects is declared ABSL_GUARDED_BY it (core/base/mutex.h: std::mutex is not annotated, so the
 # project wraps it), and clang checks that every access holds it. Reads the compile
-# commands of a build (scripts/build.sh) and only parses (-fsyntax-only): ~1 min on 2 cores.
+# commands of a build (scripts/build.sh) and only parses (-fsyntax-only).
 #   scripts/thread-safety.sh [BUILD_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
 python3 - "$BUILD" <<'PY'
-import json, shlex, subprocess, sys, concurrent.futures, os, re
+import json, shlex, subprocess, sys, concurrent.futures, os
 build = sys.argv[1]
 commands = json.load(open(os.path.join(build, "compile_commands.json")))
-files = [c for c in commands if "Mutex" in open(c["file"]).read() or "ABSL_GUARDED_BY" in open(c["file"]).read()
-         or any("ABSL_GUARDED_BY" in open(h).read() for h in re.findall(r'#include "((?:core|server|client|cli)/[^"]+\.h)"', open(c["file"]).read()) if os.path.exists(h))]
+# Every translation unit of the project (not the generated protobuf code): a new file that
+# takes a lock is analysed without being listed anywhere.
+files = [c for c in commands if "/build/" not in c["file"] and "/proto/" not in c["file"]]
 def check(c):
     args = shlex.split(c["command"])
     args[0] = "clang++"
