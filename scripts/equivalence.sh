@@ -102,7 +102,13 @@ serve() {  # BUNDLE NAME PREDICTS RANKED
   done > "$OUT/predict-$2.json"
   "${c[@]}" rank --random "$4" --seed 11 --top "$4" --json | strip > "$OUT/rank-$2.json"
   kill "$SERVER_PID"
-  wait "$SERVER_PID" || true
+  # SIGTERM is a graceful stop: the server exits 0 (docs/SERVING.md).
+  local code=0
+  wait "$SERVER_PID" || code=$?
+  if [ "$code" -ne 0 ]; then
+    echo "equivalence: astroconv-server on $2 exited $code after SIGTERM" >&2
+    exit 1
+  fi
   SERVER_PID=
 }
 serve "$ROOT/models/default.bundle" default 25 1000
