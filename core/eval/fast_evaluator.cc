@@ -99,6 +99,14 @@ void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int coun
   impl_->Evaluate(targets, parity, count, *ws.buffers_, out);
 }
 
+void FastEvaluator::EvaluateVariants(const Vec2* reference_targets, const Parity* reference_parity,
+                                     const double* reference_values, const Vec2* targets,
+                                     const Parity* parity, int count, Workspace& ws,
+                                     double* out) const {
+  impl_->EvaluateVariants(reference_targets, reference_parity, reference_values, targets, parity,
+                          count, *ws.buffers_, out);
+}
+
 double FastEvaluator::Probability(int robot, double decision) const {
   return impl_->Probability(robot, decision);
 }

@@ -120,6 +120,15 @@ class FastEvaluator {
   void Evaluate(const Vec2* targets, const Parity* parity, int count, Workspace& ws,
                 double* out) const;
 
+  // Decision values of `count` variants of a reference assignment whose values the caller has
+  // (from Evaluate or an earlier EvaluateVariants of the same evaluator): a model whose
+  // neighbourhood is the same in a variant as in the reference copies reference_values, so a
+  // variant that moves a few robots costs only the ~7 models around each (an optimizer's move).
+  // The same bits as Evaluate of each variant alone. Requires count + 1 <= ws.max_batch().
+  void EvaluateVariants(const Vec2* reference_targets, const Parity* reference_parity,
+                        const double* reference_values, const Vec2* targets, const Parity* parity,
+                        int count, Workspace& ws, double* out) const;
+
   // The calibrated P(converge) of robot i for decision value f.
   double Probability(int robot, double decision) const;
 

@@ -504,7 +504,8 @@ void Evaluator::PlanBatch(int count, WorkspaceBuffers& ws) const {
     int* need = &ws.need[static_cast<size_t>(c) * ns];
     int nt = 0, nn = 0;
     std::fill(ws.mark.begin(), ws.mark.end(), 0);
-    if (ws.exact[static_cast<size_t>(c)]) {  // all of it in EvaluateExactly
+    if (ws.exact[static_cast<size_t>(c)] || (c == 0 && ws.known_first)) {
+      // All of it in EvaluateExactly, or known.
       for (int i : active_) copy[i] = c;
       ws.todo_count[static_cast<size_t>(c)] = 0;
       ws.need_count[static_cast<size_t>(c)] = 0;
@@ -696,11 +697,36 @@ void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, W
                          double* out) const {
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
+  ws.known_first = false;
   for (int c = 0; c < count; ++c) {
     double* q = &ws.query[static_cast<size_t>(c) * nc];
     ScaleQuery(targets + static_cast<size_t>(c) * nr, parity + static_cast<size_t>(c) * nr, ws, q);
     ws.exact[static_cast<size_t>(c)] = FitsFixedPoint(q) ? 0 : 1;
   }
+  Compute(count, ws, nullptr, out);
+}
+
+void Evaluator::EvaluateVariants(const Vec2* reference_targets, const Parity* reference_parity,
+                                 const double* reference_values, const Vec2* targets,
+                                 const Parity* parity, int count, WorkspaceBuffers& ws,
+                                 double* out) const {
+  const size_t nc = components_.size();
+  const size_t nr = static_cast<size_t>(robots_);
+  ws.known_first = true;
+  ScaleQuery(reference_targets, reference_parity, ws, ws.query.data());
+  ws.exact[0] = FitsFixedPoint(ws.query.data()) ? 0 : 1;
+  for (int c = 0; c < count; ++c) {
+    double* q = &ws.query[static_cast<size_t>(c + 1) * nc];
+    ScaleQuery(targets + static_cast<size_t>(c) * nr, parity + static_cast<size_t>(c) * nr, ws, q);
+    ws.exact[static_cast<size_t>(c + 1)] = FitsFixedPoint(q) ? 0 : 1;
+  }
+  Compute(count + 1, ws, reference_values, out);
+}
+
+void Evaluator::Compute(int count, WorkspaceBuffers& ws, const double* known, double* out) const {
+  const size_t nc = components_.size();
+  const size_t nr = static_cast<size_t>(robots_);
+  const int first = known != nullptr ? 1 : 0;
   PlanBatch(count, ws);
   // The blocks are cut into chunks taken in turn by whichever thread is free (a helper that wakes
   // late or a core that the machine slows takes fewer); each chunk has its own sums, added in
@@ -747,10 +773,10 @@ void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, W
     const double* part_sums = ws.acc.data() + static_cast<size_t>(ch) * per_chunk_acc;
     for (size_t e = 0; e < used; ++e) total[e] += part_sums[e];
   }
-  for (int c = 0; c < count; ++c) {
+  for (int c = first; c < count; ++c) {
+    double* dest = out + static_cast<size_t>(c - first) * nr;
     if (ws.exact[static_cast<size_t>(c)]) {
-      EvaluateExactly(&ws.query[static_cast<size_t>(c) * nc], ws,
-                      out + static_cast<size_t>(c) * nr);
+      EvaluateExactly(&ws.query[static_cast<size_t>(c) * nc], ws, dest);
       continue;
     }
     const int* copy = &ws.copy_from[static_cast<size_t>(c) * nr];
@@ -758,7 +784,7 @@ void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, W
       // Models without support vectors are not in any plan: their acc stays 0 in every candidate.
       const size_t from =
           models_[i].has_support_vectors ? static_cast<size_t>(copy[i]) : static_cast<size_t>(c);
-      out[static_cast<size_t>(c) * nr + i] = total[from * nr + i] - models_[i].rho;
+      dest[i] = from == 0 && known != nullptr ? known[i] : total[from * nr + i] - models_[i].rho;
     }
   }
 }

@@ -48,6 +48,7 @@ struct WorkspaceBuffers {
   std::vector<std::uint8_t> group_todo_mask;
   std::vector<int> group_todo_count;     // groups
   std::vector<std::uint8_t> model_mark;  // robots
+  bool known_first = false;              // slot 0 holds a reference whose values the caller knows
 };
 
 class Evaluator {
@@ -61,6 +62,10 @@ class Evaluator {
   std::unique_ptr<WorkspaceBuffers> NewWorkspace(int max_batch) const;
   void Evaluate(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws,
                 double* out) const;
+  // FastEvaluator::EvaluateVariants: the reference in slot 0 with its values known.
+  void EvaluateVariants(const Vec2* reference_targets, const Parity* reference_parity,
+                        const double* reference_values, const Vec2* targets, const Parity* parity,
+                        int count, WorkspaceBuffers& ws, double* out) const;
   double Probability(int robot, double decision) const;
   const ModelBundle& bundle() const { return *bundle_; }
   int robots() const { return robots_; }
@@ -100,6 +105,10 @@ class Evaluator {
   // Fills ws.copy_from, todo and need: a model whose neighbourhood's values are the same in
   // candidate c as in candidate 0 or c - 1 copies that result (exactly the same computation).
   void PlanBatch(int count, WorkspaceBuffers& ws) const;
+  // The queries of slots 0..count-1 are scaled: plans, runs the blocks and writes slot c's values
+  // to out + (c - first) * robots for c >= first; with `known` (first = 1), slot 0's values are
+  // known[] and copied where a model's neighbourhood is the same as slot 0's.
+  void Compute(int count, WorkspaceBuffers& ws, const double* known, double* out) const;
   class Helpers;
   struct Model;
   // One model's sum over one block of runs, sum_r coef[r] * exp(-gamma * sum_s D_s[r]), for

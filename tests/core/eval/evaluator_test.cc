@@ -17,7 +17,7 @@
 #include "core/model/model_bundle.h"
 #include "core/sim/target_sampler.h"
 #include "gtest/gtest.h"
-#include "tests/synthetic_dataset.h"
+#include "tests/synthetic_bundle.h"
 #include "tests/test_paths.h"
 
 namespace astroconv {
@@ -28,34 +28,7 @@ constexpr int kRobots = 19;
 std::shared_ptr<const ModelBundle> TrainBundle(const FocalPlane& plane, Scenario scenario,
                                                FeatureSet set, bool same_runs = true,
                                                int runs = 300, double clip_mm = 1.0) {
-  const Dataset data = SyntheticDataset(
-      plane, runs, scenario,
-      [&](const Assignment& a, int i) {
-        const Vec2 t = a.targets[static_cast<size_t>(i)], b = plane.robot(i).base;
-        // A noisy, non-linear rule of the robot's and a neighbour's targets.
-        const Vec2 n = a.targets[static_cast<size_t>((i + 1) % kRobots)];
-        return std::sin(0.3 * (t.x - b.x)) + 0.02 * n.y +
-                   (a.parity[static_cast<size_t>(i)] == Parity::kClockwise ? 0.3 : 0.0) >
-               0.1 * std::cos(static_cast<double>(i) * t.y);
-      },
-      11);
-  FeatureOptions options;
-  options.set = set;
-  options.clearance_clip_mm = clip_mm;
-  const FeatureBuilder features(plane, scenario == Scenario::kGeneralized, ParityEncoding{},
-                                options);
-  std::vector<RobotModel> models;
-  for (int i = 0; i < kRobots; ++i) {
-    std::vector<int> train, calib;
-    for (int r = 0; r < runs; ++r) (r % 6 == (same_runs ? 0 : i % 6) ? calib : train).push_back(r);
-    models.push_back(*TrainRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, calib));
-  }
-  BundleInfo info;
-  info.layout = plane.name();
-  info.scenario = scenario;
-  info.features = options;
-  info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
-  return std::make_shared<const ModelBundle>(*BuildBundle(info, data, std::move(models)));
+  return TrainSyntheticBundle(plane, scenario, set, same_runs, runs, clip_mm);
 }
 
 // Random assignments to query with (targets as drawn, not decollided).
@@ -340,6 +313,70 @@ TEST(FastEvaluator, ClearanceBundlesOfFewRunsAreServable) {
         auto evaluator = FastEvaluator::Create(bundle);
         EXPECT_TRUE(evaluator.ok()) << ScenarioName(scenario) << ", " << runs << " runs, clip "
                                     << clip_mm << ": " << evaluator.status();
+      }
+    }
+  }
+}
+
+// EvaluateVariants (the optimizer's moves): each variant's values are those Evaluate gives it
+// alone, bit for bit, on every instruction set, whether it moves one robot, two, none, or puts
+// a target far out (evaluated in double); and a far-out reference is never copied from.
+TEST(FastEvaluator, VariantsOfAKnownReferenceEqualSingleQueriesBitForBit) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  for (const Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
+    const auto bundle = TrainBundle(plane, scenario, FeatureSet::kClearance);
+    for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
+      auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = isa});
+      ASSERT_TRUE(evaluator.ok()) << evaluator.status();
+      const TargetSampler sampler = QuerySampler(plane, scenario);
+      Rng rng(9);
+      for (const bool far_reference : {false, true}) {
+        Assignment ref = *sampler.Sample(rng);
+        if (far_reference) ref.targets[2] = plane.robot(2).base + Vec2{300.0, 0.0};
+        constexpr int kVariants = 6;
+        auto ws = (*evaluator)->NewWorkspace(kVariants + 1);
+        std::vector<double> ref_values(kRobots);
+        (*evaluator)->Evaluate(ref.targets.data(), ref.parity.data(), 1, *ws, ref_values.data());
+        std::vector<Vec2> targets;
+        std::vector<Parity> parity;
+        for (int c = 0; c < kVariants; ++c) {
+          Assignment a = ref;
+          const Assignment other = *sampler.Sample(rng);
+          // 0: no change; 1, 2: one robot; 3: two; 4: the same as 3; 5: a far-out target.
+          std::vector<int> moved;
+          if (c == 1 || c == 2) moved = {c + 4};
+          if (c == 3 || c == 4) moved = {3, 11};
+          for (int r : moved) {
+            a.targets[static_cast<size_t>(r)] = c == 4
+                                                    ? targets[static_cast<size_t>(3 * kRobots + r)]
+                                                    : other.targets[static_cast<size_t>(r)];
+            a.parity[static_cast<size_t>(r)] = c == 4 ? parity[static_cast<size_t>(3 * kRobots + r)]
+                                                      : other.parity[static_cast<size_t>(r)];
+          }
+          if (c == 5) a.targets[7] = plane.robot(7).base + Vec2{-280.0, 50.0};
+          targets.insert(targets.end(), a.targets.begin(), a.targets.end());
+          parity.insert(parity.end(), a.parity.begin(), a.parity.end());
+        }
+        std::vector<double> out(kVariants * kRobots);
+        (*evaluator)
+            ->EvaluateVariants(ref.targets.data(), ref.parity.data(), ref_values.data(),
+                               targets.data(), parity.data(), kVariants, *ws, out.data());
+        auto ws1 = (*evaluator)->NewWorkspace(1);
+        for (int c = 0; c < kVariants; ++c) {
+          std::vector<double> alone(kRobots);
+          (*evaluator)
+              ->Evaluate(&targets[static_cast<size_t>(c * kRobots)],
+                         &parity[static_cast<size_t>(c * kRobots)], 1, *ws1, alone.data());
+          for (int i = 0; i < kRobots; ++i) {
+            ASSERT_EQ(out[static_cast<size_t>(c * kRobots + i)], alone[static_cast<size_t>(i)])
+                << EvaluatorIsaName(isa) << " variant " << c << " robot " << i
+                << (far_reference ? " (far reference)" : "");
+          }
+        }
+        // The workspace serves a plain Evaluate again afterwards.
+        std::vector<double> again(kRobots);
+        (*evaluator)->Evaluate(ref.targets.data(), ref.parity.data(), 1, *ws, again.data());
+        EXPECT_EQ(again, ref_values);
       }
     }
   }

@@ -1,0 +1,57 @@
+// A small bundle trained in memory (libsvm) on a synthetic dataset: the evaluator's and the
+// planner's tests.
+#ifndef ASTROCONV_TESTS_SYNTHETIC_BUNDLE_H_
+#define ASTROCONV_TESTS_SYNTHETIC_BUNDLE_H_
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "core/learn/bundle_builder.h"
+#include "core/learn/trainer.h"
+#include "core/model/model_bundle.h"
+#include "tests/synthetic_dataset.h"
+
+namespace astroconv {
+
+// Models of every robot of `plane` on `runs` random runs whose labels follow a noisy,
+// non-linear rule of the robot's and a neighbour's targets (and parity).
+inline std::shared_ptr<const ModelBundle> TrainSyntheticBundle(const FocalPlane& plane,
+                                                               Scenario scenario, FeatureSet set,
+                                                               bool same_runs = true,
+                                                               int runs = 300,
+                                                               double clip_mm = 1.0) {
+  const int kRobots = plane.robot_count();
+  const Dataset data = SyntheticDataset(
+      plane, runs, scenario,
+      [&](const Assignment& a, int i) {
+        const Vec2 t = a.targets[static_cast<size_t>(i)], b = plane.robot(i).base;
+        // A noisy, non-linear rule of the robot's and a neighbour's targets.
+        const Vec2 n = a.targets[static_cast<size_t>((i + 1) % kRobots)];
+        return std::sin(0.3 * (t.x - b.x)) + 0.02 * n.y +
+                   (a.parity[static_cast<size_t>(i)] == Parity::kClockwise ? 0.3 : 0.0) >
+               0.1 * std::cos(static_cast<double>(i) * t.y);
+      },
+      11);
+  FeatureOptions options;
+  options.set = set;
+  options.clearance_clip_mm = clip_mm;
+  const FeatureBuilder features(plane, scenario == Scenario::kGeneralized, ParityEncoding{},
+                                options);
+  std::vector<RobotModel> models;
+  for (int i = 0; i < kRobots; ++i) {
+    std::vector<int> train, calib;
+    for (int r = 0; r < runs; ++r) (r % 6 == (same_runs ? 0 : i % 6) ? calib : train).push_back(r);
+    models.push_back(*TrainRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, calib));
+  }
+  BundleInfo info;
+  info.layout = plane.name();
+  info.scenario = scenario;
+  info.features = options;
+  info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
+  return std::make_shared<const ModelBundle>(*BuildBundle(info, data, std::move(models)));
+}
+
+}  // namespace astroconv
+
+#endif  // ASTROCONV_TESTS_SYNTHETIC_BUNDLE_H_
