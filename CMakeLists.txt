@@ -24,6 +24,9 @@ find_package(absl REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(PkgConfig REQUIRED)
+# COIN-OR CBC, the baseline planner's integer-programming solver (core/plan).
+pkg_check_modules(CBC REQUIRED IMPORTED_TARGET cbc)
 
 if(ASTROCONV_TSAN)
   add_compile_options(-fsanitize=thread -g)

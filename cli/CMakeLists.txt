@@ -12,6 +12,9 @@ add_library(astroconv_cli STATIC
   train_command.cc
   tune_command.cc
   field_command.cc
+  assign_command.cc
+  optimize_command.cc
+  planner_bench_command.cc
 )
 target_link_libraries(astroconv_cli PUBLIC astroconv::core absl::strings absl::str_format Threads::Threads PRIVATE astroconv_warnings)
 

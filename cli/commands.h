@@ -21,6 +21,9 @@ absl::Status EvaluateCommand(const std::vector<std::string>& args);
 absl::Status BundleCommand(const std::vector<std::string>& args);
 absl::Status TuneCommand(const std::vector<std::string>& args);
 absl::Status FieldCommand(const std::vector<std::string>& args);
+absl::Status AssignCommand(const std::vector<std::string>& args);
+absl::Status OptimizeCommand(const std::vector<std::string>& args);
+absl::Status PlannerBenchCommand(const std::vector<std::string>& args);
 
 }  // namespace astroconv::cli
 

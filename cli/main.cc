@@ -1,5 +1,6 @@
 // astroconv: the offline program (layout, simulate, dataset, render, train, evaluate, tune,
-// bundle, field): each command returns a Status, which main turns into the exit code.
+// bundle, field, assign, optimize, planner-bench): each command returns a Status, which main turns
+// into the exit code.
 #include <cstdio>
 #include <string>
 #include <utility>
@@ -21,7 +22,10 @@ constexpr char kUsage[] =
     "  evaluate   k-fold cross-validation, SVM vs k-NN, swarm-rate error -> report\n"
     "  tune       grid search of the hyperparameters per neighbourhood type\n"
     "  bundle     inspect | export-libsvm\n"
-    "  field      a field of targets for the planner loop: generated, or import --csv\n";
+    "  field      a field of targets for the planner loop: generated, or import --csv\n"
+    "  assign     the baseline planner: a field -> an assignment (integer program, CBC)\n"
+    "  optimize   the assignment optimizer on a bundle: a field -> a better assignment\n"
+    "  planner-bench  baseline vs ranked vs optimized vs oracle, simulated -> report\n";
 
 }  // namespace
 
@@ -49,11 +53,18 @@ int main(int argc, char** argv) {
   }
   using Command = absl::Status (*)(const std::vector<std::string>&);
   const std::vector<std::pair<const char*, Command>> commands = {
-      {"layout", astroconv::cli::LayoutCommand},     {"simulate", astroconv::cli::SimulateCommand},
-      {"dataset", astroconv::cli::DatasetCommand},   {"render", astroconv::cli::RenderCommand},
-      {"train", astroconv::cli::TrainCommand},       {"bundle", astroconv::cli::BundleCommand},
-      {"evaluate", astroconv::cli::EvaluateCommand}, {"tune", astroconv::cli::TuneCommand},
+      {"layout", astroconv::cli::LayoutCommand},
+      {"simulate", astroconv::cli::SimulateCommand},
+      {"dataset", astroconv::cli::DatasetCommand},
+      {"render", astroconv::cli::RenderCommand},
+      {"train", astroconv::cli::TrainCommand},
+      {"bundle", astroconv::cli::BundleCommand},
+      {"evaluate", astroconv::cli::EvaluateCommand},
+      {"tune", astroconv::cli::TuneCommand},
       {"field", astroconv::cli::FieldCommand},
+      {"assign", astroconv::cli::AssignCommand},
+      {"optimize", astroconv::cli::OptimizeCommand},
+      {"planner-bench", astroconv::cli::PlannerBenchCommand},
   };
   for (const auto& [word, run] : commands) {
     if (command == word) return astroconv::cli::ExitCode(name, run(args));

@@ -1,14 +1,16 @@
-# The core, one library per layer; each layer uses only the layers it names (arrows point to
-# what a layer uses):
+# The core, one library per layer; each layer uses only the layers it names:
 #
-#   base <- plane <- sim <- data <- learn
-#             ^       ^               |
-#             |       +--- plan       |
-#             +----- model <----------+
-#                      ^
-#                      +--- eval
+#   base                     utilities
+#   plane  -> base           the focal plane, kinematics, collisions, assignments
+#   sim    -> plane          the coordination simulator
+#   data   -> sim            the dataset file (HDF5)
+#   model  -> plane          what a trained predictor is (features, SVM, bundle)
+#   eval   -> model          the serving evaluator
+#   learn  -> data, model    training (libsvm), validation, tuning
+#   plan   -> plane, eval    fields, the baseline planner (CBC), the optimizer
+#   proof  -> plan, sim      planner-bench: the planner loop's assignments, simulated
 #
-# The server links base, plane, model and eval only: no HDF5, no libsvm, no simulator.
+# The server links base, plane, model, eval and plan only: no HDF5, no libsvm, no simulator.
 function(astroconv_layer name)
   cmake_parse_arguments(L "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
   add_library(astroconv_${name} STATIC ${L_SOURCES})
@@ -72,12 +74,21 @@ astroconv_layer(learn
   PUBLIC astroconv::data astroconv::model
   PRIVATE svm Eigen3::Eigen)
 
-# The planner loop: fields of targets and given assignments.
+# The planner loop: fields of targets, given assignments, the static rules, the baseline planner
+# (COIN-OR CBC) and the optimizer (through the serving evaluator). No simulator: the server
+# links it.
 astroconv_layer(plan
-  SOURCES plan/assignment_file.cc plan/field.cc
-  PUBLIC astroconv::sim)
+  SOURCES plan/assignment_file.cc plan/baseline_planner.cc plan/field.cc plan/optimizer.cc
+          plan/plan_geometry.cc
+  PUBLIC astroconv::plane astroconv::eval
+  PRIVATE PkgConfig::CBC)
+
+# The proof by simulation (planner-bench): the planner loop's assignments, simulated.
+astroconv_layer(proof
+  SOURCES proof/planner_bench.cc
+  PUBLIC astroconv::plan astroconv::sim)
 
 # Everything, for the astroconv program and the tests.
 add_library(astroconv_core INTERFACE)
 add_library(astroconv::core ALIAS astroconv_core)
-target_link_libraries(astroconv_core INTERFACE astroconv::learn astroconv::eval astroconv::plan)
+target_link_libraries(astroconv_core INTERFACE astroconv::learn astroconv::eval astroconv::plan astroconv::proof)

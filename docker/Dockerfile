@@ -25,6 +25,7 @@ RUN apt-get update -q \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
       libabsl20220623 libgrpc++1.51 libgrpc29 libprotobuf32 libhdf5-103-1 libsvm3 libspdlog1.10 libfmt9 \
       libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libcivetweb1 zlib1g ca-certificates \
+      coinor-libcbc3 \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --system --gid 10001 astroconv \
  && useradd --system --uid 10001 --gid 10001 --home-dir /nonexistent --shell /usr/sbin/nologin astroconv \

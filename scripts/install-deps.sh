@@ -11,6 +11,8 @@ packages=(
   libabsl-dev libeigen3-dev libhdf5-dev hdf5-tools libspdlog-dev libfmt-dev zlib1g-dev
   # learning
   libsvm-dev libsvm-tools gnuplot-nox
+  # planning: the baseline planner's integer-programming solver (COIN-OR CBC, EPL-2.0)
+  coinor-libcbc-dev
   # serving
   libgrpc++-dev libgrpc-dev protobuf-compiler protobuf-compiler-grpc libprotobuf-dev prometheus-cpp-dev
   python3 python3-grpcio python3-protobuf python3-h5py python3-numpy

@@ -20,6 +20,8 @@ add_executable(astroconv_unit_tests
   core/eval/evaluator_test.cc
   core/plan/assignment_file_test.cc
   core/plan/field_test.cc
+  core/plan/planner_test.cc
+  core/proof/planner_bench_test.cc
 )
 target_link_libraries(astroconv_unit_tests PRIVATE astroconv::core GTest::gtest_main ${HDF5_C_LIBRARIES} svm ZLIB::ZLIB astroconv_warnings)
 target_include_directories(astroconv_unit_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})

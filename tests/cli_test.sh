@@ -244,6 +244,45 @@ expect_error "field needs --out" 2 "--out is required" "$BIN" field
 expect_error "field: bad priorities" 2 "--priorities: '0'" "$BIN" field --priorities 0 --out "$WORK/x.csv"
 expect_error "field: unknown flag" 2 "unknown flag" "$BIN" field --quiet-not-a-flag --out "$WORK/x.csv"
 
+# ---- the baseline planner (issue 13 §2): an exact integer program, every rule kept
+"$BIN" assign --field "$WORK/field.csv" --out "$WORK/base.csv" --seed 2 --json >"$WORK/assign.json"
+check "assign json" [ "$(json "$WORK/assign.json" 'd["robots"], d["science"] + d["sky"], d["science"] > 450, sum(d["per_priority"]) == d["science"], d["weights"], d["optimal"], d["gap"], d["value"] == sum(w * c for w, c in zip(d["weights"], d["per_priority"]))')" = "487 487 True True [3, 2, 1] True 0 True" ]
+check "assign file: header and rows" [ "$(head -1 "$WORK/base.csv")" = "robot_id,x_mm,y_mm,parity,target_id" ] && [ "$(wc -l <"$WORK/base.csv")" -eq 488 ]
+check "assign file: sky robots have no target_id" [ "$(awk -F, 'NR > 1 && $5 == ""' "$WORK/base.csv" | wc -l)" -eq "$(json "$WORK/assign.json" 'd["sky"]')" ]
+check "assign file: each target at most once" [ "$(awk -F, 'NR > 1 && $5 != "" { print $5 }' "$WORK/base.csv" | sort | uniq -d | wc -l)" -eq 0 ]
+check "assign: the same seed, the same file" bash -c "'$BIN' assign --field '$WORK/field.csv' --out '$WORK/base2.csv' --seed 2 >/dev/null && cmp -s '$WORK/base.csv' '$WORK/base2.csv'"
+"$BIN" assign --field "$WORK/field.csv" --out "$WORK/base-gen.csv" --scenario generalized --json >"$WORK/assign-gen.json"
+check "assign generalized: parities free, at least the constrained value" [ "$(json "$WORK/assign-gen.json" 'd["value"] >= '"$(json "$WORK/assign.json" 'd["value"]')"', d["scenario"]')" = "True generalized" ]
+"$BIN" simulate --assignment "$WORK/base.csv" --json --quiet >"$WORK/base-sim.json"
+check "the baseline's assignment simulates without collisions" [ "$(json "$WORK/base-sim.json" 'd["runs"], d["collisions"], d["source"]')" = "1 0 assignment" ]
+expect_error "assign needs --field" 2 "--field is required" "$BIN" assign --out "$WORK/x.csv"
+expect_error "assign: malformed field" 2 "field-bad.csv:3" "$BIN" assign --field "$WORK/field-bad.csv" --out "$WORK/x.csv"
+expect_error "assign: bad time limit" 2 "--time-limit-s" "$BIN" assign --field "$WORK/field.csv" --out "$WORK/x.csv" --time-limit-s 0
+
+# ---- the optimizer (issue 13 §4), offline, on the small bundle trained above
+"$BIN" optimize --bundle "$WORK/learn.bundle" --field "$WORK/field.csv" --initial "$WORK/base.csv" --max-moves 400 --budget-ms 0 --seed 3 --out "$WORK/opt.csv" --json >"$WORK/opt.json"
+check "optimize json: keep-counts raises the objective, keeps the counts" [ "$(json "$WORK/opt.json" 'd["moves_tried"], d["moves_accepted"] > 0, d["objective_after"] > d["objective_before"], d["per_priority_after"] == d["per_priority_before"], d["mode"]')" = "400 True True True keep-counts" ]
+check "optimize: the same seed, the same assignment" bash -c "'$BIN' optimize --bundle '$WORK/learn.bundle' --field '$WORK/field.csv' --initial '$WORK/base.csv' --max-moves 400 --budget-ms 0 --seed 3 --out '$WORK/opt2.csv' >/dev/null && cmp -s '$WORK/opt.csv' '$WORK/opt2.csv'"
+"$BIN" simulate --assignment "$WORK/opt.csv" --json --quiet >"$WORK/opt-sim.json"
+check "the optimized assignment simulates without collisions" [ "$(json "$WORK/opt-sim.json" 'd["collisions"]')" = "0" ]
+"$BIN" optimize --bundle "$WORK/learn.bundle" --field "$WORK/field.csv" --initial "$WORK/base.csv" --mode trade --max-moves 400 --budget-ms 0 --out "$WORK/trade.csv" --json >"$WORK/trade.json"
+check "optimize trade mode" [ "$(json "$WORK/trade.json" 'd["mode"], d["objective_after"] > d["objective_before"]')" = "trade True" ]
+printf 'robot_id,converged\n5,0\n6,1\n40,0\n' >"$WORK/dead.csv"
+"$BIN" optimize --bundle "$WORK/learn.bundle" --field "$WORK/field.csv" --initial "$WORK/base.csv" --repair "$WORK/dead.csv" --changes 2 --out "$WORK/rep.csv" --json >"$WORK/rep.json"
+check "optimize --repair changes deadlocked robots only" [ "$(json "$WORK/rep.json" 'd["mode"], len(d["changes"]), sorted(c["robot"] for c in d["changes"])')" = "repair 2 [5, 40]" ]
+check "repair leaves the other robots" [ "$(diff <(awk -F, 'NR > 1 && $1 != 5 && $1 != 40' "$WORK/base.csv") <(awk -F, 'NR > 1 && $1 != 5 && $1 != 40' "$WORK/rep.csv") | wc -l)" -eq 0 ]
+awk -F, 'BEGIN { OFS = "," } NR == 2 { $5 = 999999 } { print }' "$WORK/base.csv" >"$WORK/base-badid.csv"
+expect_error "optimize: an initial target the field lacks" 2 "robot 0: target_id 999999 is not in the field" "$BIN" optimize --bundle "$WORK/learn.bundle" --field "$WORK/field.csv" --initial "$WORK/base-badid.csv" --out "$WORK/x.csv"
+expect_error "optimize: no budget" 2 "give --budget-ms or --max-moves" "$BIN" optimize --bundle "$WORK/learn.bundle" --field "$WORK/field.csv" --budget-ms 0 --out "$WORK/x.csv"
+expect_error "optimize: bad mode" 2 "unknown optimizer mode 'best'" "$BIN" optimize --bundle "$WORK/learn.bundle" --field "$WORK/field.csv" --mode best --out "$WORK/x.csv"
+
+# ---- planner-bench (issue 13 §5) on the small bundle: a few fields, the report and the JSON
+"$BIN" planner-bench --bundle "$WORK/learn.bundle" --fields 3 --variants 4 --max-moves 300 --repair-rounds 2 --seed 5 --report "$WORK/pbench" --json --quiet >"$WORK/pbench.json"
+check "planner-bench json" [ "$(json "$WORK/pbench.json" 'd["fields"], sorted(k for k in ("baseline","ranked","optimized","oracle") if "converged_science" in d[k]), len(d["gain_ci95"]), d["gain_ci95"][0] <= d["gain_pp"] <= d["gain_ci95"][1], d["oracle"]["converged_weight"] >= d["baseline"]["converged_weight"], d["priority1_lost_fields"], "spearman_within_field" in d, d["optimize_ms_p50"] > 0, "random" in d["repair"]')" = "3 ['baseline', 'optimized', 'oracle', 'ranked'] 2 True True 0 True True True" ]
+check "planner-bench report and figures" bash -c "grep -q '^| optimized |' '$WORK/pbench/report.md' && [ \$(wc -l <'$WORK/pbench/fields.dat') -eq 4 ] && [ -s '$WORK/pbench/gain.png' ] && [ -s '$WORK/pbench/predicted.png' ]"
+expect_error "planner-bench needs a bundle" 2 "--bundle is required" "$BIN" planner-bench --fields 2
+expect_error "planner-bench: buffer differs from the bundle's" 2 "differs from the bundle's" "$BIN" planner-bench --bundle "$WORK/learn.bundle" --fields 1 --buffer-mm 1.5
+
 # ---- simulating given assignments (issue 13 §3): a dataset's own runs reproduce its outcomes
 check "export the 6-run job" quiet "$BIN" dataset export --data "$WORK/small.h5" --csv "$WORK/given.csv"
 "$BIN" simulate --assignment "$WORK/given.csv" --out "$WORK/given.h5" --json --quiet >"$WORK/given.json"

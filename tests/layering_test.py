@@ -64,9 +64,9 @@ server_links = links(root / "server" / "CMakeLists.txt", "astroconv_server")
 check(sources(root / "server"), closure(server_links), "server/")
 client_links = links(root / "client" / "CMakeLists.txt", "astroconv_client")
 check(sources(root / "client"), closure(client_links), "client/")
-for forbidden in ("data", "learn"):
+for forbidden in ("data", "learn", "sim", "proof"):
     if forbidden in closure(server_links):
-        failures.append(f"the server links core/{forbidden} (HDF5 or libsvm)")
+        failures.append(f"the server links core/{forbidden} (HDF5, libsvm or the simulator)")
 
 for f in failures:
     print(f)
