@@ -86,6 +86,19 @@ absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags) {
   return MakeLayout(layout, flags.Get("wok-dir"));
 }
 
+absl::StatusOr<FocalPlane> LayoutForBundle(const Flags& flags, const ModelBundle& bundle) {
+  ASTROCONV_ASSIGN_OR_RETURN(auto plane,
+                             flags.Has("layout") || flags.Has("robots")
+                                 ? LayoutFromFlags(flags)
+                                 : MakeLayout(bundle.info().layout, flags.Get("wok-dir")));
+  if (plane.robot_count() != bundle.robots()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("the bundle is for %d robots (%s); the layout has %d", bundle.robots(),
+                        bundle.info().layout, plane.robot_count()));
+  }
+  return plane;
+}
+
 absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags) {
   SimulatorParams p;
   auto buffer = flags.Double("buffer-mm", p.collision.buffer_mm, 0.01, 10.0);

@@ -44,6 +44,9 @@ absl::StatusOr<int> ThreadsFromFlags(const Flags& flags);
 std::vector<FlagSpec> FeatureFlagSpecs();
 
 absl::StatusOr<FocalPlane> LayoutFromFlags(const Flags& flags);
+// The layout a bundle was trained on: --layout/--robots when given, else the bundle's own by
+// name (--wok-dir for sdss-v-apo). Error: INVALID_ARGUMENT when its robot count differs.
+absl::StatusOr<FocalPlane> LayoutForBundle(const Flags& flags, const ModelBundle& bundle);
 absl::StatusOr<SimulatorParams> SimulatorParamsFromFlags(const Flags& flags);
 absl::StatusOr<SamplerOptions> SamplerOptionsFromFlags(const Flags& flags);
 // The sampler options as stored in datasets.

@@ -67,7 +67,8 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
     return absl::InvalidArgumentError("unexpected argument '" + flags.positional()[0] + "'");
   }
   for (const char* req : {"bundle", "field", "out"}) {
-    if (!flags.Has(req)) return absl::InvalidArgumentError(absl::StrFormat("--%s is required", req));
+    if (!flags.Has(req))
+      return absl::InvalidArgumentError(absl::StrFormat("--%s is required", req));
   }
   ASTROCONV_ASSIGN_OR_RETURN(auto mode, ParseOptimizeMode(flags.Get("mode", "keep-counts")));
   ASTROCONV_ASSIGN_OR_RETURN(auto seed, flags.UInt64("seed", 1));
@@ -77,28 +78,22 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
   if (budget == 0.0 && max_moves == 0)
     return absl::InvalidArgumentError("give --budget-ms or --max-moves a value > 0");
   ASTROCONV_ASSIGN_OR_RETURN(auto bundle, LoadServableBundle(flags.Get("bundle")));
-  ASTROCONV_ASSIGN_OR_RETURN(auto plane,
-                             flags.Has("layout") || flags.Has("robots")
-                                 ? LayoutFromFlags(flags)
-                                 : MakeLayout(bundle->info().layout, flags.Get("wok-dir")));
-  if (plane.robot_count() != bundle->robots()) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "the bundle is for %d robots; the layout has %d", bundle->robots(), plane.robot_count()));
-  }
+  ASTROCONV_ASSIGN_OR_RETURN(auto plane, LayoutForBundle(flags, *bundle));
   const ArmLengths arms = bundle->info().features.arms;
   const CollisionModel collision = bundle->info().features.collision;
   const bool free_parity = bundle->info().scenario == Scenario::kGeneralized;
   ASTROCONV_ASSIGN_OR_RETURN(auto field, Field::ReadCsv(flags.Get("field"), plane, arms));
   const PlanGeometry geometry(plane, arms, collision);
-  ASTROCONV_ASSIGN_OR_RETURN(auto evaluator, FastEvaluator::Create(bundle, {.threads = 1, .isa = std::nullopt}));
+  ASTROCONV_ASSIGN_OR_RETURN(auto evaluator,
+                             FastEvaluator::Create(bundle, {.threads = 1, .isa = std::nullopt}));
   PlannedAssignment initial;
   if (flags.Has("initial")) {
     ASTROCONV_ASSIGN_OR_RETURN(auto file,
                                ReadAssignmentCsv(flags.Get("initial"), plane, Parity::kClockwise));
     if (file.assignments.size() != 1) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s holds %d assignments; --initial takes one", flags.Get("initial"),
-          file.assignments.size()));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s holds %d assignments; --initial takes one", flags.Get("initial"),
+                          file.assignments.size()));
     }
     ASTROCONV_ASSIGN_OR_RETURN(initial, ToPlanned(file.assignments[0], file.target_ids[0], field));
   } else {
@@ -143,13 +138,20 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
   if (flags.Has("json")) {
     JsonWriter w;
     w.BeginObject()
-        .Key("objective_before").Double(before)
-        .Key("objective_after").Double(after)
-        .Key("moves_tried").Int(tried)
-        .Key("moves_accepted").Int(accepted)
-        .Key("elapsed_ms").Double(ms)
-        .Key("mode").String(flags.Has("repair") ? "repair" : std::string(OptimizeModeName(mode)))
-        .Key("per_priority_before").BeginArray();
+        .Key("objective_before")
+        .Double(before)
+        .Key("objective_after")
+        .Double(after)
+        .Key("moves_tried")
+        .Int(tried)
+        .Key("moves_accepted")
+        .Int(accepted)
+        .Key("elapsed_ms")
+        .Double(ms)
+        .Key("mode")
+        .String(flags.Has("repair") ? "repair" : std::string(OptimizeModeName(mode)))
+        .Key("per_priority_before")
+        .BeginArray();
     for (int c : counts_before) w.Int(c);
     w.EndArray().Key("per_priority_after").BeginArray();
     for (int c : counts_after) w.Int(c);
@@ -157,8 +159,10 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
     if (flags.Has("repair")) {
       w.Key("changes").BeginArray();
       for (const RepairChange& c : repairs) {
-        w.BeginObject().Key("robot").Int(c.robot).Key("action").String(c.give_up ? "give_up" : "retarget");
-        if (!c.give_up) w.Key("target_id").Int(field.targets()[static_cast<size_t>(c.new_target)].id);
+        w.BeginObject().Key("robot").Int(c.robot).Key("action").String(c.give_up ? "give_up"
+                                                                                 : "retarget");
+        if (!c.give_up)
+          w.Key("target_id").Int(field.targets()[static_cast<size_t>(c.new_target)].id);
         w.EndObject();
       }
       w.EndArray();
@@ -170,8 +174,11 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
   std::printf("objective %.3f -> %.3f (%lld moves tried, %lld accepted, %.1f ms) -> %s\n", before,
               after, tried, accepted, ms, flags.Get("out").c_str());
   for (const RepairChange& c : repairs) {
-    if (c.give_up) std::printf("robot %d: give up its target\n", c.robot);
-    else std::printf("robot %d: retarget to %lld\n", c.robot, field.targets()[static_cast<size_t>(c.new_target)].id);
+    if (c.give_up)
+      std::printf("robot %d: give up its target\n", c.robot);
+    else
+      std::printf("robot %d: retarget to %lld\n", c.robot,
+                  field.targets()[static_cast<size_t>(c.new_target)].id);
   }
   return absl::OkStatus();
 }

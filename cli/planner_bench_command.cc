@@ -59,7 +59,9 @@ std::vector<double> Per(const std::vector<FieldOutcome>& f, F get) {
 
 void ArmJson(JsonWriter& w, const char* name, const std::vector<FieldOutcome>& f,
              const ArmOutcome FieldOutcome::*arm, int robots) {
-  auto mean = [&](auto get) { return MeanCi(Per(f, [&](const FieldOutcome& x) { return get(x.*arm); })).mean; };
+  auto mean = [&](auto get) {
+    return MeanCi(Per(f, [&](const FieldOutcome& x) { return get(x.*arm); })).mean;
+  };
   w.Key(name)
       .BeginObject()
       .Key("science")
@@ -69,7 +71,8 @@ void ArmJson(JsonWriter& w, const char* name, const std::vector<FieldOutcome>& f
       .Key("converged_weight")
       .Double(mean([](const ArmOutcome& a) { return a.converged_weight; }))
       .Key("science_rate")
-      .Double(mean([&](const ArmOutcome& a) { return static_cast<double>(a.converged_science) / robots; }))
+      .Double(mean(
+          [&](const ArmOutcome& a) { return static_cast<double>(a.converged_science) / robots; }))
       .Key("convergence_rate")
       .Double(mean([&](const ArmOutcome& a) { return static_cast<double>(a.converged) / robots; }))
       .Key("predicted_science")
@@ -77,7 +80,8 @@ void ArmJson(JsonWriter& w, const char* name, const std::vector<FieldOutcome>& f
       .Key("predicted_value")
       .Double(mean([](const ArmOutcome& a) { return a.predicted_value; }))
       .Key("priority1")
-      .Double(mean([](const ArmOutcome& a) { return a.per_priority.empty() ? 0 : a.per_priority[0]; }))
+      .Double(
+          mean([](const ArmOutcome& a) { return a.per_priority.empty() ? 0 : a.per_priority[0]; }))
       .EndObject();
 }
 
@@ -149,23 +153,16 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(auto bundle, LoadServableBundle(flags.Get("bundle")));
   const Scenario scenario = bundle->info().scenario;
   o.free_parity = scenario == Scenario::kGeneralized;
-  ASTROCONV_ASSIGN_OR_RETURN(auto plane,
-                             flags.Has("layout") || flags.Has("robots")
-                                 ? LayoutFromFlags(flags)
-                                 : MakeLayout(bundle->info().layout, flags.Get("wok-dir")));
-  if (plane.robot_count() != bundle->robots()) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "the bundle is for %d robots (%s); the layout has %d", bundle->robots(),
-        bundle->info().layout, plane.robot_count()));
-  }
+  ASTROCONV_ASSIGN_OR_RETURN(auto plane, LayoutForBundle(flags, *bundle));
   ASTROCONV_ASSIGN_OR_RETURN(auto params, SimulatorParamsFromFlags(flags));
   if (params.collision.buffer_mm != bundle->info().features.collision.buffer_mm) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "--buffer-mm %.3g differs from the bundle's %.3g", params.collision.buffer_mm,
-        bundle->info().features.collision.buffer_mm));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("--buffer-mm %.3g differs from the bundle's %.3g",
+                        params.collision.buffer_mm, bundle->info().features.collision.buffer_mm));
   }
   ASTROCONV_ASSIGN_OR_RETURN(auto sim, Simulator::Create(plane, params));
-  ASTROCONV_ASSIGN_OR_RETURN(auto evaluator, FastEvaluator::Create(bundle, {.threads = 1, .isa = std::nullopt}));
+  ASTROCONV_ASSIGN_OR_RETURN(auto evaluator,
+                             FastEvaluator::Create(bundle, {.threads = 1, .isa = std::nullopt}));
   const PlanGeometry geometry(plane, params.arms, params.collision, params.steps_per_turn);
   const bool json = flags.Has("json");
   ASTROCONV_ASSIGN_OR_RETURN(
@@ -194,7 +191,9 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
   const double ms_p50 = Median(Per(f, [](const FieldOutcome& x) { return x.optimize_ms; }));
   int p1_lost = 0;
   for (const FieldOutcome& x : f)
-    if (!x.baseline.per_priority.empty() && x.optimized.per_priority[0] < x.baseline.per_priority[0]) ++p1_lost;
+    if (!x.baseline.per_priority.empty() &&
+        x.optimized.per_priority[0] < x.baseline.per_priority[0])
+      ++p1_lost;
 
   if (flags.Has("report")) {
     const std::string dir = flags.Get("report");
@@ -204,28 +203,30 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
     std::vector<std::vector<double>> rows;
     for (size_t k = 0; k < f.size(); ++k) {
       const FieldOutcome& x = f[k];
-      rows.push_back({static_cast<double>(k), static_cast<double>(x.baseline.converged_science),
-                      static_cast<double>(x.ranked.converged_science),
-                      static_cast<double>(x.optimized.converged_science),
-                      static_cast<double>(x.oracle.converged_science),
-                      x.optimized.predicted_science - x.baseline.predicted_science,
-                      static_cast<double>(x.optimized.converged_science - x.baseline.converged_science),
-                      static_cast<double>(x.repair_random), static_cast<double>(x.repair_optimized),
-                      x.spearman, x.optimize_ms});
+      rows.push_back(
+          {static_cast<double>(k), static_cast<double>(x.baseline.converged_science),
+           static_cast<double>(x.ranked.converged_science),
+           static_cast<double>(x.optimized.converged_science),
+           static_cast<double>(x.oracle.converged_science),
+           x.optimized.predicted_science - x.baseline.predicted_science,
+           static_cast<double>(x.optimized.converged_science - x.baseline.converged_science),
+           static_cast<double>(x.repair_random), static_cast<double>(x.repair_optimized),
+           x.spearman, x.optimize_ms});
     }
     ASTROCONV_RETURN_IF_ERROR(WriteDataFile(
         dir + "/fields.dat",
         "field baseline ranked optimized oracle predicted_gain simulated_gain repair_random "
         "repair_optimized spearman optimize_ms (converged science targets)",
         rows));
-    bool figures = RunGnuplot(
-        dir + "/gain.gp",
-        absl::StrFormat("set terminal pngcairo size 900,600 noenhanced\nset output '%s/gain.png'\n"
-                        "set title 'Converged science targets, optimized - baseline, per field "
-                        "(mean %+.2f %%, 95%% CI %+.2f..%+.2f)'\nset xlabel 'field'\nset ylabel "
-                        "'gain (targets)'\nset grid\nset style fill solid 0.7\nplot '%s/fields.dat' "
-                        "u 1:7 w boxes lc rgb '#2a7' t 'simulated gain', 0 w l lc 'black' t ''\n",
-                        dir, gain.mean, gain.lo, gain.hi, dir));
+    bool figures =
+        RunGnuplot(dir + "/gain.gp",
+                   absl::StrFormat(
+                       "set terminal pngcairo size 900,600 noenhanced\nset output '%s/gain.png'\n"
+                       "set title 'Converged science targets, optimized - baseline, per field "
+                       "(mean %+.2f %%, 95%% CI %+.2f..%+.2f)'\nset xlabel 'field'\nset ylabel "
+                       "'gain (targets)'\nset grid\nset style fill solid 0.7\nplot '%s/fields.dat' "
+                       "u 1:7 w boxes lc rgb '#2a7' t 'simulated gain', 0 w l lc 'black' t ''\n",
+                       dir, gain.mean, gain.lo, gain.hi, dir));
     figures = RunGnuplot(dir + "/predicted.gp",
                          absl::StrFormat(
                              "set terminal pngcairo size 800,700 noenhanced\nset output "
@@ -247,13 +248,16 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
     md << "| assignment | science targets | converged science | converged weight | priority-1 "
           "assigned | predicted converged science |\n| --- | --- | --- | --- | --- | --- |\n";
     auto row = [&](const char* name, const ArmOutcome FieldOutcome::*arm) {
-      auto m = [&](auto get) { return MeanCi(Per(f, [&](const FieldOutcome& x) { return get(x.*arm); })).mean; };
-      md << absl::StrFormat("| %s | %.1f | %.1f | %.1f | %.1f | %.1f |\n", name,
-                            m([](const ArmOutcome& a) { return a.science; }),
-                            m([](const ArmOutcome& a) { return a.converged_science; }),
-                            m([](const ArmOutcome& a) { return a.converged_weight; }),
-                            m([](const ArmOutcome& a) { return a.per_priority.empty() ? 0 : a.per_priority[0]; }),
-                            m([](const ArmOutcome& a) { return a.predicted_science; }));
+      auto m = [&](auto get) {
+        return MeanCi(Per(f, [&](const FieldOutcome& x) { return get(x.*arm); })).mean;
+      };
+      md << absl::StrFormat(
+          "| %s | %.1f | %.1f | %.1f | %.1f | %.1f |\n", name,
+          m([](const ArmOutcome& a) { return a.science; }),
+          m([](const ArmOutcome& a) { return a.converged_science; }),
+          m([](const ArmOutcome& a) { return a.converged_weight; }),
+          m([](const ArmOutcome& a) { return a.per_priority.empty() ? 0 : a.per_priority[0]; }),
+          m([](const ArmOutcome& a) { return a.predicted_science; }));
     };
     row("baseline", &FieldOutcome::baseline);
     row("ranked (best of variants by prediction)", &FieldOutcome::ranked);
@@ -281,17 +285,44 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
     ArmJson(w, "ranked", f, &FieldOutcome::ranked, n);
     ArmJson(w, "optimized", f, &FieldOutcome::optimized, n);
     ArmJson(w, "oracle", f, &FieldOutcome::oracle, n);
-    w.Key("gain_pp").Double(gain_pp.mean).Key("gain_ci95").BeginArray().Double(gain_pp.lo).Double(gain_pp.hi).EndArray();
-    w.Key("gain_pct").Double(gain.mean).Key("gain_pct_ci95").BeginArray().Double(gain.lo).Double(gain.hi).EndArray();
-    w.Key("weighted_gain_pct").Double(wgain.mean).Key("weighted_gain_pct_ci95").BeginArray().Double(wgain.lo).Double(wgain.hi).EndArray();
+    w.Key("gain_pp")
+        .Double(gain_pp.mean)
+        .Key("gain_ci95")
+        .BeginArray()
+        .Double(gain_pp.lo)
+        .Double(gain_pp.hi)
+        .EndArray();
+    w.Key("gain_pct")
+        .Double(gain.mean)
+        .Key("gain_pct_ci95")
+        .BeginArray()
+        .Double(gain.lo)
+        .Double(gain.hi)
+        .EndArray();
+    w.Key("weighted_gain_pct")
+        .Double(wgain.mean)
+        .Key("weighted_gain_pct_ci95")
+        .BeginArray()
+        .Double(wgain.lo)
+        .Double(wgain.hi)
+        .EndArray();
     w.Key("ranked_gain_pct").Double(ranked.mean).Key("oracle_gain_pct").Double(oracle.mean);
     w.Key("predicted_gain_pp").Double(pred_pp.mean);
     w.Key("spearman_within_field").Double(spearman);
-    w.Key("repair").BeginObject()
-        .Key("random").Double(MeanCi(Per(f, [](const FieldOutcome& x) { return double(x.repair_random); })).mean)
-        .Key("optimized").Double(MeanCi(Per(f, [](const FieldOutcome& x) { return double(x.repair_optimized); })).mean)
-        .Key("gain").Double(repair.mean)
-        .Key("gain_ci95").BeginArray().Double(repair.lo).Double(repair.hi).EndArray()
+    w.Key("repair")
+        .BeginObject()
+        .Key("random")
+        .Double(MeanCi(Per(f, [](const FieldOutcome& x) { return double(x.repair_random); })).mean)
+        .Key("optimized")
+        .Double(
+            MeanCi(Per(f, [](const FieldOutcome& x) { return double(x.repair_optimized); })).mean)
+        .Key("gain")
+        .Double(repair.mean)
+        .Key("gain_ci95")
+        .BeginArray()
+        .Double(repair.lo)
+        .Double(repair.hi)
+        .EndArray()
         .EndObject();
     w.Key("priority1_lost_fields").Int(p1_lost);
     w.Key("optimize_ms_p50").Double(ms_p50);
@@ -304,8 +335,8 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
         "%d fields: optimized %+.2f %% converged science targets (95%% CI %+.2f..%+.2f), ranked "
         "%+.2f %%, oracle %+.2f %%; predicted %+.2f pp, simulated %+.2f pp; Spearman %.3f; "
         "repair %+.2f targets (%+.2f..%+.2f); optimizer p50 %.1f ms\n",
-        o.fields, gain.mean, gain.lo, gain.hi, ranked.mean, oracle.mean, pred_pp.mean,
-        gain_pp.mean, spearman, repair.mean, repair.lo, repair.hi, ms_p50);
+        o.fields, gain.mean, gain.lo, gain.hi, ranked.mean, oracle.mean, pred_pp.mean, gain_pp.mean,
+        spearman, repair.mean, repair.lo, repair.hi, ms_p50);
   }
   return absl::OkStatus();
 }

@@ -51,8 +51,12 @@ class SearchState {
  public:
   SearchState(const FastEvaluator& ev, const Field& field, const PlanGeometry& geo,
               bool free_parity, int max_batch)
-      : ev_(ev), field_(field), geo_(geo), free_parity_(free_parity),
-        n_(geo.robots()), ws_(ev.NewWorkspace(max_batch + 1)) {
+      : ev_(ev),
+        field_(field),
+        geo_(geo),
+        free_parity_(free_parity),
+        n_(geo.robots()),
+        ws_(ev.NewWorkspace(max_batch + 1)) {
     const size_t b = static_cast<size_t>(max_batch) * static_cast<size_t>(n_);
     batch_targets_.resize(b);
     batch_parity_.resize(b);
@@ -113,8 +117,8 @@ class SearchState {
       for (int c = 0; c < moves[k].size; ++c) {
         const Change& ch = moves[k].change[c];
         const size_t i = static_cast<size_t>(ch.robot);
-        d += Weight(ch.target) * ev_.Probability(ch.robot, out[i]) -
-             Weight(a_.target[i]) * prob_[i];
+        d +=
+            Weight(ch.target) * ev_.Probability(ch.robot, out[i]) - Weight(a_.target[i]) * prob_[i];
       }
       for (int i = 0; i < n_; ++i) {
         const size_t u = static_cast<size_t>(i);
@@ -158,6 +162,20 @@ class SearchState {
       }
     }
     objective_ += delta;
+  }
+
+  // Robots i and j to targets ti and tj at their parities, as one move, when every rule holds.
+  bool MoveTwo(int i, int ti, int j, int tj, Move* m) const {
+    const size_t u = static_cast<size_t>(i), v = static_cast<size_t>(j);
+    const auto ai = geo_.Arm(i, TargetPosition(ti), a_.parity[u]);
+    const auto aj = geo_.Arm(j, TargetPosition(tj), a_.parity[v]);
+    if (!ai || !aj || !geo_.Clear(*ai, *aj) || !geo_.ClearOfOthers(i, *ai, arms_, {j}) ||
+        !geo_.ClearOfOthers(j, *aj, arms_, {i}))
+      return false;
+    m->change[0] = {i, ti, TargetPosition(ti), a_.parity[u], *ai};
+    m->change[1] = {j, tj, TargetPosition(tj), a_.parity[v], *aj};
+    m->size = 2;
+    return true;
   }
 
   // A random valid move (false when the draw found none).
@@ -218,16 +236,7 @@ class SearchState {
       const int t = reach[rng.Below(reach.size())];
       const int j = owner_[static_cast<size_t>(t)];
       if (j < 0 || j == i) return false;
-      const size_t v = static_cast<size_t>(j);
-      const auto ai = geo_.Arm(i, TargetPosition(t), a_.parity[u]);
-      const auto aj = geo_.Arm(j, TargetPosition(cur), a_.parity[v]);
-      if (!ai || !aj || !geo_.Clear(*ai, *aj) || !geo_.ClearOfOthers(i, *ai, arms_, {j}) ||
-          !geo_.ClearOfOthers(j, *aj, arms_, {i}))
-        return false;
-      m->change[0] = {i, t, TargetPosition(t), a_.parity[u], *ai};
-      m->change[1] = {j, cur, TargetPosition(cur), a_.parity[v], *aj};
-      m->size = 2;
-      return true;
+      return MoveTwo(i, t, j, cur, m);
     }
     if (kind == 2) {  // to sky: give the target up, or a new sky position
       if (!may_lose(cur)) return false;
@@ -265,15 +274,7 @@ class SearchState {
         for (size_t k = 0; k < counts_.size(); ++k)
           if (counts_[k] + delta[k] < min_counts[k]) return false;
       }
-      const auto ai = geo_.Arm(i, TargetPosition(ti), a_.parity[u]);
-      const auto aj = geo_.Arm(j, TargetPosition(tj), a_.parity[v]);
-      if (!ai || !aj || !geo_.Clear(*ai, *aj) || !geo_.ClearOfOthers(i, *ai, arms_, {j}) ||
-          !geo_.ClearOfOthers(j, *aj, arms_, {i}))
-        return false;
-      m->change[0] = {i, ti, TargetPosition(ti), a_.parity[u], *ai};
-      m->change[1] = {j, tj, TargetPosition(tj), a_.parity[v], *aj};
-      m->size = 2;
-      return true;
+      return MoveTwo(i, ti, j, tj, m);
     }
     // kind 4: flip the parity in place
     const Parity par = Flip(a_.parity[u]);
@@ -328,8 +329,9 @@ double AssignmentOptimizer::Objective(const PlannedAssignment& a,
     if (probability) (*probability)[static_cast<size_t>(i)] = p;
     const int t = a.target[static_cast<size_t>(i)];
     if (t != kSky)
-      v += PriorityWeight(field_->targets()[static_cast<size_t>(t)].priority,
-                          field_->priorities()) * p;
+      v +=
+          PriorityWeight(field_->targets()[static_cast<size_t>(t)].priority, field_->priorities()) *
+          p;
   }
   return v;
 }
@@ -419,7 +421,8 @@ absl::StatusOr<RepairResult> AssignmentOptimizer::Repair(const PlannedAssignment
       const size_t u = static_cast<size_t>(r);
       if (done[u] || a.target[u] == kSky) continue;
       for (int k = 0; k < sky_draws; ++k) {
-        const auto sky = geometry_->DrawSky(r, a.parity[u], free_parity_, s.arms(), placed, rng, 50);
+        const auto sky =
+            geometry_->DrawSky(r, a.parity[u], free_parity_, s.arms(), placed, rng, 50);
         if (!sky) continue;
         Move m;
         m.change[0] = {r, kSky, sky->position, sky->parity, sky->arm};
