@@ -46,11 +46,11 @@ absl::Status AssignCommand(const std::vector<std::string>& args) {
   if (!flags.Has("out")) return absl::InvalidArgumentError("--out is required");
   ASTROCONV_ASSIGN_OR_RETURN(auto plane, LayoutFromFlags(flags));
   ASTROCONV_ASSIGN_OR_RETURN(auto sim, SimulatorParamsFromFlags(flags));
-  ASTROCONV_ASSIGN_OR_RETURN(auto scenario,
-                             ParseScenario(flags.Has("scenario") ? flags.Get("scenario")
-                                                                  : std::string("constrained")));
-  ASTROCONV_ASSIGN_OR_RETURN(auto parity, ParseParity(flags.Has("parity") ? flags.Get("parity")
-                                                                          : std::string("0")));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      auto scenario,
+      ParseScenario(flags.Has("scenario") ? flags.Get("scenario") : std::string("constrained")));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      auto parity, ParseParity(flags.Has("parity") ? flags.Get("parity") : std::string("0")));
   ASTROCONV_ASSIGN_OR_RETURN(auto seed, flags.UInt64("seed", 1));
   ASTROCONV_ASSIGN_OR_RETURN(auto limit, flags.Double("time-limit-s", 10.0, 1e-3, 86400.0));
   ASTROCONV_ASSIGN_OR_RETURN(auto field, Field::ReadCsv(flags.Get("field"), plane, sim.arms));
@@ -78,9 +78,7 @@ absl::Status AssignCommand(const std::vector<std::string>& args) {
         .Key("per_priority")
         .BeginArray();
     for (int c : result.per_priority) w.Int(c);
-    w.EndArray()
-        .Key("weights")
-        .BeginArray();
+    w.EndArray().Key("weights").BeginArray();
     for (int p = 1; p <= field.priorities(); ++p) w.Double(PriorityWeight(p, field.priorities()));
     w.EndArray()
         .Key("value")

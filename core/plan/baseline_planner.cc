@@ -35,7 +35,8 @@ struct Choice {
 std::vector<int> CountPerPriority(const PlannedAssignment& a, const Field& field) {
   std::vector<int> counts(static_cast<size_t>(field.priorities()), 0);
   for (int t : a.target) {
-    if (t != kSky) ++counts[static_cast<size_t>(field.targets()[static_cast<size_t>(t)].priority - 1)];
+    if (t != kSky)
+      ++counts[static_cast<size_t>(field.targets()[static_cast<size_t>(t)].priority - 1)];
   }
   return counts;
 }
@@ -62,7 +63,8 @@ absl::Status PlaceSky(PlannedAssignment& a, const PlanGeometry& geometry, Parity
       continue;
     }
     const auto arm = geometry.Arm(i, a.position[k], a.parity[k]);
-    if (!arm) return absl::InternalError(absl::StrFormat("robot %d: its target is out of reach", i));
+    if (!arm)
+      return absl::InternalError(absl::StrFormat("robot %d: its target is out of reach", i));
     arms[k] = *arm;
     placed[k] = 1;
   }
@@ -71,8 +73,8 @@ absl::Status PlaceSky(PlannedAssignment& a, const PlanGeometry& geometry, Parity
     const size_t k = static_cast<size_t>(i);
     auto s = geometry.DrawSky(i, parity, free_parity, arms, placed, rng, 2000);
     if (!s) {
-      return absl::InternalError(absl::StrFormat(
-          "robot %d: no sky position clear of its neighbours in 2000 draws", i));
+      return absl::InternalError(
+          absl::StrFormat("robot %d: no sky position clear of its neighbours in 2000 draws", i));
     }
     a.position[k] = s->position;
     a.parity[k] = s->parity;
@@ -89,8 +91,8 @@ absl::StatusOr<BaselineResult> PlanBaseline(const Field& field, const PlanGeomet
   }
   const int n = geometry.robots();
   if (field.robots() != n) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "the field is for %d robots; the layout has %d", field.robots(), n));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("the field is for %d robots; the layout has %d", field.robots(), n));
   }
   const auto started = std::chrono::steady_clock::now();
   Rng rng(options.seed);
@@ -119,7 +121,8 @@ absl::StatusOr<BaselineResult> PlanBaseline(const Field& field, const PlanGeomet
   for (const auto& c : of_target) {
     // Two choices of one robot for one target (free parity) are already in the robot's row.
     bool distinct = false;
-    for (int v : c) distinct |= choices[static_cast<size_t>(v)].robot != choices[static_cast<size_t>(c[0])].robot;
+    for (int v : c)
+      distinct |= choices[static_cast<size_t>(v)].robot != choices[static_cast<size_t>(c[0])].robot;
     if (distinct) rows.push_back(c);
   }
   // Collisions: for choice u of robot i and a robot j near it, u and every choice of j that
@@ -172,8 +175,10 @@ absl::StatusOr<BaselineResult> PlanBaseline(const Field& field, const PlanGeomet
   const int cols = static_cast<int>(choices.size());
   std::vector<double> obj(static_cast<size_t>(cols));
   for (int v = 0; v < cols; ++v) {
-    const FieldTarget& t = field.targets()[static_cast<size_t>(choices[static_cast<size_t>(v)].target)];
-    obj[static_cast<size_t>(v)] = PriorityWeight(t.priority, field.priorities()) + 1e-3 * rng.Uniform();
+    const FieldTarget& t =
+        field.targets()[static_cast<size_t>(choices[static_cast<size_t>(v)].target)];
+    obj[static_cast<size_t>(v)] =
+        PriorityWeight(t.priority, field.priorities()) + 1e-3 * rng.Uniform();
   }
   // Column-major matrix.
   std::vector<std::vector<int>> col_rows(static_cast<size_t>(cols));
@@ -186,8 +191,10 @@ absl::StatusOr<BaselineResult> PlanBaseline(const Field& field, const PlanGeomet
     start[static_cast<size_t>(v) + 1] = static_cast<CoinBigIndex>(index.size());
   }
   std::vector<double> value(index.size(), 1.0);
-  std::vector<double> col_lb(static_cast<size_t>(cols), 0.0), col_ub(static_cast<size_t>(cols), 1.0);
-  std::vector<double> row_lb(rows.size(), -std::numeric_limits<double>::infinity()), row_ub(rows.size(), 1.0);
+  std::vector<double> col_lb(static_cast<size_t>(cols), 0.0),
+      col_ub(static_cast<size_t>(cols), 1.0);
+  std::vector<double> row_lb(rows.size(), -std::numeric_limits<double>::infinity()),
+      row_ub(rows.size(), 1.0);
 
   BaselineResult out;
   out.variables = cols;
@@ -197,8 +204,9 @@ absl::StatusOr<BaselineResult> PlanBaseline(const Field& field, const PlanGeomet
   if (cols > 0) {
     MutexLock lock(&CbcMutex());
     Cbc_Model* m = Cbc_newModel();
-    Cbc_loadProblem(m, cols, static_cast<int>(rows.size()), start.data(), index.data(), value.data(),
-                    col_lb.data(), col_ub.data(), obj.data(), row_lb.data(), row_ub.data());
+    Cbc_loadProblem(m, cols, static_cast<int>(rows.size()), start.data(), index.data(),
+                    value.data(), col_lb.data(), col_ub.data(), obj.data(), row_lb.data(),
+                    row_ub.data());
     for (int v = 0; v < cols; ++v) Cbc_setInteger(m, v);
     Cbc_setObjSense(m, -1.0);  // maximise
     Cbc_setLogLevel(m, 0);
@@ -241,7 +249,8 @@ absl::StatusOr<BaselineResult> PlanBaseline(const Field& field, const PlanGeomet
   auto status = PlaceSky(a, geometry, options.parity, options.free_parity, rng);
   if (!status.ok()) return status;
   out.per_priority = CountPerPriority(a, field);
-  out.science = static_cast<int>(std::count_if(a.target.begin(), a.target.end(), [](int t) { return t != kSky; }));
+  out.science = static_cast<int>(
+      std::count_if(a.target.begin(), a.target.end(), [](int t) { return t != kSky; }));
   out.solve_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   return out;
 }

@@ -24,21 +24,21 @@
 namespace astroconv {
 
 struct BaselineOptions {
-  std::uint64_t seed = 1;        // tie-breaks and sky draws
-  double time_limit_s = 10.0;    // CBC's limit; the best assignment found by then is used
+  std::uint64_t seed = 1;              // tie-breaks and sky draws
+  double time_limit_s = 10.0;          // CBC's limit; the best assignment found by then is used
   Parity parity = Parity::kClockwise;  // every robot's, unless free_parity
-  bool free_parity = false;      // generalized bundles: the solver picks each robot's parity
+  bool free_parity = false;            // generalized bundles: the solver picks each robot's parity
 };
 
 struct BaselineResult {
   PlannedAssignment assignment;
-  double value = 0.0;        // sum of the assigned targets' weights (no perturbation)
-  double bound = 0.0;        // CBC's bound on that value (perturbation removed)
-  double gap = 0.0;          // (bound - value) / value, 0 when proven optimal
-  bool optimal = false;      // CBC proved it optimal within its tolerance
-  int variables = 0;         // (robot, target, parity) choices
-  int conflicts = 0;         // colliding pairs of choices
-  int science = 0;           // robots with a science target
+  double value = 0.0;             // sum of the assigned targets' weights (no perturbation)
+  double bound = 0.0;             // CBC's bound on that value (perturbation removed)
+  double gap = 0.0;               // (bound - value) / value, 0 when proven optimal
+  bool optimal = false;           // CBC proved it optimal within its tolerance
+  int variables = 0;              // (robot, target, parity) choices
+  int conflicts = 0;              // colliding pairs of choices
+  int science = 0;                // robots with a science target
   std::vector<int> per_priority;  // assigned targets of priority 1..K (index 0: priority 1)
   double solve_s = 0.0;
 };

@@ -5,14 +5,14 @@
 //
 // Moves, each keeping every static rule of the baseline (PlanGeometry): retarget a robot to an
 // unused target it reaches (in keep-counts mode, where that would lower a priority's count, with
-// a neighbour moved from a target of the new priority to one of the old); swap two robots' targets where each reaches the other's; give a
-// robot's target up for a sky position (its neighbours may gain more); draw a sky robot a new
-// sky position; retarget two neighbours together (each to an unused target or the other's, where
-// neither could move alone); flip a robot's parity (only where parities are free: generalized bundles).
-// Search: batches of random moves (seeded) are evaluated together as variants of the current
-// assignment (FastEvaluator::EvaluateVariants: only the models whose neighbourhood a move
-// changed are computed), and the best of a batch is taken when it raises V (steepest ascent over
-// the batch).
+// a neighbour moved from a target of the new priority to one of the old); swap two robots' targets
+// where each reaches the other's; give a robot's target up for a sky position (its neighbours may
+// gain more); draw a sky robot a new sky position; retarget two neighbours together (each to an
+// unused target or the other's, where neither could move alone); flip a robot's parity (only where
+// parities are free: generalized bundles). Search: batches of random moves (seeded) are evaluated
+// together as variants of the current assignment (FastEvaluator::EvaluateVariants: only the models
+// whose neighbourhood a move changed are computed), and the best of a batch is taken when it raises
+// V (steepest ascent over the batch).
 //
 // Modes: kKeepCounts keeps, for every priority, at least as many assigned targets as the initial
 // assignment (so the baseline's science is never traded); kTrade may give targets up or change

@@ -56,14 +56,12 @@ class PlanGeometry {
   // would hold; none when p is out of reach or the arm touches a fiducial.
   std::optional<Segment> Arm(int robot, Vec2 p, Parity parity) const;
   // True when the two arms are at least the buffer apart.
-  bool Clear(const Segment& a, const Segment& b) const {
-    return !collision_.RobotsCollide(a, b);
-  }
+  bool Clear(const Segment& a, const Segment& b) const { return !collision_.RobotsCollide(a, b); }
 
   // Robot i's arm against every robot near it, whose arms `arms` holds
   // (robots listed in `ignore` left out: those being moved together); true when clear.
-  bool ClearOfOthers(int robot, const Segment& arm,
-                     const std::vector<Segment>& arms, const std::vector<int>& ignore = {}) const;
+  bool ClearOfOthers(int robot, const Segment& arm, const std::vector<Segment>& arms,
+                     const std::vector<int>& ignore = {}) const;
 
   // A sky position for robot i: a point drawn uniformly in its reach annulus whose arm (in
   // `parity`, or either when `free_parity`) is clear of fiducials and of every other robot's arm

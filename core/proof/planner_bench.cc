@@ -16,12 +16,16 @@ namespace {
 std::vector<double> Ranks(const std::vector<double>& v) {
   std::vector<int> idx(v.size());
   std::iota(idx.begin(), idx.end(), 0);
-  std::sort(idx.begin(), idx.end(), [&](int a, int b) { return v[static_cast<size_t>(a)] < v[static_cast<size_t>(b)]; });
+  std::sort(idx.begin(), idx.end(),
+            [&](int a, int b) { return v[static_cast<size_t>(a)] < v[static_cast<size_t>(b)]; });
   std::vector<double> r(v.size());
   for (size_t k = 0; k < idx.size();) {
     size_t e = k;
-    while (e + 1 < idx.size() && v[static_cast<size_t>(idx[e + 1])] == v[static_cast<size_t>(idx[k])]) ++e;
-    for (size_t m = k; m <= e; ++m) r[static_cast<size_t>(idx[m])] = 0.5 * static_cast<double>(k + e);
+    while (e + 1 < idx.size() &&
+           v[static_cast<size_t>(idx[e + 1])] == v[static_cast<size_t>(idx[k])])
+      ++e;
+    for (size_t m = k; m <= e; ++m)
+      r[static_cast<size_t>(idx[m])] = 0.5 * static_cast<double>(k + e);
     k = e + 1;
   }
   return r;
@@ -40,8 +44,8 @@ absl::StatusOr<RunResult> Simulate(const Bench& b, const PlannedAssignment& a) {
 }
 
 // The figures of assignment a, simulated (`run`) and predicted.
-ArmOutcome Outcome(const Field& field, const PlannedAssignment& a,
-                   const RunResult& run, const AssignmentOptimizer& opt) {
+ArmOutcome Outcome(const Field& field, const PlannedAssignment& a, const RunResult& run,
+                   const AssignmentOptimizer& opt) {
   ArmOutcome o;
   std::vector<double> p;
   o.predicted_value = opt.Objective(a, &p);
@@ -57,8 +61,8 @@ ArmOutcome Outcome(const Field& field, const PlannedAssignment& a,
     o.predicted_science += p[u];
     if (conv) {
       ++o.converged_science;
-      o.converged_weight +=
-          PriorityWeight(field.targets()[static_cast<size_t>(a.target[u])].priority, field.priorities());
+      o.converged_weight += PriorityWeight(
+          field.targets()[static_cast<size_t>(a.target[u])].priority, field.priorities());
     }
   }
   o.predicted_rate = all / a.robots();
@@ -83,7 +87,8 @@ absl::StatusOr<FieldOutcome> RunField(const Bench& b, int k) {
   const PlannerBenchOptions& o = b.opt;
   FieldOutcome out;
   out.seed = RunSeed(o.seed, static_cast<std::uint64_t>(k));
-  ASTROCONV_ASSIGN_OR_RETURN(auto field, Field::Generate(b.geo.plane(), b.geo.arms(), o.field, out.seed));
+  ASTROCONV_ASSIGN_OR_RETURN(auto field,
+                             Field::Generate(b.geo.plane(), b.geo.arms(), o.field, out.seed));
   BaselineOptions bo;
   bo.seed = out.seed;
   bo.time_limit_s = o.baseline_time_limit_s;
@@ -97,9 +102,9 @@ absl::StatusOr<FieldOutcome> RunField(const Bench& b, int k) {
   std::vector<PlannedAssignment> variants{base.assignment};
   for (int v = 1; v < o.variants; ++v) {
     ASTROCONV_ASSIGN_OR_RETURN(
-        auto a, BaselineVariant(base.assignment, field, b.geo, o.parity, o.free_parity,
-                                RunSeed(out.seed, static_cast<std::uint64_t>(v)),
-                                b.geo.robots() / 4));
+        auto a,
+        BaselineVariant(base.assignment, field, b.geo, o.parity, o.free_parity,
+                        RunSeed(out.seed, static_cast<std::uint64_t>(v)), b.geo.robots() / 4));
     variants.push_back(std::move(a));
   }
   std::vector<ArmOutcome> outcomes;
@@ -162,7 +167,8 @@ absl::StatusOr<FieldOutcome> RunField(const Bench& b, int k) {
       const std::vector<int> dead = Deadlocked(run);
       if (dead.empty()) break;
       ASTROCONV_ASSIGN_OR_RETURN(
-          auto fixed, opt.Repair(a, dead, 1, RunSeed(out.seed, static_cast<std::uint64_t>(100 + r))));
+          auto fixed,
+          opt.Repair(a, dead, 1, RunSeed(out.seed, static_cast<std::uint64_t>(100 + r))));
       if (fixed.changes.empty()) break;
       a = fixed.assignment;
       ASTROCONV_ASSIGN_OR_RETURN(run, Simulate(b, a));
@@ -200,8 +206,8 @@ absl::StatusOr<std::vector<FieldOutcome>> RunPlannerBench(const PlanGeometry& ge
   if (options.variants < 1 || options.variants > 256)
     return absl::InvalidArgumentError("planner-bench's variants must be 1..256");
   if (evaluator.robots() != geometry.robots()) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "the bundle has %d robots; the layout %d", evaluator.robots(), geometry.robots()));
+    return absl::InvalidArgumentError(absl::StrFormat("the bundle has %d robots; the layout %d",
+                                                      evaluator.robots(), geometry.robots()));
   }
   const Bench b{geometry, simulator, evaluator, options};
   std::vector<FieldOutcome> out(static_cast<size_t>(options.fields));

@@ -46,13 +46,13 @@ struct PlannerBenchOptions {
 
 // One assignment's figures.
 struct ArmOutcome {
-  int science = 0;              // robots given a science target
-  int converged_science = 0;    // of those, converged in the simulation
-  double converged_weight = 0;  // their priority weights, summed
-  int converged = 0;            // every robot converged (sky robots too)
-  double predicted_value = 0;   // V = sum w * P over science robots
-  double predicted_science = 0; // sum P over science robots
-  double predicted_rate = 0;    // mean P over all robots (RankAssignments' score)
+  int science = 0;                // robots given a science target
+  int converged_science = 0;      // of those, converged in the simulation
+  double converged_weight = 0;    // their priority weights, summed
+  int converged = 0;              // every robot converged (sky robots too)
+  double predicted_value = 0;     // V = sum w * P over science robots
+  double predicted_science = 0;   // sum P over science robots
+  double predicted_rate = 0;      // mean P over all robots (RankAssignments' score)
   std::vector<int> per_priority;  // assigned science targets per priority
 };
 

@@ -67,7 +67,8 @@ void EnumerateAssignments(const Field& field, const PlanGeometry& geo,
 double ValueOf(const Choice& c, const Field& field) {
   double v = 0.0;
   for (const auto& [t, p] : c)
-    if (t != kSky) v += PriorityWeight(field.targets()[static_cast<size_t>(t)].priority, field.priorities());
+    if (t != kSky)
+      v += PriorityWeight(field.targets()[static_cast<size_t>(t)].priority, field.priorities());
   return v;
 }
 
@@ -88,7 +89,10 @@ TEST(PlanGeometry, ChecksReachOncePerTargetAndTheBuffer) {
   int a = -1, b = -1;
   for (int i = 0; i < 7; ++i) {
     if (twice.target[static_cast<size_t>(i)] == kSky) continue;
-    if (a < 0) a = i; else if (b < 0) b = i;
+    if (a < 0)
+      a = i;
+    else if (b < 0)
+      b = i;
   }
   ASSERT_GE(b, 0);
   twice.target[static_cast<size_t>(b)] = twice.target[static_cast<size_t>(a)];
@@ -192,7 +196,10 @@ TEST(BaselinePlanner, WritesAFileThatReadsBackAsTheSameAssignment) {
   // A target id the field does not have.
   std::vector<long long> ids = file->target_ids[0];
   for (auto& id : ids)
-    if (id != kNoTargetId) { id = 99999; break; }
+    if (id != kNoTargetId) {
+      id = 99999;
+      break;
+    }
   auto bad = ToPlanned(file->assignments[0], ids, field);
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(bad.status().message().find("99999"), std::string::npos);
@@ -265,8 +272,8 @@ TEST(AssignmentOptimizer, FindsTheBruteForceOptimumOnTinyFields) {
         for (int tg : r->assignment.target) found_targets += std::to_string(tg) + " ";
       }
     }
-    EXPECT_NEAR(found, best, 1e-12) << "field seed " << seed << ": best " << best_targets
-                                    << ", found " << found_targets;
+    EXPECT_NEAR(found, best, 1e-12)
+        << "field seed " << seed << ": best " << best_targets << ", found " << found_targets;
     ++compared;
   }
   EXPECT_GE(compared, 3);
@@ -361,8 +368,7 @@ TEST(AssignmentOptimizer, RefusesInvalidInitialAssignmentsAndNoBudget) {
             absl::StatusCode::kInvalidArgument);
   OptimizerOptions oo;
   oo.batch = 65;
-  EXPECT_EQ(opt.Optimize(base->assignment, oo).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(opt.Optimize(base->assignment, oo).status().code(), absl::StatusCode::kInvalidArgument);
   PlannedAssignment far = base->assignment;
   far.position[3] = t.plane.robot(3).base + Vec2{0.0, 30.0};
   far.target[3] = kSky;

@@ -24,7 +24,8 @@ TEST(Spearman, RanksWithTies) {
 
 TEST(PlannerBench, ArmsAreWhatTheyClaim) {
   const FocalPlane plane = *FocalPlane::Hexagonal(19);
-  const auto bundle = TrainSyntheticBundle(plane, Scenario::kConstrained, FeatureSet::kPaper, true, 240);
+  const auto bundle =
+      TrainSyntheticBundle(plane, Scenario::kConstrained, FeatureSet::kPaper, true, 240);
   auto evaluator = FastEvaluator::Create(bundle);
   ASSERT_TRUE(evaluator.ok());
   auto sim = Simulator::Create(plane, SimulatorParams{});
@@ -56,12 +57,16 @@ TEST(PlannerBench, ArmsAreWhatTheyClaim) {
     EXPECT_EQ(x.repair_start, x.baseline.converged_science);
   }
   // Fields in parallel give the same figures as in order.
-  ParallelRunner two = [](std::string_view, int count, const std::function<absl::Status(int)>& task) {
+  ParallelRunner two = [](std::string_view, int count,
+                          const std::function<absl::Status(int)>& task) {
     std::vector<absl::Status> s(static_cast<size_t>(count));
-    std::thread a([&] { for (int k = 0; k < count; k += 2) s[static_cast<size_t>(k)] = task(k); });
+    std::thread a([&] {
+      for (int k = 0; k < count; k += 2) s[static_cast<size_t>(k)] = task(k);
+    });
     for (int k = 1; k < count; k += 2) s[static_cast<size_t>(k)] = task(k);
     a.join();
-    for (const auto& x : s) if (!x.ok()) return x;
+    for (const auto& x : s)
+      if (!x.ok()) return x;
     return absl::OkStatus();
   };
   auto g = RunPlannerBench(geo, *sim, **evaluator, o, two);
