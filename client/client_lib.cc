@@ -1,5 +1,8 @@
 #include "client/client_lib.h"
 
+#include <algorithm>
+#include <charconv>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -166,6 +169,108 @@ std::string ToJson(const google::protobuf::Message& message) {
   std::string out;
   (void)google::protobuf::util::MessageToJsonString(message, &out, options);
   return out;
+}
+
+absl::Status ReadFieldCsv(const std::string& path, v1::OptimizeRequest* request) {
+  auto table = internal::ReadCsv(path);
+  if (!table.ok()) return table.status();
+  int cols[4];
+  const char* names[4] = {"target_id", "x_mm", "y_mm", "priority"};
+  for (int c = 0; c < 4; ++c) {
+    auto col = table->Column(names[c]);
+    if (!col.ok()) return col.status();
+    cols[c] = *col;
+  }
+  for (size_t r = 0; r < table->rows.size(); ++r) {
+    auto id = table->Integer(r, cols[0]);
+    auto x = table->Number(r, cols[1]);
+    auto y = table->Number(r, cols[2]);
+    auto p = table->Integer(r, cols[3]);
+    for (const absl::Status& s : {id.status(), x.status(), y.status(), p.status()})
+      if (!s.ok()) return s;
+    v1::FieldTarget* t = request->add_field();
+    t->set_target_id(*id);
+    t->set_x_mm(*x);
+    t->set_y_mm(*y);
+    t->set_priority(static_cast<std::int32_t>(std::clamp<long long>(*p, -1, 1 << 30)));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<v1::PlannedAssignment> ReadPlannedCsv(const std::string& path) {
+  auto table = internal::ReadCsv(path);
+  if (!table.ok()) return table.status();
+  auto rc = table->Column("robot_id");
+  auto xc = table->Column("x_mm");
+  auto yc = table->Column("y_mm");
+  for (const absl::Status& s : {rc.status(), xc.status(), yc.status()})
+    if (!s.ok()) return s;
+  auto pc = table->Column("parity");
+  auto tc = table->Column("target_id");
+  v1::PlannedAssignment out;
+  for (size_t r = 0; r < table->rows.size(); ++r) {
+    auto id = table->Integer(r, *rc);
+    auto x = table->Number(r, *xc);
+    auto y = table->Number(r, *yc);
+    for (const absl::Status& s : {id.status(), x.status(), y.status()})
+      if (!s.ok()) return s;
+    v1::PlannedRobot* robot = out.add_robots();
+    robot->set_robot_id(static_cast<std::int32_t>(std::clamp<long long>(*id, -1, 1 << 30)));
+    robot->set_x_mm(*x);
+    robot->set_y_mm(*y);
+    if (pc.ok()) {
+      auto p = ParseParity(table->rows[r][static_cast<size_t>(*pc)]);
+      if (!p.ok()) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "%s:%d: column 'parity': %s", path, table->line_numbers[r], p.status().message()));
+      }
+      robot->set_parity(*p == Parity::kClockwise ? v1::PARITY_CLOCKWISE
+                                                 : v1::PARITY_COUNTER_CLOCKWISE);
+    }
+    if (tc.ok() && !table->rows[r][static_cast<size_t>(*tc)].empty()) {
+      auto t = table->Integer(r, *tc);
+      if (!t.ok()) return t.status();
+      robot->set_target_id(*t);
+    }
+  }
+  return out;
+}
+
+absl::Status ReadDeadlockedCsv(const std::string& path, v1::OptimizeRequest* request) {
+  auto table = internal::ReadCsv(path);
+  if (!table.ok()) return table.status();
+  auto rc = table->Column("robot_id");
+  if (!rc.ok()) return rc.status();
+  auto cc = table->Column("converged");
+  for (size_t r = 0; r < table->rows.size(); ++r) {
+    auto id = table->Integer(r, *rc);
+    if (!id.ok()) return id.status();
+    if (cc.ok()) {
+      auto c = table->Integer(r, *cc);
+      if (!c.ok()) return c.status();
+      if (*c != 0) continue;
+    }
+    request->add_deadlocked_robots(
+        static_cast<std::int32_t>(std::clamp<long long>(*id, -1, 1 << 30)));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status WritePlannedCsv(const std::string& path, const v1::PlannedAssignment& assignment) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return absl::PermissionDeniedError("cannot write " + path);
+  std::fprintf(f, "robot_id,x_mm,y_mm,parity,target_id\n");
+  for (const v1::PlannedRobot& r : assignment.robots()) {
+    char x[32], y[32];
+    *std::to_chars(x, x + sizeof(x) - 1, r.x_mm()).ptr = '\0';
+    *std::to_chars(y, y + sizeof(y) - 1, r.y_mm()).ptr = '\0';
+    std::fprintf(f, "%d,%s,%s,%d,", r.robot_id(), x, y,
+                 r.parity() == v1::PARITY_COUNTER_CLOCKWISE ? 1 : 0);
+    if (r.has_target_id()) std::fprintf(f, "%lld", static_cast<long long>(r.target_id()));
+    std::fputc('\n', f);
+  }
+  if (std::fclose(f) != 0) return absl::DataLossError("writing " + path + " failed");
+  return absl::OkStatus();
 }
 
 }  // namespace astroconv::client

@@ -38,6 +38,16 @@ absl::StatusOr<v1::RankRequest> ReadCandidatesFile(const std::string& path);
 // robot's reach annulus, collision-free at the targets, like `astroconv simulate` does.
 absl::StatusOr<v1::Assignment> RandomAssignment(const v1::ModelInfo& info, std::uint64_t seed);
 
+// The planner loop's files (docs/PLANNER.md), read as the server takes them (it validates):
+// a field, target_id,x_mm,y_mm,priority -> OptimizeRequest.field;
+absl::Status ReadFieldCsv(const std::string& path, v1::OptimizeRequest* request);
+// an assignment, robot_id,x_mm,y_mm[,parity][,target_id] (target_id empty: sky);
+absl::StatusOr<v1::PlannedAssignment> ReadPlannedCsv(const std::string& path);
+// the robots that deadlocked, robot_id[,converged] (rows with converged = 1 are skipped).
+absl::Status ReadDeadlockedCsv(const std::string& path, v1::OptimizeRequest* request);
+// Writes robot_id,x_mm,y_mm,parity,target_id (parity 0/1), positions to the last bit.
+absl::Status WritePlannedCsv(const std::string& path, const v1::PlannedAssignment& assignment);
+
 // The proto as JSON with the .proto field names (predicted_convergence_rate, robots, ...).
 std::string ToJson(const google::protobuf::Message& message);
 

@@ -38,6 +38,8 @@ constexpr char kUsage[] =
     "  predict --assignment FILE (JSON or CSV) | --random --seed S  [--threshold R] [--json] "
     "[--map FILE.svg|png]\n"
     "  rank    --candidates FILE (JSON) | --random N --seed S  [--top K] [--threshold R] [--json]\n"
+    "  optimize --field F [--initial A.csv] [--repair D.csv [--changes K]] [--mode "
+    "keep-counts|trade] [--seed S] [--budget-ms B] [--max-moves M] --out B.csv [--json]\n"
     "  info    [--json]\n"
     "  health  [--service NAME] [--json]\n"
     "  bench   --requests N --concurrency C [--seed S] [--json]\n"
@@ -421,6 +423,94 @@ int Bench(const Context& c, const std::vector<std::string>& args) {
   return errors > 0 ? kExitFailure : kExitOk;
 }
 
+int Optimize(const Context& c, const std::vector<std::string>& args) {
+  const std::vector<FlagSpec> specs = {
+      {"field", true, "the field CSV: target_id,x_mm,y_mm,priority"},
+      {"initial", true, "the initial assignment CSV (default: the server's baseline planner)"},
+      {"repair", true, "repair mode: the deadlocked robots, robot_id[,converged]"},
+      {"changes", true, "repair: changes to make (default 1)"},
+      {"mode", true, "keep-counts (default) or trade"},
+      {"seed", true, "seed of the search (default 1)"},
+      {"budget-ms", true, "the search's time budget (default 150)"},
+      {"max-moves", true, "stop after this many moves too (default 0: the budget decides)"},
+      {"out", true, "the assignment CSV to write"},
+      {"json", false, "print the response (without the assignment) as JSON"}};
+  auto f = Flags::Parse("optimize", args, specs);
+  if (!f.ok()) return Usage(std::string(f.status().message()));
+  if (!f->Has("field")) return Usage("optimize: --field is required");
+  if (!f->Has("out")) return Usage("optimize: --out is required");
+  v1::OptimizeRequest req;
+  if (absl::Status s = ac::ReadFieldCsv(f->Get("field"), &req); !s.ok())
+    return Usage(std::string(s.message()));
+  if (f->Has("initial")) {
+    auto a = ac::ReadPlannedCsv(f->Get("initial"));
+    if (!a.ok()) return Usage(std::string(a.status().message()));
+    *req.mutable_initial() = *std::move(a);
+  }
+  const std::string mode = f->Get("mode", "keep-counts");
+  if (f->Has("repair")) {
+    if (f->Has("mode")) return Usage("optimize: --repair is its own mode; drop --mode");
+    if (absl::Status s = ac::ReadDeadlockedCsv(f->Get("repair"), &req); !s.ok())
+      return Usage(std::string(s.message()));
+    req.set_mode(v1::OPTIMIZE_MODE_REPAIR);
+    auto k = f->Int("changes", 1, 1, 1 << 20);
+    if (!k.ok()) return Usage(std::string(k.status().message()));
+    req.set_repair_changes(static_cast<std::int32_t>(*k));
+  } else if (mode == "keep-counts") {
+    req.set_mode(v1::OPTIMIZE_MODE_KEEP_COUNTS);
+  } else if (mode == "trade") {
+    req.set_mode(v1::OPTIMIZE_MODE_TRADE);
+  } else {
+    return Usage("optimize: --mode is keep-counts or trade, not '" + mode + "'");
+  }
+  auto seed = f->UInt64("seed", 1);
+  auto budget = f->Int("budget-ms", 150, 0, 1 << 30);
+  auto moves = f->Int("max-moves", 0, 0, 1LL << 40);
+  for (const absl::Status& s : {seed.status(), budget.status(), moves.status()})
+    if (!s.ok()) return Usage(std::string(s.message()));
+  req.set_seed(*seed);
+  req.set_budget_ms(static_cast<std::uint32_t>(*budget));
+  req.set_max_moves(static_cast<std::uint64_t>(*moves));
+  auto stub = v1::ConvergencePredictor::NewStub(c.channel);
+  grpc::ClientContext ctx;
+  c.Prepare(ctx);
+  v1::OptimizeResponse resp;
+  const auto t0 = std::chrono::steady_clock::now();
+  const grpc::Status s = stub->OptimizeAssignment(&ctx, req, &resp);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (!s.ok()) return Failed("OptimizeAssignment", s);
+  if (absl::Status w = ac::WritePlannedCsv(f->Get("out"), resp.assignment()); !w.ok()) {
+    std::fprintf(stderr, "astroconv-client: %s\n", std::string(w.message()).c_str());
+    return kExitFailure;
+  }
+  int science = 0;
+  for (const auto& r : resp.assignment().robots()) science += r.has_target_id() ? 1 : 0;
+  if (f->Has("json")) {
+    v1::OptimizeResponse summary = resp;
+    summary.clear_assignment();
+    std::string json = ac::ToJson(summary);
+    json.pop_back();  // the closing brace
+    std::printf("%s%s\"science\":%d,\"call_ms\":%.3f,\"out\":\"%s\"}\n", json.c_str(),
+                json.size() > 1 ? "," : "", science, ms, f->Get("out").c_str());
+    return kExitOk;
+  }
+  std::printf(
+      "objective %.3f -> %.3f: %lld moves tried, %lld accepted, search %.1f ms, call %.1f ms; "
+      "%d robots with a science target -> %s\n",
+      resp.objective_before(), resp.objective_after(), static_cast<long long>(resp.moves_tried()),
+      static_cast<long long>(resp.moves_accepted()), resp.elapsed_ms(), ms, science,
+      f->Get("out").c_str());
+  for (const auto& ch : resp.changes()) {
+    if (ch.give_up())
+      std::printf("robot %d: give up its target\n", ch.robot_id());
+    else
+      std::printf("robot %d: retarget to %lld\n", ch.robot_id(),
+                  static_cast<long long>(ch.target_id()));
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -470,6 +560,7 @@ int main(int argc, char** argv) {
   c.channel = *channel;
   if (command == "predict") return Predict(c, rest);
   if (command == "rank") return Rank(c, rest);
+  if (command == "optimize") return Optimize(c, rest);
   if (command == "info") return InfoCommand(c, rest);
   if (command == "health") return Health(c, rest);
   if (command == "bench") return Bench(c, rest);

@@ -6,7 +6,7 @@ add_library(astroconv_server STATIC
   validation.cc
 )
 target_link_libraries(astroconv_server
-  PUBLIC astroconv::eval astroconv_proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC astroconv::eval astroconv::plan astroconv_proto gRPC::grpc++ gRPC::grpc++_reflection
          prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog absl::str_format
   PRIVATE astroconv_warnings)
 

@@ -48,6 +48,8 @@ std::vector<FlagSpec> Specs() {
        "largest request (default: the largest legitimate request for the bundle's robots and "
        "--max-candidates, 12.7 MB for 487 robots); larger: RESOURCE_EXHAUSTED"},
       {"max-candidates", true, "most candidates per RankAssignments call (default 1024)"},
+      {"max-field-targets", true,
+       "most field targets per OptimizeAssignment call (default 20000); more: RESOURCE_EXHAUSTED"},
       {"max-queue", true,
        "calls waiting for an evaluator thread before RESOURCE_EXHAUSTED (default 256)"},
       {"shutdown-grace", true, "seconds in-flight calls get to finish on SIGTERM (default 10)"},
@@ -102,18 +104,20 @@ int main(int argc, char** argv) {
   auto threads = flags.Int("threads", 0, 0, 256);
   auto max_bytes = flags.Int("max-message-bytes", o.max_message_bytes, 1024, 1LL << 30);
   auto max_candidates = flags.Int("max-candidates", o.max_candidates, 1, 1 << 20);
+  auto max_field = flags.Int("max-field-targets", o.max_field_targets, 1, 1 << 22);
   auto max_queue = flags.Int("max-queue", o.max_queue, 1, 1 << 20);
   auto query_threads = flags.Int("query-threads", o.query_threads, 1, 64);
   auto grace = flags.Double("shutdown-grace", 10.0, 0.0, 3600.0);
   auto watch = flags.Double("watch-interval", 1.0, 0.0, 3600.0);
   for (const absl::Status& s :
-       {threads.status(), max_bytes.status(), max_candidates.status(), max_queue.status(),
-        query_threads.status(), grace.status(), watch.status()}) {
+       {threads.status(), max_bytes.status(), max_candidates.status(), max_field.status(),
+        max_queue.status(), query_threads.status(), grace.status(), watch.status()}) {
     if (!s.ok()) return Fail(std::string(s.message()), 2);
   }
   o.threads = static_cast<int>(*threads);
   o.max_message_bytes = static_cast<int>(*max_bytes);
   o.max_candidates = static_cast<int>(*max_candidates);
+  o.max_field_targets = static_cast<int>(*max_field);
   o.max_queue = static_cast<int>(*max_queue);
   o.query_threads = static_cast<int>(*query_threads);
 

@@ -1,8 +1,10 @@
 #include "server/model_store.h"
 
 #include <chrono>
+#include <cmath>
 #include <optional>
 
+#include "absl/strings/str_format.h"
 #include "core/base/utc_time.h"
 #include "core/plane/focal_plane.h"
 
@@ -10,7 +12,8 @@ namespace astroconv::server {
 
 absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path,
                                                                    int max_candidates,
-                                                                   int query_threads) {
+                                                                   int query_threads,
+                                                                   int max_field_targets) {
   const auto start = std::chrono::steady_clock::now();
   auto bundle = ModelBundle::Load(path);
   if (!bundle.ok()) return bundle.status();
@@ -27,6 +30,29 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::st
   // A constrained bundle's runs all have the parity it was trained with.
   model->rules.constrained_parity = b.stored_runs() > 0 ? b.run_parity(0, 0) : Parity::kClockwise;
   model->rules.max_candidates = max_candidates;
+  model->rules.max_field_targets = max_field_targets;
+  auto plane = MakeLayout(b.info().layout, "");
+  if (!plane.ok()) {
+    model->plane_error = absl::StrFormat("layout '%s' cannot be rebuilt by the server (%s)",
+                                         b.info().layout, plane.status().message());
+  } else if (plane->robot_count() != b.robots()) {
+    model->plane_error = absl::StrFormat("layout '%s' has %d robots; the bundle %d",
+                                         b.info().layout, plane->robot_count(), b.robots());
+  } else {
+    bool same = true;
+    for (int i = 0; i < b.robots(); ++i) {
+      const Vec2 p = plane->robot(i).base, q = b.bases()[static_cast<size_t>(i)];
+      same &= std::abs(p.x - q.x) < 1e-9 && std::abs(p.y - q.y) < 1e-9;
+    }
+    if (!same) {
+      model->plane_error = absl::StrFormat(
+          "layout '%s' rebuilt here has other bases than the bundle's", b.info().layout);
+    } else {
+      model->plane = std::make_unique<const FocalPlane>(*std::move(plane));
+      model->geometry = std::make_unique<const PlanGeometry>(
+          *model->plane, b.features().options().arms, b.features().options().collision);
+    }
+  }
   model->ref.set_bundle_id(b.checksum());
   model->ref.set_format_version(b.format_version());
   model->ref.set_path(path);

@@ -15,6 +15,8 @@
 #include "core/base/mutex.h"
 #include "core/eval/fast_evaluator.h"
 #include "core/model/model_bundle.h"
+#include "core/plan/plan_geometry.h"
+#include "core/plane/focal_plane.h"
 #include "server/validation.h"
 
 namespace astroconv::server {
@@ -23,6 +25,12 @@ struct ServedModel {
   std::shared_ptr<const ModelBundle> bundle;
   std::unique_ptr<FastEvaluator> evaluator;
   LayoutRules rules;
+  // The layout rebuilt from the bundle's name, for OptimizeAssignment's static rules (fiducials
+  // included); null when it cannot be rebuilt here (sdss-v-apo needs its wok tables) or its
+  // bases differ from the bundle's: OptimizeAssignment then answers FAILED_PRECONDITION.
+  std::unique_ptr<const FocalPlane> plane;
+  std::unique_ptr<const PlanGeometry> geometry;
+  std::string plane_error;
   v1::BundleRef ref;
   std::string loaded_utc;
   double load_seconds = 0.0;
@@ -33,7 +41,8 @@ struct ServedModel {
 // `query_threads`: cores one query may use (FastEvaluator::Create).
 absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::string& path,
                                                                    int max_candidates,
-                                                                   int query_threads = 1);
+                                                                   int query_threads = 1,
+                                                                   int max_field_targets = 20000);
 
 // The model info a GetModelInfo call returns.
 v1::ModelInfo ModelInfoOf(const ServedModel& model);

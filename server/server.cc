@@ -95,7 +95,8 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(
     MutexLock lock(&s->reload_mu_);
     s->last_seen_ = Identify(options.models);
   }
-  auto model = LoadServedModel(options.models, options.max_candidates, options.query_threads);
+  auto model = LoadServedModel(options.models, options.max_candidates, options.query_threads,
+                               options.max_field_targets);
   if (!model.ok()) return model.status();
   s->store_.Set(*model);
   if (s->options_.max_message_bytes <= 0) {
@@ -139,7 +140,8 @@ absl::StatusOr<std::unique_ptr<ConvergenceServer>> ConvergenceServer::Start(
 absl::Status ConvergenceServer::Reload(const std::string& reason) {
   MutexLock lock(&reload_mu_);
   last_seen_ = Identify(options_.models);
-  auto model = LoadServedModel(options_.models, options_.max_candidates, options_.query_threads);
+  auto model = LoadServedModel(options_.models, options_.max_candidates, options_.query_threads,
+                               options_.max_field_targets);
   if (!model.ok()) {
     metrics_.RecordReload(false);
     LogError("reload refused; the old bundle keeps serving",

@@ -30,9 +30,10 @@ struct ServerOptions {
   // Largest request (0: DefaultMessageLimit of the bundle loaded at start); responses may be
   // up to SendLimit of it.
   int max_message_bytes = 0;
-  int max_candidates = 1024;  // RankAssignments
-  int max_queue = 256;        // calls waiting for an evaluator thread
-  int query_threads = 2;      // cores one Predict may use when the others are idle
+  int max_candidates = 1024;      // RankAssignments
+  int max_field_targets = 20000;  // OptimizeAssignment
+  int max_queue = 256;            // calls waiting for an evaluator thread
+  int query_threads = 2;          // cores one Predict may use when the others are idle
 };
 
 // The default request size limit: the largest legitimate request for `robots` robots and

@@ -4,11 +4,14 @@
 #include <chrono>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
+#include "core/plan/baseline_planner.h"
+#include "core/plan/optimizer.h"
 #include "google/protobuf/stubs/logging.h"
 #include "grpcpp/support/proto_buffer_reader.h"
 #include "spdlog/spdlog.h"
@@ -303,6 +306,108 @@ grpc::ServerUnaryReactor* ConvergenceService::GetModelInfo(grpc::CallbackServerC
   return Dispatch(context, "GetModelInfo", true, [this, context, request, response] {
     return Handle(context, "GetModelInfo", *request, *response, &ConvergenceService::DoModelInfo);
   });
+}
+
+grpc::ServerUnaryReactor* ConvergenceService::OptimizeAssignment(
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+    grpc::ByteBuffer* response) {
+  return Dispatch(context, "OptimizeAssignment", false, [this, context, request, response] {
+    return Handle(context, "OptimizeAssignment", *request, *response,
+                  &ConvergenceService::DoOptimize);
+  });
+}
+
+namespace {
+
+void ToProto(const PlannedAssignment& a, const Field& field, v1::PlannedAssignment* out) {
+  out->mutable_robots()->Reserve(a.robots());
+  for (int i = 0; i < a.robots(); ++i) {
+    const size_t k = static_cast<size_t>(i);
+    v1::PlannedRobot* r = out->add_robots();
+    r->set_robot_id(i);
+    r->set_x_mm(a.position[k].x);
+    r->set_y_mm(a.position[k].y);
+    r->set_parity(a.parity[k] == Parity::kClockwise ? v1::PARITY_CLOCKWISE
+                                                    : v1::PARITY_COUNTER_CLOCKWISE);
+    if (a.target[k] != kSky) r->set_target_id(field.targets()[static_cast<size_t>(a.target[k])].id);
+  }
+}
+
+}  // namespace
+
+grpc::Status ConvergenceService::DoOptimize(grpc::CallbackServerContext* /*context*/,
+                                            const v1::OptimizeRequest& request,
+                                            v1::OptimizeResponse& response) {
+  const std::shared_ptr<const ServedModel> model = store_.Get();
+  if (!model) return NoModel();
+  if (grpc::Status s = ValidateOptimize(request, model->rules); !s.ok()) return s;
+  if (!model->geometry) {
+    return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                        "OptimizeAssignment needs the layout's fiducials: " + model->plane_error);
+  }
+  std::optional<Field> field;
+  if (grpc::Status s = ToField(request, model->rules, *model->plane, &field); !s.ok()) return s;
+  const PlanGeometry& geometry = *model->geometry;
+  const bool free_parity = model->rules.scenario == Scenario::kGeneralized;
+  PlannedAssignment initial;
+  if (request.has_initial()) {
+    if (grpc::Status s = ToPlanned(request.initial(), model->rules, *field, geometry, &initial);
+        !s.ok())
+      return s;
+  } else {
+    BaselineOptions bo;
+    bo.seed = request.seed();
+    bo.parity = model->rules.constrained_parity;
+    bo.free_parity = free_parity;
+    bo.time_limit_s = 5.0;
+    auto base = PlanBaseline(*field, geometry, bo);
+    if (!base.ok()) {
+      return grpc::Status(grpc::StatusCode::INTERNAL,
+                          "the baseline planner failed: " + std::string(base.status().message()));
+    }
+    response.set_baseline_ms(1e3 * base->solve_s);
+    initial = std::move(base->assignment);
+  }
+  const AssignmentOptimizer optimizer(*model->evaluator, *field, geometry, free_parity);
+  PlannedAssignment result;
+  if (request.mode() == v1::OPTIMIZE_MODE_REPAIR) {
+    const std::vector<int> dead(request.deadlocked_robots().begin(),
+                                request.deadlocked_robots().end());
+    auto r = optimizer.Repair(initial, dead, std::max(1, request.repair_changes()), request.seed());
+    if (!r.ok())
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::string(r.status().message()));
+    response.set_objective_before(r->objective_before);
+    response.set_objective_after(r->objective_after);
+    for (const RepairChange& c : r->changes) {
+      v1::RepairChange* out = response.add_changes();
+      out->set_robot_id(c.robot);
+      out->set_give_up(c.give_up);
+      if (!c.give_up) out->set_target_id(field->targets()[static_cast<size_t>(c.new_target)].id);
+    }
+    result = std::move(r->assignment);
+  } else {
+    OptimizerOptions oo;
+    oo.mode = request.mode() == v1::OPTIMIZE_MODE_TRADE ? OptimizeMode::kTrade
+                                                        : OptimizeMode::kKeepCounts;
+    oo.seed = request.seed();
+    oo.budget_ms = request.budget_ms();
+    oo.max_moves = static_cast<long long>(std::min<std::uint64_t>(request.max_moves(), 1ull << 40));
+    auto r = optimizer.Optimize(initial, oo);
+    if (!r.ok())
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, std::string(r.status().message()));
+    response.set_objective_before(r->objective_before);
+    response.set_objective_after(r->objective_after);
+    response.set_moves_tried(r->moves_tried);
+    response.set_moves_accepted(r->moves_accepted);
+    response.set_elapsed_ms(r->elapsed_ms);
+    result = std::move(r->assignment);
+  }
+  ToProto(result, *field, response.mutable_assignment());
+  response.set_skipped_targets(field->skipped());
+  for (int c : CountPerPriority(initial, *field)) response.add_per_priority_before(c);
+  for (int c : CountPerPriority(result, *field)) response.add_per_priority_after(c);
+  *response.mutable_bundle() = model->ref;
+  return grpc::Status::OK;
 }
 
 grpc::Status ConvergenceService::DoModelInfo(grpc::CallbackServerContext* /*context*/,

@@ -60,7 +60,8 @@ struct ServiceOptions {
 using RawConvergenceService = v1::ConvergencePredictor::WithRawCallbackMethod_Predict<
     v1::ConvergencePredictor::WithRawCallbackMethod_RankAssignments<
         v1::ConvergencePredictor::WithRawCallbackMethod_GetModelInfo<
-            v1::ConvergencePredictor::Service>>>;
+            v1::ConvergencePredictor::WithRawCallbackMethod_OptimizeAssignment<
+                v1::ConvergencePredictor::Service>>>>;
 
 class ConvergenceService final : public RawConvergenceService {
  public:
@@ -76,6 +77,9 @@ class ConvergenceService final : public RawConvergenceService {
   grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context,
                                          const grpc::ByteBuffer* request,
                                          grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* OptimizeAssignment(grpc::CallbackServerContext* context,
+                                               const grpc::ByteBuffer* request,
+                                               grpc::ByteBuffer* response) override;
 
   // Calls taken and not yet done (their response sent, or the call cancelled).
   int in_flight() const { return in_flight_.load(); }
@@ -92,6 +96,8 @@ class ConvergenceService final : public RawConvergenceService {
                          v1::PredictResponse& response);
   grpc::Status DoRank(grpc::CallbackServerContext* context, const v1::RankRequest& request,
                       v1::RankResponse& response);
+  grpc::Status DoOptimize(grpc::CallbackServerContext* context, const v1::OptimizeRequest& request,
+                          v1::OptimizeResponse& response);
   grpc::Status DoModelInfo(grpc::CallbackServerContext* context,
                            const v1::ModelInfoRequest& request, v1::ModelInfo& response);
   // The cores an evaluation may use now: all of its evaluator's while this is the pool's only

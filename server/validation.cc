@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <unordered_map>
+#include <utility>
 
 #include "absl/strings/str_format.h"
 
@@ -146,6 +148,118 @@ grpc::Status ValidateRank(const v1::RankRequest& request, const LayoutRules& rul
   if (request.top_k() < 0)
     return Invalid(absl::StrFormat("top_k: %d is negative", request.top_k()));
   return ValidateThreshold(request.has_min_convergence_rate(), request.min_convergence_rate());
+}
+
+grpc::Status ToField(const v1::OptimizeRequest& request, const LayoutRules& rules,
+                     const FocalPlane& plane, std::optional<Field>* field) {
+  const int k = request.field_size();
+  if (k == 0) return Invalid("field: empty; give the field's targets (1 or more)");
+  if (k > rules.max_field_targets) {
+    return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                        absl::StrFormat("field: %d targets; this server takes at most %d a call "
+                                        "(--max-field-targets)",
+                                        k, rules.max_field_targets));
+  }
+  std::vector<FieldTarget> targets(static_cast<size_t>(k));
+  for (int i = 0; i < k; ++i) {
+    const v1::FieldTarget& t = request.field(i);
+    if (t.priority() < 1 || t.priority() > 100) {
+      return Invalid(absl::StrFormat("field[%d] (target %d).priority: %d; it must be 1..100", i,
+                                     t.target_id(), t.priority()));
+    }
+    targets[static_cast<size_t>(i)] = {t.target_id(), {t.x_mm(), t.y_mm()}, t.priority()};
+  }
+  auto f = Field::FromTargets(plane, rules.arms, std::move(targets));
+  if (!f.ok()) return Invalid("field: " + std::string(f.status().message()));
+  if (f->targets().empty()) return Invalid("field: no target is in any robot's reach");
+  field->emplace(*std::move(f));
+  return grpc::Status::OK;
+}
+
+grpc::Status ToPlanned(const v1::PlannedAssignment& assignment, const LayoutRules& rules,
+                       const Field& field, const PlanGeometry& geometry, PlannedAssignment* out) {
+  v1::Assignment plain;
+  for (const v1::PlannedRobot& r : assignment.robots()) {
+    v1::RobotTarget* t = plain.add_targets();
+    t->set_robot_id(r.robot_id());
+    t->set_x_mm(r.x_mm());
+    t->set_y_mm(r.y_mm());
+    t->set_parity(r.parity());
+  }
+  const size_t n = static_cast<size_t>(rules.robots());
+  Assignment a{std::vector<Vec2>(n), std::vector<Parity>(n)};
+  if (grpc::Status s = ToTargets(plain, rules, "initial", a.targets.data(), a.parity.data());
+      !s.ok())
+    return s;
+  std::vector<long long> ids(n, std::numeric_limits<long long>::min());
+  for (const v1::PlannedRobot& r : assignment.robots())
+    if (r.has_target_id()) ids[static_cast<size_t>(r.robot_id())] = r.target_id();
+  std::unordered_map<long long, int> index;
+  for (size_t k = 0; k < field.targets().size(); ++k)
+    index[field.targets()[k].id] = static_cast<int>(k);
+  PlannedAssignment p;
+  p.target.assign(n, kSky);
+  p.position = a.targets;
+  p.parity = a.parity;
+  for (size_t i = 0; i < n; ++i) {
+    if (ids[i] == std::numeric_limits<long long>::min()) continue;
+    const auto it = index.find(ids[i]);
+    if (it == index.end()) {
+      return Invalid(absl::StrFormat(
+          "initial (robot %d).target_id: %d is not in the field (or no robot reaches it)", i,
+          ids[i]));
+    }
+    const Vec2 t = field.targets()[static_cast<size_t>(it->second)].position;
+    if (std::abs(t.x - p.position[i].x) > 1e-3 || std::abs(t.y - p.position[i].y) > 1e-3) {
+      return Invalid(absl::StrFormat(
+          "initial (robot %d): position (%.6f, %.6f) is not that of its target %d (%.6f, %.6f)", i,
+          p.position[i].x, p.position[i].y, ids[i], t.x, t.y));
+    }
+    p.target[i] = it->second;
+    p.position[i] = t;
+  }
+  if (absl::Status s = geometry.Check(p, field); !s.ok())
+    return Invalid("initial: " + std::string(s.message()));
+  *out = std::move(p);
+  return grpc::Status::OK;
+}
+
+grpc::Status ValidateOptimize(const v1::OptimizeRequest& request, const LayoutRules& rules) {
+  switch (request.mode()) {
+    case v1::OPTIMIZE_MODE_UNSPECIFIED:
+    case v1::OPTIMIZE_MODE_KEEP_COUNTS:
+    case v1::OPTIMIZE_MODE_TRADE:
+      if (request.budget_ms() < 1 || request.budget_ms() > 60000) {
+        return Invalid(
+            absl::StrFormat("budget_ms: %d; it must be 1..60000 ms", request.budget_ms()));
+      }
+      if (request.deadlocked_robots_size() > 0)
+        return Invalid("deadlocked_robots: only for OPTIMIZE_MODE_REPAIR");
+      break;
+    case v1::OPTIMIZE_MODE_REPAIR:
+      if (!request.has_initial())
+        return Invalid("initial: required by OPTIMIZE_MODE_REPAIR (the assignment that was run)");
+      if (request.deadlocked_robots_size() == 0)
+        return Invalid(
+            "deadlocked_robots: empty; OPTIMIZE_MODE_REPAIR needs the robots that "
+            "deadlocked");
+      for (int k = 0; k < request.deadlocked_robots_size(); ++k) {
+        const int r = request.deadlocked_robots(k);
+        if (r < 0 || r >= rules.robots()) {
+          return Invalid(absl::StrFormat(
+              "deadlocked_robots[%d]: unknown robot %d (the layout has robots 0..%d)", k, r,
+              rules.robots() - 1));
+        }
+      }
+      if (request.repair_changes() < 0 || request.repair_changes() > rules.robots()) {
+        return Invalid(absl::StrFormat("repair_changes: %d; it must be 0..%d",
+                                       request.repair_changes(), rules.robots()));
+      }
+      break;
+    default:
+      return Invalid(absl::StrFormat("mode: invalid value %d", static_cast<int>(request.mode())));
+  }
+  return grpc::Status::OK;
 }
 
 }  // namespace astroconv::server

@@ -14,10 +14,13 @@
 #ifndef ASTROCONV_SERVER_VALIDATION_H_
 #define ASTROCONV_SERVER_VALIDATION_H_
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "astroconv/v1/convergence.pb.h"
+#include "core/plan/field.h"
+#include "core/plan/plan_geometry.h"
 #include "core/plane/assignment.h"
 #include "core/plane/geometry.h"
 #include "core/plane/robot.h"
@@ -42,6 +45,7 @@ struct LayoutRules {
   Scenario scenario = Scenario::kConstrained;
   Parity constrained_parity = Parity::kClockwise;
   int max_candidates = 1024;
+  int max_field_targets = 20000;  // OptimizeAssignment
 
   int robots() const { return static_cast<int>(bases.size()); }
 };
@@ -56,6 +60,17 @@ grpc::Status ValidateThreshold(bool has_threshold, double threshold);
 // Checks the candidate count and top_k of a RankRequest (the assignments themselves are
 // checked by ToTargets).
 grpc::Status ValidateRank(const v1::RankRequest& request, const LayoutRules& rules);
+
+// OptimizeAssignment's field: 1 .. rules.max_field_targets targets (more: RESOURCE_EXHAUSTED),
+// priorities 1..100, finite coordinates, unique ids (INVALID_ARGUMENT naming the target).
+grpc::Status ToField(const v1::OptimizeRequest& request, const LayoutRules& rules,
+                     const FocalPlane& plane, std::optional<Field>* field);
+// OptimizeAssignment's initial assignment: every robot once with Predict's rules, each
+// target_id in the field at its position, and the static rules (PlanGeometry::Check).
+grpc::Status ToPlanned(const v1::PlannedAssignment& assignment, const LayoutRules& rules,
+                       const Field& field, const PlanGeometry& geometry, PlannedAssignment* out);
+// OptimizeAssignment's mode, budget and repair list.
+grpc::Status ValidateOptimize(const v1::OptimizeRequest& request, const LayoutRules& rules);
 
 }  // namespace astroconv::server
 

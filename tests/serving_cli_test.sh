@@ -100,6 +100,42 @@ except grpc.RpcError as e:
     sys.exit(0 if e.code() == grpc.StatusCode.INVALID_ARGUMENT and 'robot 5 missing' in e.details() else 1)
 " "$T"
 
+# ---- the planner loop through the server (issue 13 §4): astroconv-client optimize and Python
+"$BIN/astroconv" field --seed 6 --out "$WORK/field.csv" >/dev/null
+"$BIN/astroconv" assign --field "$WORK/field.csv" --seed 3 --out "$WORK/base.csv" >/dev/null
+"$C" --target "$T" optimize --field "$WORK/field.csv" --initial "$WORK/base.csv" --max-moves 300 --budget-ms 20000 --seed 2 --out "$WORK/opt.csv" --json >"$WORK/opt.json"
+check "client optimize json" [ "$(json "$WORK/opt.json" 'd["moves_tried"], d["objective_after"] > d["objective_before"], d["per_priority_after"] == d["per_priority_before"], d["bundle"]["bundle_id"], d["out"].endswith("opt.csv")')" = "300 True True $ID_A True" ]
+"$BIN/astroconv" optimize --bundle "$WORK/live.bundle" --field "$WORK/field.csv" --initial "$WORK/base.csv" --max-moves 300 --budget-ms 0 --seed 2 --out "$WORK/opt-offline.csv" >/dev/null
+check "the server's assignment is the offline optimizer's, byte for byte" cmp -s "$WORK/opt.csv" "$WORK/opt-offline.csv"
+"$BIN/astroconv" simulate --assignment "$WORK/opt.csv" --json --quiet >"$WORK/opt-sim.json"
+check "the served assignment simulates without collisions" [ "$(json "$WORK/opt-sim.json" 'd["collisions"], d["runs"]')" = "0 1" ]
+"$C" --target "$T" --deadline-ms 60000 optimize --field "$WORK/field.csv" --budget-ms 100 --out "$WORK/opt-base.csv" --json >"$WORK/opt-base.json"
+check "client optimize from the server's baseline" [ "$(json "$WORK/opt-base.json" 'd["baseline_ms"] > 0, 0 < d["elapsed_ms"] < 1000')" = "True True" ]
+printf 'robot_id,converged\n7,0\n8,0\n9,1\n' >"$WORK/dead.csv"
+"$C" --target "$T" optimize --field "$WORK/field.csv" --initial "$WORK/base.csv" --repair "$WORK/dead.csv" --out "$WORK/rep.csv" >"$WORK/rep.txt"
+check "client optimize --repair names its change" grep -q '^robot [78]: \(give up its target\|retarget to [0-9]*\)$' "$WORK/rep.txt"
+expect_error "client optimize: budget 0" 1 "INVALID_ARGUMENT: budget_ms: 0" "$C" --target "$T" optimize --field "$WORK/field.csv" --initial "$WORK/base.csv" --budget-ms 0 --out "$WORK/x.csv"
+printf 'target_id,x_mm,y_mm,priority\n' >"$WORK/empty-field.csv"
+expect_error "client optimize: empty field" 1 "INVALID_ARGUMENT: field: empty" "$C" --target "$T" optimize --field "$WORK/empty-field.csv" --out "$WORK/x.csv"
+expect_error "client optimize: bad mode" 2 "--mode is keep-counts or trade" "$C" --target "$T" optimize --field "$WORK/field.csv" --mode best --out "$WORK/x.csv"
+check "python optimize: keep-counts, the same as the CLI's, and repair" "$PY" -c "
+import csv, sys, astroconv_client as ac
+field = [(int(r['target_id']), float(r['x_mm']), float(r['y_mm']), int(r['priority'])) for r in csv.DictReader(open(sys.argv[2]))]
+initial = {int(r['robot_id']): (float(r['x_mm']), float(r['y_mm']), ac.COUNTER_CLOCKWISE if r['parity'] == '1' else ac.CLOCKWISE, int(r['target_id']) if r['target_id'] else None) for r in csv.DictReader(open(sys.argv[3]))}
+cli = {int(r['robot_id']): (float(r['x_mm']), float(r['y_mm'])) for r in csv.DictReader(open(sys.argv[4]))}
+with ac.Client(sys.argv[1]) as c:
+    r = c.optimize(field, initial=initial, budget_ms=20000, max_moves=300, seed=2)
+    got = ac.planned(r)
+    assert r.moves_tried == 300 and r.objective_after > r.objective_before
+    assert all(got[i][:2] == cli[i] for i in cli), 'differs from the CLI'
+    fixed = c.optimize(field, initial=got, mode='repair', deadlocked=[3, 4], changes=2)
+    assert sorted(ch.robot_id for ch in fixed.changes) == [3, 4], fixed.changes
+    try:
+        c.optimize(field, initial=initial, mode='sideways'); sys.exit(1)
+    except ValueError:
+        pass
+" "$T" "$WORK/field.csv" "$WORK/base.csv" "$WORK/opt.csv"
+
 check "server reflection lists the services" "$PY" -c "
 import sys, grpc
 sys.path.insert(0, sys.argv[2])

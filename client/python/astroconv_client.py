@@ -13,6 +13,9 @@ Debian's python3-grpcio, so run it with /usr/bin/python3.
         targets = {0: (16.5, -4.6), 1: (43.3, 6.2), ...}           # robot id -> (x_mm, y_mm)
         result = c.predict(targets, min_rate=0.75)
         print(result.predicted_convergence_rate, result.meets_threshold)
+        # the planner loop: a field [(target_id, x_mm, y_mm, priority), ...] -> a better assignment
+        best = c.optimize(field, budget_ms=150)
+        print(best.objective_before, best.objective_after, ac.planned(best)[0])
 """
 
 import math
@@ -83,6 +86,44 @@ class Client:
         if min_rate is not None:
             req.min_convergence_rate = min_rate
         return self._stub.RankAssignments(req, timeout=self.timeout)
+
+
+    def optimize(self, field, initial=None, mode="keep-counts", budget_ms=150, max_moves=0,
+                 seed=1, deadlocked=None, changes=1):
+        """The planner loop (OptimizeAssignment): from a field of targets, the assignment of
+        highest expected converged science (sum of priority weight x P(converge)).
+
+        `field`: [(target_id, x_mm, y_mm, priority), ...]. `initial`: None (the server's
+        baseline planner) or {robot_id: (x_mm, y_mm, parity, target_id or None)}. `mode`:
+        "keep-counts", "trade" or "repair" (with `deadlocked`, the robots that did not arrive,
+        and `changes`). Returns the OptimizeResponse; `planned(response)` turns its assignment
+        into the same dict form. Raises grpc.RpcError (INVALID_ARGUMENT, RESOURCE_EXHAUSTED)."""
+        modes = {"keep-counts": pb.OPTIMIZE_MODE_KEEP_COUNTS, "trade": pb.OPTIMIZE_MODE_TRADE,
+                 "repair": pb.OPTIMIZE_MODE_REPAIR}
+        if mode not in modes:
+            raise ValueError("mode must be one of %s, not %r" % (sorted(modes), mode))
+        req = pb.OptimizeRequest(mode=modes[mode], budget_ms=budget_ms, max_moves=max_moves,
+                                 seed=seed, repair_changes=changes)
+        for target_id, x, y, priority in field:
+            req.field.add(target_id=int(target_id), x_mm=float(x), y_mm=float(y),
+                          priority=int(priority))
+        if initial is not None:
+            for robot_id, (x, y, parity, target_id) in sorted(initial.items()):
+                r = req.initial.robots.add(robot_id=robot_id, x_mm=float(x), y_mm=float(y),
+                                           parity=parity)
+                if target_id is not None:
+                    r.target_id = int(target_id)
+        for r in deadlocked or []:
+            req.deadlocked_robots.append(int(r))
+        # The baseline planner (no initial assignment) takes seconds: its own deadline.
+        timeout = max(self.timeout, budget_ms / 1000.0 + (30.0 if initial is None else 5.0))
+        return self._stub.OptimizeAssignment(req, timeout=timeout)
+
+
+def planned(response):
+    """{robot_id: (x_mm, y_mm, parity, target_id or None)} of an OptimizeResponse."""
+    return {r.robot_id: (r.x_mm, r.y_mm, r.parity, r.target_id if r.HasField("target_id") else None)
+            for r in response.assignment.robots}
 
 
 def random_targets(info, rng, parity=None):

@@ -17,9 +17,13 @@
 
 #include "astroconv/v1/convergence.grpc.pb.h"
 #include "client/client_lib.h"
+#include "core/eval/fast_evaluator.h"
 #include "core/learn/bundle_builder.h"
 #include "core/learn/trainer.h"
 #include "core/model/model_bundle.h"
+#include "core/plan/field.h"
+#include "core/plan/optimizer.h"
+#include "core/plan/plan_geometry.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/generic/generic_stub.h"
 #include "grpcpp/grpcpp.h"
@@ -585,6 +589,176 @@ TEST_F(ServerTest, AnswersMatchTheBundleAndRankOrdersBestFirst) {
   EXPECT_EQ(info.robots(), kRobots);
   EXPECT_EQ(info.scenario(), "generalized");
   EXPECT_EQ(info.command(), "server_test");
+}
+
+// OptimizeAssignment (issue 13 §4): the answer keeps every static rule, raises the objective,
+// is the offline optimizer's for the same seed and move budget; bad requests get
+// INVALID_ARGUMENT or RESOURCE_EXHAUSTED naming what is wrong.
+v1::OptimizeRequest FieldRequest(const Field& field) {
+  v1::OptimizeRequest req;
+  for (const FieldTarget& t : field.targets()) {
+    v1::FieldTarget* f = req.add_field();
+    f->set_target_id(t.id);
+    f->set_x_mm(t.position.x);
+    f->set_y_mm(t.position.y);
+    f->set_priority(t.priority);
+  }
+  return req;
+}
+
+grpc::Status CallOptimize(v1::ConvergencePredictor::Stub& stub, const v1::OptimizeRequest& req,
+                          v1::OptimizeResponse* resp) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  return stub.OptimizeAssignment(&ctx, req, resp);
+}
+
+TEST_F(ServerTest, OptimizeAssignmentKeepsTheRulesAndEqualsTheOfflineOptimizer) {
+  for (const std::string* bundle_path : {cons_, gen_a_}) {
+    ServerOptions o;
+    o.max_field_targets = 100;
+    auto s = Start(*bundle_path, o);
+    ASSERT_NE(s, nullptr);
+    auto stub = v1::ConvergencePredictor::NewStub(Loopback(*s));
+    const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+    const Field field = *Field::Generate(plane, ArmLengths{}, FieldOptions{}, 3);
+    v1::OptimizeRequest req = FieldRequest(field);
+    req.set_budget_ms(10000);
+    req.set_max_moves(300);
+    req.set_seed(4);
+    v1::OptimizeResponse a, b;
+    ASSERT_TRUE(CallOptimize(*stub, req, &a).ok());
+    ASSERT_TRUE(CallOptimize(*stub, req, &b).ok());
+    EXPECT_EQ(a.moves_tried(), 300);
+    EXPECT_GE(a.objective_after(), a.objective_before());
+    EXPECT_GT(a.baseline_ms(), 0.0);
+    EXPECT_EQ(a.assignment().robots_size(), kRobots);
+    for (int k = 0; k < a.per_priority_before_size(); ++k)
+      EXPECT_GE(a.per_priority_after(k), a.per_priority_before(k));
+    // The same seed and moves: the same assignment.
+    ASSERT_EQ(a.assignment().robots_size(), b.assignment().robots_size());
+    for (int i = 0; i < kRobots; ++i) {
+      EXPECT_EQ(a.assignment().robots(i).x_mm(), b.assignment().robots(i).x_mm());
+      EXPECT_EQ(a.assignment().robots(i).target_id(), b.assignment().robots(i).target_id());
+    }
+    // Every rule, checked by the core's own check.
+    const auto bundle = std::make_shared<const ModelBundle>(*ModelBundle::Load(*bundle_path));
+    const PlanGeometry geo(plane, ArmLengths{}, CollisionModel{});
+    PlannedAssignment got;
+    for (const v1::PlannedRobot& r : a.assignment().robots()) {
+      got.target.push_back(kSky);
+      for (size_t k = 0; k < field.targets().size(); ++k)
+        if (r.has_target_id() && field.targets()[k].id == r.target_id())
+          got.target.back() = static_cast<int>(k);
+      got.position.push_back({r.x_mm(), r.y_mm()});
+      got.parity.push_back(r.parity() == v1::PARITY_CLOCKWISE ? Parity::kClockwise
+                                                              : Parity::kCounterClockwise);
+    }
+    EXPECT_TRUE(geo.Check(got, field).ok()) << geo.Check(got, field);
+    // From that answer as the initial assignment, the offline optimizer gives what the server
+    // gives.
+    v1::OptimizeRequest again = req;
+    *again.mutable_initial() = a.assignment();
+    v1::OptimizeResponse c;
+    ASSERT_TRUE(CallOptimize(*stub, again, &c).ok());
+    auto evaluator = FastEvaluator::Create(bundle);
+    ASSERT_TRUE(evaluator.ok());
+    const AssignmentOptimizer offline(**evaluator, field, geo,
+                                      bundle->info().scenario == Scenario::kGeneralized);
+    OptimizerOptions oo;
+    oo.seed = 4;
+    oo.max_moves = 300;
+    oo.budget_ms = 10000;
+    auto r = offline.Optimize(got, oo);
+    ASSERT_TRUE(r.ok());
+    EXPECT_DOUBLE_EQ(c.objective_before(), r->objective_before);
+    EXPECT_DOUBLE_EQ(c.objective_after(), r->objective_after);
+    for (int i = 0; i < kRobots; ++i)
+      EXPECT_EQ(c.assignment().robots(i).x_mm(), r->assignment.position[static_cast<size_t>(i)].x);
+
+    // Repair: changes among the deadlocked robots only.
+    v1::OptimizeRequest rep = req;
+    *rep.mutable_initial() = a.assignment();
+    rep.set_mode(v1::OPTIMIZE_MODE_REPAIR);
+    rep.add_deadlocked_robots(0);
+    rep.add_deadlocked_robots(5);
+    v1::OptimizeResponse fixed;
+    ASSERT_TRUE(CallOptimize(*stub, rep, &fixed).ok());
+    ASSERT_EQ(fixed.changes_size(), 1);
+    EXPECT_TRUE(fixed.changes(0).robot_id() == 0 || fixed.changes(0).robot_id() == 5);
+
+    // Bad requests.
+    struct Bad {
+      std::string name;
+      grpc::StatusCode code;
+      std::string message;
+      std::function<void(v1::OptimizeRequest&)> edit;
+    };
+    const std::vector<Bad> bad = {
+        {"empty field", grpc::StatusCode::INVALID_ARGUMENT, "field: empty",
+         [](v1::OptimizeRequest& q) { q.clear_field(); }},
+        {"duplicate target", grpc::StatusCode::INVALID_ARGUMENT, "is given twice",
+         [](v1::OptimizeRequest& q) { *q.add_field() = q.field(0); }},
+        {"priority 0", grpc::StatusCode::INVALID_ARGUMENT, "priority: 0",
+         [](v1::OptimizeRequest& q) { q.mutable_field(2)->set_priority(0); }},
+        {"budget 0", grpc::StatusCode::INVALID_ARGUMENT, "budget_ms: 0",
+         [](v1::OptimizeRequest& q) { q.set_budget_ms(0); }},
+        {"huge field", grpc::StatusCode::RESOURCE_EXHAUSTED, "at most 100",
+         [](v1::OptimizeRequest& q) {
+           for (int k = 0; k < 100; ++k) {
+             v1::FieldTarget* t = q.add_field();
+             t->set_target_id(1000 + k);
+             t->set_x_mm(1.0);
+             t->set_y_mm(1.0);
+             t->set_priority(1);
+           }
+         }},
+        {"unreachable initial target", grpc::StatusCode::INVALID_ARGUMENT,
+         "initial.targets[1] (robot 1): target",
+         [&](v1::OptimizeRequest& q) {
+           *q.mutable_initial() = a.assignment();
+           q.mutable_initial()->mutable_robots(1)->set_x_mm(500.0);
+         }},
+        {"initial target not in the field", grpc::StatusCode::INVALID_ARGUMENT,
+         "target_id: 424242 is not in the field",
+         [&](v1::OptimizeRequest& q) {
+           *q.mutable_initial() = a.assignment();
+           for (auto& robot : *q.mutable_initial()->mutable_robots())
+             if (robot.has_target_id()) {
+               robot.set_target_id(424242);
+               break;
+             }
+         }},
+        {"initial robot missing", grpc::StatusCode::INVALID_ARGUMENT, "missing",
+         [&](v1::OptimizeRequest& q) {
+           *q.mutable_initial() = a.assignment();
+           q.mutable_initial()->mutable_robots()->RemoveLast();
+         }},
+        {"repair without deadlocked robots", grpc::StatusCode::INVALID_ARGUMENT,
+         "deadlocked_robots: empty",
+         [&](v1::OptimizeRequest& q) {
+           *q.mutable_initial() = a.assignment();
+           q.set_mode(v1::OPTIMIZE_MODE_REPAIR);
+         }},
+        {"repair of an unknown robot", grpc::StatusCode::INVALID_ARGUMENT, "unknown robot 99",
+         [&](v1::OptimizeRequest& q) {
+           *q.mutable_initial() = a.assignment();
+           q.set_mode(v1::OPTIMIZE_MODE_REPAIR);
+           q.add_deadlocked_robots(99);
+         }},
+        {"bad mode", grpc::StatusCode::INVALID_ARGUMENT, "mode: invalid value 9",
+         [](v1::OptimizeRequest& q) { q.set_mode(static_cast<v1::OptimizeMode>(9)); }},
+    };
+    for (const Bad& x : bad) {
+      v1::OptimizeRequest q = req;
+      x.edit(q);
+      v1::OptimizeResponse resp;
+      const grpc::Status st = CallOptimize(*stub, q, &resp);
+      EXPECT_EQ(st.error_code(), x.code) << x.name << ": " << st.error_message();
+      EXPECT_NE(st.error_message().find(x.message), std::string::npos)
+          << x.name << ": " << st.error_message();
+    }
+  }
 }
 
 // Reloads (alternating two bundles) while 4 clients call without pause: no call may fail, and
