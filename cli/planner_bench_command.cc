@@ -224,9 +224,10 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
                        "set terminal pngcairo size 900,600 noenhanced\nset output '%s/gain.png'\n"
                        "set title 'Converged science targets, optimized - baseline, per field "
                        "(mean %+.2f %%, 95%% CI %+.2f..%+.2f)'\nset xlabel 'field'\nset ylabel "
-                       "'gain (targets)'\nset grid\nset style fill solid 0.7\nplot '%s/fields.dat' "
-                       "u 1:7 w boxes lc rgb '#2a7' t 'simulated gain', 0 w l lc 'black' t ''\n",
-                       dir, gain.mean, gain.lo, gain.hi, dir));
+                       "'gain (targets)'\nset grid y\nset style fill solid 0.7 border -1\n"
+                       "set boxwidth 0.8\nset xrange [-0.6:%d.4]\nplot '%s/fields.dat' u 1:7 "
+                       "w boxes fc rgb '#22aa77' t 'simulated gain', 0 w l lc 'black' t ''\n",
+                       dir, gain.mean, gain.lo, gain.hi, o.fields - 1, dir));
     figures = RunGnuplot(dir + "/predicted.gp",
                          absl::StrFormat(
                              "set terminal pngcairo size 800,700 noenhanced\nset output "
