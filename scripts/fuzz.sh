@@ -37,6 +37,16 @@ for name, r in seeds.items():
         open(f"{d}/corpus/validation/{name}-{flag[0]}", "wb").write(flag + r.SerializeToString())
     rank = pb.RankRequest(candidates=[r.assignment, r.assignment], top_k=1)
     open(f"{d}/corpus/validation/rank-{name}", "wb").write(b"\x01" + rank.SerializeToString())
+# OptimizeAssignment: a field of one target a robot (12 mm from its base), with and without the
+# initial assignment that puts every robot on its own (clear of its neighbours' by construction of
+# the valid Predict seed above: the same positions).
+opt = pb.OptimizeRequest(budget_ms=10, seed=1)
+for i, x, y in bases:
+    opt.field.add(target_id=100 + i, x_mm=x + 12.0 * math.cos(i), y_mm=y + 12.0 * math.sin(i), priority=1 + i % 3)
+open(f"{d}/corpus/validation/optimize-field", "wb").write(b"\x00" + opt.SerializeToString())
+for i, x, y in bases:
+    opt.initial.robots.add(robot_id=i, x_mm=x + 12.0 * math.cos(i), y_mm=y + 12.0 * math.sin(i), parity=pb.PARITY_CLOCKWISE, target_id=100 + i)
+open(f"{d}/corpus/validation/optimize-initial", "wb").write(b"\x00" + opt.SerializeToString())
 PY
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"

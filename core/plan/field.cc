@@ -28,6 +28,8 @@ class ReachIndex {
   // The robots that reach `p`, ascending.
   std::vector<int> RobotsReaching(Vec2 p) const {
     std::vector<int> out;
+    // Far beyond any focal plane (and beyond what a cell index holds): no robot reaches it.
+    if (!(std::abs(p.x) < kFar && std::abs(p.y) < kFar)) return out;
     const long long cx = Cell(p.x), cy = Cell(p.y);
     for (long long dx = -1; dx <= 1; ++dx) {
       for (long long dy = -1; dy <= 1; ++dy) {
@@ -45,6 +47,8 @@ class ReachIndex {
  private:
   long long Cell(double v) const { return static_cast<long long>(std::floor(v / cell_)); }
   static long long Key(long long cx, long long cy) { return cx * 1'000'003LL + cy; }
+
+  static constexpr double kFar = 1e9;  // mm
 
   const FocalPlane& plane_;
   ArmLengths arms_;

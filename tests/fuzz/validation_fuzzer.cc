@@ -1,13 +1,17 @@
 // libFuzzer target: request validation (server/validation.h) on arbitrary bytes parsed as the
-// API's requests. Whatever the bytes, validation must return a status (no crash, no UB, no
-// leak) and accept only complete, finite, reachable assignments. Built by scripts/fuzz.sh.
+// API's requests (Predict, RankAssignments, OptimizeAssignment). Whatever the bytes, validation
+// must return a status (no crash, no UB, no leak) and accept only complete, finite, reachable
+// assignments. Built by scripts/fuzz.sh.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <optional>
 #include <vector>
 
 #include "astroconv/v1/convergence.pb.h"
+#include "core/plan/field.h"
+#include "core/plan/plan_geometry.h"
 #include "core/plane/focal_plane.h"
 #include "google/protobuf/stubs/logging.h"
 #include "server/validation.h"
@@ -27,9 +31,22 @@ const LayoutRules& Rules(bool generalized) {
     r->scenario =
         generalized ? astroconv::Scenario::kGeneralized : astroconv::Scenario::kConstrained;
     r->max_candidates = 16;
+    r->max_field_targets = 64;
     rules[generalized] = r;
   }
   return *rules[generalized];
+}
+
+const astroconv::FocalPlane& Plane() {
+  static const astroconv::FocalPlane* plane =
+      new astroconv::FocalPlane(*astroconv::FocalPlane::Hexagonal(19));
+  return *plane;
+}
+
+const astroconv::PlanGeometry& Geometry() {
+  static const astroconv::PlanGeometry* geometry =
+      new astroconv::PlanGeometry(Plane(), astroconv::ArmLengths{}, astroconv::CollisionModel{});
+  return *geometry;
 }
 
 void CheckAccepted(const astroconv::v1::Assignment& a, const LayoutRules& rules,
@@ -79,6 +96,23 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                                      parity.data())
             .ok()) {
       CheckAccepted(predict.assignment(), rules, targets);
+    }
+  }
+  // OptimizeAssignment: the field and the initial assignment. Accepted: a field of 1..max
+  // targets, and an initial assignment that keeps every static rule.
+  astroconv::v1::OptimizeRequest optimize;
+  if (optimize.ParseFromArray(data + 1, static_cast<int>(size - 1))) {
+    (void)astroconv::server::ValidateOptimize(optimize, rules);
+    std::optional<astroconv::Field> field;
+    if (astroconv::server::ToField(optimize, rules, Plane(), &field).ok()) {
+      if (!field || field->targets().empty() ||
+          static_cast<int>(field->targets().size()) > rules.max_field_targets)
+        std::abort();
+      astroconv::PlannedAssignment planned;
+      if (astroconv::server::ToPlanned(optimize.initial(), rules, *field, Geometry(), &planned)
+              .ok() &&
+          !Geometry().Check(planned, *field).ok())
+        std::abort();
     }
   }
   return 0;

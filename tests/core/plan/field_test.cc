@@ -102,7 +102,7 @@ TEST(Field, CsvRoundTripIsExact) {
 TEST(Field, ImportSkipsUnreachableTargetsAndNamesBadLines) {
   const FocalPlane plane = *FocalPlane::Hexagonal(1);  // one robot, at the origin
   const ArmLengths arms;
-  // Target 5 lies at the base (in the annulus' hole), 6 far off the plane; columns in another
+  // Target 5 lies at the base (in the annulus' hole), 6 and 7 far off the plane; columns in another
   // order, and an extra column, are fine.
   auto field = Field::ReadCsv(WriteTempFile("field-ok.csv",
                                             "priority,note,target_id,x_mm,y_mm\n"
@@ -110,11 +110,14 @@ TEST(Field, ImportSkipsUnreachableTargetsAndNamesBadLines) {
                                             "2,b,11,-10.0,12.0\n"
                                             "# a comment\n"
                                             "3,c,5,0.0,0.0\n"
-                                            "1,d,6,900.0,0.0\n"),
+                                            "1,d,6,900.0,0.0\n"
+                                            "1,e,7,2.5e154,-1e300\n"),
                               plane, arms);
   ASSERT_TRUE(field.ok()) << field.status();
   EXPECT_EQ(field->targets().size(), 2u);
-  EXPECT_EQ(field->skipped(), 2);
+  // Target 7, far beyond any plane (the validation fuzzer's find: its cell index overflowed a
+  // long long), is skipped like any other target out of reach.
+  EXPECT_EQ(field->skipped(), 3);
   EXPECT_EQ(field->targets()[1].id, 11);
   EXPECT_EQ(field->priorities(), 2);
 
