@@ -218,16 +218,15 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
         "field baseline ranked optimized oracle predicted_gain simulated_gain repair_random "
         "repair_optimized spearman optimize_ms (converged science targets)",
         rows));
-    bool figures =
-        RunGnuplot(dir + "/gain.gp",
-                   absl::StrFormat(
-                       "set terminal pngcairo size 900,600 noenhanced\nset output '%s/gain.png'\n"
-                       "set title 'Converged science targets, optimized - baseline, per field "
-                       "(mean %+.2f %%, 95%% CI %+.2f..%+.2f)'\nset xlabel 'field'\nset ylabel "
-                       "'gain (targets)'\nset grid y\nset style fill solid 0.7 border -1\n"
-                       "set boxwidth 0.8\nset xrange [-0.6:%d.4]\nplot '%s/fields.dat' u 1:7 "
-                       "w boxes fc rgb '#22aa77' t 'simulated gain', 0 w l lc 'black' t ''\n",
-                       dir, gain.mean, gain.lo, gain.hi, o.fields - 1, dir));
+    bool figures = RunGnuplot(
+        dir + "/gain.gp",
+        absl::StrFormat("set terminal pngcairo size 900,600 noenhanced\nset output '%s/gain.png'\n"
+                        "set title 'Converged science targets, optimized - baseline, per field "
+                        "(mean %+.2f %%, 95%% CI %+.2f..%+.2f)'\nset xlabel 'field'\nset ylabel "
+                        "'gain (targets)'\nset grid y\nset style fill solid 0.7 border -1\n"
+                        "set boxwidth 0.8\nset xrange [-0.6:%d.4]\nplot '%s/fields.dat' u 1:7 "
+                        "w boxes fc rgb '#22aa77' t 'simulated gain', 0 w l lc 'black' t ''\n",
+                        dir, gain.mean, gain.lo, gain.hi, o.fields - 1, dir));
     figures = RunGnuplot(dir + "/predicted.gp",
                          absl::StrFormat(
                              "set terminal pngcairo size 800,700 noenhanced\nset output "
