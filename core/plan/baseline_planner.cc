@@ -210,6 +210,9 @@ absl::StatusOr<BaselineResult> PlanBaseline(const Field& field, const PlanGeomet
     for (int v = 0; v < cols; ++v) Cbc_setInteger(m, v);
     Cbc_setObjSense(m, -1.0);  // maximise
     Cbc_setLogLevel(m, 0);
+    // Wall-clock time: CBC's default clock is the process's CPU time, which other threads
+    // (a planner-bench simulating beside it) make run out early.
+    Cbc_setParameter(m, "timeMode", "elapsed");
     Cbc_setMaximumSeconds(m, options.time_limit_s);
     Cbc_setAllowableFractionGap(m, 1e-9);
     const std::vector<double> ones(greedy.size(), 1.0);
