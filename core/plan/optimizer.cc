@@ -56,7 +56,8 @@ class SearchState {
         geo_(geo),
         free_parity_(free_parity),
         n_(geo.robots()),
-        ws_(ev.NewWorkspace(max_batch + 1)) {
+        ws_(ev.NewWorkspace(max_batch + 1)),
+        all_placed_(static_cast<size_t>(n_), 1) {
     const size_t b = static_cast<size_t>(max_batch) * static_cast<size_t>(n_);
     batch_targets_.resize(b);
     batch_parity_.resize(b);
@@ -79,12 +80,22 @@ class SearchState {
     decision_.resize(static_cast<size_t>(n_));
     prob_.resize(static_cast<size_t>(n_));
     ev_.Evaluate(a_.position.data(), a_.parity.data(), 1, *ws_, decision_.data());
-    objective_ = 0.0;
-    for (int i = 0; i < n_; ++i) {
+    for (int i = 0; i < n_; ++i)
       prob_[static_cast<size_t>(i)] = ev_.Probability(i, decision_[static_cast<size_t>(i)]);
-      objective_ += Weight(a_.target[static_cast<size_t>(i)]) * prob_[static_cast<size_t>(i)];
-    }
+    objective_ = Value();
     return absl::OkStatus();
+  }
+
+  // V summed afresh from the current probabilities (the running objective() adds deltas): the
+  // bits AssignmentOptimizer::Objective gives the current assignment, without evaluating it
+  // again (every decision value here is the one Evaluate gives, EvaluateVariants' contract).
+  double Value() const {
+    double v = 0.0;
+    for (int i = 0; i < n_; ++i) {
+      const int t = a_.target[static_cast<size_t>(i)];
+      if (t != kSky) v += Weight(t) * prob_[static_cast<size_t>(i)];
+    }
+    return v;
   }
 
   int Priority(int t) const { return field_.targets()[static_cast<size_t>(t)].priority; }
@@ -240,10 +251,7 @@ class SearchState {
     }
     if (kind == 2) {  // to sky: give the target up, or a new sky position
       if (!may_lose(cur)) return false;
-      std::vector<char>& placed = placed_;
-      placed.assign(static_cast<size_t>(n_), 1);
-      Rng& r = rng;
-      const auto sky = geo_.DrawSky(i, a_.parity[u], free_parity_, arms_, placed, r, 8);
+      const auto sky = geo_.DrawSky(i, a_.parity[u], free_parity_, arms_, all_placed_, rng, 8);
       if (!sky) return false;
       m->change[0] = {i, kSky, sky->position, sky->parity, sky->arm};
       m->size = 1;
@@ -290,6 +298,7 @@ class SearchState {
   const std::vector<int>& owner() const { return owner_; }
   const std::vector<int>& counts() const { return counts_; }
   const std::vector<double>& probability() const { return prob_; }
+  const std::vector<char>& all_placed() const { return all_placed_; }
   double objective() const { return objective_; }
 
  private:
@@ -308,7 +317,7 @@ class SearchState {
   std::vector<Vec2> batch_targets_;
   std::vector<Parity> batch_parity_;
   std::vector<double> batch_out_;
-  mutable std::vector<char> placed_;
+  std::vector<char> all_placed_;  // DrawSky's mask: every robot's arm counts
   mutable std::vector<int> delta_;
 };
 
@@ -387,7 +396,8 @@ absl::StatusOr<OptimizeResult> AssignmentOptimizer::Optimize(
     }
   }
   out.assignment = s.assignment();
-  out.objective_after = Objective(out.assignment, &out.probability);
+  out.objective_after = s.Value();
+  out.probability = s.probability();
   out.elapsed_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   return out;
 }
@@ -411,7 +421,6 @@ absl::StatusOr<RepairResult> AssignmentOptimizer::Repair(const PlannedAssignment
   out.objective_before = s.objective();
   Rng rng(seed);
   std::vector<char> done(static_cast<size_t>(n), 0);
-  std::vector<char> placed(static_cast<size_t>(n), 1);
   for (int round = 0; round < changes; ++round) {
     // Every candidate change of the deadlocked robots that still hold a science target.
     std::vector<Move> cand;
@@ -422,7 +431,7 @@ absl::StatusOr<RepairResult> AssignmentOptimizer::Repair(const PlannedAssignment
       if (done[u] || a.target[u] == kSky) continue;
       for (int k = 0; k < sky_draws; ++k) {
         const auto sky =
-            geometry_->DrawSky(r, a.parity[u], free_parity_, s.arms(), placed, rng, 50);
+            geometry_->DrawSky(r, a.parity[u], free_parity_, s.arms(), s.all_placed(), rng, 50);
         if (!sky) continue;
         Move m;
         m.change[0] = {r, kSky, sky->position, sky->parity, sky->arm};
@@ -468,7 +477,7 @@ absl::StatusOr<RepairResult> AssignmentOptimizer::Repair(const PlannedAssignment
     out.changes.push_back(what[static_cast<size_t>(best)]);
   }
   out.assignment = s.assignment();
-  out.objective_after = Objective(out.assignment);
+  out.objective_after = s.Value();
   return out;
 }
 
