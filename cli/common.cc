@@ -200,6 +200,12 @@ absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const Mode
   return servable;
 }
 
+void WriteStopReasons(JsonWriter& w, const long (&reasons)[3]) {
+  w.Key("stop_reasons").BeginObject();
+  for (int r = 0; r < 3; ++r) w.Key(StopReasonName(static_cast<StopReason>(r))).Int(reasons[r]);
+  w.EndObject();
+}
+
 int ExitCode(const std::string& command, const absl::Status& status) {
   if (status.ok()) return kExitOk;
   if (!status.message().empty()) {

@@ -10,6 +10,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/base/flags.h"
+#include "core/base/json_writer.h"
 #include "core/data/dataset.h"
 #include "core/model/features.h"
 #include "core/model/hyperparameters.h"
@@ -79,6 +80,10 @@ absl::StatusOr<std::shared_ptr<const ModelBundle>> SaveServableBundle(const Mode
 // kExitUsage, anything else -> kExitFailure. A failure's message is printed on stderr as
 // "astroconv <command>: <message>" (none when it is empty: the command already said why).
 int ExitCode(const std::string& command, const absl::Status& status);
+
+// "stop_reasons": {"all_converged": n, "deadlock": n, "time_limit": n}, a job's runs by
+// StopReason (simulate's and dataset summary's JSON).
+void WriteStopReasons(JsonWriter& w, const long (&reasons)[3]);
 
 // The process's command line, for provenance.
 std::string CommandLine();

@@ -273,16 +273,8 @@ void PrintSummary(const Flags& flags, const JobSummary& summary, const FocalPlan
         .Key("runs_per_second")
         .Double(seconds > 0 ? static_cast<double>(this_invocation) / seconds : 0.0)
         .Key("non_converged_progressing_share")
-        .Double(progressing_share)
-        .Key("stop_reasons")
-        .BeginObject()
-        .Key("all_converged")
-        .Int(reasons[0])
-        .Key("deadlock")
-        .Int(reasons[1])
-        .Key("time_limit")
-        .Int(reasons[2])
-        .EndObject();
+        .Double(progressing_share);
+    WriteStopReasons(w, summary.stop_reasons);
     w.Key("source").String(header.source);
     if (given) {
       w.Key("assignment_file").String(flags.Get("assignment"));
