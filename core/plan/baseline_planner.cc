@@ -8,6 +8,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <thread>
 
 #include "absl/strings/str_format.h"
 #include "core/base/mutex.h"
@@ -210,10 +211,13 @@ absl::StatusOr<BaselineResult> PlanBaseline(const Field& field, const PlanGeomet
     for (int v = 0; v < cols; ++v) Cbc_setInteger(m, v);
     Cbc_setObjSense(m, -1.0);  // maximise
     Cbc_setLogLevel(m, 0);
-    // Wall-clock time: CBC's default clock is the process's CPU time, which other threads
-    // (a planner-bench simulating beside it) make run out early.
-    Cbc_setParameter(m, "timeMode", "elapsed");
-    Cbc_setMaximumSeconds(m, options.time_limit_s);
+    // CBC counts its limit in the process's CPU time, which other threads (a planner-bench
+    // simulating beside it) use up too: the budget is the limit times the cores, so that no
+    // other thread cuts a solve short (alone, CBC may then run past the limit). Its wall-clock
+    // mode (timeMode elapsed) is not used: with it, the same problem stopped early and gave
+    // different answers from one run to the next.
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    Cbc_setMaximumSeconds(m, options.time_limit_s * cores);
     Cbc_setAllowableFractionGap(m, 1e-9);
     const std::vector<double> ones(greedy.size(), 1.0);
     Cbc_setMIPStartI(m, static_cast<int>(greedy.size()), greedy.data(), ones.data());

@@ -24,8 +24,10 @@
 namespace astroconv {
 
 struct BaselineOptions {
-  std::uint64_t seed = 1;              // tie-breaks and sky draws
-  double time_limit_s = 10.0;          // CBC's limit; the best assignment found by then is used
+  std::uint64_t seed = 1;  // tie-breaks and sky draws
+  // CBC's limit, in CPU seconds of the process times its cores (baseline_planner.cc says
+  // why); the best assignment found by then is used.
+  double time_limit_s = 10.0;
   Parity parity = Parity::kClockwise;  // every robot's, unless free_parity
   bool free_parity = false;            // generalized bundles: the solver picks each robot's parity
 };
