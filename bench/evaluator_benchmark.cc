@@ -229,6 +229,46 @@ BENCHMARK(BM_FastEvaluatorPlannerVariants)
     ->MinTime(2.0)
     ->UseRealTime();
 
+// The optimizer's inner loop (core/plan/optimizer.cc): `batch` variants of a reference whose
+// values are known, each moving one robot to another target (EvaluateVariants). A move's floor is
+// the ~7 models around the moved robot, about 1/50 of BM_FastEvaluatorQuery's work.
+void BM_FastEvaluatorMoves(benchmark::State& state) {
+  Fixture& f = Fixture::Get();
+  const int n = f.bundle->robots();
+  const int batch = static_cast<int>(state.range(0));
+  const FastEvaluator* e = f.evaluator.get();
+  auto ws = e->NewWorkspace(batch + 1);
+  const Assignment& base = f.queries[0];
+  std::vector<double> known(static_cast<size_t>(n));
+  e->Evaluate(base.targets.data(), base.parity.data(), 1, *ws, known.data());
+  std::vector<Vec2> targets;
+  std::vector<Parity> parity;
+  Rng rng(13);
+  for (int c = 0; c < batch; ++c) {
+    Assignment a = base;
+    const Assignment& other = f.queries[1 + static_cast<size_t>(c) % (f.queries.size() - 1)];
+    const size_t r = static_cast<size_t>(rng.Below(static_cast<std::uint64_t>(n)));
+    a.targets[r] = other.targets[r];
+    a.parity[r] = other.parity[r];
+    targets.insert(targets.end(), a.targets.begin(), a.targets.end());
+    parity.insert(parity.end(), a.parity.begin(), a.parity.end());
+  }
+  std::vector<double> out(static_cast<size_t>(n * batch));
+  for (auto _ : state) {
+    e->EvaluateVariants(base.targets.data(), base.parity.data(), known.data(), targets.data(),
+                        parity.data(), batch, *ws, out.data());
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+}
+BENCHMARK(BM_FastEvaluatorMoves)
+    ->ArgName("batch")
+    ->Arg(16)
+    ->Arg(64)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0)
+    ->UseRealTime();
+
 // The baseline: libsvm's svm_predict_values on each robot's model, features built per robot.
 double LibsvmQuery(Fixture& f, const Assignment& a, std::vector<double>& values) {
   const FeatureBuilder& fb = f.bundle->features();

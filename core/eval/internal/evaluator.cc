@@ -248,6 +248,26 @@ absl::Status Evaluator::StoreSupportVectorValues() {
   for (int i = 0; i < robots_; ++i) {
     if (models_[static_cast<size_t>(i)].has_support_vectors) active_.push_back(i);
   }
+  // Variants' plans: which source a component belongs to, and the active models reading each
+  // source (ascending, as active_).
+  component_source_.assign(components_.size(), 0);
+  for (size_t src = 0; src < sources_.size(); ++src) {
+    for (int k = 0; k < sources_[src].components; ++k)
+      component_source_[static_cast<size_t>(sources_[src].first_component + k)] =
+          static_cast<int>(src);
+  }
+  robot_components_.assign(static_cast<size_t>(robots_), {});
+  for (size_t c = 0; c < components_.size(); ++c) {
+    const Component& k = components_[c];
+    robot_components_[static_cast<size_t>(k.robot)].push_back(static_cast<int>(c));
+    if (k.kind == Component::kClearance && k.other != k.robot)
+      robot_components_[static_cast<size_t>(k.other)].push_back(static_cast<int>(c));
+  }
+  source_models_.assign(sources_.size(), {});
+  for (int i : active_) {
+    for (int src : models_[static_cast<size_t>(i)].sources)
+      source_models_[static_cast<size_t>(src)].push_back(i);
+  }
 
   return absl::OkStatus();
 }
@@ -362,6 +382,8 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
   ws->need.assign(b * sources_.size(), 0);
   ws->need_count.assign(b, 0);
   ws->mark.assign(sources_.size(), 0);
+  ws->changed.assign(sources_.size(), 0);
+  ws->touched.assign(static_cast<size_t>(robots_), 0);
   ws->group_need.assign(b * sources_.size(), 0);
   ws->group_need_mask.assign(b * sources_.size(), 0);
   ws->group_need_count.assign(b, 0);
@@ -381,23 +403,78 @@ void Evaluator::ComponentValues(const Vec2* targets, const Parity* parity,
   }
   for (size_t c = 0; c < components_.size(); ++c) {
     const Component& k = components_[c];
-    switch (k.kind) {
-      case Component::kX:
-        out[c] = MinMaxScale(targets[k.robot].x, k.min, k.span);
-        break;
-      case Component::kY:
-        out[c] = MinMaxScale(targets[k.robot].y, k.min, k.span);
-        break;
-      case Component::kParity:
-        out[c] = fb.encoding().Value(parity[k.robot]);
-        break;
-      case Component::kClearance:
-        out[c] = MinMaxScale(fb.ClippedClearance(arms[static_cast<size_t>(k.robot)],
-                                                 arms[static_cast<size_t>(k.other)]),
-                             k.min, k.span);
-        break;
+    out[c] = k.kind == Component::kClearance
+                 ? ComponentValue(k, targets, parity, arms[static_cast<size_t>(k.robot)],
+                                  arms[static_cast<size_t>(k.other)])
+                 : ComponentValue(k, targets, parity, std::nullopt, std::nullopt);
+  }
+}
+
+double Evaluator::ComponentValue(const Component& k, const Vec2* targets, const Parity* parity,
+                                 const std::optional<Segment>& arm,
+                                 const std::optional<Segment>& other_arm) const {
+  const FeatureBuilder& fb = bundle_->features();
+  switch (k.kind) {
+    case Component::kX:
+      return MinMaxScale(targets[k.robot].x, k.min, k.span);
+    case Component::kY:
+      return MinMaxScale(targets[k.robot].y, k.min, k.span);
+    case Component::kParity:
+      return fb.encoding().Value(parity[k.robot]);
+    case Component::kClearance:
+      break;
+  }
+  return MinMaxScale(fb.ClippedClearance(arm, other_arm), k.min, k.span);
+}
+
+bool Evaluator::ScaleVariant(const Vec2* reference_targets, const Parity* reference_parity,
+                             const double* q0, bool reference_fits, const Vec2* targets,
+                             const Parity* parity, WorkspaceBuffers& ws, double* q) const {
+  // A variant moves a few robots: the reference's scaled query with the components of the moved
+  // robots computed again, by the same expressions as ScaleQuery (the same bits).
+  const FeatureBuilder& fb = bundle_->features();
+  std::copy(q0, q0 + components_.size(), q);
+  std::fill(ws.mark.begin(), ws.mark.end(), 0);  // PlanBatch leaves its marks
+  int nchanged = 0;
+  for (int j = 0; j < robots_; ++j) {
+    if (targets[j].x == reference_targets[j].x && targets[j].y == reference_targets[j].y &&
+        parity[j] == reference_parity[j])
+      continue;
+    for (int c : robot_components_[static_cast<size_t>(j)]) {
+      const Component& k = components_[static_cast<size_t>(c)];
+      q[c] = (k.kind == Component::kClearance
+                  ? ComponentValue(k, targets, parity,
+                                   fb.TargetBetaArm(k.robot, targets[k.robot], parity[k.robot]),
+                                   fb.TargetBetaArm(k.other, targets[k.other], parity[k.other]))
+                  : ComponentValue(k, targets, parity, std::nullopt, std::nullopt)) *
+             kUnits;
+      const int src = component_source_[static_cast<size_t>(c)];
+      if (!ws.mark[static_cast<size_t>(src)]) {
+        ws.mark[static_cast<size_t>(src)] = 1;
+        ws.changed[static_cast<size_t>(nchanged++)] = src;
+      }
     }
   }
+  // Whether it fits the fixed point: the reference's sources did, so only the changed ones are
+  // checked (FitsFixedPoint's bound, source by source).
+  bool fits = reference_fits && fixed_point_;
+  for (int k = 0; k < nchanged; ++k) {
+    const int src = ws.changed[static_cast<size_t>(k)];
+    ws.mark[static_cast<size_t>(src)] = 0;
+    if (fits && !SourceFits(sources_[static_cast<size_t>(src)], q)) fits = false;
+  }
+  return reference_fits ? fits : FitsFixedPoint(q);
+}
+
+bool Evaluator::SourceFits(const Source& so, const double* q) const {
+  // The largest D the source can give over the stored runs (d_limit_ leaves room for rounding).
+  double bound = 0.0;
+  for (int k = 0; k < so.components; ++k) {
+    const size_t c = static_cast<size_t>(so.first_component + k);
+    const double reach = std::abs(q[c]) + max_abs_value_[c];
+    bound += reach * reach;
+  }
+  return bound <= d_limit_ / d_unit_;  // false for NaN
 }
 
 void Evaluator::ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws,
@@ -440,17 +517,8 @@ bool Evaluator::ModelPair(const Model& m0, const Model& m1, const std::int32_t* 
 
 bool Evaluator::FitsFixedPoint(const double* q) const {
   if (!fixed_point_) return false;
-  // The largest D a source can give over the stored runs (d_limit_ leaves room for rounding).
-  const double limit = d_limit_ / d_unit_;
-  for (const Source& so : sources_) {
-    double bound = 0.0;
-    for (int k = 0; k < so.components; ++k) {
-      const size_t c = static_cast<size_t>(so.first_component + k);
-      const double reach = std::abs(q[c]) + max_abs_value_[c];
-      bound += reach * reach;
-    }
-    if (!(bound <= limit)) return false;  // also NaN
-  }
+  for (const Source& so : sources_)
+    if (!SourceFits(so, q)) return false;
   return true;
 }
 
@@ -511,10 +579,42 @@ void Evaluator::PlanBatch(int count, WorkspaceBuffers& ws) const {
       ws.need_count[static_cast<size_t>(c)] = 0;
       continue;
     }
-    for (int i : active_) {
+    // The models to plan: every active one, or for a variant of a known reference only those
+    // reading a component that differs from the reference's (the others copy slot 0, as
+    // same(c, 0, m) would find), so that a variant's plan costs its changed components.
+    const int* models = active_.data();
+    int nmodels = static_cast<int>(active_.size());
+    bool vs_reference = c > 0 && !ws.exact[0];
+    if (vs_reference && ws.known_first) {
+      const double* q0 = ws.query.data();
+      const double* qc = &ws.query[static_cast<size_t>(c) * nc];
+      int nchanged = 0;
+      for (size_t k = 0; k < nc; ++k) {
+        if (qc[k] == q0[k]) continue;
+        const int src = component_source_[k];
+        if (ws.mark[static_cast<size_t>(src)]) continue;
+        ws.mark[static_cast<size_t>(src)] = 1;
+        ws.changed[static_cast<size_t>(nchanged++)] = src;
+      }
+      for (int i : active_) copy[i] = 0;
+      nmodels = 0;
+      for (int k = 0; k < nchanged; ++k) {
+        for (int i : source_models_[static_cast<size_t>(ws.changed[static_cast<size_t>(k)])]) {
+          if (copy[i] == c) continue;
+          copy[i] = c;
+          ws.touched[static_cast<size_t>(nmodels++)] = i;
+        }
+      }
+      std::sort(ws.touched.begin(), ws.touched.begin() + nmodels);
+      std::fill(ws.mark.begin(), ws.mark.end(), 0);
+      models = ws.touched.data();
+      vs_reference = false;
+    }
+    for (int k = 0; k < nmodels; ++k) {
+      const int i = models[k];
       const Model& m = models_[static_cast<size_t>(i)];
       int from = c;
-      if (c > 0 && !ws.exact[0] && same(c, 0, m)) {
+      if (vs_reference && same(c, 0, m)) {
         from = ws.copy_from[static_cast<size_t>(i)];
       } else if (c > 1 && !ws.exact[static_cast<size_t>(c - 1)] && same(c, c - 1, m)) {
         from = ws.copy_from[static_cast<size_t>(c - 1) * nr + static_cast<size_t>(i)];
@@ -717,8 +817,10 @@ void Evaluator::EvaluateVariants(const Vec2* reference_targets, const Parity* re
   ws.exact[0] = FitsFixedPoint(ws.query.data()) ? 0 : 1;
   for (int c = 0; c < count; ++c) {
     double* q = &ws.query[static_cast<size_t>(c + 1) * nc];
-    ScaleQuery(targets + static_cast<size_t>(c) * nr, parity + static_cast<size_t>(c) * nr, ws, q);
-    ws.exact[static_cast<size_t>(c + 1)] = FitsFixedPoint(q) ? 0 : 1;
+    const bool fits = ScaleVariant(reference_targets, reference_parity, ws.query.data(),
+                                   ws.exact[0] == 0, targets + static_cast<size_t>(c) * nr,
+                                   parity + static_cast<size_t>(c) * nr, ws, q);
+    ws.exact[static_cast<size_t>(c + 1)] = fits ? 0 : 1;
   }
   Compute(count + 1, ws, reference_values, out);
 }
@@ -737,10 +839,18 @@ void Evaluator::Compute(int count, WorkspaceBuffers& ws, const double* known, do
   const size_t per_chunk_acc = static_cast<size_t>(ws.max_batch) * nr;
   int parts = 1;
   if (helpers_ && ws.threads > 1 && blocks > 1 && helpers_->TryBegin()) parts = ws.threads;
+  // Only the sums of the models computed (the plans' todo lists) are zeroed, merged and read: a
+  // planner's variants compute a few models each.
+  auto for_each_sum = [&](auto&& f) {
+    for (int c = 0; c < count; ++c) {
+      const int* todo = &ws.todo[static_cast<size_t>(c) * nr];
+      for (int k = 0; k < ws.todo_count[static_cast<size_t>(c)]; ++k)
+        f(static_cast<size_t>(c) * nr + static_cast<size_t>(todo[k]));
+    }
+  };
   for (int ch = 0; ch < chunks; ++ch) {
-    std::fill_n(
-        ws.acc.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(ch) * per_chunk_acc),
-        static_cast<size_t>(count) * nr, 0.0);
+    double* sums = ws.acc.data() + static_cast<size_t>(ch) * per_chunk_acc;
+    for_each_sum([&](size_t e) { sums[e] = 0.0; });
   }
   struct Args {
     const Evaluator* self;
@@ -766,12 +876,11 @@ void Evaluator::Compute(int count, WorkspaceBuffers& ws, const double* known, do
   } else {
     part(&args, 0);
   }
-  // The chunks' sums, added into the first chunk's in chunk order (streams, not strided reads).
+  // The chunks' sums, added into the first chunk's in chunk order (the same bits for any threads).
   double* total = ws.acc.data();
-  const size_t used = static_cast<size_t>(count) * nr;
   for (int ch = 1; ch < chunks; ++ch) {
     const double* part_sums = ws.acc.data() + static_cast<size_t>(ch) * per_chunk_acc;
-    for (size_t e = 0; e < used; ++e) total[e] += part_sums[e];
+    for_each_sum([&](size_t e) { total[e] += part_sums[e]; });
   }
   for (int c = first; c < count; ++c) {
     double* dest = out + static_cast<size_t>(c - first) * nr;
@@ -781,9 +890,12 @@ void Evaluator::Compute(int count, WorkspaceBuffers& ws, const double* known, do
     }
     const int* copy = &ws.copy_from[static_cast<size_t>(c) * nr];
     for (size_t i = 0; i < nr; ++i) {
-      // Models without support vectors are not in any plan: their acc stays 0 in every candidate.
-      const size_t from =
-          models_[i].has_support_vectors ? static_cast<size_t>(copy[i]) : static_cast<size_t>(c);
+      // Models without support vectors are not in any plan: their sum is 0 in every candidate.
+      if (!models_[i].has_support_vectors) {
+        dest[i] = 0.0 - models_[i].rho;
+        continue;
+      }
+      const size_t from = static_cast<size_t>(copy[i]);
       dest[i] = from == 0 && known != nullptr ? known[i] : total[from * nr + i] - models_[i].rho;
     }
   }

@@ -39,6 +39,8 @@ struct WorkspaceBuffers {
   std::vector<int> need;           // max_batch x sources (first need_count[c] used)
   std::vector<int> need_count;     // max_batch
   std::vector<std::uint8_t> mark;  // sources
+  std::vector<int> changed;        // sources (a variant's plan: those differing from slot 0)
+  std::vector<int> touched;        // robots (a variant's plan: the models reading them)
   // Per group of candidates (g = c / group): the sources and models any of them needs, each
   // with the mask of those that do (bit c % group), the first *_count[g] of g's rows used.
   std::vector<int> group_need;  // groups x sources
@@ -87,6 +89,20 @@ class Evaluator {
   // The scaled value of every component for one assignment (`arms`: robots entries, scratch).
   void ComponentValues(const Vec2* targets, const Parity* parity,
                        std::vector<std::optional<Segment>>& arms, double* out) const;
+  // One component's value (unscaled by kUnits); `arm` and `other_arm`: the pair's beta arms at
+  // their targets, for kClearance only.
+  struct Component;
+  double ComponentValue(const Component& k, const Vec2* targets, const Parity* parity,
+                        const std::optional<Segment>& arm,
+                        const std::optional<Segment>& other_arm) const;
+  // A variant's scaled query from the reference's (q0; reference_fits: FitsFixedPoint(q0)),
+  // computing again only the moved robots' components (the same bits as ScaleQuery). Returns
+  // FitsFixedPoint(q). Uses ws.mark and ws.changed as scratch.
+  bool ScaleVariant(const Vec2* reference_targets, const Parity* reference_parity, const double* q0,
+                    bool reference_fits, const Vec2* targets, const Parity* parity,
+                    WorkspaceBuffers& ws, double* q) const;
+  struct Source;
+  bool SourceFits(const Source& so, const double* q) const;
   // Writes the scaled query components of one assignment, in units of the feature quantum.
   void ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws, double* q) const;
   // The chunks of blocks that Evaluate's threads take in turn: kMaxChunks (~9 blocks each for
@@ -169,7 +185,10 @@ class Evaluator {
   // (block-major, then robot, then run; 16 zeros after the last, for whole-register loads).
   std::vector<CoefBlock> coef_blocks_;
   std::vector<float> other_coefs_;
-  std::vector<int> active_;            // models with support vectors
+  std::vector<int> active_;                         // models with support vectors
+  std::vector<int> component_source_;               // components: the source each belongs to
+  std::vector<std::vector<int>> robot_components_;  // robots: the components each moves
+  std::vector<std::vector<int>> source_models_;     // sources: the active models reading each
   std::vector<double> max_abs_value_;  // components: the largest |stored value|, in quanta
   // The fixed-point D: D (squared quanta) * d_unit_ (a power of four; d_root_unit_ its root),
   // below d_limit_ / d_unit_ for every query FitsFixedPoint admits, so that the largest model's
