@@ -19,7 +19,8 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv optimize --bundle B --field FIELD.csv [--initial A.csv] [--repair D.csv "
-    "[--changes K]] [--mode keep-counts|trade] [--seed S] [--budget-ms MS] [--max-moves M] --out "
+    "[--changes K]] [--mode keep-counts|trade] [--seed S] [--budget-ms MS] [--max-moves M] "
+    "[--batch N] --out "
     "OUT.csv [--json]";
 
 // The deadlocked robots of a repair file: robot_id, and converged (0/1) when given.
@@ -55,6 +56,7 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
            {"seed", true, "seed of the search (default 1)"},
            {"budget-ms", true, "time budget (default 150; 0: --max-moves decides)"},
            {"max-moves", true, "moves to try (default 0: --budget-ms decides)"},
+           {"batch", true, "moves evaluated together, 1..64 (default 16)"},
            {"out", true, "the assignment to write: robot_id,x_mm,y_mm,parity,target_id"},
            {"json", false, "print one JSON summary object"},
        }) {
@@ -74,6 +76,7 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(auto seed, flags.UInt64("seed", 1));
   ASTROCONV_ASSIGN_OR_RETURN(auto budget, flags.Double("budget-ms", 150.0, 0.0, 1e9));
   ASTROCONV_ASSIGN_OR_RETURN(auto max_moves, flags.Int("max-moves", 0, 0, 1000000000));
+  ASTROCONV_ASSIGN_OR_RETURN(auto batch, flags.Int("batch", 16, 1, 64));
   ASTROCONV_ASSIGN_OR_RETURN(auto changes, flags.Int("changes", 1, 1, 10000));
   if (budget == 0.0 && max_moves == 0)
     return absl::InvalidArgumentError("give --budget-ms or --max-moves a value > 0");
@@ -123,6 +126,7 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
     oo.seed = seed;
     oo.budget_ms = budget;
     oo.max_moves = max_moves;
+    oo.batch = static_cast<int>(batch);
     ASTROCONV_ASSIGN_OR_RETURN(auto r, optimizer.Optimize(initial, oo));
     result = std::move(r.assignment);
     before = r.objective_before;

@@ -23,7 +23,8 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv planner-bench --bundle B [--fields N] [--seed S] [--report DIR] [--mode "
-    "keep-counts|trade] [--max-moves M] [--budget-ms MS] [--variants V] [--repair-rounds R] "
+    "keep-counts|trade] [--max-moves M] [--budget-ms MS] [--batch N] [--variants V] "
+    "[--repair-rounds R] "
     "[--threads T] [--json]";
 
 struct Stat {
@@ -110,6 +111,7 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
            {"mode", true, "optimizer mode: keep-counts (default) or trade"},
            {"max-moves", true, "optimizer moves per field (default 4000; 0: --budget-ms decides)"},
            {"budget-ms", true, "optimizer time per field (default 0: --max-moves decides)"},
+           {"batch", true, "optimizer moves evaluated together, 1..64 (default 16)"},
            {"repair-rounds", true, "rounds of the repair comparison (default 5; 0: none)"},
            {"time-limit-s", true, "the baseline solver's time limit (default 10)"},
            {"report", true, "write report.md, data files and figures to this directory"},
@@ -134,6 +136,7 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(auto mode, ParseOptimizeMode(flags.Get("mode", "keep-counts")));
   ASTROCONV_ASSIGN_OR_RETURN(auto max_moves, flags.Int("max-moves", 4000, 0, 100000000));
   ASTROCONV_ASSIGN_OR_RETURN(auto budget, flags.Double("budget-ms", 0.0, 0.0, 1e9));
+  ASTROCONV_ASSIGN_OR_RETURN(auto batch, flags.Int("batch", 16, 1, 64));
   ASTROCONV_ASSIGN_OR_RETURN(auto rounds, flags.Int("repair-rounds", 5, 0, 1000));
   ASTROCONV_ASSIGN_OR_RETURN(auto limit, flags.Double("time-limit-s", 10.0, 1e-3, 86400.0));
   ASTROCONV_ASSIGN_OR_RETURN(auto threads, ThreadsFromFlags(flags));
@@ -147,6 +150,7 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
   o.optimizer.mode = mode;
   o.optimizer.max_moves = max_moves;
   o.optimizer.budget_ms = budget;
+  o.optimizer.batch = static_cast<int>(batch);
   o.repair_rounds = static_cast<int>(rounds);
   o.baseline_time_limit_s = limit;
 

@@ -9,6 +9,7 @@
 #include "absl/strings/str_format.h"
 #include "core/base/random.h"
 #include "core/base/status_macros.h"
+#include "core/model/features.h"
 
 namespace astroconv {
 namespace {
@@ -57,12 +58,19 @@ class SearchState {
         free_parity_(free_parity),
         n_(geo.robots()),
         ws_(ev.NewWorkspace(max_batch + 1)),
-        all_placed_(static_cast<size_t>(n_), 1) {
+        all_placed_(static_cast<size_t>(n_), 1),
+        touched_(static_cast<size_t>(n_)),
+        stamp_(static_cast<size_t>(n_), 0) {
     const size_t b = static_cast<size_t>(max_batch) * static_cast<size_t>(n_);
     batch_targets_.resize(b);
     batch_parity_.resize(b);
     batch_out_.resize(b);
     ws_->set_threads(1);
+    // Model i reads the targets of its neighbourhood only (FeatureBuilder), so a robot's move
+    // touches the models whose neighbourhood holds it.
+    const FeatureBuilder& features = ev.bundle().features();
+    for (int i = 0; i < n_; ++i)
+      for (int r : features.Neighbourhood(i)) touched_[static_cast<size_t>(r)].push_back(i);
   }
 
   absl::Status Init(const PlannedAssignment& a) {
@@ -107,6 +115,7 @@ class SearchState {
   // Evaluates moves[0..count) as variants of the current assignment; delta[k]: V's change.
   void EvaluateMoves(const Move* moves, int count, double* delta) {
     const size_t n = static_cast<size_t>(n_);
+    reference_decision_ = decision_;
     for (int k = 0; k < count; ++k) {
       Vec2* t = &batch_targets_[static_cast<size_t>(k) * n];
       Parity* p = &batch_parity_[static_cast<size_t>(k) * n];
@@ -143,7 +152,8 @@ class SearchState {
     }
   }
 
-  // Makes move k of the last EvaluateMoves the current assignment.
+  // Makes move k of the last EvaluateMoves the current assignment. Several moves of one batch
+  // may be applied when Compatible says so: each updates only the models it changed.
   void Apply(const Move& m, int k, double delta) {
     for (int c = 0; c < m.size; ++c) {
       const int old = a_.target[static_cast<size_t>(m.change[c].robot)];
@@ -167,12 +177,57 @@ class SearchState {
     const double* out = &batch_out_[static_cast<size_t>(k) * static_cast<size_t>(n_)];
     for (int i = 0; i < n_; ++i) {
       const size_t u = static_cast<size_t>(i);
-      if (out[u] != decision_[u]) {
+      if (out[u] != reference_decision_[u]) {
         decision_[u] = out[u];
         prob_[u] = ev_.Probability(i, out[u]);
       }
     }
     objective_ += delta;
+  }
+
+  // Starts a batch's choice of moves to apply together: none claimed yet.
+  void BeginAccepting() {
+    if (++epoch_ == 0) {
+      std::fill(stamp_.begin(), stamp_.end(), 0u);
+      epoch_ = 1;
+    }
+  }
+
+  // Whether move m of the last EvaluateMoves can be applied after the moves already applied from
+  // the same batch, with its evaluated delta still exact: no model it touches was touched by
+  // them (so its values and theirs add up), its targets are still free, its arms clear the
+  // current ones, and in keep-counts mode the counts stay. When true, claims its models.
+  bool Compatible(const Move& m, OptimizeMode mode, const std::vector<int>& min_counts) {
+    for (int c = 0; c < m.size; ++c)
+      for (int i : touched_[static_cast<size_t>(m.change[c].robot)])
+        if (stamp_[static_cast<size_t>(i)] == epoch_) return false;
+    for (int c = 0; c < m.size; ++c) {
+      const Change& ch = m.change[c];
+      if (ch.target != kSky) {
+        const int o = owner_[static_cast<size_t>(ch.target)];
+        if (o >= 0 && o != m.change[0].robot && (m.size < 2 || o != m.change[1].robot))
+          return false;
+      }
+      std::vector<int> partner;
+      if (m.size == 2) partner.push_back(m.change[1 - c].robot);
+      if (!geo_.ClearOfOthers(ch.robot, ch.arm, arms_, partner)) return false;
+    }
+    if (mode == OptimizeMode::kKeepCounts) {
+      std::vector<int>& delta = delta_;
+      delta.assign(counts_.size(), 0);
+      for (int c = 0; c < m.size; ++c) {
+        const int old = a_.target[static_cast<size_t>(m.change[c].robot)];
+        if (old != kSky) --delta[static_cast<size_t>(Priority(old) - 1)];
+        if (m.change[c].target != kSky)
+          ++delta[static_cast<size_t>(Priority(m.change[c].target) - 1)];
+      }
+      for (size_t k = 0; k < counts_.size(); ++k)
+        if (counts_[k] + delta[k] < min_counts[k]) return false;
+    }
+    for (int c = 0; c < m.size; ++c)
+      for (int i : touched_[static_cast<size_t>(m.change[c].robot)])
+        stamp_[static_cast<size_t>(i)] = epoch_;
+    return true;
   }
 
   // Robots i and j to targets ti and tj at their parities, as one move, when every rule holds.
@@ -319,6 +374,10 @@ class SearchState {
   std::vector<double> batch_out_;
   std::vector<char> all_placed_;  // DrawSky's mask: every robot's arm counts
   mutable std::vector<int> delta_;
+  std::vector<double> reference_decision_;  // decision_ when the last batch was evaluated
+  std::vector<std::vector<int>> touched_;   // touched_[r]: the models that read robot r
+  std::vector<unsigned> stamp_;             // stamp_[i] == epoch_: model i claimed this batch
+  unsigned epoch_ = 0;
 };
 
 AssignmentOptimizer::AssignmentOptimizer(const FastEvaluator& evaluator, const Field& field,
@@ -365,6 +424,7 @@ absl::StatusOr<OptimizeResult> AssignmentOptimizer::Optimize(
   Rng rng(options.seed);
   std::vector<Move> moves(static_cast<size_t>(options.batch));
   std::vector<double> delta(static_cast<size_t>(options.batch));
+  std::vector<int> order;
   int idle_draws = 0;
   for (;;) {
     if (options.max_moves > 0 && out.moves_tried >= options.max_moves) break;
@@ -387,11 +447,21 @@ absl::StatusOr<OptimizeResult> AssignmentOptimizer::Optimize(
     if (count == 0) break;  // no valid move left to draw
     s.EvaluateMoves(moves.data(), count, delta.data());
     out.moves_tried += count;
-    int best = 0;
-    for (int k = 1; k < count; ++k)
-      if (delta[static_cast<size_t>(k)] > delta[static_cast<size_t>(best)]) best = k;
-    if (delta[static_cast<size_t>(best)] > 1e-12) {
-      s.Apply(moves[static_cast<size_t>(best)], best, delta[static_cast<size_t>(best)]);
+    ++out.evaluations;
+    // The improving moves, best first (ties by draw order), each applied when it is
+    // compatible with those applied before it: moves far apart touch different models, so
+    // their gains add up exactly and one evaluation accepts several of them.
+    order.clear();
+    for (int k = 0; k < count; ++k)
+      if (delta[static_cast<size_t>(k)] > 1e-12) order.push_back(k);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      return delta[static_cast<size_t>(a)] > delta[static_cast<size_t>(b)];
+    });
+    s.BeginAccepting();
+    for (int k : order) {
+      const Move& m = moves[static_cast<size_t>(k)];
+      if (!s.Compatible(m, options.mode, min_counts)) continue;
+      s.Apply(m, k, delta[static_cast<size_t>(k)]);
       ++out.moves_accepted;
     }
   }

@@ -12,7 +12,9 @@
 // parities are free: generalized bundles). Search: batches of random moves (seeded) are evaluated
 // together as variants of the current assignment (FastEvaluator::EvaluateVariants: only the models
 // whose neighbourhood a move changed are computed), and the best of a batch is taken when it raises
-// V (steepest ascent over the batch).
+// V: the best first, then every other improving move of the batch that touches none of the
+// models the moves taken before it touched (their gains add up exactly) and still keeps every
+// rule, so that one evaluation may take several moves far apart on the plane.
 //
 // Modes: kKeepCounts keeps, for every priority, at least as many assigned targets as the initial
 // assignment (so the baseline's science is never traded); kTrade may give targets up or change
@@ -57,7 +59,8 @@ struct OptimizeResult {
   double objective_before = 0.0;  // V of the initial assignment
   double objective_after = 0.0;
   long long moves_tried = 0;
-  long long moves_accepted = 0;
+  long long moves_accepted = 0;  // may exceed evaluations: a batch's compatible moves
+  long long evaluations = 0;     // batches of moves evaluated
   double elapsed_ms = 0.0;
   std::vector<double> probability;  // P(converge) of every robot in the result
 };

@@ -4,7 +4,10 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/eval/fast_evaluator.h"
@@ -218,6 +221,30 @@ Tiny MakeTiny(int robots, Scenario scenario) {
   return t;
 }
 
+// A tiny layout's bundle, a random field of it and the baseline's assignment.
+struct Case {
+  explicit Case(Tiny t) : tiny(std::move(t)) {}
+  Tiny tiny;
+  std::unique_ptr<PlanGeometry> geo;
+  std::unique_ptr<Field> field;
+  std::optional<BaselineResult> base;
+  bool free_parity = false;
+};
+
+std::unique_ptr<Case> MakeCase(int robots, Scenario scenario, std::uint64_t field_seed) {
+  auto c = std::make_unique<Case>(MakeTiny(robots, scenario));
+  c->geo = std::make_unique<PlanGeometry>(c->tiny.plane, ArmLengths{}, CollisionModel{});
+  c->field = std::make_unique<Field>(
+      *Field::Generate(c->tiny.plane, ArmLengths{}, FieldOptions{}, field_seed));
+  c->free_parity = scenario == Scenario::kGeneralized;
+  BaselineOptions bo;
+  bo.free_parity = c->free_parity;
+  auto base = PlanBaseline(*c->field, *c->geo, bo);
+  EXPECT_TRUE(base.ok()) << base.status();
+  if (base.ok()) c->base = std::move(*base);
+  return c;
+}
+
 // Keep-counts on a field where every robot gets a target: the optimizer's best over a few seeds
 // is brute force's maximum of V over every valid assignment with the baseline's counts.
 TEST(AssignmentOptimizer, FindsTheBruteForceOptimumOnTinyFields) {
@@ -279,16 +306,46 @@ TEST(AssignmentOptimizer, FindsTheBruteForceOptimumOnTinyFields) {
   EXPECT_GE(compared, 3);
 }
 
+// On a layout wide enough for moves far apart, one batch's compatible improving moves are all
+// taken, and the values stay exact (the result is what a fresh evaluation gives, to the bit).
+TEST(AssignmentOptimizer, TakesABatchsCompatibleMovesTogether) {
+  for (const Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
+    const auto c = MakeCase(91, scenario, 3);
+    const Tiny& t = c->tiny;
+    const PlanGeometry& geo = *c->geo;
+    const Field& field = *c->field;
+    const auto& base = c->base;
+    const AssignmentOptimizer opt(*t.evaluator, field, geo, c->free_parity);
+    OptimizerOptions oo;
+    oo.max_moves = 320;
+    oo.budget_ms = 0;
+    oo.batch = 32;
+    auto r = opt.Optimize(base->assignment, oo);
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->evaluations, 10);
+    EXPECT_GT(r->moves_accepted, r->evaluations) << "no batch took two moves";
+    std::vector<double> fresh;
+    EXPECT_EQ(r->objective_after, opt.Objective(r->assignment, &fresh));
+    EXPECT_EQ(r->probability, fresh);
+    EXPECT_GT(r->objective_after, r->objective_before);
+    EXPECT_TRUE(geo.Check(r->assignment, field).ok());
+    EXPECT_TRUE(CheckAssignment(r->assignment.ToAssignment(), t.plane, ArmLengths{},
+                                CollisionModel{}, PoseGrid{})
+                    .ok());
+    const auto before = CountPerPriority(base->assignment, field);
+    const auto after = CountPerPriority(r->assignment, field);
+    for (size_t k = 0; k < before.size(); ++k) EXPECT_GE(after[k], before[k]);
+  }
+}
+
 TEST(AssignmentOptimizer, SameSeedSameAssignmentAndEveryRuleKept) {
   for (const Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
-    Tiny t = MakeTiny(19, scenario);
-    const PlanGeometry geo(t.plane, ArmLengths{}, CollisionModel{});
-    const Field field = *Field::Generate(t.plane, ArmLengths{}, FieldOptions{}, 5);
-    const bool free_parity = scenario == Scenario::kGeneralized;
-    BaselineOptions bo;
-    bo.free_parity = free_parity;
-    auto base = PlanBaseline(field, geo, bo);
-    ASSERT_TRUE(base.ok());
+    const auto tc = MakeCase(19, scenario, 5);
+    const Tiny& t = tc->tiny;
+    const PlanGeometry& geo = *tc->geo;
+    const Field& field = *tc->field;
+    const auto& base = tc->base;
+    const bool free_parity = tc->free_parity;
     const AssignmentOptimizer opt(*t.evaluator, field, geo, free_parity);
     for (const OptimizeMode mode : {OptimizeMode::kKeepCounts, OptimizeMode::kTrade}) {
       OptimizerOptions oo;
@@ -305,6 +362,11 @@ TEST(AssignmentOptimizer, SameSeedSameAssignmentAndEveryRuleKept) {
       EXPECT_EQ(a->moves_tried, 800);
       EXPECT_GT(a->moves_accepted, 0);
       EXPECT_GT(a->objective_after, a->objective_before);
+      // Moves of one batch applied together keep every value exact: the result's value and
+      // probabilities are those of evaluating it afresh, to the bit.
+      std::vector<double> fresh;
+      EXPECT_EQ(a->objective_after, opt.Objective(a->assignment, &fresh));
+      EXPECT_EQ(a->probability, fresh);
       EXPECT_TRUE(geo.Check(a->assignment, field).ok());
       EXPECT_TRUE(CheckAssignment(a->assignment.ToAssignment(), t.plane, ArmLengths{},
                                   CollisionModel{}, PoseGrid{})
