@@ -508,10 +508,14 @@ ModelArgs Evaluator::Args(const Model& m, const CoefBlock& cb) const {
 bool Evaluator::ModelPair(const Model& m0, const Model& m1, const std::int32_t* base0,
                           const std::int32_t* base1, const CoefBlock& cb0, const CoefBlock& cb1,
                           double* out0, double* out1) const {
-  if (isa_ != EvaluatorIsa::kAvx512 || m0.offsets.size() != m1.offsets.size() ||
+  if (isa_ == EvaluatorIsa::kPortable || m0.offsets.size() != m1.offsets.size() ||
       m0.offsets.size() > 64)
     return false;
-  ModelPairAvx512(Args(m0, cb0), Args(m1, cb1), base0, base1, out0, out1);
+  if (isa_ == EvaluatorIsa::kAvx512) {
+    ModelPairAvx512(Args(m0, cb0), Args(m1, cb1), base0, base1, out0, out1);
+  } else {
+    ModelPairAvx2(Args(m0, cb0), Args(m1, cb1), base0, base1, out0, out1);
+  }
   return true;
 }
 

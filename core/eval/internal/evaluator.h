@@ -131,11 +131,11 @@ class Evaluator {
   // `count` candidates whose D buffers are at bases[j], added to *out[j].
   void ModelBlocks(const Model& m, int count, const std::int32_t* const* bases, const CoefBlock& cb,
                    double* const* out) const;
-  // Models m0 and m1 over a block, each for one candidate (D buffers at base0, base1), at once
-  // when the inner loop has a kernel for the pair (AVX-512, the same source count): the same sums
-  // as ModelBlocks gives each, added to *out0 and *out1. False: nothing done.
   // The inner loops' view of model m over the block whose coefficients are cb.
   ModelArgs Args(const Model& m, const CoefBlock& cb) const;
+  // Models m0 and m1 over a block, each for one candidate (D buffers at base0, base1), at once
+  // when the inner loop has a kernel for the pair (AVX-512 or AVX2, the same source count): the
+  // same sums as ModelBlocks gives each, added to *out0 and *out1. False: nothing done.
   bool ModelPair(const Model& m0, const Model& m1, const std::int32_t* base0,
                  const std::int32_t* base1, const CoefBlock& cb0, const CoefBlock& cb1,
                  double* out0, double* out1) const;

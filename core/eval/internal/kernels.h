@@ -1,7 +1,7 @@
 // The fast evaluator's inner loops, one file per instruction set, each built for its own (the
 // rest of the evaluator for the compiler's baseline), chosen at run time by FastEvaluator::Create:
 //   kernels_portable.cc  any CPU (the reference: exp in double);
-//   kernels_avx2.cc      -march=x86-64-v3 (AVX2 + FMA), 8 runs a step;
+//   kernels_avx2.cc      -march=x86-64-v3 (AVX2 + FMA), 8 runs a step, and model pairs;
 //   kernels_avx512.cc    -march=x86-64-v4 (AVX-512F), 16 runs a step, and model pairs.
 // The vector loops give the same bits as each other (the same operations on wider registers).
 #ifndef ASTROCONV_CORE_EVAL_INTERNAL_KERNELS_H_
@@ -75,6 +75,9 @@ void SourceBlocksAvx2(const std::int16_t* v, int components, int count, const do
                       float root_unit, std::int32_t* const* out);
 void ModelBlocksAvx2(const ModelArgs& a, int count, const std::int32_t* const* bases,
                      double* const* out);
+// As ModelPairAvx512, 8 runs a step (the same sums as ModelBlocksAvx2 gives each model).
+void ModelPairAvx2(const ModelArgs& a0, const ModelArgs& a1, const std::int32_t* base0,
+                   const std::int32_t* base1, double* out0, double* out1);
 
 // Whether the AVX-512 loops were compiled in (x86-64 builds); the CPU must also have AVX-512F.
 bool Avx512Built();

@@ -168,42 +168,48 @@ std::vector<double> BatchEqualToSingles(const FastEvaluator& e, const std::vecto
 TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   const auto bundle = TrainBundle(plane, Scenario::kGeneralized, FeatureSet::kClearance);
-  auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = std::nullopt});
-  ASSERT_TRUE(evaluator.ok());
-  const TargetSampler sampler = QuerySampler(plane, Scenario::kGeneralized);
-  constexpr int kBatch = 8;
-  std::vector<Vec2> targets;
-  std::vector<Parity> parity;
-  Rng rng(3);
-  const Assignment base = *sampler.Sample(rng);
-  for (int c = 0; c < kBatch; ++c) {
-    Assignment a = base;
-    const Assignment other = *sampler.Sample(rng);
-    // Candidate c changes robots c and c + 7 (none for the first; the fourth repeats the third).
-    const int k = c == 4 ? 3 : c;
-    if (k > 0) {
-      for (int r : {k, (k + 7) % kRobots}) {
-        a.targets[static_cast<size_t>(r)] = other.targets[static_cast<size_t>(r)];
-        a.parity[static_cast<size_t>(r)] = other.parity[static_cast<size_t>(r)];
+  // Every instruction set: a single query's models go in pairs (AVX-512 and AVX2), a batch's
+  // one at a time over its candidates, and the bits must agree.
+  for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
+    SCOPED_TRACE(EvaluatorIsaName(isa));
+    auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = isa});
+    ASSERT_TRUE(evaluator.ok());
+    const TargetSampler sampler = QuerySampler(plane, Scenario::kGeneralized);
+    constexpr int kBatch = 8;
+    std::vector<Vec2> targets;
+    std::vector<Parity> parity;
+    Rng rng(3);
+    const Assignment base = *sampler.Sample(rng);
+    for (int c = 0; c < kBatch; ++c) {
+      Assignment a = base;
+      const Assignment other = *sampler.Sample(rng);
+      // Candidate c changes robots c and c + 7 (none for the first; the fourth repeats the third).
+      const int k = c == 4 ? 3 : c;
+      if (k > 0) {
+        for (int r : {k, (k + 7) % kRobots}) {
+          a.targets[static_cast<size_t>(r)] = other.targets[static_cast<size_t>(r)];
+          a.parity[static_cast<size_t>(r)] = other.parity[static_cast<size_t>(r)];
+        }
       }
+      if (c == 4)
+        a = Assignment{std::vector<Vec2>(targets.end() - kRobots, targets.end()),
+                       std::vector<Parity>(parity.end() - kRobots, parity.end())};
+      targets.insert(targets.end(), a.targets.begin(), a.targets.end());
+      parity.insert(parity.end(), a.parity.begin(), a.parity.end());
     }
-    if (c == 4)
-      a = Assignment{std::vector<Vec2>(targets.end() - kRobots, targets.end()),
-                     std::vector<Parity>(parity.end() - kRobots, parity.end())};
-    targets.insert(targets.end(), a.targets.begin(), a.targets.end());
-    parity.insert(parity.end(), a.parity.begin(), a.parity.end());
+    BatchEqualToSingles(**evaluator, targets, parity, kBatch, "variants");
+    // Unrelated candidates: every model is computed for every candidate, four at a time (the
+    // AVX-512 loop's interleaved path and its joint reduction), and must still give each one's
+    // bits.
+    targets.clear();
+    parity.clear();
+    for (int c = 0; c < kBatch + 3; ++c) {
+      const Assignment a = *sampler.Sample(rng);
+      targets.insert(targets.end(), a.targets.begin(), a.targets.end());
+      parity.insert(parity.end(), a.parity.begin(), a.parity.end());
+    }
+    BatchEqualToSingles(**evaluator, targets, parity, kBatch + 3, "unrelated");
   }
-  BatchEqualToSingles(**evaluator, targets, parity, kBatch, "variants");
-  // Unrelated candidates: every model is computed for every candidate, four at a time (the
-  // AVX-512 loop's interleaved path and its joint reduction), and must still give each one's bits.
-  targets.clear();
-  parity.clear();
-  for (int c = 0; c < kBatch + 3; ++c) {
-    const Assignment a = *sampler.Sample(rng);
-    targets.insert(targets.end(), a.targets.begin(), a.targets.end());
-    parity.insert(parity.end(), a.parity.begin(), a.parity.end());
-  }
-  BatchEqualToSingles(**evaluator, targets, parity, kBatch + 3, "unrelated");
 }
 
 // A query whose scaled values lie far outside the training range (an unreachable target: the
