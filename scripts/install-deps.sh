@@ -16,6 +16,8 @@ packages=(
   # serving
   libgrpc++-dev libgrpc-dev protobuf-compiler protobuf-compiler-grpc libprotobuf-dev prometheus-cpp-dev
   python3 python3-grpcio python3-protobuf python3-h5py python3-numpy
+  # the Python client package: its build (pip, setuptools, wheel, venv), its plot and its tests
+  python3-pip python3-setuptools python3-wheel python3-venv python3-matplotlib python3-pytest
   # tests and benchmarks: TLS certificates (openssl), /metrics (curl), fuzzers (clang, libFuzzer
   # and the sanitizers' runtimes), the thread-safety analysis (clang) and clang-format
   libgtest-dev libgmock-dev libbenchmark-dev openssl curl clang libclang-rt-14-dev clang-format

@@ -40,13 +40,19 @@ def expect_code(call, code, text, what):
 
 
 def run_valid(c, info, deadline, rng, bundle_ids):
-    fixed = ac.random_targets(info, random.Random(1))
+    def assignment(seed):
+        return ac.assignment_message(*ac.random_targets(info, random.Random(seed)))
+
+    # Message level (the raw stub, gRPC's own errors): what the soak checks is the wire.
+    def predict(a):
+        return c.stub.Predict(pb.PredictRequest(assignment=a), timeout=c.timeout)
+
+    fixed = assignment(1)
     seen = {}  # (bundle id, assignment seed) -> (rate, decision values)
     counts = {"predict": 0, "rank": 0}
     while time.time() < deadline:
         seed = rng.choice([1, 2, 3, rng.randrange(4, 1 << 30)])
-        targets = fixed if seed == 1 else ac.random_targets(info, random.Random(seed))
-        r = c.predict(targets)
+        r = predict(fixed if seed == 1 else assignment(seed))
         counts["predict"] += 1
         if r.bundle.bundle_id not in bundle_ids:
             fail("answer from unknown bundle %s" % r.bundle.bundle_id)
@@ -62,8 +68,8 @@ def run_valid(c, info, deadline, rng, bundle_ids):
                 fail("assignment %d got a different answer from the same bundle %s" % (seed, key[0]))
             seen[key] = value
         if rng.random() < 0.25:
-            cands = [ac.random_targets(info, random.Random(rng.randrange(1 << 30))) for _ in range(8)]
-            ranked = c.rank(cands)
+            cands = [assignment(rng.randrange(1 << 30)) for _ in range(8)]
+            ranked = c.stub.RankAssignments(pb.RankRequest(candidates=cands), timeout=c.timeout)
             counts["rank"] += 1
             order = [x.index for x in ranked.ranked]
             if sorted(order) != list(range(8)):
@@ -75,7 +81,11 @@ def run_valid(c, info, deadline, rng, bundle_ids):
 
 
 def run_bad(c, info, deadline, rng, target):
-    valid = ac.Client.assignment(ac.random_targets(info, random.Random(5)))
+    valid = ac.assignment_message(*ac.random_targets(info, random.Random(5)))
+
+    def predict(a):
+        return c.stub.Predict(pb.PredictRequest(assignment=a), timeout=c.timeout)
+
     channel = grpc.insecure_channel(target, options=[("grpc.max_send_message_length", 64 << 20)])
     raw_predict = channel.unary_unary("/astroconv.v1.ConvergencePredictor/Predict")
     raw_rank = channel.unary_unary("/astroconv.v1.ConvergencePredictor/RankAssignments")
@@ -99,10 +109,10 @@ def run_bad(c, info, deadline, rng, target):
             a.CopyFrom(valid)
             robot = rng.randrange(info.robots)
             del a.targets[robot]
-            expect_code(lambda: c.predict(a), IA, "robot %d missing" % robot, "missing robot")
+            expect_code(lambda: predict(a), IA, "robot %d missing" % robot, "missing robot")
             a.CopyFrom(valid)
             a.label = "x" * 300
-            expect_code(lambda: c.predict(a), IA, "label: 300 bytes", "long label")
+            expect_code(lambda: predict(a), IA, "label: 300 bytes", "long label")
             counts["invalid"] += 2
         elif kind == 2 and time.time() - last_oversize > 1.0:
             a = pb.Assignment()

@@ -44,6 +44,10 @@ if(ASTROCONV_BUILD_SERVING)
   add_test(NAME serving_cli_test
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/serving_cli_test.sh $<TARGET_FILE_DIR:astroconv> ${PROJECT_SOURCE_DIR})
   set_tests_properties(serving_cli_test PROPERTIES TIMEOUT 600)
+  # The Python client package: installed into a fresh venv, its pytest suite, the README example.
+  add_test(NAME python_client_test
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python_client_test.sh $<TARGET_FILE_DIR:astroconv> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python_client_test PROPERTIES TIMEOUT 600)
 endif()
 
 if(ASTROCONV_BUILD_SERVING)

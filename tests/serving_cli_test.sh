@@ -90,14 +90,14 @@ code=0
 check "python planner loop gives up after its rounds (exit 1, got $code)" [ "$code" -eq 1 ]
 check "python planner loop says it found none" grep -q '"found": false' "$WORK/loop2.txt"
 check "python client gets INVALID_ARGUMENT for a missing robot" "$PY" -c "
-import grpc, sys, astroconv_client as ac
+import random, sys, numpy as np, astroconv_client as ac
 c = ac.Client(sys.argv[1]); info = c.info()
-import random
-t = ac.random_targets(info, random.Random(1)); del t[5]
+x, y, _ = ac.random_targets(info, random.Random(1))
+keep = np.arange(info.robots) != 5
 try:
-    c.predict(t); sys.exit(1)
-except grpc.RpcError as e:
-    sys.exit(0 if e.code() == grpc.StatusCode.INVALID_ARGUMENT and 'robot 5 missing' in e.details() else 1)
+    c.predict(x[keep], y[keep], robot_ids=np.flatnonzero(keep)); sys.exit(1)
+except ac.InvalidArgumentError as e:
+    sys.exit(0 if 'robot 5 missing' in e.details else 1)
 " "$T"
 
 # ---- the planner loop through the server (issue 13 §4): astroconv-client optimize and Python
@@ -119,15 +119,15 @@ printf 'target_id,x_mm,y_mm,priority\n' >"$WORK/empty-field.csv"
 expect_error "client optimize: empty field" 1 "INVALID_ARGUMENT: field: empty" "$C" --target "$T" optimize --field "$WORK/empty-field.csv" --out "$WORK/x.csv"
 expect_error "client optimize: bad mode" 2 "--mode is keep-counts or trade" "$C" --target "$T" optimize --field "$WORK/field.csv" --mode best --out "$WORK/x.csv"
 check "python optimize: keep-counts, the same as the CLI's, and repair" "$PY" -c "
-import csv, sys, astroconv_client as ac
-field = [(int(r['target_id']), float(r['x_mm']), float(r['y_mm']), int(r['priority'])) for r in csv.DictReader(open(sys.argv[2]))]
-initial = {int(r['robot_id']): (float(r['x_mm']), float(r['y_mm']), ac.COUNTER_CLOCKWISE if r['parity'] == '1' else ac.CLOCKWISE, int(r['target_id']) if r['target_id'] else None) for r in csv.DictReader(open(sys.argv[3]))}
-cli = {int(r['robot_id']): (float(r['x_mm']), float(r['y_mm'])) for r in csv.DictReader(open(sys.argv[4]))}
+import sys, astroconv_client as ac
+field = ac.read_field_csv(sys.argv[2])
+initial = ac.read_assignment_csv(sys.argv[3])
+cli = ac.read_assignment_csv(sys.argv[4])
 with ac.Client(sys.argv[1]) as c:
     r = c.optimize(field, initial=initial, budget_ms=20000, max_moves=300, seed=2)
-    got = ac.planned(r)
+    got = r.initial()
     assert r.moves_tried == 300 and r.objective_after > r.objective_before
-    assert all(got[i][:2] == cli[i] for i in cli), 'differs from the CLI'
+    assert all(got[i][:2] == cli[i][:2] for i in cli), 'differs from the CLI'
     fixed = c.optimize(field, initial=got, mode='repair', deadlocked=[3, 4], changes=2)
     assert sorted(ch.robot_id for ch in fixed.changes) == [3, 4], fixed.changes
     try:

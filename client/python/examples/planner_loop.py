@@ -6,16 +6,15 @@ would permute its target-to-fibre choices), asks the server to rank them in one 
 the best. It stops at the first candidate whose predicted swarm convergence rate meets
 --threshold, or after --rounds rounds. Prints one line per round and a JSON summary.
 
-    PYTHONPATH=build/python:client/python /usr/bin/python3 client/python/examples/planner_loop.py \
-        --target localhost:50051 --threshold 0.78
+    python client/python/examples/planner_loop.py --target localhost:50051 --threshold 0.78
+
+(with the astroconv_client package installed: README.md, "Python").
 """
 
 import argparse
 import json
 import random
 import sys
-
-import grpc
 
 import astroconv_client as ac
 
@@ -35,23 +34,24 @@ def main():
             print(f"server: bundle {info.bundle.bundle_id}, {info.layout}, {info.scenario}, {info.robots} robots")
             best = None
             for rnd in range(1, args.rounds + 1):
-                candidates = [client.assignment(ac.random_targets(info, rng), label=f"round{rnd}-cand{k}")
-                              for k in range(args.candidates)]
-                ranked = client.rank(candidates, min_rate=args.threshold, top_k=1).ranked[0]
-                if best is None or ranked.predicted_convergence_rate > best["rate"]:
+                candidates = [ac.random_targets(info, rng) for _ in range(args.candidates)]
+                ranked = client.rank([{"x_mm": x, "y_mm": y, "parity": par, "label": f"round{rnd}-cand{k}"}
+                                      for k, (x, y, par) in enumerate(candidates)],
+                                     min_rate=args.threshold, top_k=1)[0]
+                if best is None or ranked.rate > best["rate"]:
                     # Confirm the winner with a full Predict (per-robot outcomes).
-                    result = client.predict(candidates[ranked.index], min_rate=args.threshold)
-                    best = {"round": rnd, "label": ranked.label, "rate": result.predicted_convergence_rate,
-                            "converging": result.predicted_converging, "robots": result.robots_total,
-                            "meets_threshold": result.meets_threshold, "bundle": result.bundle.bundle_id}
-                print(f"round {rnd}: best candidate {ranked.label} rate {ranked.predicted_convergence_rate:.4f}"
+                    result = client.predict(*candidates[ranked.index], min_rate=args.threshold)
+                    best = {"round": rnd, "label": ranked.label, "rate": result.rate,
+                            "converging": result.converging, "robots": result.robots_total,
+                            "meets_threshold": result.meets_threshold, "bundle": result.bundle_id}
+                print(f"round {rnd}: best candidate {ranked.label} rate {ranked.rate:.4f}"
                       f" ({'meets' if ranked.meets_threshold else 'below'} {args.threshold})")
                 if best["meets_threshold"]:
                     break
             print(json.dumps({"threshold": args.threshold, "found": bool(best["meets_threshold"]), "best": best}))
             return 0 if best["meets_threshold"] else 1
-    except grpc.RpcError as e:
-        print(f"planner_loop: {e.code().name}: {e.details()}", file=sys.stderr)
+    except ac.AstroconvError as e:
+        print(f"planner_loop: {e}", file=sys.stderr)
         return 2
 
 
