@@ -23,6 +23,16 @@ if [ -f "$WOK/positionerTable.csv" ]; then
   "$BIN" layout --layout sdss-v-apo --wok-dir "$WOK" --json --csv "$WORK/apo.csv" >"$WORK/apo.json"
   check "layout sdss-v-apo" [ "$(json "$WORK/apo.json" 'd["robots"], d["fiducials"], d["neighbourhood_types"]')" = "500 60 {'3': 18, '4': 80, '5': 230, '6': 172}" ]
   check "layout sdss-v-apo fiducial csv" [ "$(wc -l <"$WORK/apo.fiducials.csv")" -eq 61 ]
+  # The real-wok recipe (issue 16 §2), in a copy of the tree so that nothing is written into the
+  # source: its bundle is the APO wok's, trained on the tables WOK_DIR names.
+  mkdir -p "$WORK/tree/models" "$WORK/tree/build"
+  cp -r "$SRC/scripts" "$WORK/tree/scripts"
+  cp "$SRC"/models/*.recipe "$SRC"/models/*.csv "$WORK/tree/models/"
+  ln -s "$(cd "$(dirname "$BIN")" && pwd)" "$WORK/tree/build/bin"
+  RUNS=12 WOK_DIR="$WOK" bash "$WORK/tree/scripts/make-bundle.sh" sdss-v-apo >"$WORK/apo-recipe.txt" 2>&1
+  check "the sdss-v-apo recipe makes a bundle of the real wok" grep -q "layout sdss-v-apo, constrained scenario, 500 robots" "$WORK/apo-recipe.txt"
+  expect_error "the sdss-v-apo recipe needs WOK_DIR" 2 "set WOK_DIR" env -u WOK_DIR RUNS=12 bash "$WORK/tree/scripts/make-bundle.sh" sdss-v-apo
+  expect_error "make-bundle: unknown recipe" 2 "no recipe" bash "$WORK/tree/scripts/make-bundle.sh" nonesuch
 fi
 "$BIN" layout --robots 20000 --json >"$WORK/big.json"
 check "layout 20000" [ "$(json "$WORK/big.json" 'd["robots"]')" = "20000" ]

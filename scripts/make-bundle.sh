@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Builds models/NAME.bundle from models/NAME.recipe when it is missing: simulates the recipe's
+# dataset (data/NAME.h5, resumable) and trains the bundle, then prints its summary. Needs a
+# build (scripts/build.sh). A recipe of the real wok (LAYOUT=sdss-v-apo) needs the SDSS-V tables
+# (wokCoords.csv, positionerTable.csv, fiducialCoords.csv, from SDSS's public kaiju repository,
+# python/kaiju/etc/): WOK_DIR=path/to/kaiju/python/kaiju/etc. RUNS=N overrides the recipe's
+# run count (a quick trial of a recipe; the bundle is then not the recipe's).
+# Usage: scripts/make-bundle.sh NAME   (e.g. default, sdss-v-apo)
+set -euo pipefail
+# WOK_DIR as the caller meant it, before the cd to the tree's root.
+if [ -n "${WOK_DIR:-}" ]; then
+  WOK_DIR=$(cd "$WOK_DIR" 2>/dev/null && pwd) || { echo "make-bundle: WOK_DIR: no such folder" >&2; exit 2; }
+fi
+cd "$(dirname "$0")/.."
+NAME="${1:?usage: scripts/make-bundle.sh NAME (models/NAME.recipe)}"
+RECIPE="models/$NAME.recipe"
+[ -f "$RECIPE" ] || { echo "make-bundle: no recipe $RECIPE" >&2; exit 2; }
+RUNS_OVERRIDE="${RUNS:-}"
+# shellcheck disable=SC1090
+source <(grep -E '^[A-Z_]+=' "$RECIPE")
+RUNS="${RUNS_OVERRIDE:-$RUNS}"
+BIN=build/bin/astroconv
+LAYOUT_FLAGS=(--layout "$LAYOUT")
+if [ "$LAYOUT" = "sdss-v-apo" ]; then
+  [ -n "${WOK_DIR:-}" ] || { echo "make-bundle: $RECIPE is the real wok: set WOK_DIR to the folder of SDSS's wokCoords.csv, positionerTable.csv and fiducialCoords.csv (kaiju's python/kaiju/etc/)" >&2; exit 2; }
+  LAYOUT_FLAGS+=(--wok-dir "$WOK_DIR")
+fi
+mkdir -p data
+if [ ! -f "models/$NAME.bundle" ]; then
+  "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$RUNS" --seed "$SEED" --out "data/$NAME.h5" --resume
+  "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" --out "models/$NAME.bundle"
+fi
+"$BIN" bundle inspect "models/$NAME.bundle"
