@@ -690,7 +690,38 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
     for (int g = 0; g * gs < count; ++g)
       calls += static_cast<size_t>(ws.group_todo_count[static_cast<size_t>(g)]);
   }
-  const size_t per_call = calls > 0 ? (block_lines + calls - 1) / calls : 0;
+  // A planner's variants need a few sources a block (a move: the ~20 around the moved robot), so
+  // fetching the whole next block would move every stored value for them (the bundle's size per
+  // batch); then only the needed sources' rows of the next block are fetched.
+  size_t needed = 0;
+  if (gs == 1) {
+    for (int c = 0; c < count; ++c)
+      needed += static_cast<size_t>(ws.need_count[static_cast<size_t>(c)]);
+  } else {
+    for (int g = 0; g * gs < count; ++g)
+      needed += static_cast<size_t>(ws.group_need_count[static_cast<size_t>(g)]);
+  }
+  const bool sparse = 2 * needed < ns;
+  const size_t per_call = calls > 0 && !sparse ? (block_lines + calls - 1) / calls : 0;
+  auto prefetch_needed = [&](const char* next_block) {
+    auto rows = [&](int src) {
+      const Source& so = sources_[static_cast<size_t>(src)];
+      const char* row =
+          next_block + static_cast<size_t>(so.first_component) * kB * sizeof(std::int16_t);
+      for (size_t line = 0;
+           line < static_cast<size_t>(so.components) * kB * sizeof(std::int16_t) / 64; ++line)
+        __builtin_prefetch(row + line * 64, 0, 2);
+    };
+    if (gs == 1) {
+      for (int c = 0; c < count; ++c)
+        for (int k = 0; k < ws.need_count[static_cast<size_t>(c)]; ++k)
+          rows(ws.need[static_cast<size_t>(c) * ns + static_cast<size_t>(k)]);
+    } else {
+      for (int g = 0; g * gs < count; ++g)
+        for (int k = 0; k < ws.group_need_count[static_cast<size_t>(g)]; ++k)
+          rows(ws.group_need[static_cast<size_t>(g) * ns + static_cast<size_t>(k)]);
+    }
+  };
   for (int b = block_begin; b < block_end; ++b) {
     const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
     const CoefBlock* coefs = &coef_blocks_[static_cast<size_t>(b) * nr];  // this block: nr models
@@ -700,6 +731,7 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
     // 4.38 ms; random batches, whose D passes are a smaller part, neither gain nor lose).
     const char* next =
         b + 1 < padded_runs_ / kB ? reinterpret_cast<const char*>(values + nc * kB) : nullptr;
+    if (sparse && next != nullptr) prefetch_needed(next);
     size_t fetched = 0;
     auto prefetch = [&](size_t lines) {
       if (next == nullptr) return;
