@@ -29,6 +29,11 @@ struct Move {
   int size = 0;
 };
 
+// Robots drawn for each proposed move, the least likely to converge moved (Propose). 15,100-run
+// generalized bundle, one field, 272 moves, 3 seeds: V +38.8 with 1 (uniform), +51.2 with 2,
+// +54.3 with 3, +57.1 with 4, +53.5 with 6.
+constexpr int kTournament = 3;
+
 Parity Flip(Parity p) {
   return p == Parity::kClockwise ? Parity::kCounterClockwise : Parity::kClockwise;
 }
@@ -246,7 +251,14 @@ class SearchState {
 
   // A random valid move (false when the draw found none).
   bool Propose(Rng& rng, OptimizeMode mode, const std::vector<int>& min_counts, Move* m) const {
-    const int i = static_cast<int>(rng.Below(static_cast<std::uint64_t>(n_)));
+    // The robot to move: the least likely to converge of kTournament drawn at random, so that
+    // the moves go where there is most to gain (a move around a robot that converges anyway
+    // rarely raises V) while every robot can still be drawn.
+    int i = static_cast<int>(rng.Below(static_cast<std::uint64_t>(n_)));
+    for (int k = 1; k < kTournament; ++k) {
+      const int o = static_cast<int>(rng.Below(static_cast<std::uint64_t>(n_)));
+      if (prob_[static_cast<size_t>(o)] < prob_[static_cast<size_t>(i)]) i = o;
+    }
     const size_t u = static_cast<size_t>(i);
     // 0 retarget, 1 swap, 2 sky, 3 a pair of neighbours retargeted together, 4 parity flip.
     const int kinds = free_parity_ ? 5 : 4;

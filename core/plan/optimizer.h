@@ -9,7 +9,8 @@
 // where each reaches the other's; give a robot's target up for a sky position (its neighbours may
 // gain more); draw a sky robot a new sky position; retarget two neighbours together (each to an
 // unused target or the other's, where neither could move alone); flip a robot's parity (only where
-// parities are free: generalized bundles). Search: batches of random moves (seeded) are evaluated
+// parities are free: generalized bundles). Each move is drawn around the least likely to converge
+// of a few random robots. Search: batches of random moves (seeded) are evaluated
 // together as variants of the current assignment (FastEvaluator::EvaluateVariants: only the models
 // whose neighbourhood a move changed are computed), and the best of a batch is taken when it raises
 // V: the best first, then every other improving move of the batch that touches none of the
