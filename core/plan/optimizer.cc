@@ -218,20 +218,31 @@ class SearchState {
       if (!geo_.ClearOfOthers(ch.robot, ch.arm, arms_, partner)) return false;
     }
     if (mode == OptimizeMode::kKeepCounts) {
-      std::vector<int>& delta = delta_;
-      delta.assign(counts_.size(), 0);
+      int olds[2], news[2];
       for (int c = 0; c < m.size; ++c) {
-        const int old = a_.target[static_cast<size_t>(m.change[c].robot)];
-        if (old != kSky) --delta[static_cast<size_t>(Priority(old) - 1)];
-        if (m.change[c].target != kSky)
-          ++delta[static_cast<size_t>(Priority(m.change[c].target) - 1)];
+        olds[c] = a_.target[static_cast<size_t>(m.change[c].robot)];
+        news[c] = m.change[c].target;
       }
-      for (size_t k = 0; k < counts_.size(); ++k)
-        if (counts_[k] + delta[k] < min_counts[k]) return false;
+      if (!CountsStay(olds, news, m.size, min_counts)) return false;
     }
     for (int c = 0; c < m.size; ++c)
       for (int i : touched_[static_cast<size_t>(m.change[c].robot)])
         stamp_[static_cast<size_t>(i)] = epoch_;
+    return true;
+  }
+
+  // Whether robots giving up targets olds[0..size) (kSky: none) for news[0..size) keep every
+  // priority's count at min_counts or above (keep-counts mode).
+  bool CountsStay(const int* olds, const int* news, int size,
+                  const std::vector<int>& min_counts) const {
+    std::vector<int>& delta = delta_;
+    delta.assign(counts_.size(), 0);
+    for (int c = 0; c < size; ++c) {
+      if (olds[c] != kSky) --delta[static_cast<size_t>(Priority(olds[c]) - 1)];
+      if (news[c] != kSky) ++delta[static_cast<size_t>(Priority(news[c]) - 1)];
+    }
+    for (size_t k = 0; k < counts_.size(); ++k)
+      if (counts_[k] + delta[k] < min_counts[k]) return false;
     return true;
   }
 
@@ -340,15 +351,8 @@ class SearchState {
         return o < 0 || o == i || o == j;
       };
       if (!free_for(ti) || !free_for(tj)) return false;
-      if (mode == OptimizeMode::kKeepCounts) {
-        std::vector<int>& delta = delta_;
-        delta.assign(counts_.size(), 0);
-        for (int t : {ci, cj})
-          if (t != kSky) --delta[static_cast<size_t>(Priority(t) - 1)];
-        for (int t : {ti, tj}) ++delta[static_cast<size_t>(Priority(t) - 1)];
-        for (size_t k = 0; k < counts_.size(); ++k)
-          if (counts_[k] + delta[k] < min_counts[k]) return false;
-      }
+      const int olds[2] = {ci, cj}, news[2] = {ti, tj};
+      if (mode == OptimizeMode::kKeepCounts && !CountsStay(olds, news, 2, min_counts)) return false;
       return MoveTwo(i, ti, j, tj, m);
     }
     // kind 4: flip the parity in place

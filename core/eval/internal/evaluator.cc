@@ -681,25 +681,21 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
   const size_t block_lines =
       nc * kB * sizeof(std::int16_t) / 64;  // a block's stored values, in cache lines
   // The model calls a block makes (the same in every block), over which the next block's values
-  // are fetched, per_call lines each.
-  size_t calls = 0;
+  // are fetched, per_call lines each; and the source rows a block needs. A planner's variants
+  // need a few sources a block (a move: the ~20 around the moved robot), so fetching the whole
+  // next block would move every stored value for them (the bundle's size per batch); then only
+  // the needed sources' rows of the next block are fetched.
+  size_t calls = 0, needed = 0;
   if (gs == 1) {
-    for (int c = 0; c < count; ++c)
+    for (int c = 0; c < count; ++c) {
       calls += static_cast<size_t>(ws.todo_count[static_cast<size_t>(c)]);
-  } else {
-    for (int g = 0; g * gs < count; ++g)
-      calls += static_cast<size_t>(ws.group_todo_count[static_cast<size_t>(g)]);
-  }
-  // A planner's variants need a few sources a block (a move: the ~20 around the moved robot), so
-  // fetching the whole next block would move every stored value for them (the bundle's size per
-  // batch); then only the needed sources' rows of the next block are fetched.
-  size_t needed = 0;
-  if (gs == 1) {
-    for (int c = 0; c < count; ++c)
       needed += static_cast<size_t>(ws.need_count[static_cast<size_t>(c)]);
+    }
   } else {
-    for (int g = 0; g * gs < count; ++g)
+    for (int g = 0; g * gs < count; ++g) {
+      calls += static_cast<size_t>(ws.group_todo_count[static_cast<size_t>(g)]);
       needed += static_cast<size_t>(ws.group_need_count[static_cast<size_t>(g)]);
+    }
   }
   const bool sparse = 2 * needed < ns;
   const size_t per_call = calls > 0 && !sparse ? (block_lines + calls - 1) / calls : 0;
