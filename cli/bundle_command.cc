@@ -18,7 +18,7 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv bundle inspect BUNDLE [--json]\n"
-    "       astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...\n"
+    "       astroconv bundle merge --data DATASET --out BUNDLE [--wok-dir DIR] [--json] SHARD...\n"
     "       astroconv bundle export-libsvm BUNDLE --robot ID --out FILE";
 
 absl::Status Inspect(const std::vector<std::string>& args) {
@@ -94,6 +94,10 @@ absl::Status Inspect(const std::vector<std::string>& args) {
         .String(i.command)
         .Key("created_utc")
         .String(i.created_utc)
+        .Key("named_robots")
+        .Int(static_cast<int64_t>(b->names().positioner_ids.size()))
+        .Key("fiducials")
+        .Int(static_cast<int64_t>(b->names().fiducials.size()))
         .EndObject();
     std::printf("%s\n", w.str().c_str());
     return absl::OkStatus();
@@ -114,6 +118,14 @@ absl::Status Inspect(const std::vector<std::string>& args) {
               i.training_data.c_str(), i.training_checksum.c_str(), i.training_runs,
               i.calibration_runs, i.calibration.c_str());
   std::printf("made %s by: %s\n", i.created_utc.c_str(), i.command.c_str());
+  const LayoutNames& names = b->names();
+  if (names.named()) {
+    std::printf("robots named by SDSS-V positioner and hole ids (robot 0: positioner %d, hole %s)",
+                names.positioner_ids[0], names.hole_ids[0].c_str());
+  } else {
+    std::printf("robots named by layout id only");
+  }
+  std::printf("; %zu fiducials\n", names.fiducials.size());
   return absl::OkStatus();
 }
 
@@ -146,16 +158,21 @@ absl::Status Merge(const std::vector<std::string>& args) {
   const std::string cmd = "bundle merge";
   ASTROCONV_ASSIGN_OR_RETURN(
       const bool go_on,
-      ParseOrHelp(cmd, "astroconv bundle merge --data DATASET --out BUNDLE [--json] SHARD...", args,
-                  {{"data", true, "the dataset the shards were trained on"},
-                   {"out", true, "bundle to write"},
-                   {"json", false, "print JSON"}},
-                  flags));
+      ParseOrHelp(
+          cmd,
+          "astroconv bundle merge --data DATASET --out BUNDLE [--wok-dir DIR] [--json] SHARD...",
+          args,
+          {{"data", true, "the dataset the shards were trained on"},
+           {"out", true, "bundle to write"},
+           BundleWokDirFlagSpec(),
+           {"json", false, "print JSON"}},
+          flags));
   if (!go_on) return absl::OkStatus();  // --help printed
   if (!flags.Has("data") || !flags.Has("out") || flags.positional().empty()) {
     return absl::InvalidArgumentError("give --data DATASET, --out BUNDLE and the model shards");
   }
   ASTROCONV_ASSIGN_OR_RETURN(auto data, Dataset::Load(flags.Get("data")));
+  ASTROCONV_ASSIGN_OR_RETURN(auto naming, NamingLayout(flags, data.header()));
   std::vector<RobotModel> models(static_cast<size_t>(data.robots()));
   std::vector<std::string> from(models.size());
   BundleInfo info;
@@ -203,7 +220,7 @@ absl::Status Merge(const std::vector<std::string>& args) {
   info.training_data = std::filesystem::absolute(flags.Get("data")).string();
   info.command = CommandLine();
   info.created_utc = UtcTimestamp();
-  ASTROCONV_ASSIGN_OR_RETURN(auto bundle, BuildBundle(info, data, std::move(models)));
+  ASTROCONV_ASSIGN_OR_RETURN(auto bundle, BuildBundle(info, data, std::move(models), naming.get()));
   ASTROCONV_ASSIGN_OR_RETURN(auto reloaded, SaveServableBundle(bundle, flags.Get("out")));
   if (flags.Has("json")) {
     JsonWriter w;

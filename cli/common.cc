@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <system_error>
 #include <thread>
@@ -163,6 +164,10 @@ absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
     ASTROCONV_ASSIGN_OR_RETURN(auto set, ParseFeatureSet(flags.Get("features")));
     in.feature_options.set = set;
   }
+  // The collision buffer the runs were simulated with: the clearance features use it, and the
+  // bundle records it (a kaiju-style configuration must name the same).
+  in.feature_options.collision.buffer_mm =
+      JsonNumber(h.simulator_params, "collision_buffer_mm", in.feature_options.collision.buffer_mm);
   ASTROCONV_ASSIGN_OR_RETURN(
       auto clip, flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0));
   in.feature_options.clearance_clip_mm = clip;
@@ -174,6 +179,39 @@ absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
     in.hyper = std::move(hyper);
   }
   return in;
+}
+
+double JsonNumber(const std::string& json, const std::string& key, double fallback) {
+  const std::string needle = "\"" + key + "\":";
+  const auto pos = json.find(needle);
+  if (pos == std::string::npos) return fallback;
+  return std::strtod(json.c_str() + pos + needle.size(), nullptr);
+}
+
+FlagSpec BundleWokDirFlagSpec() {
+  return {"wok-dir", true,
+          "sdss-v-apo datasets: the folder of SDSS-V's wokCoords.csv, positionerTable.csv and "
+          "fiducialCoords.csv (kaiju's python/kaiju/etc/), whose positioner and hole ids the "
+          "bundle records"};
+}
+
+absl::StatusOr<std::unique_ptr<FocalPlane>> NamingLayout(const Flags& flags,
+                                                         const DatasetHeader& header) {
+  if (header.layout != "sdss-v-apo") {
+    if (flags.Has("wok-dir")) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "--wok-dir is only used with sdss-v-apo datasets; this one is %s", header.layout));
+    }
+    return std::unique_ptr<FocalPlane>();
+  }
+  if (!flags.Has("wok-dir")) {
+    return absl::InvalidArgumentError(
+        "the dataset is of the real wok (sdss-v-apo): give --wok-dir DIR, the folder of SDSS-V's "
+        "wokCoords.csv, positionerTable.csv and fiducialCoords.csv (SDSS's kaiju repository, "
+        "python/kaiju/etc/), so that the bundle records the positioner and hole ids");
+  }
+  ASTROCONV_ASSIGN_OR_RETURN(auto plane, FocalPlane::LoadSdssWok(flags.Get("wok-dir")));
+  return std::make_unique<FocalPlane>(std::move(plane));
 }
 
 absl::StatusOr<std::shared_ptr<const ModelBundle>> LoadServableBundle(const std::string& path) {

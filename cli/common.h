@@ -65,6 +65,18 @@ struct LearningInput {
 };
 absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags);
 
+// A number field of the flat JSON object a dataset's simulator parameters are stored as;
+// `fallback` when absent.
+double JsonNumber(const std::string& json, const std::string& key, double fallback);
+
+// --wok-dir for the commands that write bundles (train, bundle merge).
+FlagSpec BundleWokDirFlagSpec();
+// The focal plane whose names a bundle of `header`'s dataset records: for an sdss-v-apo dataset
+// SDSS-V's tables from --wok-dir (required), checked against the dataset by BuildBundle; null
+// for lattice layouts. Error: INVALID_ARGUMENT when --wok-dir is missing or not wanted.
+absl::StatusOr<std::unique_ptr<FocalPlane>> NamingLayout(const Flags& flags,
+                                                         const DatasetHeader& header);
+
 // Loads the bundle at `path` and makes the checks the server makes before it serves one (the
 // fast evaluator's set-up), so that `bundle inspect`, `train` and `bundle merge` accept exactly
 // the bundles astroconv-server accepts. Errors: the load error, or FAILED_PRECONDITION saying

@@ -18,14 +18,6 @@ constexpr char kUsage[] =
     "astroconv render (--data FILE | [--layout ...] [--scenario S] [--seed S]) [--run K] --out "
     "FILE.png|FILE.svg [--size PX]";
 
-// A number field of the flat JSON object the simulator parameters are stored as.
-double JsonNumber(const std::string& json, const std::string& key, double fallback) {
-  const std::string needle = "\"" + key + "\":";
-  const auto pos = json.find(needle);
-  if (pos == std::string::npos) return fallback;
-  return std::strtod(json.c_str() + pos + needle.size(), nullptr);
-}
-
 }  // namespace
 
 absl::Status RenderCommand(const std::vector<std::string>& args) {

@@ -24,7 +24,7 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] "
-    "[--shard K/N] [--threads T] [--json]";
+    "[--shard K/N] [--wok-dir DIR] [--threads T] [--json]";
 
 }  // namespace
 
@@ -38,6 +38,7 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
       {"shard", true,
        "K/N: train only the K-th of N contiguous robot ranges and write a model shard to --out "
        "(astroconv bundle merge assembles the shards; deploy/slurm)"},
+      BundleWokDirFlagSpec(),
   };
   for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
@@ -52,6 +53,7 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(auto threads, ThreadsFromFlags(flags));
   const auto start = std::chrono::steady_clock::now();
   ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
+  ASTROCONV_ASSIGN_OR_RETURN(auto naming, NamingLayout(flags, input.data->header()));
   const Dataset* data = input.data.get();
   const FocalPlane* plane = input.plane.get();
   const FeatureBuilder& features = *input.features;
@@ -139,7 +141,8 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
     }
     return absl::OkStatus();
   }
-  ASTROCONV_ASSIGN_OR_RETURN(auto bundle, BuildBundle(info, *data, std::move(trained)));
+  ASTROCONV_ASSIGN_OR_RETURN(auto bundle,
+                             BuildBundle(info, *data, std::move(trained), naming.get()));
   // Verifies what was written, with the server's checks.
   ASTROCONV_ASSIGN_OR_RETURN(auto reloaded, SaveServableBundle(bundle, flags.Get("out")));
   const double seconds =

@@ -21,13 +21,16 @@ source <(grep -E '^[A-Z_]+=' "$RECIPE")
 RUNS="${RUNS_OVERRIDE:-$RUNS}"
 BIN=build/bin/astroconv
 LAYOUT_FLAGS=(--layout "$LAYOUT")
+NAME_FLAGS=()
 if [ "$LAYOUT" = "sdss-v-apo" ]; then
   [ -n "${WOK_DIR:-}" ] || { echo "make-bundle: $RECIPE is the real wok: set WOK_DIR to the folder of SDSS's wokCoords.csv, positionerTable.csv and fiducialCoords.csv (kaiju's python/kaiju/etc/)" >&2; exit 2; }
   LAYOUT_FLAGS+=(--wok-dir "$WOK_DIR")
+  # The bundle records the tables' positioner and hole ids and fiducials.
+  NAME_FLAGS=(--wok-dir "$WOK_DIR")
 fi
 mkdir -p data
 if [ ! -f "models/$NAME.bundle" ]; then
   "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$RUNS" --seed "$SEED" --out "data/$NAME.h5" --resume
-  "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" --out "models/$NAME.bundle"
+  "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" "${NAME_FLAGS[@]}" --out "models/$NAME.bundle"
 fi
 "$BIN" bundle inspect "models/$NAME.bundle"

@@ -31,6 +31,9 @@ if [ -f "$WOK/positionerTable.csv" ]; then
   ln -s "$(cd "$(dirname "$BIN")" && pwd)" "$WORK/tree/build/bin"
   RUNS=12 WOK_DIR="$WOK" bash "$WORK/tree/scripts/make-bundle.sh" sdss-v-apo >"$WORK/apo-recipe.txt" 2>&1
   check "the sdss-v-apo recipe makes a bundle of the real wok" grep -q "layout sdss-v-apo, constrained scenario, 500 robots" "$WORK/apo-recipe.txt"
+  check "the apo bundle names its robots (positionerTable.csv's first row)" grep -q "robot 0: positioner 1004, hole R-13C1); 60 fiducials" "$WORK/apo-recipe.txt"
+  check "bundle inspect --json counts the names" [ "$(json <("$BIN" bundle inspect "$WORK/tree/models/sdss-v-apo.bundle" --json) 'd["named_robots"], d["fiducials"]')" = "500 60" ]
+  expect_error "train of an apo dataset needs --wok-dir" 2 "give --wok-dir DIR" "$BIN" train --data "$WORK/tree/data/sdss-v-apo.h5" --out "$WORK/x.bundle" --quiet
   expect_error "the sdss-v-apo recipe needs WOK_DIR" 2 "set WOK_DIR" env -u WOK_DIR RUNS=12 bash "$WORK/tree/scripts/make-bundle.sh" sdss-v-apo
   expect_error "make-bundle: unknown recipe" 2 "no recipe" bash "$WORK/tree/scripts/make-bundle.sh" nonesuch
 fi
@@ -179,6 +182,8 @@ fi
 expect_error "export-libsvm bad robot" 2 "--robot" "$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 999 --out "$WORK/x.model"
 head -c 1000 "$WORK/learn.bundle" >"$WORK/cut.bundle"
 expect_error "truncated bundle" 1 "checksum mismatch" "$BIN" bundle inspect "$WORK/cut.bundle"
+expect_error "--wok-dir only for apo datasets" 2 "only used with sdss-v-apo datasets" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --wok-dir "$WOK" --quiet
+check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 3" ]
 expect_error "train needs data" 2 "--data and --out are required" "$BIN" train --out "$WORK/x.bundle"
 printf 'neighbourhood_type,omega1,sigma\n6,abc,1\n' >"$WORK/bad-hyper.csv"
 expect_error "bad hyper file" 2 "bad-hyper.csv:2" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --hyper "$WORK/bad-hyper.csv" --quiet

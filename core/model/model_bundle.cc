@@ -258,7 +258,7 @@ absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robot
 }  // namespace
 
 absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const SupportVectorRuns& training,
-                                               std::vector<RobotModel> models) {
+                                               std::vector<RobotModel> models, LayoutNames names) {
   const int robots = static_cast<int>(training.bases.size());
   if (static_cast<int>(models.size()) != robots) {
     return absl::InvalidArgumentError(
@@ -267,6 +267,8 @@ absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const SupportVec
   ModelBundle b;
   b.info_ = std::move(info);
   b.bases_ = training.bases;
+  b.names_ = std::move(names);
+  if (auto s = b.InitNames(); !s.ok()) return absl::InvalidArgumentError(s.message());
   // The runs any model refers to, in increasing order, and each model's rows remapped.
   std::map<int, int> compact;
   for (size_t i = 0; i < models.size(); ++i) {
@@ -300,6 +302,17 @@ absl::Status ModelBundle::Save(const std::string& path) const {
   PutInfo(w, info_);
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(bases_.size()));
   w.PutArray(bases_.data(), bases_.size());
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(names_.positioner_ids.size()));
+  for (size_t k = 0; k < names_.positioner_ids.size(); ++k) {
+    w.Put<std::int32_t>(names_.positioner_ids[k]);
+    w.PutString(names_.hole_ids[k]);
+  }
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(names_.fiducials.size()));
+  for (const Fiducial& f : names_.fiducials) {
+    w.Put<double>(f.position.x);
+    w.Put<double>(f.position.y);
+    w.PutString(f.name);
+  }
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(run_source_.size()));
   w.PutArray(run_source_.data(), run_source_.size());
   w.PutArray(run_targets_.data(), run_targets_.size());
@@ -318,7 +331,7 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   for (char& c : magic) ASTROCONV_RETURN_IF_ERROR(r.Get(c, "magic"));
   std::uint32_t version = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(version, "format_version"));
-  if (version != 1 && version != kBundleFormatVersion) {
+  if (version < 1 || version > kBundleFormatVersion) {
     return absl::FailedPreconditionError(
         absl::StrFormat("bundle %s: format version %d; this astroconv reads versions 1 to %d", path,
                         version, kBundleFormatVersion));
@@ -331,6 +344,28 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   ASTROCONV_RETURN_IF_ERROR(r.Get(robots, "robots"));
   if (robots == 0 || robots > 1'000'000) return r.Bad("bad robot count");
   ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.bases_, robots, "bases"));
+  if (version >= 3) {
+    std::uint32_t named = 0, fiducials = 0;
+    ASTROCONV_RETURN_IF_ERROR(r.Get(named, "named_robots"));
+    if (named != 0 && named != robots) return r.Bad("names for some robots only");
+    b.names_.positioner_ids.resize(named);
+    b.names_.hole_ids.resize(named);
+    for (std::uint32_t k = 0; k < named; ++k) {
+      ASTROCONV_RETURN_IF_ERROR(r.Get(b.names_.positioner_ids[k], "positioner_id"));
+      ASTROCONV_RETURN_IF_ERROR(r.GetString(b.names_.hole_ids[k], "hole_id"));
+    }
+    ASTROCONV_RETURN_IF_ERROR(r.Get(fiducials, "fiducials"));
+    if (fiducials > 1'000'000) return r.Bad("bad fiducial count");
+    for (std::uint32_t k = 0; k < fiducials; ++k) {
+      Fiducial f;
+      f.id = static_cast<int>(k);
+      ASTROCONV_RETURN_IF_ERROR(r.Get(f.position.x, "fiducial_x"));
+      ASTROCONV_RETURN_IF_ERROR(r.Get(f.position.y, "fiducial_y"));
+      ASTROCONV_RETURN_IF_ERROR(r.GetString(f.name, "fiducial_name"));
+      b.names_.fiducials.push_back(std::move(f));
+    }
+    if (auto s = b.InitNames(); !s.ok()) return r.Bad(std::string(s.message()));
+  }
   std::uint32_t runs = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(runs, "runs"));
   ASTROCONV_RETURN_IF_ERROR(r.GetArray(b.run_source_, runs, "run_source"));
@@ -350,6 +385,51 @@ absl::StatusOr<ModelBundle> ModelBundle::Load(const std::string& path) {
   if (auto s = b.InitFeatures(); !s.ok())
     return absl::DataLossError(absl::StrFormat("%s: %s", path, s.message()));
   return b;
+}
+
+absl::Status ModelBundle::InitNames() {
+  robot_of_positioner_.clear();
+  const size_t n = names_.positioner_ids.size();
+  if (n != 0 && n != bases_.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("positioner ids for %d of %d robots", n, bases_.size()));
+  }
+  if (names_.hole_ids.size() != n) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%d hole ids for %d positioner ids", names_.hole_ids.size(), n));
+  }
+  for (size_t k = 0; k < n; ++k) {
+    const int id = names_.positioner_ids[k];
+    if (id <= 0) return absl::InvalidArgumentError(absl::StrFormat("positioner id %d", id));
+    if (!robot_of_positioner_.emplace(id, static_cast<int>(k)).second) {
+      return absl::InvalidArgumentError(absl::StrFormat("positioner id %d appears twice", id));
+    }
+  }
+  for (size_t k = 0; k < names_.fiducials.size(); ++k) {
+    Fiducial& f = names_.fiducials[k];
+    f.id = static_cast<int>(k);
+    if (!std::isfinite(f.position.x) || !std::isfinite(f.position.y)) {
+      return absl::InvalidArgumentError(absl::StrFormat("fiducial %d is not finite", k));
+    }
+  }
+  return absl::OkStatus();
+}
+
+int ModelBundle::RobotOfPositioner(int positioner_id) const {
+  auto it = robot_of_positioner_.find(positioner_id);
+  return it == robot_of_positioner_.end() ? -1 : it->second;
+}
+
+absl::StatusOr<FocalPlane> ModelBundle::Layout() const {
+  std::vector<RobotSite> sites(bases_.size());
+  for (size_t k = 0; k < sites.size(); ++k) {
+    sites[k].base = bases_[k];
+    if (names_.named()) {
+      sites[k].positioner_id = names_.positioner_ids[k];
+      sites[k].hole_id = names_.hole_ids[k];
+    }
+  }
+  return FocalPlane::FromSites(info_.layout, kDefaultPitchMm, std::move(sites), names_.fiducials);
 }
 
 long ModelBundle::support_vectors() const {

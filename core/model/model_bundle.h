@@ -13,6 +13,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -21,13 +22,25 @@
 #include "core/model/hyperparameters.h"
 #include "core/model/robot_model.h"
 #include "core/plane/assignment.h"
+#include "core/plane/focal_plane.h"
 #include "core/plane/geometry.h"
 #include "core/plane/robot.h"
 
 namespace astroconv {
 
 // Version 2 added the feature set (paper or clearance); version 1 files are read as "paper".
-inline constexpr std::uint32_t kBundleFormatVersion = 2;
+// Version 3 added the layout's names and fiducials (LayoutNames); older files have none.
+inline constexpr std::uint32_t kBundleFormatVersion = 3;
+
+// What a real focal plane names: per robot its SDSS-V positioner id and hole id (empty vectors
+// for lattice layouts), and the fiducials (fixed obstacles; names empty when unknown).
+struct LayoutNames {
+  std::vector<std::int32_t> positioner_ids;  // empty, or one per robot, unique and > 0
+  std::vector<std::string> hole_ids;         // as many as positioner_ids
+  std::vector<Fiducial> fiducials;
+
+  bool named() const { return !positioner_ids.empty(); }
+};
 
 struct BundleInfo {
   std::string layout;
@@ -68,9 +81,10 @@ struct SupportVectorRuns {
 class ModelBundle {
  public:
   // Assembles a bundle from models trained on `training` (their sv_rows are run indices of it).
-  // Error: INVALID_ARGUMENT unless there is one model per robot, in robot order.
+  // Error: INVALID_ARGUMENT unless there is one model per robot, in robot order, and `names`
+  // has none or one per robot (unique positive positioner ids).
   static absl::StatusOr<ModelBundle> Build(BundleInfo info, const SupportVectorRuns& training,
-                                           std::vector<RobotModel> models);
+                                           std::vector<RobotModel> models, LayoutNames names = {});
 
   absl::Status Save(const std::string& path) const;
   // Errors: NOT_FOUND; DATA_LOSS naming the field for a truncated or corrupt file (the
@@ -82,6 +96,12 @@ class ModelBundle {
   std::uint32_t format_version() const { return format_version_; }
   int robots() const { return static_cast<int>(bases_.size()); }
   const std::vector<Vec2>& bases() const { return bases_; }
+  // Positioner and hole ids (sdss-v-apo bundles of format 3) and fiducials.
+  const LayoutNames& names() const { return names_; }
+  // The robot id of an SDSS-V positioner id; -1 when the bundle has no such positioner.
+  int RobotOfPositioner(int positioner_id) const;
+  // The layout as a focal plane: bases, hole and positioner ids, fiducials.
+  absl::StatusOr<FocalPlane> Layout() const;
   const RobotModel& model(int robot) const { return models_[static_cast<size_t>(robot)]; }
   int stored_runs() const { return static_cast<int>(run_source_.size()); }
   // Support-vector runs: their index in the training dataset, and their targets and parities.
@@ -109,6 +129,8 @@ class ModelBundle {
   BundleInfo info_;
   std::uint32_t format_version_ = kBundleFormatVersion;
   std::vector<Vec2> bases_;
+  LayoutNames names_;
+  std::unordered_map<int, int> robot_of_positioner_;
   std::vector<std::int32_t> run_source_;
   std::vector<Vec2> run_targets_;
   std::vector<std::uint8_t> run_parity_;
@@ -118,6 +140,8 @@ class ModelBundle {
 
   // Builds features_ from the bases and checks it agrees with every model's neighbourhood.
   absl::Status InitFeatures();
+  // Checks names_ against the robots and indexes the positioner ids.
+  absl::Status InitNames();
 };
 
 // A part of a bundle, trained on one node of a cluster (`astroconv train --shard K/N`,

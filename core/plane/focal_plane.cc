@@ -187,8 +187,8 @@ absl::StatusOr<FocalPlane> FocalPlane::LoadSdssWok(const std::string& wok_dir, s
   }
 
   ASTROCONV_ASSIGN_OR_RETURN(auto p_hole, positioners.Column("holeID"));
-  ASTROCONV_RETURN_IF_ERROR(
-      positioners.Column("positionerID").status());  // required, though not read
+  ASTROCONV_ASSIGN_OR_RETURN(auto p_id, positioners.Column("positionerID"));
+  std::unordered_map<int, int> seen_ids;
   std::vector<RobotSite> robots;
   for (size_t r = 0; r < positioners.rows.size(); ++r) {
     const std::string& hole = positioners.rows[r][static_cast<size_t>(p_hole)];
@@ -198,9 +198,21 @@ absl::StatusOr<FocalPlane> FocalPlane::LoadSdssWok(const std::string& wok_dir, s
                                                         positioners.path,
                                                         positioners.line_numbers[r], hole));
     }
+    ASTROCONV_ASSIGN_OR_RETURN(auto pid, positioners.Number(r, p_id));
+    if (!(pid >= 1 && pid <= 1e9) || pid != std::floor(pid)) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s:%d: positionerID %g is not a positive integer", positioners.path,
+                          positioners.line_numbers[r], pid));
+    }
+    if (!seen_ids.emplace(static_cast<int>(pid), 0).second) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s:%d: positionerID %d appears twice", positioners.path,
+                          positioners.line_numbers[r], static_cast<int>(pid)));
+    }
     RobotSite site;
     site.base = it->second;
     site.hole_id = hole;
+    site.positioner_id = static_cast<int>(pid);
     robots.push_back(std::move(site));
   }
 

@@ -27,6 +27,8 @@ struct RobotSite {
   std::vector<int> neighbours;
   // Where the site came from (SDSS-V hole id, e.g. "R-13C1"; empty for lattice layouts).
   std::string hole_id;
+  // The SDSS-V positioner (robot) installed there, e.g. 1004 (0 for lattice layouts).
+  int positioner_id = 0;
 };
 
 struct Fiducial {

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "absl/strings/str_format.h"
 #include "core/base/random.h"
 #include "core/learn/bundle_builder.h"
 #include "core/learn/cross_validation.h"
@@ -227,6 +228,77 @@ TEST_F(BundleTest, ClearanceFeaturesRoundTrip) {
                 built.Decision(i, r.targets.data(), r.parity.data()));
     }
   }
+}
+
+// Format 3: a bundle keeps its layout's SDSS-V names and fiducials, finds robots by positioner
+// id, and refuses names that do not fit its robots.
+TEST_F(BundleTest, NamesAndFiducialsRoundTrip) {
+  auto plain = ModelBundle::Load(path_);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_EQ(plain->format_version(), 3u);
+  EXPECT_FALSE(plain->names().named());
+  EXPECT_EQ(plain->RobotOfPositioner(1004), -1);
+
+  LayoutNames names;
+  for (int i = 0; i < 19; ++i) {
+    names.positioner_ids.push_back(1000 + 7 * i);
+    names.hole_ids.push_back(absl::StrFormat("R-%d", i));
+  }
+  names.fiducials.push_back({0, {80.0, 1.5}, "F0"});
+  names.fiducials.push_back({1, {-80.0, 2.5}, ""});
+  SupportVectorRuns runs;
+  runs.bases = data_->header().bases;
+  runs.target = [this](int run, int robot) { return data_->target(run, robot); };
+  runs.parity = [this](int run, int robot) { return data_->parity(run, robot); };
+  std::vector<RobotModel> models;
+  for (int i = 0; i < 19; ++i) {
+    RobotModel m = plain->model(i);
+    for (int& row : m.svm.sv_rows) row = plain->run_source(row);
+    models.push_back(std::move(m));
+  }
+  auto named = ModelBundle::Build(plain->info(), runs, models, names);
+  ASSERT_TRUE(named.ok()) << named.status();
+  ASSERT_TRUE(named->Save(dir_ + "/n.bundle").ok());
+  auto loaded = ModelBundle::Load(dir_ + "/n.bundle");
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->names().positioner_ids, names.positioner_ids);
+  EXPECT_EQ(loaded->names().hole_ids, names.hole_ids);
+  ASSERT_EQ(loaded->names().fiducials.size(), 2u);
+  EXPECT_EQ(loaded->names().fiducials[1].position.x, -80.0);
+  EXPECT_EQ(loaded->names().fiducials[0].name, "F0");
+  EXPECT_EQ(loaded->RobotOfPositioner(1000 + 7 * 5), 5);
+  EXPECT_EQ(loaded->RobotOfPositioner(1001), -1);
+  auto layout = loaded->Layout();
+  ASSERT_TRUE(layout.ok()) << layout.status();
+  EXPECT_EQ(layout->robot(5).positioner_id, 1035);
+  EXPECT_EQ(layout->robot(5).hole_id, "R-5");
+  EXPECT_EQ(layout->fiducials().size(), 2u);
+  const RunRecord r = data_->Run(3);
+  for (int i = 0; i < 19; ++i) {
+    EXPECT_EQ(loaded->Decision(i, r.targets.data(), r.parity.data()),
+              plain->Decision(i, r.targets.data(), r.parity.data()));
+  }
+
+  // BuildBundle checks a naming focal plane against the dataset.
+  const FocalPlane other = FocalPlane::SdssV487();
+  auto wrong = BuildBundle(plain->info(), *data_, models, &other);
+  EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(wrong.status().message().find("has 487 robots and 0 fiducials; the dataset 19"),
+            std::string::npos)
+      << wrong.status();
+
+  LayoutNames twice = names;
+  twice.positioner_ids[3] = twice.positioner_ids[2];
+  auto bad = ModelBundle::Build(plain->info(), runs, models, twice);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("positioner id 1014 appears twice"), std::string::npos)
+      << bad.status();
+  LayoutNames some = names;
+  some.positioner_ids.pop_back();
+  some.hole_ids.pop_back();
+  bad = ModelBundle::Build(plain->info(), runs, models, some);
+  EXPECT_NE(bad.status().message().find("positioner ids for 18 of 19 robots"), std::string::npos)
+      << bad.status();
 }
 
 TEST_F(BundleTest, DecisionValuesEqualLibsvms) {

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 
 #include "gtest/gtest.h"
 #include "tests/test_paths.h"
@@ -86,6 +88,12 @@ TEST(FocalPlane, ReadsTheSdssVWokTables) {
   const std::map<int, int> want{{3, 18}, {4, 80}, {5, 230}, {6, 172}};
   EXPECT_EQ(plane->NeighbourhoodTypeCounts(), want);
   EXPECT_EQ(plane->robot(0).hole_id, "R-13C1");
+  EXPECT_EQ(plane->robot(0).positioner_id, 1004);  // positionerTable.csv's first row
+  EXPECT_EQ(plane->robot(3).positioner_id, 1118);
+  std::set<int> ids;
+  for (const RobotSite& r : plane->robots()) ids.insert(r.positioner_id);
+  EXPECT_EQ(ids.size(), 500u);
+  EXPECT_EQ(ids.count(0), 0u);
   EXPECT_NEAR(plane->robot(0).base.x, -145.6, 1e-9);
   EXPECT_NEAR(plane->robot(0).base.y, -252.1866, 1e-9);
   EXPECT_EQ(plane->fiducials()[0].name, "F0");
