@@ -18,9 +18,8 @@
 #include "absl/strings/str_format.h"
 #include "astroconv/v1/convergence.grpc.pb.h"
 #include "client/client_lib.h"
+#include "client/prediction_map.h"
 #include "core/base/flags.h"
-#include "core/plane/focal_plane.h"
-#include "core/sim/render.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpcpp/grpcpp.h"
 
@@ -96,49 +95,10 @@ absl::StatusOr<v1::ModelInfo> Info(const Context& c) {
   return info;
 }
 
-int DrawMap(const v1::ModelInfo& info, const v1::Assignment& a, const v1::PredictResponse& r,
-            const std::string& path) {
-  std::vector<astroconv::Vec2> bases;
-  for (const auto& b : info.bases()) bases.push_back({b.x_mm(), b.y_mm()});
-  auto plane = astroconv::FocalPlane::FromBases(info.layout(), bases);
-  if (!plane.ok()) return Usage(std::string(plane.status().message()));
-  const size_t n = bases.size();
-  astroconv::RunRecord run;
-  run.targets.assign(n, {});
-  run.parity.assign(n, astroconv::Parity::kClockwise);
-  run.converged.assign(n, 0);
-  run.final_alpha_deg.assign(n, 0.0f);
-  run.final_beta_deg.assign(n, 180.0f);
-  run.arrival_step.assign(n, -1);
-  for (const auto& t : a.targets()) {
-    const size_t id = static_cast<size_t>(t.robot_id());
-    if (id >= n) continue;
-    run.targets[id] = {t.x_mm(), t.y_mm()};
-    run.parity[id] = t.parity() == v1::PARITY_COUNTER_CLOCKWISE
-                         ? astroconv::Parity::kCounterClockwise
-                         : astroconv::Parity::kClockwise;
-    if (info.scenario() == "constrained" &&
-        info.constrained_parity() == v1::PARITY_COUNTER_CLOCKWISE) {
-      run.parity[id] = astroconv::Parity::kCounterClockwise;
-    }
-    // Drawn at its target: the map shows the proposed configuration and the prediction.
-    if (auto pose = astroconv::InverseKinematics(astroconv::ArmLengths{}, bases[id],
-                                                 run.targets[id], run.parity[id]);
-        pose.ok()) {
-      run.final_alpha_deg[id] = static_cast<float>(pose->alpha_deg);
-      run.final_beta_deg[id] = static_cast<float>(pose->beta_deg);
-    }
-  }
-  for (const auto& p : r.robots()) {
-    if (static_cast<size_t>(p.robot_id()) < n)
-      run.converged[static_cast<size_t>(p.robot_id())] = p.converges() ? 1 : 0;
-  }
-  astroconv::RenderOptions ro;
-  ro.title =
-      absl::StrFormat("%s: predicted convergence %.3f (%d of %d), bundle %s",
-                      a.label().empty() ? "assignment" : a.label(), r.predicted_convergence_rate(),
-                      r.predicted_converging(), r.robots_total(), r.bundle().bundle_id());
-  if (auto s = astroconv::RenderRunToFile(*plane, run, ro, path); !s.ok()) {
+// The prediction map (client/prediction_map.h), from the same description as the Python plot.
+int DrawMap(const v1::ModelInfo& info, const v1::PredictResponse& r, const std::string& path) {
+  const astroconv::Scene map = ac::PredictionMap(info, r, ac::BuiltInMapStyle());
+  if (auto s = map.WriteFile(path); !s.ok()) {
     std::fprintf(stderr, "astroconv-client: --map: %s\n", std::string(s.message()).c_str());
     return kExitUsage;
   }
@@ -179,8 +139,7 @@ int Predict(const Context& c, const std::vector<std::string>& args) {
   const grpc::Status s = stub->Predict(&ctx, req, &resp);
   if (!s.ok()) return Failed("Predict", s);
   if (f->Has("map")) {
-    if (int code = DrawMap(*info, req.assignment(), resp, f->Get("map")); code != kExitOk)
-      return code;
+    if (int code = DrawMap(*info, resp, f->Get("map")); code != kExitOk) return code;
   }
   if (f->Has("json")) {
     std::printf("%s\n", ac::ToJson(resp).c_str());
@@ -193,18 +152,16 @@ int Predict(const Context& c, const std::vector<std::string>& args) {
   if (resp.has_meets_threshold())
     std::printf(" (threshold %.3f %s)", req.min_convergence_rate(),
                 resp.meets_threshold() ? "met" : "NOT met");
-  std::printf("\n%6s %10s %10s %6s %10s %8s\n", "robot", "x_mm", "y_mm", "conv", "decision",
-              "P(conv)");
-  std::vector<const v1::RobotTarget*> by_id(static_cast<size_t>(resp.robots_total()), nullptr);
-  for (const auto& t : req.assignment().targets()) {
-    if (t.robot_id() >= 0 && t.robot_id() < resp.robots_total())
-      by_id[static_cast<size_t>(t.robot_id())] = &t;
-  }
+  // Bundles of the real wok name their robots: then the positioner and hole ids too.
+  const bool named = resp.robots_size() > 0 && resp.robots(0).positioner_id() != 0;
+  std::printf("\n%6s%s %10s %10s %6s %10s %8s\n", "robot",
+              named ? absl::StrFormat(" %10s %8s", "positioner", "hole").c_str() : "", "x_mm",
+              "y_mm", "conv", "decision", "P(conv)");
   for (const auto& p : resp.robots()) {
-    const v1::RobotTarget* t = by_id[static_cast<size_t>(p.robot_id())];
-    std::printf("%6d %10.3f %10.3f %6s %10.4f %8.4f\n", p.robot_id(), t ? t->x_mm() : 0.0,
-                t ? t->y_mm() : 0.0, p.converges() ? "yes" : "no", p.decision_value(),
-                p.probability());
+    std::printf("%6d%s %10.3f %10.3f %6s %10.4f %8.4f\n", p.robot_id(),
+                named ? absl::StrFormat(" %10d %8s", p.positioner_id(), p.hole_id()).c_str() : "",
+                p.x_mm(), p.y_mm(), p.offline() ? "off" : (p.converges() ? "yes" : "no"),
+                p.decision_value(), p.probability());
   }
   if (f->Has("map")) std::printf("map: %s\n", f->Get("map").c_str());
   return kExitOk;

@@ -32,7 +32,7 @@ astroconv_layer(plane
 # The coordination planner's simulation: random assignments, the simulator, run records, drawing
 # (SVG, and PNG through zlib).
 astroconv_layer(sim
-  SOURCES sim/image.cc sim/job.cc sim/render.cc sim/run_record.cc sim/simulator.cc sim/target_sampler.cc
+  SOURCES sim/image.cc sim/job.cc sim/render.cc sim/run_record.cc sim/scene.cc sim/simulator.cc sim/target_sampler.cc
   PUBLIC astroconv::plane
   PRIVATE ZLIB::ZLIB)
 

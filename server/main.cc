@@ -46,7 +46,7 @@ std::vector<FlagSpec> Specs() {
       {"log-format", true, "text (default) or json"},
       {"max-message-bytes", true,
        "largest request (default: the largest legitimate request for the bundle's robots and "
-       "--max-candidates, 12.7 MB for 487 robots); larger: RESOURCE_EXHAUSTED"},
+       "--max-candidates, 13.2 MB for 487 robots); larger: RESOURCE_EXHAUSTED"},
       {"max-candidates", true, "most candidates per RankAssignments call (default 1024)"},
       {"max-field-targets", true,
        "most field targets per OptimizeAssignment call (default 20000); more: RESOURCE_EXHAUSTED"},

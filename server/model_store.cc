@@ -31,7 +31,14 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::st
   model->rules.constrained_parity = b.stored_runs() > 0 ? b.run_parity(0, 0) : Parity::kClockwise;
   model->rules.max_candidates = max_candidates;
   model->rules.max_field_targets = max_field_targets;
-  auto plane = MakeLayout(b.info().layout, "");
+  model->rules.robot_of_positioner.clear();
+  for (int r = 0; r < b.robots(); ++r) {
+    if (b.names().named())
+      model->rules.robot_of_positioner.emplace(b.names().positioner_ids[static_cast<size_t>(r)], r);
+  }
+  model->rules.collision_buffer_mm = b.features().options().collision.buffer_mm;
+  // Format 3 bundles carry their layout's fiducials and names; older ones are rebuilt by name.
+  auto plane = b.format_version() >= 3 ? b.Layout() : MakeLayout(b.info().layout, "");
   if (!plane.ok()) {
     model->plane_error = absl::StrFormat("layout '%s' cannot be rebuilt by the server (%s)",
                                          b.info().layout, plane.status().message());
@@ -94,7 +101,20 @@ v1::ModelInfo ModelInfoOf(const ServedModel& model) {
     base->set_x_mm(b.bases()[static_cast<size_t>(r)].x);
     base->set_y_mm(b.bases()[static_cast<size_t>(r)].y);
     base->set_neighbourhood_type(static_cast<int>(b.model(r).neighbourhood.size()) - 1);
+    if (b.names().named()) {
+      base->set_positioner_id(b.names().positioner_ids[static_cast<size_t>(r)]);
+      base->set_hole_id(b.names().hole_ids[static_cast<size_t>(r)]);
+    }
   }
+  for (const Fiducial& f : b.names().fiducials) {
+    v1::FiducialPoint* p = info.add_fiducials();
+    p->set_name(f.name);
+    p->set_x_mm(f.position.x);
+    p->set_y_mm(f.position.y);
+  }
+  info.set_collision_buffer_mm(model.rules.collision_buffer_mm);
+  info.set_alpha_arm_mm(model.rules.arms.alpha_mm);
+  info.set_beta_arm_mm(model.rules.arms.beta_mm);
   info.set_max_reach_mm(model.rules.arms.max_reach_mm());
   info.set_min_reach_mm(model.rules.arms.min_reach_mm());
   if (model.rules.scenario == Scenario::kConstrained) {

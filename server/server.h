@@ -37,7 +37,7 @@ struct ServerOptions {
 };
 
 // The default request size limit: the largest legitimate request for `robots` robots and
-// `max_candidates` candidates (MaxLegitimateRequestBytes) plus 4 KiB; 12.7 MB for 487 robots and
+// `max_candidates` candidates (MaxLegitimateRequestBytes) plus 4 KiB; 13.2 MB for 487 robots and
 // 1024 candidates.
 int DefaultMessageLimit(int robots, int max_candidates);
 // The response size limit for a request limit: at least 4 MiB + 64 bytes a robot.

@@ -29,6 +29,7 @@ struct Scratch {
   std::vector<Parity> parity;
   std::vector<double> decisions;
   std::vector<double> probabilities;
+  std::vector<std::uint8_t> offline;
 };
 
 Scratch& ScratchFor(const std::shared_ptr<const ServedModel>& model, int batch) {
@@ -42,6 +43,7 @@ Scratch& ScratchFor(const std::shared_ptr<const ServedModel>& model, int batch) 
     s.parity.assign(n, Parity::kClockwise);
     s.decisions.assign(n, 0.0);
     s.probabilities.assign(static_cast<size_t>(model->rules.robots()), 0.0);
+    s.offline.assign(static_cast<size_t>(model->rules.robots()), 0);
   }
   return s;
 }
@@ -98,21 +100,26 @@ grpc::Status NoModel() {
 struct Score {
   double rate = 0.0;
   int converging = 0;
+  int moving = 0;
 };
 
-// The swarm rate (mean probability) and converging count; each robot's probability also goes to
-// `probabilities` when given.
-Score Summarize(const ServedModel& m, const double* decisions, double* probabilities = nullptr) {
+// Each robot's probability also goes to `probabilities` when given.
+// The swarm's score: the mean calibrated probability and the count of converging robots, over
+// the robots that move (`offline`, when given, marks those that do not).
+Score Summarize(const ServedModel& m, const double* decisions, double* probabilities = nullptr,
+                const std::uint8_t* offline = nullptr) {
   Score s;
   const int n = m.rules.robots();
   double sum = 0.0;
   for (int i = 0; i < n; ++i) {
     const double p = m.evaluator->Probability(i, decisions[i]);
     if (probabilities != nullptr) probabilities[i] = p;
+    if (offline != nullptr && offline[i]) continue;
     sum += p;
+    ++s.moving;
     if (decisions[i] > 0.0) ++s.converging;
   }
-  s.rate = sum / n;
+  s.rate = s.moving > 0 ? sum / s.moving : 0.0;
   return s;
 }
 
@@ -424,15 +431,27 @@ grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* /*contex
                                            v1::PredictResponse& response) {
   const std::shared_ptr<const ServedModel> model = store_.Get();
   if (!model) return NoModel();
-  if (!request.has_assignment())
-    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "assignment: missing");
+  if (request.has_assignment() == request.has_configuration()) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        request.has_assignment() ? "give an assignment or a configuration, not both"
+                                                 : "assignment: missing (or give a configuration)");
+  }
   if (grpc::Status s =
           ValidateThreshold(request.has_min_convergence_rate(), request.min_convergence_rate());
       !s.ok())
     return s;
+  v1::Assignment converted;
+  if (request.has_configuration()) {
+    if (grpc::Status v =
+            ConfigurationToAssignment(request.configuration(), model->rules, &converted);
+        !v.ok())
+      return v;
+  }
+  const v1::Assignment& assignment = request.has_configuration() ? converted : request.assignment();
   Scratch& s = ScratchFor(model, options_.rank_batch);
-  if (grpc::Status v = ToTargets(request.assignment(), model->rules, "assignment", s.targets.data(),
-                                 s.parity.data());
+  if (grpc::Status v = ToTargets(assignment, model->rules,
+                                 request.has_configuration() ? "configuration" : "assignment",
+                                 s.targets.data(), s.parity.data(), s.offline.data());
       !v.ok()) {
     return v;
   }
@@ -440,25 +459,37 @@ grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* /*contex
   model->evaluator->Evaluate(s.targets.data(), s.parity.data(), 1, *s.workspace,
                              s.decisions.data());
   const int n = model->rules.robots();
-  const Score score = Summarize(*model, s.decisions.data(), s.probabilities.data());
+  const Score score =
+      Summarize(*model, s.decisions.data(), s.probabilities.data(), s.offline.data());
   if (!request.omit_robots()) {
+    const LayoutNames& names = model->bundle->names();
     response.mutable_robots()->Reserve(n);
     for (int i = 0; i < n; ++i) {
+      const size_t k = static_cast<size_t>(i);
       v1::RobotPrediction* p = response.add_robots();
-      const double f = s.decisions[static_cast<size_t>(i)];
+      const double f = s.decisions[k];
       p->set_robot_id(i);
       p->set_converges(f > 0.0);
       p->set_decision_value(f);
-      p->set_probability(s.probabilities[static_cast<size_t>(i)]);
+      p->set_probability(s.probabilities[k]);
+      if (names.named()) {
+        p->set_positioner_id(names.positioner_ids[k]);
+        p->set_hole_id(names.hole_ids[k]);
+      }
+      p->set_offline(s.offline[k] != 0);
+      p->set_x_mm(s.targets[k].x);
+      p->set_y_mm(s.targets[k].y);
+      p->set_parity(s.parity[k] == Parity::kClockwise ? v1::PARITY_CLOCKWISE
+                                                      : v1::PARITY_COUNTER_CLOCKWISE);
     }
   }
   response.set_predicted_convergence_rate(score.rate);
   response.set_predicted_converging(score.converging);
-  response.set_robots_total(n);
+  response.set_robots_total(score.moving);
   if (request.has_min_convergence_rate())
     response.set_meets_threshold(score.rate >= request.min_convergence_rate());
   *response.mutable_bundle() = model->ref;
-  response.set_label(request.assignment().label());
+  response.set_label(assignment.label());
   return grpc::Status::OK;
 }
 

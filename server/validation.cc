@@ -12,6 +12,8 @@
 namespace astroconv::server {
 namespace {
 
+constexpr int kWidestPositionerId = (1 << 21) - 1;  // a 3-byte varint
+
 grpc::Status Invalid(const std::string& message) {
   return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, message);
 }
@@ -20,10 +22,42 @@ const char* ParityName(Parity p) {
   return p == Parity::kClockwise ? "PARITY_CLOCKWISE" : "PARITY_COUNTER_CLOCKWISE";
 }
 
+// The robot a target or configuration entry names (by robot_id, or by positioner_id).
+grpc::Status RobotNamed(int robot_id, int positioner_id, const LayoutRules& rules,
+                        const std::string& field, int* id) {
+  const int n = rules.robots();
+  if (positioner_id != 0) {
+    if (rules.robot_of_positioner.empty()) {
+      return Invalid(absl::StrFormat(
+          "%s.positioner_id: this bundle does not name its robots by SDSS-V positioner ids "
+          "(only sdss-v-apo bundles do); give robot_id (0..%d)",
+          field, n - 1));
+    }
+    if (robot_id != 0) {
+      return Invalid(absl::StrFormat("%s: both robot_id %d and positioner_id %d; give one of them",
+                                     field, robot_id, positioner_id));
+    }
+    auto it = rules.robot_of_positioner.find(positioner_id);
+    if (it == rules.robot_of_positioner.end()) {
+      return Invalid(
+          absl::StrFormat("%s.positioner_id: unknown positioner %d", field, positioner_id));
+    }
+    *id = it->second;
+    return grpc::Status::OK;
+  }
+  if (robot_id < 0 || robot_id >= n) {
+    return Invalid(absl::StrFormat("%s.robot_id: unknown robot %d (the layout has robots 0..%d)",
+                                   field, robot_id, n - 1));
+  }
+  *id = robot_id;
+  return grpc::Status::OK;
+}
+
 }  // namespace
 
 grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rules,
-                       const std::string& where, Vec2* targets, Parity* parity) {
+                       const std::string& where, Vec2* targets, Parity* parity,
+                       std::uint8_t* offline) {
   const int n = rules.robots();
   if (assignment.label().size() > kMaxLabelBytes) {
     return Invalid(absl::StrFormat("%s.label: %d bytes; a label has at most %d", where,
@@ -37,18 +71,21 @@ grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rule
   std::vector<int> seen(static_cast<size_t>(n), -1);
   for (int k = 0; k < given; ++k) {
     const v1::RobotTarget& t = assignment.targets(k);
-    const int id = t.robot_id();
     const std::string field = absl::StrFormat("%s.targets[%d]", where, k);
-    if (id < 0 || id >= n) {
-      return Invalid(absl::StrFormat("%s.robot_id: unknown robot %d (the layout has robots 0..%d)",
-                                     field, id, n - 1));
-    }
+    int id = 0;
+    if (grpc::Status s = RobotNamed(t.robot_id(), t.positioner_id(), rules, field, &id); !s.ok())
+      return s;
     int& first = seen[static_cast<size_t>(id)];
     if (first >= 0) {
-      return Invalid(absl::StrFormat("%s.robot_id: robot %d given twice (also %s.targets[%d])",
-                                     field, id, where, first));
+      return Invalid(absl::StrFormat("%s.%s: robot %d given twice (also %s.targets[%d])", field,
+                                     t.positioner_id() != 0 ? "positioner_id" : "robot_id", id,
+                                     where, first));
     }
     first = k;
+    if (t.offline() && offline == nullptr) {
+      return Invalid(absl::StrFormat(
+          "%s (robot %d).offline: offline robots are taken by Predict only", field, id));
+    }
     if (!std::isfinite(t.x_mm()))
       return Invalid(absl::StrFormat("%s (robot %d).x_mm: not a finite number", field, id));
     if (!std::isfinite(t.y_mm()))
@@ -84,13 +121,15 @@ grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rule
         return Invalid(absl::StrFormat("%s (robot %d).parity: invalid value %d", field, id,
                                        static_cast<int>(t.parity())));
     }
-    if (rules.scenario == Scenario::kConstrained && p != rules.constrained_parity) {
+    // An offline robot stands where it is, in whichever parity.
+    if (rules.scenario == Scenario::kConstrained && p != rules.constrained_parity && !t.offline()) {
       return Invalid(absl::StrFormat(
           "%s (robot %d).parity: the constrained bundle was trained with %s for every robot", field,
           id, ParityName(rules.constrained_parity)));
     }
     targets[id] = target;
     parity[id] = p;
+    if (offline != nullptr) offline[id] = t.offline() ? 1 : 0;
   }
   if (given != n) {
     for (int id = 0; id < n; ++id) {
@@ -104,12 +143,77 @@ grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rule
   return grpc::Status::OK;
 }
 
+grpc::Status ConfigurationToAssignment(const v1::Configuration& configuration,
+                                       const LayoutRules& rules, v1::Assignment* assignment) {
+  if (configuration.label().size() > kMaxLabelBytes) {
+    return Invalid(absl::StrFormat("configuration.label: %d bytes; a label has at most %d",
+                                   configuration.label().size(), kMaxLabelBytes));
+  }
+  const double buffer = configuration.collision_buffer_mm();
+  if (!(std::abs(buffer - rules.collision_buffer_mm) <= 1e-9)) {
+    return Invalid(absl::StrFormat(
+        "configuration.collision_buffer_mm: %.7g mm, but the bundle was trained with a collision "
+        "buffer of %.7g mm; its predictions hold for that buffer only",
+        buffer, rules.collision_buffer_mm));
+  }
+  assignment->Clear();
+  assignment->set_label(configuration.label());
+  for (int k = 0; k < configuration.robots_size(); ++k) {
+    const v1::RobotConfiguration& c = configuration.robots(k);
+    const std::string field = absl::StrFormat("configuration.robots[%d]", k);
+    int id = 0;
+    if (grpc::Status s = RobotNamed(c.robot_id(), c.positioner_id(), rules, field, &id); !s.ok())
+      return s;
+    const double a = c.alpha_deg(), b = c.beta_deg();
+    if (!(a >= 0.0 && a <= 360.0) || !(b >= 0.0 && b <= 360.0)) {
+      return Invalid(absl::StrFormat(
+          "%s (robot %d): alpha %.7g, beta %.7g deg; both must be in [0, 360]", field, id, a, b));
+    }
+    if (!c.is_offline()) {
+      const double da = c.dest_alpha_deg(), db = c.dest_beta_deg();
+      const bool folded =
+          (std::abs(da) <= 1e-6 || std::abs(da - 360.0) <= 1e-6) && std::abs(db - 180.0) <= 1e-6;
+      if (!folded) {
+        return Invalid(absl::StrFormat(
+            "%s (robot %d): destination (%.7g, %.7g) deg; astroconv predicts the coordination "
+            "between the folded formation (0, 180) and the targets",
+            field, id, da, db));
+      }
+    }
+    Parity p = b < 180.0 ? Parity::kClockwise : Parity::kCounterClockwise;
+    if (b == 180.0 && rules.scenario == Scenario::kConstrained) p = rules.constrained_parity;
+    if (b == 180.0 && rules.scenario == Scenario::kGeneralized) p = Parity::kClockwise;
+    if (rules.scenario == Scenario::kConstrained && p != rules.constrained_parity &&
+        !c.is_offline()) {
+      return Invalid(absl::StrFormat(
+          "%s (robot %d): beta %.7g deg is the %s parity; the constrained bundle was trained with "
+          "%s for every robot",
+          field, id, b, ParityName(p), ParityName(rules.constrained_parity)));
+    }
+    const Vec2 target =
+        ForwardKinematics(rules.arms, rules.bases[static_cast<size_t>(id)], Pose{a, b});
+    v1::RobotTarget* t = assignment->add_targets();
+    t->set_robot_id(id);
+    t->set_x_mm(target.x);
+    t->set_y_mm(target.y);
+    t->set_parity(p == Parity::kClockwise ? v1::PARITY_CLOCKWISE : v1::PARITY_COUNTER_CLOCKWISE);
+    t->set_offline(c.is_offline());
+  }
+  return grpc::Status::OK;
+}
+
 long long MaxLegitimateRequestBytes(int robots, int max_candidates) {
   v1::Assignment widest;
   widest.set_label(std::string(kMaxLabelBytes, 'x'));
   for (int k = 0; k < robots; ++k) {
     v1::RobotTarget* t = widest.add_targets();
-    t->set_robot_id(robots - 1);
+    // Named by robot id or by positioner id, whichever encodes longer (positioner ids below
+    // kWidestPositionerId, SDSS-V's are 4 digits).
+    if (robots - 1 > kWidestPositionerId) {
+      t->set_robot_id(robots - 1);
+    } else {
+      t->set_positioner_id(kWidestPositionerId);
+    }
     t->set_x_mm(1.0);
     t->set_y_mm(1.0);
     t->set_parity(v1::PARITY_COUNTER_CLOCKWISE);
@@ -125,9 +229,27 @@ long long MaxLegitimateRequestBytes(int robots, int max_candidates) {
       candidate * std::max(1, max_candidates) + static_cast<long long>(rest.ByteSizeLong());
   v1::PredictRequest predict;
   *predict.mutable_assignment() = widest;
+  for (v1::RobotTarget& t : *predict.mutable_assignment()->mutable_targets()) t.set_offline(true);
   predict.set_min_convergence_rate(0.5);
   predict.set_omit_robots(true);
-  return std::max(rank, static_cast<long long>(predict.ByteSizeLong()));
+  // A configuration instead: every robot by its widest positioner id, all angles set.
+  v1::PredictRequest configured;
+  v1::Configuration* c = configured.mutable_configuration();
+  c->set_label(std::string(kMaxLabelBytes, 'x'));
+  c->set_collision_buffer_mm(2.0);
+  for (int k = 0; k < robots; ++k) {
+    v1::RobotConfiguration* r = c->add_robots();
+    r->set_positioner_id(kWidestPositionerId);
+    r->set_alpha_deg(1.0);
+    r->set_beta_deg(1.0);
+    r->set_dest_alpha_deg(1.0);
+    r->set_dest_beta_deg(1.0);
+    r->set_is_offline(true);
+  }
+  configured.set_min_convergence_rate(0.5);
+  configured.set_omit_robots(true);
+  return std::max({rank, static_cast<long long>(predict.ByteSizeLong()),
+                   static_cast<long long>(configured.ByteSizeLong())});
 }
 
 grpc::Status ValidateThreshold(bool has_threshold, double threshold) {

@@ -8,14 +8,19 @@
 // - coordinates are finite and the target lies in the robot's reach annulus;
 // - parity: a generalized bundle needs CLOCKWISE or COUNTER_CLOCKWISE for every robot; a
 //   constrained bundle takes UNSPECIFIED or the single parity it was trained with;
+// - a robot is named by robot_id, or by positioner_id (then robot_id is 0) for bundles that
+//   record SDSS-V's names;
+// - offline robots (fixed obstacles) are taken by Predict only;
 // - a label has at most kMaxLabelBytes bytes;
 // - min_convergence_rate, when present, is in [0, 1]; RankAssignments takes 1..max_candidates
 //   candidates and top_k >= 0.
 #ifndef ASTROCONV_SERVER_VALIDATION_H_
 #define ASTROCONV_SERVER_VALIDATION_H_
 
+#include <cstdint>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "astroconv/v1/convergence.pb.h"
@@ -46,14 +51,29 @@ struct LayoutRules {
   Parity constrained_parity = Parity::kClockwise;
   int max_candidates = 1024;
   int max_field_targets = 20000;  // OptimizeAssignment
+  // SDSS-V positioner id -> robot id (empty: the bundle does not name its robots).
+  std::unordered_map<int, int> robot_of_positioner;
+  double collision_buffer_mm = 2.0;  // of the training runs (a Configuration must match)
 
   int robots() const { return static_cast<int>(bases.size()); }
 };
 
 // Fills targets[robot] and parity[robot] (robots() entries each) from `assignment`. `where`
-// prefixes the field names of messages ("assignment", "candidates[3]").
+// prefixes the field names of messages ("assignment", "candidates[3]"). `offline` (robots()
+// entries): set to 1 for the offline robots; null: an offline robot is an error.
 grpc::Status ToTargets(const v1::Assignment& assignment, const LayoutRules& rules,
-                       const std::string& where, Vec2* targets, Parity* parity);
+                       const std::string& where, Vec2* targets, Parity* parity,
+                       std::uint8_t* offline = nullptr);
+
+// A kaiju-style configuration as the assignment it stands for (docs/SERVING.md): each robot's
+// target is its fibre at (alpha, beta) by the kinematics, its parity from beta (clockwise for
+// beta < 180, counter-clockwise above, 180 the bundle's own); offline robots keep their
+// pose. Errors (INVALID_ARGUMENT naming the robot): another collision buffer than the bundle's
+// (the message says which it was trained with), angles not finite or out of range, a
+// destination other than the folded pose, a beta of the other parity in a constrained bundle.
+// The assignment is then checked by ToTargets.
+grpc::Status ConfigurationToAssignment(const v1::Configuration& configuration,
+                                       const LayoutRules& rules, v1::Assignment* assignment);
 
 grpc::Status ValidateThreshold(bool has_threshold, double threshold);
 

@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Where a test lives: the tests of core/LAYER/x.h in tests/core/LAYER/, of server/ in
-# tests/server/; the end-to-end tests of the programs (shell) in tests/ itself and its folders.
+# tests/server/, of client/ in tests/client/; the end-to-end tests of the programs (shell) in tests/ itself and its folders.
 add_executable(astroconv_unit_tests
   core/base/base_test.cc
   core/plane/collision_test.cc
@@ -10,6 +10,7 @@ add_executable(astroconv_unit_tests
   core/plane/geometry_test.cc
   core/plane/robot_test.cc
   core/sim/image_test.cc
+  core/sim/scene_test.cc
   core/sim/job_test.cc
   core/sim/simulator_test.cc
   core/sim/target_sampler_test.cc
@@ -35,7 +36,8 @@ set_tests_properties(cli_test PROPERTIES TIMEOUT 600)
 
 if(ASTROCONV_BUILD_SERVING)
   # The server and clients: in-process and over loopback (reliability table, reloads, TLS).
-  add_executable(astroconv_server_tests server/server_test.cc server/validation_test.cc)
+  add_executable(astroconv_server_tests server/server_test.cc server/validation_test.cc
+                 client/prediction_map_test.cc)
   target_link_libraries(astroconv_server_tests PRIVATE astroconv_server astroconv_client astroconv::core GTest::gtest_main astroconv_warnings)
   target_compile_definitions(astroconv_server_tests PRIVATE ASTROCONV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(astroconv_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

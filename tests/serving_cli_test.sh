@@ -50,12 +50,20 @@ check "health SERVING" [ "$("$C" --target "$T" health)" = "SERVING" ]
 ASTROCONV_TARGET="$T" "$C" info --json >"$WORK/info.json"
 check "client target from ASTROCONV_TARGET; info json" [ "$(json "$WORK/info.json" 'd["robots"], d["scenario"], d["bundle"]["bundle_id"]')" = "487 constrained $ID_A" ]
 "$C" --target "$T" predict --random --seed 4 --json >"$WORK/p.json"
-check "predict json" [ "$(json "$WORK/p.json" 'len(d["robots"]), 0 < d["predicted_convergence_rate"] < 1, d["robots_total"], d["bundle"]["bundle_id"], sorted(d["robots"][0])')" = "487 True 487 $ID_A ['converges', 'decision_value', 'probability', 'robot_id']" ]
+check "predict json" [ "$(json "$WORK/p.json" 'len(d["robots"]), 0 < d["predicted_convergence_rate"] < 1, d["robots_total"], d["bundle"]["bundle_id"], sorted(d["robots"][0])')" = "487 True 487 $ID_A ['converges', 'decision_value', 'hole_id', 'offline', 'parity', 'positioner_id', 'probability', 'robot_id', 'x_mm', 'y_mm']" ]
 check "predict json rate is the mean probability" [ "$(json "$WORK/p.json" 'abs(sum(r["probability"] for r in d["robots"]) / 487 - d["predicted_convergence_rate"]) < 1e-9')" = "True" ]
 "$C" --target "$T" predict --random --seed 4 --threshold 0.5 --map "$WORK/map.svg" >"$WORK/p.txt"
 check "predict text" grep -q "^predicted swarm convergence rate 0\.[0-9]*: [0-9]* of 487 robots predicted to converge (threshold 0.500 met)" "$WORK/p.txt"
 check "predict table" [ "$(grep -c '^ *[0-9]* .* \(yes\|no\) ' "$WORK/p.txt")" -eq 487 ]
-check "predict map" grep -q "robot-486" "$WORK/map.svg"
+check "predict map: title with the label, rate and bundle" grep -q ">random-seed-4: predicted rate 0\.[0-9]* ([0-9]* of 487 robots converge), bundle $ID_A</text>" "$WORK/map.svg"
+check "predict map: colour scale and legend" [ "$(grep -c '>P(converge)</text>\|>robot base</text>\|>predicted not to converge ([0-9]*)</text>\|>0.50</text>' "$WORK/map.svg")" -eq 4 ]
+check "predict map: a base and a target for every robot" [ "$(grep -c '^<circle .* fill="#' "$WORK/map.svg")" -ge 974 ]
+"$C" --target "$T" predict --random --seed 4 --map "$WORK/map.png" >/dev/null
+check "predict map as PNG" [ "$(head -c 4 "$WORK/map.png" | od -An -c | tr -d ' ')" = "211PNG" ]
+code=0
+"$C" --target "$T" predict --random --seed 4 --map "$WORK/map.jpg" >/dev/null 2>"$WORK/map.err" || code=$?
+check "predict map: a .jpg is refused (exit $code)" [ "$code" -eq 2 ]
+check "and the message says which files" grep -q "want a .png or .svg file" "$WORK/map.err"
 # The same assignment as a CSV and as a JSON file.
 "$BIN/astroconv" simulate --runs 1 --seed 77 --out "$WORK/one.h5" --quiet >/dev/null
 "$BIN/astroconv" dataset export --data "$WORK/one.h5" --csv "$WORK/one-run.csv" >/dev/null

@@ -77,6 +77,20 @@ void Image::Ring(double cx, double cy, double radius, double width, Rgb color) {
   }
 }
 
+void Image::FillRect(double x0, double y0, double x1, double y1, Rgb color) {
+  if (x1 < x0) std::swap(x0, x1);
+  if (y1 < y0) std::swap(y0, y1);
+  for (int y = std::max(0, static_cast<int>(std::floor(y0)));
+       y <= std::min(height_ - 1, static_cast<int>(std::ceil(y1))); ++y) {
+    const double cy = std::min<double>(y + 1, y1) - std::max<double>(y, y0);
+    for (int x = std::max(0, static_cast<int>(std::floor(x0)));
+         x <= std::min(width_ - 1, static_cast<int>(std::ceil(x1))); ++x) {
+      const double cx = std::min<double>(x + 1, x1) - std::max<double>(x, x0);
+      if (cx > 0 && cy > 0) Blend(x, y, color, cx * cy);
+    }
+  }
+}
+
 std::string Image::EncodePng() const {
   std::string raw;
   raw.reserve(static_cast<size_t>(height_) * (1 + 3 * static_cast<size_t>(width_)));

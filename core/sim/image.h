@@ -31,6 +31,8 @@ class Image {
   void Disc(double cx, double cy, double radius, Rgb color);
   // A circle outline of the given line width.
   void Ring(double cx, double cy, double radius, double width, Rgb color);
+  // A filled axis-aligned rectangle [x0, x1) x [y0, y1), edges anti-aliased by coverage.
+  void FillRect(double x0, double y0, double x1, double y1, Rgb color);
 
   // PNG file bytes (8-bit RGB).
   std::string EncodePng() const;

@@ -1,5 +1,6 @@
 // libFuzzer target: request validation (server/validation.h) on arbitrary bytes parsed as the
-// API's requests (Predict, RankAssignments, OptimizeAssignment). Whatever the bytes, validation
+// API's requests (Predict with an assignment or a configuration, RankAssignments,
+// OptimizeAssignment). Whatever the bytes, validation
 // must return a status (no crash, no UB, no leak) and accept only complete, finite, reachable
 // assignments. Built by scripts/fuzz.sh.
 #include <cmath>
@@ -32,6 +33,8 @@ const LayoutRules& Rules(bool generalized) {
         generalized ? astroconv::Scenario::kGeneralized : astroconv::Scenario::kConstrained;
     r->max_candidates = 16;
     r->max_field_targets = 64;
+    // Positioner ids 100 + 3 k, as a bundle of the real wok names its robots.
+    for (int k = 0; k < plane.robot_count(); ++k) r->robot_of_positioner.emplace(100 + 3 * k, k);
     rules[generalized] = r;
   }
   return *rules[generalized];
@@ -92,10 +95,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (predict.ParseFromArray(data + 1, static_cast<int>(size - 1))) {
     (void)astroconv::server::ValidateThreshold(predict.has_min_convergence_rate(),
                                                predict.min_convergence_rate());
+    std::vector<std::uint8_t> offline(static_cast<size_t>(rules.robots()));
     if (astroconv::server::ToTargets(predict.assignment(), rules, "assignment", targets.data(),
-                                     parity.data())
+                                     parity.data(), offline.data())
             .ok()) {
       CheckAccepted(predict.assignment(), rules, targets);
+    }
+    // A kaiju-style configuration: converted, then checked as an assignment.
+    astroconv::v1::Assignment converted;
+    if (astroconv::server::ConfigurationToAssignment(predict.configuration(), rules, &converted)
+            .ok() &&
+        astroconv::server::ToTargets(converted, rules, "configuration", targets.data(),
+                                     parity.data(), offline.data())
+            .ok()) {
+      CheckAccepted(converted, rules, targets);
     }
   }
   // OptimizeAssignment: the field and the initial assignment. Accepted: a field of 1..max

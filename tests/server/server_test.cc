@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/str_format.h"
 #include "astroconv/v1/convergence.grpc.pb.h"
 #include "client/client_lib.h"
 #include "core/eval/fast_evaluator.h"
@@ -44,9 +45,16 @@ using server::WorkerPool;
 constexpr int kRobots = 19;
 
 // Trains and saves a small bundle (hex-19) for `scenario`; `seed` changes the data, hence the id.
+// `named`: the bundle names robot i positioner 2000 + i in hole "H<i>", as sdss-v-apo bundles do.
 std::string MakeBundle(const std::string& dir, const std::string& name, Scenario scenario,
-                       std::uint64_t seed) {
+                       std::uint64_t seed, bool named = false) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  std::vector<RobotSite> sites = plane.robots();
+  for (RobotSite& r : sites) {
+    r.positioner_id = 2000 + r.id;
+    r.hole_id = absl::StrFormat("H%d", r.id);
+  }
+  const FocalPlane names = *FocalPlane::FromSites(plane.name(), plane.pitch_mm(), sites, {});
   const Dataset data = SyntheticDataset(
       plane, 120, scenario,
       [&](const Assignment& a, int i) {
@@ -65,7 +73,8 @@ std::string MakeBundle(const std::string& dir, const std::string& name, Scenario
   info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
   info.command = "server_test";
   const std::string path = dir + "/" + name;
-  EXPECT_TRUE(BuildBundle(info, data, std::move(models))->Save(path).ok());
+  EXPECT_TRUE(
+      BuildBundle(info, data, std::move(models), named ? &names : nullptr)->Save(path).ok());
   return path;
 }
 
@@ -80,6 +89,7 @@ class ServerTest : public ::testing::Test {
     gen_a_ = new std::string(MakeBundle(*dir_, "gen-a.bundle", Scenario::kGeneralized, 1));
     gen_b_ = new std::string(MakeBundle(*dir_, "gen-b.bundle", Scenario::kGeneralized, 2));
     cons_ = new std::string(MakeBundle(*dir_, "cons.bundle", Scenario::kConstrained, 3));
+    named_ = new std::string(MakeBundle(*dir_, "named.bundle", Scenario::kConstrained, 4, true));
   }
   static void TearDownTestSuite() {
     std::filesystem::remove_all(*dir_);
@@ -87,6 +97,7 @@ class ServerTest : public ::testing::Test {
     delete gen_a_;
     delete gen_b_;
     delete cons_;
+    delete named_;
   }
   std::unique_ptr<ConvergenceServer> Start(const std::string& bundle, ServerOptions o = {}) {
     o.models = bundle;
@@ -104,11 +115,13 @@ class ServerTest : public ::testing::Test {
   static std::string* gen_a_;
   static std::string* gen_b_;
   static std::string* cons_;
+  static std::string* named_;
 };
 std::string* ServerTest::dir_ = nullptr;
 std::string* ServerTest::gen_a_ = nullptr;
 std::string* ServerTest::gen_b_ = nullptr;
 std::string* ServerTest::cons_ = nullptr;
+std::string* ServerTest::named_ = nullptr;
 
 // One row of the bad-request table: a call, the code it must get, and a part of its message.
 struct BadCall {
@@ -429,6 +442,100 @@ TEST_F(ServerTest, BadRequestsGetClearErrorsOverLoopbackAndInProcess) {
 
 // Issue 11 §5: the default message limit is the largest legitimate request: one of those passes,
 // and the computed bound is the encoded size of the widest request the rules allow.
+// Issue 16 §2: a bundle that names its robots answers by positioner id and takes a kaiju-style
+// configuration (converted by the kinematics; offline robots left out of the rate).
+TEST_F(ServerTest, NamedBundlesTakePositionerIdsAndConfigurations) {
+  auto s = Start(*named_);
+  ASSERT_NE(s, nullptr);
+  auto stub = v1::ConvergencePredictor::NewStub(Loopback(*s));
+  v1::ModelInfo info;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetModelInfo(&ctx, v1::ModelInfoRequest(), &info).ok());
+  }
+  ASSERT_EQ(info.bases_size(), kRobots);
+  EXPECT_EQ(info.bases(5).positioner_id(), 2005);
+  EXPECT_EQ(info.bases(5).hole_id(), "H5");
+  EXPECT_EQ(info.collision_buffer_mm(), 2.0);
+  EXPECT_EQ(info.alpha_arm_mm(), 7.4);
+  EXPECT_EQ(info.beta_arm_mm(), 15.0);
+
+  auto predict = [&](const v1::PredictRequest& req, v1::PredictResponse* resp) {
+    grpc::ClientContext ctx;
+    return stub->Predict(&ctx, req, resp);
+  };
+  v1::PredictRequest by_id;
+  *by_id.mutable_assignment() = ValidAssignment(*s, 5);
+  v1::PredictResponse want;
+  ASSERT_TRUE(predict(by_id, &want).ok());
+  ASSERT_EQ(want.robots_size(), kRobots);
+  EXPECT_EQ(want.robots(7).positioner_id(), 2007);
+  EXPECT_EQ(want.robots(7).hole_id(), "H7");
+
+  v1::PredictRequest by_positioner = by_id;
+  for (v1::RobotTarget& t : *by_positioner.mutable_assignment()->mutable_targets()) {
+    t.set_positioner_id(2000 + t.robot_id());
+    t.set_robot_id(0);
+  }
+  v1::PredictResponse got;
+  ASSERT_TRUE(predict(by_positioner, &got).ok());
+  for (int i = 0; i < kRobots; ++i)
+    EXPECT_EQ(got.robots(i).decision_value(), want.robots(i).decision_value()) << i;
+
+  // The same targets as joint angles: the server's kinematics give them back.
+  const std::vector<Vec2> bases = s->model()->rules.bases;
+  v1::PredictRequest configured;
+  v1::Configuration* c = configured.mutable_configuration();
+  c->set_collision_buffer_mm(2.0);
+  for (const v1::RobotTarget& t : by_id.assignment().targets()) {
+    const Pose pose = *InverseKinematics(ArmLengths{}, bases[static_cast<size_t>(t.robot_id())],
+                                         {t.x_mm(), t.y_mm()}, Parity::kClockwise);
+    v1::RobotConfiguration* r = c->add_robots();
+    r->set_positioner_id(2000 + t.robot_id());
+    r->set_alpha_deg(pose.alpha_deg);
+    r->set_beta_deg(pose.beta_deg);
+    r->set_dest_beta_deg(180.0);
+  }
+  ASSERT_TRUE(predict(configured, &got).ok());
+  for (const v1::RobotTarget& t : by_id.assignment().targets()) {
+    const v1::RobotPrediction& p = got.robots(t.robot_id());
+    EXPECT_NEAR(p.x_mm(), t.x_mm(), 1e-9);
+    EXPECT_NEAR(p.y_mm(), t.y_mm(), 1e-9);
+    EXPECT_NEAR(p.probability(), want.robots(t.robot_id()).probability(), 1e-6);
+  }
+  EXPECT_EQ(got.robots_total(), kRobots);
+
+  // Robot 3 offline: reported, but out of the rate and the counts.
+  for (v1::RobotConfiguration& r : *c->mutable_robots())
+    if (r.positioner_id() == 2003) r.set_is_offline(true);
+  ASSERT_TRUE(predict(configured, &got).ok());
+  EXPECT_TRUE(got.robots(3).offline());
+  EXPECT_FALSE(got.robots(4).offline());
+  EXPECT_EQ(got.robots_total(), kRobots - 1);
+  double sum = 0.0;
+  for (const v1::RobotPrediction& p : got.robots())
+    if (!p.offline()) sum += p.probability();
+  EXPECT_NEAR(got.predicted_convergence_rate(), sum / (kRobots - 1), 1e-12);
+
+  c->set_collision_buffer_mm(2.5);
+  grpc::Status bad = predict(configured, &got);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("trained with a collision buffer of 2 mm"), std::string::npos)
+      << bad.error_message();
+  *configured.mutable_assignment() = by_id.assignment();
+  bad = predict(configured, &got);
+  EXPECT_EQ(bad.error_message(), "give an assignment or a configuration, not both");
+  // Rank takes no offline robots.
+  v1::RankRequest rank;
+  *rank.add_candidates() = by_id.assignment();
+  rank.mutable_candidates(0)->mutable_targets(0)->set_offline(true);
+  v1::RankResponse ranked;
+  grpc::ClientContext ctx;
+  bad = stub->RankAssignments(&ctx, rank, &ranked);
+  EXPECT_NE(bad.error_message().find("offline robots are taken by Predict only"), std::string::npos)
+      << bad.error_message();
+}
+
 TEST_F(ServerTest, TheDefaultMessageLimitTakesTheLargestLegitimateRequest) {
   ServerOptions o;
   o.max_candidates = 8;
@@ -437,9 +544,9 @@ TEST_F(ServerTest, TheDefaultMessageLimitTakesTheLargestLegitimateRequest) {
   EXPECT_EQ(s->options().max_message_bytes, server::DefaultMessageLimit(kRobots, 8));
   EXPECT_EQ(server::DefaultMessageLimit(kRobots, 8),
             server::MaxLegitimateRequestBytes(kRobots, 8) + 4096);
-  // 487 robots, 1024 candidates: ~12.7 MB (docs/SERVING.md).
-  EXPECT_GT(server::MaxLegitimateRequestBytes(487, 1024), 12'000'000);
-  EXPECT_LT(server::MaxLegitimateRequestBytes(487, 1024), 13'000'000);
+  // 487 robots, 1024 candidates: ~13.2 MB (docs/SERVING.md).
+  EXPECT_GT(server::MaxLegitimateRequestBytes(487, 1024), 12'500'000);
+  EXPECT_LT(server::MaxLegitimateRequestBytes(487, 1024), 13'500'000);
   v1::RankRequest widest;
   widest.set_min_convergence_rate(0.25);
   widest.set_top_k(2147483647);

@@ -113,6 +113,109 @@ TEST(Validation, EachRuleNamesTheFieldAndTheRobot) {
             "assignment.targets: robot 1 missing (2 of 3 robots given; every robot exactly once)");
 }
 
+// Robots by SDSS-V positioner id, offline robots, and kaiju-style configurations.
+TEST(Validation, PositionerIdsOfflineRobotsAndConfigurations) {
+  LayoutRules rules = Rules(Scenario::kConstrained);
+  Vec2 targets[3];
+  Parity parity[3];
+  std::uint8_t offline[3] = {9, 9, 9};
+  v1::Assignment a = Valid();
+  a.mutable_targets(0)->set_robot_id(0);
+  a.mutable_targets(0)->set_positioner_id(1200);  // robot 2
+  EXPECT_EQ(ToTargets(a, rules, "a", targets, parity).error_message(),
+            "a.targets[0].positioner_id: this bundle does not name its robots by SDSS-V "
+            "positioner ids (only sdss-v-apo bundles do); give robot_id (0..2)");
+  rules.robot_of_positioner = {{1000, 0}, {1100, 1}, {1200, 2}};
+  ASSERT_TRUE(ToTargets(a, rules, "a", targets, parity, offline).ok());
+  EXPECT_EQ(targets[2].x, 70.0);
+  EXPECT_EQ(offline[0] + offline[1] + offline[2], 0);
+  a.mutable_targets(0)->set_positioner_id(1300);
+  EXPECT_EQ(ToTargets(a, rules, "a", targets, parity).error_message(),
+            "a.targets[0].positioner_id: unknown positioner 1300");
+  a.mutable_targets(0)->set_positioner_id(1000);  // robot 0, also targets[1]
+  a.mutable_targets(0)->set_x_mm(10.0);
+  EXPECT_EQ(ToTargets(a, rules, "a", targets, parity).error_message(),
+            "a.targets[1].robot_id: robot 0 given twice (also a.targets[0])");
+  a.mutable_targets(0)->set_robot_id(2);
+  EXPECT_EQ(ToTargets(a, rules, "a", targets, parity).error_message(),
+            "a.targets[0]: both robot_id 2 and positioner_id 1000; give one of them");
+
+  // Offline: Predict only; any parity, even in a constrained bundle.
+  a = Valid();
+  a.mutable_targets(1)->set_offline(true);  // robot 0
+  a.mutable_targets(1)->set_parity(v1::PARITY_COUNTER_CLOCKWISE);
+  EXPECT_EQ(ToTargets(a, rules, "a", targets, parity).error_message(),
+            "a.targets[1] (robot 0).offline: offline robots are taken by Predict only");
+  ASSERT_TRUE(ToTargets(a, rules, "a", targets, parity, offline).ok());
+  EXPECT_EQ(offline[0], 1);
+  EXPECT_EQ(offline[1] + offline[2], 0);
+  EXPECT_EQ(parity[0], Parity::kCounterClockwise);
+
+  // A configuration: forward kinematics, parity from beta, names, buffer and destination.
+  v1::Configuration c;
+  c.set_collision_buffer_mm(2.0);
+  c.set_label("kaiju");
+  auto add = [&c](int positioner, double alpha, double beta, bool off = false) {
+    v1::RobotConfiguration* r = c.add_robots();
+    r->set_positioner_id(positioner);
+    r->set_alpha_deg(alpha);
+    r->set_beta_deg(beta);
+    r->set_dest_alpha_deg(0.0);
+    r->set_dest_beta_deg(180.0);
+    r->set_is_offline(off);
+    return r;
+  };
+  add(1100, 90.0, 90.0);          // robot 1 at (30, 0): alpha arm to (30, 7.4), beta to (15, 7.4)
+  add(1000, 0.0, 180.0);          // folded: (0 + 7.4 - 15, 0)
+  add(1200, 180.0, 200.0, true);  // offline, beta of the other parity
+  v1::Assignment out;
+  ASSERT_TRUE(ConfigurationToAssignment(c, rules, &out).ok());
+  EXPECT_EQ(out.label(), "kaiju");
+  ASSERT_EQ(out.targets_size(), 3);
+  EXPECT_EQ(out.targets(0).robot_id(), 1);
+  EXPECT_NEAR(out.targets(0).x_mm(), 15.0, 1e-12);
+  EXPECT_NEAR(out.targets(0).y_mm(), 7.4, 1e-12);
+  EXPECT_EQ(out.targets(0).parity(), v1::PARITY_CLOCKWISE);
+  EXPECT_NEAR(out.targets(1).x_mm(), -7.6, 1e-12);
+  EXPECT_NEAR(out.targets(1).y_mm(), 0.0, 1e-12);
+  EXPECT_EQ(out.targets(1).parity(), v1::PARITY_CLOCKWISE);  // 180: the bundle's own
+  EXPECT_TRUE(out.targets(2).offline());
+  EXPECT_EQ(out.targets(2).parity(), v1::PARITY_COUNTER_CLOCKWISE);
+  ASSERT_TRUE(ToTargets(out, rules, "configuration", targets, parity, offline).ok());
+  EXPECT_EQ(offline[2], 1);
+  // The folded robot is at the edge of its reach and still accepted.
+  EXPECT_NEAR(Norm(targets[0] - rules.bases[0]), 7.6, 1e-9);
+
+  v1::Configuration wrong = c;
+  wrong.set_collision_buffer_mm(1.5);
+  EXPECT_EQ(ConfigurationToAssignment(wrong, rules, &out).error_message(),
+            "configuration.collision_buffer_mm: 1.5 mm, but the bundle was trained with a "
+            "collision buffer of 2 mm; its predictions hold for that buffer only");
+  wrong = c;
+  wrong.mutable_robots(0)->set_beta_deg(250.0);
+  EXPECT_EQ(ConfigurationToAssignment(wrong, rules, &out).error_message(),
+            "configuration.robots[0] (robot 1): beta 250 deg is the PARITY_COUNTER_CLOCKWISE "
+            "parity; the constrained bundle was trained with PARITY_CLOCKWISE for every robot");
+  EXPECT_TRUE(ConfigurationToAssignment(wrong, Rules(Scenario::kGeneralized), &out)
+                  .error_message()
+                  .find("positioner_id: this bundle does not name") != std::string::npos);
+  wrong = c;
+  wrong.mutable_robots(1)->set_dest_beta_deg(170.0);
+  EXPECT_EQ(ConfigurationToAssignment(wrong, rules, &out).error_message(),
+            "configuration.robots[1] (robot 0): destination (0, 170) deg; astroconv predicts the "
+            "coordination between the folded formation (0, 180) and the targets");
+  wrong = c;
+  wrong.mutable_robots(1)->set_alpha_deg(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(ConfigurationToAssignment(wrong, rules, &out).error_message(),
+            "configuration.robots[1] (robot 0): alpha nan, beta 180 deg; both must be in [0, 360]");
+  wrong = c;
+  wrong.mutable_robots()->RemoveLast();
+  ASSERT_TRUE(ConfigurationToAssignment(wrong, rules, &out).ok());
+  EXPECT_EQ(ToTargets(out, rules, "configuration", targets, parity, offline).error_message(),
+            "configuration.targets: robot 2 missing (2 of 3 robots given; every robot exactly "
+            "once)");
+}
+
 TEST(Validation, ThresholdAndRankLimits) {
   EXPECT_TRUE(ValidateThreshold(false, -5.0).ok());  // absent: not checked
   for (double ok : {0.0, 0.5, 1.0}) EXPECT_TRUE(ValidateThreshold(true, ok).ok());
@@ -138,9 +241,9 @@ TEST(Validation, ThresholdAndRankLimits) {
 }
 
 // The largest legitimate request for SDSS-V's 487 robots and 1024 candidates (the server's
-// default message limit is 4 KiB more: 12,739,599 bytes), growing with both.
+// default message limit is 4 KiB more: 13,238,287 bytes), growing with both.
 TEST(Validation, LargestLegitimateRequest) {
-  EXPECT_EQ(MaxLegitimateRequestBytes(487, 1024), 12'735'503);
+  EXPECT_EQ(MaxLegitimateRequestBytes(487, 1024), 13'234'191);
   EXPECT_LT(MaxLegitimateRequestBytes(487, 16), MaxLegitimateRequestBytes(487, 1024));
   EXPECT_LT(MaxLegitimateRequestBytes(100, 1024), MaxLegitimateRequestBytes(487, 1024));
 }
