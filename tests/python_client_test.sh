@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The Python client package as a user installs and uses it (issue 16 §3): a fresh virtual
 # environment over Debian's python3 packages, `pip install --no-build-isolation ./client/python`,
-# a wheel, the package's pytest suite against two live servers (a constrained and a generalized
-# bundle), the README's Python example and the planner-loop example.
+# a wheel, the package's pytest suite against three live servers (a constrained and a generalized
+# bundle, and one that names its robots), the README's Python example and the planner-loop
+# example.
 # Usage: python_client_test.sh BIN_DIR SOURCE_DIR
 set -u
 BIN=$(cd "$1" && pwd)
@@ -19,6 +20,30 @@ PY=/usr/bin/python3
 "$BIN/astroconv" train --data "$WORK/c.h5" --out "$WORK/c.bundle" --quiet >/dev/null
 "$BIN/astroconv" simulate --scenario generalized --runs 40 --seed 42 --out "$WORK/g.h5" --quiet >/dev/null
 "$BIN/astroconv" train --data "$WORK/g.h5" --out "$WORK/g.bundle" --quiet >/dev/null
+# A bundle that names its robots as an sdss-v-apo bundle does, on a constructed 19-hole wok (made
+# here in SDSS-V's table format, not SDSS's tables): positioner ids 3000 + 10 k, six fiducials.
+"$BIN/astroconv" layout --robots 19 --csv "$WORK/hex19.csv" >/dev/null
+mkdir -p "$WORK/wok"
+"$PY" - "$WORK/hex19.csv" "$WORK/wok" <<'PYEOF'
+import csv, math, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+d = sys.argv[2]
+with open(d + "/wokCoords.csv", "w") as f:
+    f.write(",wokID,holeID,holeType,xWok,yWok\n")
+    for k, r in enumerate(rows):
+        f.write("%d,test,H%02d,ApogeeBoss,%s,%s\n" % (k, k, r["x_mm"], r["y_mm"]))
+with open(d + "/positionerTable.csv", "w") as f:
+    f.write(",positionerID,holeID\n")
+    for k in range(len(rows)):
+        f.write("%d,%d,H%02d\n" % (k, 3000 + 10 * k, k))
+with open(d + "/fiducialCoords.csv", "w") as f:
+    f.write(",id,xWok,yWok\n")
+    for k in range(6):
+        a = math.radians(60 * k)
+        f.write("%d,F%d,%.6f,%.6f\n" % (k, k, 67.2 * math.cos(a), 67.2 * math.sin(a)))
+PYEOF
+"$BIN/astroconv" simulate --layout sdss-v-apo --wok-dir "$WORK/wok" --runs 40 --seed 43 --out "$WORK/w.h5" --quiet >/dev/null
+"$BIN/astroconv" train --data "$WORK/w.h5" --wok-dir "$WORK/wok" --out "$WORK/w.bundle" --quiet >/dev/null
 start_server() {  # start_server NAME BUNDLE: sets PORT
   "$BIN/astroconv-server" --models "$2" --listen 127.0.0.1:0 --port-file "$WORK/$1.port" >"$WORK/$1.log" 2>&1 &
   PIDS+=($!)
@@ -29,13 +54,16 @@ start_server c "$WORK/c.bundle"
 export ASTROCONV_TARGET="127.0.0.1:$PORT"
 start_server g "$WORK/g.bundle"
 export ASTROCONV_TARGET_GENERALIZED="127.0.0.1:$PORT"
+start_server w "$WORK/w.bundle"
+export ASTROCONV_TARGET_WOK="127.0.0.1:$PORT"
 export ASTROCONV_SOURCE="$SRC" ASTROCONV_BIN="$BIN"
 
 # A copy of the package's sources, so that the build writes nothing into the source tree.
 mkdir -p "$WORK/src/client"
 cp -r "$SRC/proto" "$WORK/src/proto"
 cp -r "$SRC/client/python" "$WORK/src/client/python"
-rm -rf "$WORK/src/client/python/astroconv" "$WORK/src/client/python/build" "$WORK/src/client/python/"*.egg-info
+cp "$SRC/client/map_style.txt" "$WORK/src/client/"
+rm -rf "$WORK/src/client/python/astroconv" "$WORK/src/client/python/build" "$WORK/src/client/python/"*.egg-info "$WORK/src/client/python/astroconv_client/map_style.txt"
 "$PY" -m venv --system-site-packages "$WORK/venv"
 VPY="$WORK/venv/bin/python"
 "$VPY" -m pip install --no-build-isolation --no-index "$WORK/src/client/python" >"$WORK/install.log" 2>&1
@@ -50,7 +78,7 @@ import glob, sys, zipfile
 w = glob.glob(sys.argv[1] + '/astroconv_client-1.0.0-*.whl')
 assert len(w) == 1, w
 names = zipfile.ZipFile(w[0]).namelist()
-for n in ('astroconv/v1/convergence_pb2.py', 'astroconv/v1/convergence_pb2_grpc.py', 'astroconv_client/_stubs.py', 'astroconv_client/py.typed'):
+for n in ('astroconv/v1/convergence_pb2.py', 'astroconv/v1/convergence_pb2_grpc.py', 'astroconv_client/_stubs.py', 'astroconv_client/py.typed', 'astroconv_client/map_style.txt'):
     assert n in names, n" "$WORK/wheels"
 
 # The package's own suite, from outside the source tree (the installed package is what runs).

@@ -1,7 +1,8 @@
 """Generates the gRPC stubs of proto/astroconv/v1/convergence.proto into astroconv/v1/ whenever
 setuptools runs (every build; never hand-edited, never committed), and records the proto's
 SHA-256 beside them so that the package's tests can tell stale stubs
-(tests/test_client.py::test_stubs_are_current).
+(tests/test_client.py::test_stubs_are_current); copies the prediction map's description
+(client/map_style.txt, which astroconv-client draws from too) into the package.
 
 The configuration is in pyproject.toml; this file only adds the generation step."""
 
@@ -15,6 +16,8 @@ from setuptools import setup
 HERE = os.path.dirname(os.path.abspath(__file__))
 PROTO_ROOT = os.path.normpath(os.path.join(HERE, "..", "..", "proto"))
 PROTO = "astroconv/v1/convergence.proto"
+# The prediction map's description, shared with astroconv-client (client/map_style.txt).
+MAP_STYLE = os.path.normpath(os.path.join(HERE, "..", "map_style.txt"))
 
 
 def generate_stubs():
@@ -42,6 +45,14 @@ def generate_stubs():
                 'PROTO = "%s"\nPROTO_SHA256 = "%s"\n' % (PROTO, digest))
 
 
+def copy_map_style():
+    if not os.path.exists(MAP_STYLE):
+        raise SystemExit("astroconv-client: %s not found: build the package from the astroconv "
+                         "source tree" % MAP_STYLE)
+    shutil.copyfile(MAP_STYLE, os.path.join(HERE, "astroconv_client", "map_style.txt"))
+
+
 # Before setup(): every command (metadata, build, wheel) needs the generated packages present.
 generate_stubs()
+copy_map_style()
 setup()

@@ -72,17 +72,21 @@ class Prediction:
     """One assignment's prediction, robots in robot-id order (numpy arrays of one length)."""
 
     robot_id: np.ndarray        # int32
-    x_mm: np.ndarray            # float64, the targets asked about
+    x_mm: np.ndarray            # float64, the targets predicted for (a configuration's fibres)
     y_mm: np.ndarray            # float64
     probability: np.ndarray     # float64, calibrated P(converge)
     decision_value: np.ndarray  # float64, the SVM's decision value
     converges: np.ndarray       # bool, decision_value > 0
-    rate: float                 # predicted swarm convergence rate (mean probability)
-    converging: int             # robots with converges
-    robots_total: int
+    rate: float                 # predicted swarm convergence rate (mean over moving robots)
+    converging: int             # moving robots with converges
+    robots_total: int           # moving robots (offline ones left out)
     meets_threshold: Optional[bool]
     bundle_id: str
     label: str = ""
+    parity: Optional[np.ndarray] = None         # int32, CLOCKWISE / COUNTER_CLOCKWISE
+    offline: Optional[np.ndarray] = None        # bool, fixed obstacles (not in the rate)
+    positioner_id: Optional[np.ndarray] = None  # int32, SDSS-V ids (0: the bundle has none)
+    hole_id: Optional[np.ndarray] = None        # str, SDSS-V hole ids ("" without)
 
 
 @dataclass(frozen=True)
@@ -144,20 +148,133 @@ def _vector(name: str, values: Any, dtype, n: Optional[int] = None) -> np.ndarra
 
 
 def assignment_message(x_mm: ArrayLike, y_mm: ArrayLike, parity: Optional[ArrayLike] = None,
-                       robot_ids: Optional[ArrayLike] = None, label: str = "") -> pb.Assignment:
+                       robot_ids: Optional[ArrayLike] = None, label: str = "", *,
+                       positioner_ids: Optional[ArrayLike] = None,
+                       offline: Optional[ArrayLike] = None) -> pb.Assignment:
     """The Assignment message of targets (x_mm[i], y_mm[i]) for robots robot_ids[i] (default
-    0..n-1), with parities (CLOCKWISE / COUNTER_CLOCKWISE, generalized bundles) when given."""
+    0..n-1) or, on bundles of the real wok, SDSS-V positioners positioner_ids[i]; with parities
+    (CLOCKWISE / COUNTER_CLOCKWISE, generalized bundles) when given; offline[i] True for a robot
+    that stays where it is, a fixed obstacle (Predict only)."""
     x = _vector("x_mm", x_mm, np.float64)
     y = _vector("y_mm", y_mm, np.float64, x.shape[0])
+    if robot_ids is not None and positioner_ids is not None:
+        raise ValueError("give robot_ids or positioner_ids, not both")
+    pos = (None if positioner_ids is None
+           else _vector("positioner_ids", positioner_ids, np.int64, x.shape[0]))
     ids = (np.arange(x.shape[0], dtype=np.int32) if robot_ids is None
            else _vector("robot_ids", robot_ids, np.int64, x.shape[0]))
     par = None if parity is None else _vector("parity", parity, np.int64, x.shape[0])
+    off = None if offline is None else _vector("offline", offline, bool, x.shape[0])
     a = pb.Assignment(label=label)
     for k in range(x.shape[0]):
-        t = a.targets.add(robot_id=int(ids[k]), x_mm=float(x[k]), y_mm=float(y[k]))
+        t = a.targets.add(x_mm=float(x[k]), y_mm=float(y[k]))
+        if pos is not None:
+            t.positioner_id = int(pos[k])
+        else:
+            t.robot_id = int(ids[k])
         if par is not None:
             t.parity = int(par[k])
+        if off is not None and off[k]:
+            t.offline = True
     return a
+
+
+def configuration_message(configuration: Mapping, collision_buffer_mm: float, *,
+                          by: str = "positioner_id", label: str = "") -> pb.Configuration:
+    """A kaiju-style configuration {positioner_id: (alpha, beta, dest_alpha, dest_beta,
+    is_offline)} (degrees; `by="robot_id"` when the keys are layout robot ids) and the collision
+    buffer it was planned with, as the Configuration message."""
+    if by not in ("positioner_id", "robot_id"):
+        raise ValueError("by must be 'positioner_id' or 'robot_id', not %r" % (by,))
+    c = pb.Configuration(collision_buffer_mm=float(collision_buffer_mm), label=label)
+    for key, entry in sorted(configuration.items()):
+        if len(entry) != 5:
+            raise ValueError("configuration[%r]: want (alpha, beta, dest_alpha, dest_beta, "
+                             "is_offline), got %d values" % (key, len(entry)))
+        alpha, beta, dest_alpha, dest_beta, is_offline = entry
+        r = c.robots.add(alpha_deg=float(alpha), beta_deg=float(beta),
+                         dest_alpha_deg=float(dest_alpha), dest_beta_deg=float(dest_beta),
+                         is_offline=bool(is_offline))
+        setattr(r, by, int(key))
+    return c
+
+
+def _robot_index(info: pb.ModelInfo, by: str) -> dict:
+    if by == "robot_id":
+        return {b.robot_id: b for b in info.bases}
+    if by != "positioner_id":
+        raise ValueError("by must be 'positioner_id' or 'robot_id', not %r" % (by,))
+    index = {b.positioner_id: b for b in info.bases if b.positioner_id}
+    if not index:
+        raise ValueError("bundle %s (layout %s) does not name its robots by positioner id; use "
+                         "by='robot_id'" % (info.bundle.bundle_id, info.layout))
+    return index
+
+
+def configuration_targets(configuration: Mapping, info: pb.ModelInfo, *,
+                          by: str = "positioner_id") -> dict:
+    """The targets a kaiju-style configuration stands for, by the same kinematics and conventions
+    as the server's (docs/SERVING.md): each robot's fibre at (alpha, beta), alpha from the
+    focal-plane +x axis counter-clockwise, beta from the alpha arm (180 folded), the fibre at the
+    beta arm's tip; parity CLOCKWISE for beta < 180, COUNTER_CLOCKWISE above (180: the
+    constrained bundle's own, else CLOCKWISE). Returns numpy arrays "robot_id", "x_mm", "y_mm",
+    "parity", "offline" in robot-id order."""
+    index = _robot_index(info, by)
+    rows = []
+    for key, (alpha, beta, _da, _db, is_offline) in configuration.items():
+        if int(key) not in index:
+            raise ValueError("configuration: unknown %s %r" % (by, key))
+        base = index[int(key)]
+        # The beta arm points along alpha + beta (beta = 180: folded back over the alpha arm).
+        a, b = math.radians(float(alpha)), math.radians(float(alpha) + float(beta))
+        x = base.x_mm + info.alpha_arm_mm * math.cos(a) + info.beta_arm_mm * math.cos(b)
+        y = base.y_mm + info.alpha_arm_mm * math.sin(a) + info.beta_arm_mm * math.sin(b)
+        if float(beta) < 180.0:
+            parity = CLOCKWISE
+        elif float(beta) > 180.0:
+            parity = COUNTER_CLOCKWISE
+        else:
+            parity = (info.constrained_parity if info.scenario == "constrained" else CLOCKWISE)
+        rows.append((base.robot_id, x, y, parity, bool(is_offline)))
+    rows.sort()
+    return {"robot_id": np.array([r[0] for r in rows], dtype=np.int32),
+            "x_mm": np.array([r[1] for r in rows], dtype=np.float64),
+            "y_mm": np.array([r[2] for r in rows], dtype=np.float64),
+            "parity": np.array([r[3] for r in rows], dtype=np.int32),
+            "offline": np.array([r[4] for r in rows], dtype=bool)}
+
+
+def poses(x_mm: ArrayLike, y_mm: ArrayLike, parity: ArrayLike, info: pb.ModelInfo,
+          robot_ids: Optional[ArrayLike] = None) -> tuple:
+    """The inverse of configuration_targets: the (alpha, beta) in degrees (alpha in [0, 360),
+    beta in [0, 180] for CLOCKWISE, [180, 360] for COUNTER_CLOCKWISE) that put robot
+    robot_ids[i]'s (default i) fibre on (x_mm[i], y_mm[i]). ValueError for a target out of
+    reach."""
+    x = _vector("x_mm", x_mm, np.float64)
+    y = _vector("y_mm", y_mm, np.float64, x.shape[0])
+    par = _vector("parity", parity, np.int64, x.shape[0])
+    ids = (np.arange(x.shape[0]) if robot_ids is None
+           else _vector("robot_ids", robot_ids, np.int64, x.shape[0]))
+    bases = {b.robot_id: (b.x_mm, b.y_mm) for b in info.bases}
+    la, lb = info.alpha_arm_mm, info.beta_arm_mm
+    alpha = np.empty(x.shape[0])
+    beta = np.empty(x.shape[0])
+    for k in range(x.shape[0]):
+        bx, by_ = bases[int(ids[k])]
+        dx, dy = x[k] - bx, y[k] - by_
+        r = math.hypot(dx, dy)
+        if r < lb - la - 1e-9 or r > la + lb + 1e-9:
+            raise ValueError("robot %d: target (%g, %g) is %g mm from its base, out of reach"
+                             % (int(ids[k]), x[k], y[k], r))
+        # |target - base|^2 = la^2 + lb^2 + 2 la lb cos(beta); beta in [0, 180] is CLOCKWISE.
+        c = max(-1.0, min(1.0, (r * r - la * la - lb * lb) / (2.0 * la * lb)))
+        b0 = math.degrees(math.acos(c))
+        b = b0 if par[k] == CLOCKWISE else 360.0 - b0
+        tb = math.radians(b)
+        a = math.degrees(math.atan2(dy, dx) - math.atan2(lb * math.sin(tb),
+                                                         la + lb * math.cos(tb))) % 360.0
+        alpha[k], beta[k] = a, b
+    return alpha, beta
 
 
 def _candidate(c: Any, k: int) -> pb.Assignment:
@@ -200,13 +317,15 @@ def _optimize_request(field_: Any, initial: Optional[Mapping], mode: str, budget
     return req
 
 
-def _prediction(r: pb.PredictResponse, asked: pb.Assignment) -> Prediction:
-    by_id = {t.robot_id: (t.x_mm, t.y_mm) for t in asked.targets}
+def _prediction(r: pb.PredictResponse) -> Prediction:
     ids = np.array([p.robot_id for p in r.robots], dtype=np.int32)
-    xy = np.array([by_id.get(int(i), (math.nan, math.nan)) for i in ids],
-                  dtype=np.float64).reshape(-1, 2)
     return Prediction(
-        robot_id=ids, x_mm=xy[:, 0].copy(), y_mm=xy[:, 1].copy(),
+        robot_id=ids, x_mm=np.array([p.x_mm for p in r.robots], dtype=np.float64),
+        y_mm=np.array([p.y_mm for p in r.robots], dtype=np.float64),
+        parity=np.array([p.parity for p in r.robots], dtype=np.int32),
+        offline=np.array([p.offline for p in r.robots], dtype=bool),
+        positioner_id=np.array([p.positioner_id for p in r.robots], dtype=np.int32),
+        hole_id=np.array([p.hole_id for p in r.robots], dtype=object),
         probability=np.array([p.probability for p in r.robots], dtype=np.float64),
         decision_value=np.array([p.decision_value for p in r.robots], dtype=np.float64),
         converges=np.array([p.converges for p in r.robots], dtype=bool),
@@ -361,15 +480,31 @@ class Client:
         return _health_status(self._call(self._health, _health_request(service)))
 
     def predict(self, x_mm: ArrayLike, y_mm: ArrayLike, parity: Optional[ArrayLike] = None,
-                robot_ids: Optional[ArrayLike] = None, *, min_rate: Optional[float] = None,
+                robot_ids: Optional[ArrayLike] = None, *, positioner_ids: Optional[ArrayLike] = None,
+                offline: Optional[ArrayLike] = None, min_rate: Optional[float] = None,
                 label: str = "") -> Prediction:
-        """Predicts which robots of one assignment converge: robot robot_ids[i] (default i) goes
-        to (x_mm[i], y_mm[i]), with parity[i] on generalized bundles."""
-        asked = assignment_message(x_mm, y_mm, parity, robot_ids, label)
+        """Predicts which robots of one assignment converge: robot robot_ids[i] (default i), or
+        SDSS-V positioner positioner_ids[i], goes to (x_mm[i], y_mm[i]), with parity[i] on
+        generalized bundles; offline[i] True keeps it there as a fixed obstacle."""
+        asked = assignment_message(x_mm, y_mm, parity, robot_ids, label,
+                                   positioner_ids=positioner_ids, offline=offline)
         req = pb.PredictRequest(assignment=asked)
         if min_rate is not None:
             req.min_convergence_rate = min_rate
-        return _prediction(self._call(self.stub.Predict, req), asked)
+        return _prediction(self._call(self.stub.Predict, req))
+
+    def predict_configuration(self, configuration: Mapping, collision_buffer_mm: float, *,
+                              by: str = "positioner_id", min_rate: Optional[float] = None,
+                              label: str = "") -> Prediction:
+        """Predicts a kaiju-style configuration {positioner_id: (alpha, beta, dest_alpha,
+        dest_beta, is_offline)} planned with `collision_buffer_mm` (which must be the bundle's:
+        info().collision_buffer_mm). The server converts it with its kinematics; the
+        Prediction's x_mm, y_mm, parity are the targets it predicted for."""
+        req = pb.PredictRequest(configuration=configuration_message(
+            configuration, collision_buffer_mm, by=by, label=label))
+        if min_rate is not None:
+            req.min_convergence_rate = min_rate
+        return _prediction(self._call(self.stub.Predict, req))
 
     def rank(self, candidates: Iterable[Any], *, min_rate: Optional[float] = None,
              top_k: int = 0) -> list:
@@ -436,13 +571,25 @@ class AsyncClient:
         return _health_status(await self._call(self._health, _health_request(service)))
 
     async def predict(self, x_mm: ArrayLike, y_mm: ArrayLike, parity: Optional[ArrayLike] = None,
-                      robot_ids: Optional[ArrayLike] = None, *, min_rate: Optional[float] = None,
+                      robot_ids: Optional[ArrayLike] = None, *,
+                      positioner_ids: Optional[ArrayLike] = None,
+                      offline: Optional[ArrayLike] = None, min_rate: Optional[float] = None,
                       label: str = "") -> Prediction:
-        asked = assignment_message(x_mm, y_mm, parity, robot_ids, label)
+        asked = assignment_message(x_mm, y_mm, parity, robot_ids, label,
+                                   positioner_ids=positioner_ids, offline=offline)
         req = pb.PredictRequest(assignment=asked)
         if min_rate is not None:
             req.min_convergence_rate = min_rate
-        return _prediction(await self._call(self.stub.Predict, req), asked)
+        return _prediction(await self._call(self.stub.Predict, req))
+
+    async def predict_configuration(self, configuration: Mapping, collision_buffer_mm: float, *,
+                                    by: str = "positioner_id", min_rate: Optional[float] = None,
+                                    label: str = "") -> Prediction:
+        req = pb.PredictRequest(configuration=configuration_message(
+            configuration, collision_buffer_mm, by=by, label=label))
+        if min_rate is not None:
+            req.min_convergence_rate = min_rate
+        return _prediction(await self._call(self.stub.Predict, req))
 
     async def rank(self, candidates: Iterable[Any], *, min_rate: Optional[float] = None,
                    top_k: int = 0) -> list:

@@ -1,7 +1,8 @@
 """The installed astroconv_client against live servers, as a planner uses it.
 
 Needs (tests/python_client_test.sh sets them): ASTROCONV_TARGET, a server of a constrained bundle;
-ASTROCONV_TARGET_GENERALIZED, one of a generalized bundle; ASTROCONV_SOURCE, the source tree
+ASTROCONV_TARGET_GENERALIZED, one of a generalized bundle; ASTROCONV_TARGET_WOK, one of a bundle
+that names its robots (a constructed 19-hole wok: positioner ids 3000 + 10 k, holes Hkk); ASTROCONV_SOURCE, the source tree
 (the proto the stubs must match); ASTROCONV_BIN, the programs (fields for optimize). Missing
 settings are errors, not skips: a suite that skips itself cannot fail.
 """
@@ -154,8 +155,12 @@ def test_errors_carry_the_servers_code_and_message(target, client, info):
     assert "robot 7" in e.value.details
     with pytest.raises(ValueError):
         client.predict(x, y[:10])  # the client's own check: lengths differ
-    with pytest.raises(ac.DeadlineExceededError):
-        ac.Client(target, timeout=1e-6).predict(x, y)
+    # A deadline the call cannot meet: 1,000 candidates (12 MB to encode, send and score) in 10 ms.
+    # (A 1 us deadline is not reliable: gRPC may round it up to a millisecond, which a fast
+    # Predict on loopback can beat.)
+    with ac.Client(target, timeout=0.01) as hurried:
+        with pytest.raises(ac.DeadlineExceededError):
+            hurried.rank([(x, y)] * 1000)
 
 
 def test_unavailable_after_retries():
@@ -212,6 +217,9 @@ def test_asyncio_client_gives_the_same_answers(target, client, info, field_and_b
     x, y, _ = ac.random_targets(info, random.Random(5))
     sync_p = client.predict(x, y)
     sync_o = client.optimize(field, initial=initial, max_moves=100, budget_ms=20000, seed=3)
+    alpha, beta = ac.poses(x, y, np.full(len(x), ac.CLOCKWISE), info)
+    config = {i: (alpha[i], beta[i], 0.0, 180.0, i == 2) for i in range(len(x))}
+    sync_c = client.predict_configuration(config, info.collision_buffer_mm, by="robot_id")
 
     async def run():
         async with ac.AsyncClient(target, timeout=30.0) as c:
@@ -219,6 +227,9 @@ def test_asyncio_client_gives_the_same_answers(target, client, info, field_and_b
             health = await c.health()
             p, ranked = await asyncio.gather(c.predict(x, y), c.rank([(x, y), (x, y)]))
             o = await c.optimize(field, initial=initial, max_moves=100, budget_ms=20000, seed=3)
+            q = await c.predict_configuration(config, info.collision_buffer_mm, by="robot_id")
+            assert (q.decision_value == sync_c.decision_value).all() and q.offline[2]
+            assert q.robots_total == len(x) - 1
             try:
                 await c.predict(x[:3], y[:3])
                 error = None
@@ -232,6 +243,93 @@ def test_asyncio_client_gives_the_same_answers(target, client, info, field_and_b
     assert ranked[0].rate == pytest.approx(sync_p.rate, abs=1e-12)
     assert (o.target_id == sync_o.target_id).all() and (o.x_mm == sync_o.x_mm).all()
     assert error is not None and error.code == grpc.StatusCode.INVALID_ARGUMENT
+
+
+def test_configuration_round_trip(client, info):
+    """A kaiju-style configuration against the server's C++ kinematics: poses() of random targets,
+    the server's conversion of them, configuration_targets() and predict() all agree."""
+    x, y, _ = ac.random_targets(info, random.Random(8))
+    n = len(x)
+    parity = np.full(n, ac.CLOCKWISE)  # the constrained bundle's
+    alpha, beta = ac.poses(x, y, parity, info)
+    assert alpha.dtype == np.float64 and alpha.shape == (n,)
+    assert ((alpha >= 0) & (alpha < 360) & (beta >= 0) & (beta <= 180)).all()
+    config = {i: (alpha[i], beta[i], 0.0, 180.0, False) for i in range(n)}
+    local = ac.configuration_targets(config, info, by="robot_id")
+    assert np.allclose(local["x_mm"], x, rtol=0, atol=1e-9)
+    assert np.allclose(local["y_mm"], y, rtol=0, atol=1e-9)
+    assert (local["parity"] == ac.CLOCKWISE).all() and not local["offline"].any()
+    p = client.predict_configuration(config, info.collision_buffer_mm, by="robot_id",
+                                     label="kaiju")
+    assert np.allclose(p.x_mm, local["x_mm"], rtol=0, atol=1e-9)
+    assert np.allclose(p.y_mm, local["y_mm"], rtol=0, atol=1e-9)
+    assert (p.parity == local["parity"]).all() and p.label == "kaiju"
+    q = client.predict(x, y)
+    assert np.allclose(p.probability, q.probability, rtol=0, atol=1e-6)
+    # Back to the angles: the poses of the server's targets are the configuration's.
+    a2, b2 = ac.poses(p.x_mm, p.y_mm, p.parity, info)
+    assert np.allclose(a2, alpha, rtol=0, atol=1e-7) and np.allclose(b2, beta, rtol=0, atol=1e-7)
+
+    # Robot 5 offline: a fixed obstacle, out of the rate.
+    config[5] = (alpha[5], beta[5], alpha[5], beta[5], True)
+    o = client.predict_configuration(config, info.collision_buffer_mm, by="robot_id")
+    assert o.offline.dtype == np.bool_ and o.offline[5] and o.offline.sum() == 1
+    assert o.robots_total == n - 1
+    assert o.rate == pytest.approx(o.probability[~o.offline].mean(), abs=1e-12)
+
+    with pytest.raises(ac.InvalidArgumentError) as e:
+        client.predict_configuration(config, info.collision_buffer_mm + 0.5, by="robot_id")
+    assert ("trained with a collision buffer of %g mm" % info.collision_buffer_mm
+            in e.value.details)
+    with pytest.raises(ac.InvalidArgumentError) as e:
+        client.predict_configuration(config, info.collision_buffer_mm)  # by positioner id
+    assert "does not name its robots" in e.value.details
+    with pytest.raises(ValueError):
+        ac.configuration_targets(config, info)  # no positioner ids in this bundle
+    bad = dict(config)
+    bad[7] = (alpha[7], beta[7], 0.0, 170.0, False)
+    with pytest.raises(ac.InvalidArgumentError) as e:
+        client.predict_configuration(bad, info.collision_buffer_mm, by="robot_id")
+    assert "folded formation" in e.value.details
+    with pytest.raises(ValueError):
+        ac.configuration_message({1: (0.0, 180.0)}, 2.0)
+
+
+def test_the_wok_bundle_names_its_robots(tmp_path):
+    """Robots by SDSS-V positioner id: info, predict, configurations, responses, the plot."""
+    with ac.Client(setting("ASTROCONV_TARGET_WOK"), timeout=30.0) as c:
+        info = c.info()
+        assert info.layout == "sdss-v-apo" and info.robots == 19
+        assert [b.positioner_id for b in info.bases] == [3000 + 10 * k for k in range(19)]
+        assert info.bases[4].hole_id == "H04"
+        assert [f.name for f in info.fiducials] == ["F%d" % k for k in range(6)]
+        x, y, _ = ac.random_targets(info, random.Random(4))
+        by_id = c.predict(x, y)
+        order = np.random.default_rng(5).permutation(19)
+        pid = np.array([info.bases[int(i)].positioner_id for i in order])
+        by_pid = c.predict(x[order], y[order], positioner_ids=pid)
+        assert (by_pid.decision_value == by_id.decision_value).all()
+        assert by_pid.positioner_id.dtype == np.int32
+        assert list(by_pid.positioner_id) == [3000 + 10 * k for k in range(19)]
+        assert list(by_pid.hole_id) == ["H%02d" % k for k in range(19)]
+        with pytest.raises(ac.InvalidArgumentError) as e:
+            c.predict(x, y, positioner_ids=pid + 1)
+        assert "unknown positioner" in e.value.details
+        alpha, beta = ac.poses(x, y, np.full(19, ac.CLOCKWISE), info)
+        config = {info.bases[i].positioner_id: (alpha[i], beta[i], 0.0, 180.0, i == 3)
+                  for i in range(19)}
+        p = c.predict_configuration(config, info.collision_buffer_mm)
+        local = ac.configuration_targets(config, info)
+        assert np.allclose(p.x_mm, local["x_mm"], rtol=0, atol=1e-9)
+        assert p.offline[3] and p.robots_total == 18
+        import matplotlib
+
+        matplotlib.use("Agg")
+        ax = ac.plot(p, info=info)
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert "fiducial" in labels and "offline robot (1)" in labels
+        ax.figure.savefig(tmp_path / "wok.png", dpi=60)
+        assert (tmp_path / "wok.png").stat().st_size > 10000
 
 
 def test_plot_writes_a_picture(client, info, tmp_path):
