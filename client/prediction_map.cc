@@ -64,8 +64,7 @@ absl::StatusOr<MapStyle> ParseMapStyle(std::string_view text) {
     const size_t eq = line.find('=');
     if (eq == std::string_view::npos)
       return Bad(absl::StrFormat("line %d: not 'key = value'", line_no));
-    kv[std::string(Trim(line.substr(0, eq)))] =
-        std::string(Trim(line.substr(eq + 1)));
+    kv[std::string(Trim(line.substr(0, eq)))] = std::string(Trim(line.substr(eq + 1)));
   }
   MapStyle s;
   auto text_of = [&](const char* key, std::string* out) -> absl::Status {
@@ -82,24 +81,24 @@ absl::StatusOr<MapStyle> ParseMapStyle(std::string_view text) {
     *out = *c;
     return absl::OkStatus();
   };
-  for (auto [key, out] : std::vector<std::pair<const char*, std::string*>>{
-           {"title", &s.title},
-           {"colour_scale", &s.colour_scale},
-           {"target_label", &s.target_label},
-           {"stuck_label", &s.stuck_label},
-           {"base_label", &s.base_label},
-           {"fiducial_label", &s.fiducial_label},
-           {"offline_label", &s.offline_label}}) {
+  for (auto [key, out] :
+       std::vector<std::pair<const char*, std::string*>>{{"title", &s.title},
+                                                         {"colour_scale", &s.colour_scale},
+                                                         {"target_label", &s.target_label},
+                                                         {"stuck_label", &s.stuck_label},
+                                                         {"base_label", &s.base_label},
+                                                         {"fiducial_label", &s.fiducial_label},
+                                                         {"offline_label", &s.offline_label}}) {
     if (auto st = text_of(key, out); !st.ok()) return st;
   }
-  for (auto [key, out] : std::vector<std::pair<const char*, Rgb*>>{
-           {"stuck_colour", &s.stuck_colour},
-           {"base_colour", &s.base_colour},
-           {"link_colour", &s.link_colour},
-           {"fiducial_colour", &s.fiducial_colour},
-           {"offline_colour", &s.offline_colour},
-           {"background", &s.background},
-           {"text_colour", &s.text_colour}}) {
+  for (auto [key, out] :
+       std::vector<std::pair<const char*, Rgb*>>{{"stuck_colour", &s.stuck_colour},
+                                                 {"base_colour", &s.base_colour},
+                                                 {"link_colour", &s.link_colour},
+                                                 {"fiducial_colour", &s.fiducial_colour},
+                                                 {"offline_colour", &s.offline_colour},
+                                                 {"background", &s.background},
+                                                 {"text_colour", &s.text_colour}}) {
     if (auto st = colour_of(key, out); !st.ok()) return st;
   }
   std::string stops;
@@ -178,7 +177,8 @@ Scene PredictionMap(const v1::ModelInfo& info, const v1::PredictResponse& r, con
       scene.Line(px(it->second.first), py(it->second.second), px(p.x_mm()), py(p.y_mm()),
                  std::max(0.8, 0.06 * scale), st.link_colour);
   }
-  for (const auto& b : info.bases()) scene.Disc(px(b.x_mm()), py(b.y_mm()), base_dot, st.base_colour);
+  for (const auto& b : info.bases())
+    scene.Disc(px(b.x_mm()), py(b.y_mm()), base_dot, st.base_colour);
   const double cross = std::max(3.0, 0.8 * scale);
   for (const auto& f : info.fiducials()) {
     const double x = px(f.x_mm()), y = py(f.y_mm());
@@ -202,12 +202,12 @@ Scene PredictionMap(const v1::ModelInfo& info, const v1::PredictResponse& r, con
   }
 
   // Title.
-  std::string title = FillFields(
-      st.title, {{"label", r.label().empty() ? "assignment" : r.label()},
-                 {"rate", absl::StrFormat("%.3f", r.predicted_convergence_rate())},
-                 {"converging", absl::StrFormat("%d", r.predicted_converging())},
-                 {"total", absl::StrFormat("%d", r.robots_total())},
-                 {"bundle", r.bundle().bundle_id()}});
+  std::string title =
+      FillFields(st.title, {{"label", r.label().empty() ? "assignment" : r.label()},
+                            {"rate", absl::StrFormat("%.3f", r.predicted_convergence_rate())},
+                            {"converging", absl::StrFormat("%d", r.predicted_converging())},
+                            {"total", absl::StrFormat("%d", r.robots_total())},
+                            {"bundle", r.bundle().bundle_id()}});
   const double th = std::min(title_h, (W - 0.04 * W) / std::max(1.0, StrokeTextWidth(title, 1.0)));
   scene.Text(W / 2, 0.045 * H, th, title, st.text_colour, true);
 
@@ -230,7 +230,8 @@ Scene PredictionMap(const v1::ModelInfo& info, const v1::PredictResponse& r, con
 
   // The legend, one row under the plot, and a 50 mm distance scale.
   std::vector<std::pair<int, std::string>> entries = {
-      {0, st.base_label}, {1, st.target_label},
+      {0, st.base_label},
+      {1, st.target_label},
       {2, FillFields(st.stuck_label, {{"n", absl::StrFormat("%d", stuck)}})}};
   if (info.fiducials_size() > 0) entries.push_back({3, st.fiducial_label});
   if (offline > 0)
@@ -239,14 +240,23 @@ Scene PredictionMap(const v1::ModelInfo& info, const v1::PredictResponse& r, con
   const double ly = H - 0.05 * H, m = 0.006 * W;
   for (const auto& [kind, text] : entries) {
     switch (kind) {
-      case 0: scene.Disc(lx, ly - label_h / 2, m * 0.5, st.base_colour); break;
-      case 1: scene.Disc(lx, ly - label_h / 2, m, st.ScaleColour(0.8)); break;
-      case 2: scene.Ring(lx, ly - label_h / 2, m * 1.6, 2.0, st.stuck_colour); break;
-      case 3:
-        scene.Line(lx - m, ly - label_h / 2 - m, lx + m, ly - label_h / 2 + m, 2, st.fiducial_colour);
-        scene.Line(lx - m, ly - label_h / 2 + m, lx + m, ly - label_h / 2 - m, 2, st.fiducial_colour);
+      case 0:
+        scene.Disc(lx, ly - label_h / 2, m * 0.5, st.base_colour);
         break;
-      default: scene.Rect(lx - m, ly - label_h / 2 - m, lx + m, ly - label_h / 2 + m, st.offline_colour);
+      case 1:
+        scene.Disc(lx, ly - label_h / 2, m, st.ScaleColour(0.8));
+        break;
+      case 2:
+        scene.Ring(lx, ly - label_h / 2, m * 1.6, 2.0, st.stuck_colour);
+        break;
+      case 3:
+        scene.Line(lx - m, ly - label_h / 2 - m, lx + m, ly - label_h / 2 + m, 2,
+                   st.fiducial_colour);
+        scene.Line(lx - m, ly - label_h / 2 + m, lx + m, ly - label_h / 2 - m, 2,
+                   st.fiducial_colour);
+        break;
+      default:
+        scene.Rect(lx - m, ly - label_h / 2 - m, lx + m, ly - label_h / 2 + m, st.offline_colour);
     }
     scene.Text(lx + 2.5 * m, ly, label_h, text, st.text_colour);
     lx += 2.5 * m + StrokeTextWidth(text, label_h) + 0.03 * W;

@@ -70,9 +70,10 @@ inline double SegmentDistanceSq(const Segment& s, const Segment& t) {
 }
 
 // SegmentDistanceSq for two segments that both have squared length `len_sq` > 0 (beta arms):
-// the same closest-point computation with the divisions by the lengths precomputed.
+// the same closest-point computation with the divisions by the lengths precomputed; u_out and
+// v_out get the closest points' parameters (s.a + u (s.b - s.a), t.a + v (t.b - t.a)).
 inline double SegmentDistanceSqSameLength(const Segment& s, const Segment& t, double len_sq,
-                                          double inv_len_sq) {
+                                          double inv_len_sq, double& u_out, double& v_out) {
   const Vec2 d1 = s.b - s.a;
   const Vec2 d2 = t.b - t.a;
   const Vec2 r = s.a - t.a;
@@ -89,8 +90,17 @@ inline double SegmentDistanceSqSameLength(const Segment& s, const Segment& t, do
     v = 1.0;
     u = std::clamp((b - c) * inv_len_sq, 0.0, 1.0);
   }
+  u_out = u;
+  v_out = v;
   const Vec2 w = r + u * d1 - v * d2;
   return Dot(w, w);
+}
+
+// The same, without the closest points' parameters.
+inline double SegmentDistanceSqSameLength(const Segment& s, const Segment& t, double len_sq,
+                                          double inv_len_sq) {
+  double u, v;
+  return SegmentDistanceSqSameLength(s, t, len_sq, inv_len_sq, u, v);
 }
 
 inline double SegmentDistance(const Segment& s, const Segment& t) {

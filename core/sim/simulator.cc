@@ -168,6 +168,8 @@ class Simulator::Coordination {
     int pair;
     bool fiducial;
     double clearance;
+    double d2;    // the squared distance it came from (the "stay" candidate reuses it)
+    double u, v;  // robot pairs: the closest points' parameters on this arm and the other's
   };
 
   // Steps from (aa, bb) to robot i's target pose on the grid.
@@ -499,20 +501,21 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
   for (const Partner& p : sim_.robot_partners_[i]) {
     if (robot_wake_[static_cast<size_t>(p.pair)] > t) continue;
     ++result_.distance_checks;
-    const double c = std::sqrt(SegmentDistanceSqSameLength(
-                         seg_[i], seg_[static_cast<size_t>(p.other)], beta_sq_, inv_beta_sq_)) -
-                     two_buffer_;
+    double u, v;
+    const double d2 = SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)],
+                                                  beta_sq_, inv_beta_sq_, u, v);
+    const double c = std::sqrt(d2) - two_buffer_;
     if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
-    due_.push_back({p.other, p.pair, false, c});
+    due_.push_back({p.other, p.pair, false, c, d2, u, v});
   }
   for (const Partner& p : sim_.fiducial_partners_[i]) {
     if (fiducial_wake_[static_cast<size_t>(p.pair)] > t) continue;
     ++result_.distance_checks;
-    const double c = std::sqrt(PointSegmentDistanceSq(
-                         fiducials_[static_cast<size_t>(p.other)].position, seg_[i])) -
-                     fid_contact_;
+    const double d2 =
+        PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i]);
+    const double c = std::sqrt(d2) - fid_contact_;
     if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
-    due_.push_back({p.other, p.pair, true, c});
+    due_.push_back({p.other, p.pair, true, c, d2, 0.0, 0.0});
   }
   return !due_.empty();
 }
@@ -553,8 +556,26 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
   }
   const double weight = (best_[i] == 0 ? arrived_factor_ : 1.0) * att_per_step_;
   clear_now_.resize(n_rel);
+  // The work saved below gives the decision, and the winner's clearances, bit for bit as if every
+  // relevant pair were measured for every candidate (docs/SIMULATOR.md, "Doing only the checks
+  // that can matter"):
+  // - "stay" has the current pose, whose squared distances CollectDuePairs has just computed;
+  // - a candidate moves every point of the beta arm by at most its own motion bound (alpha steps
+  //   by the arm's reach, beta steps by the beta arm), so a pair whose clearance now exceeds
+  //   the repulsion range by more than that bound (and a margin far above the distances'
+  //   rounding) adds no repulsion and no collision: it is not measured, unless that candidate
+  //   wins, when its exact clearance is measured for the wakes;
+  // - repulsion only adds, so a candidate whose partial potential already exceeds the best is
+  //   dropped before its remaining pairs are measured, and one whose potential must exceed the
+  //   best (its attraction plus the repulsion of every pair at its current clearance plus the
+  //   motion bound) is not measured at all.
+  constexpr double kMarginMm = 1e-7;
+  const bool prune = !params_.measure_every_candidate;
+  const double step_rad = step_deg_ * std::numbers::pi / 180.0;
+  const double alpha_motion = (l1_ + l2_) * step_rad, beta_motion = l2_ * step_rad;
   double best_u = std::numeric_limits<double>::infinity();
   int best_index = -1;
+  bool best_has_unmeasured = false;
   bool done = false;
   for (int q = 0; q < 5 && !done; ++q) {
     const double att = weight * (base_left + q);
@@ -567,19 +588,52 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
       const int na = alpha_to[kMoves[k].da + 1];
       const int nb = b_[i] + kMoves[k].db;
       const Segment s = k == 0 ? seg_[i] : ArmSegment(i, na, nb);
+      const double motion =
+          std::abs(kMoves[k].da) * alpha_motion + std::abs(kMoves[k].db) * beta_motion + kMarginMm;
+      if (prune && best_index >= 0 && k != 0) {
+        // Every clearance is at most its current value plus the motion, and at most the
+        // distance of the points that were closest, moved: repulsion at least this much. A
+        // candidate that must lose is not measured.
+        double lower = att;
+        for (size_t r = 0; r < n_rel; ++r) {
+          const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+          double c = dp.clearance + motion;
+          if (!dp.fiducial && c < range_) {
+            // Closer still: the distance between the points that were closest, moved.
+            const Segment& o = seg_[static_cast<size_t>(dp.other)];
+            const Vec2 pnt = s.a + dp.u * (s.b - s.a), qnt = o.a + dp.v * (o.b - o.a);
+            c = std::min(c, Norm(pnt - qnt) - two_buffer_ + kMarginMm);
+          }
+          if (c < range_) {
+            const double x = range_ / c - 1.0;
+            lower += gain_ * x * x;
+          }
+        }
+        if (lower > best_u + 1e-12 * (1.0 + std::abs(best_u))) continue;
+      }
       double u = att;
       bool ok = true;
+      bool unmeasured = false;
       ++result_.candidates;
-      result_.distance_checks += static_cast<long>(n_rel);
       for (size_t r = 0; r < n_rel; ++r) {
         const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+        if (prune && k != 0 && dp.clearance - motion >= range_) {
+          clear_now_[r] = std::numeric_limits<double>::quiet_NaN();  // measured if it wins
+          unmeasured = true;
+          continue;
+        }
         double d2;
         double contact;
-        if (!dp.fiducial) {
+        if (k == 0) {
+          d2 = dp.d2;
+          contact = dp.fiducial ? fid_contact_ : two_buffer_;
+        } else if (!dp.fiducial) {
+          ++result_.distance_checks;
           d2 = SegmentDistanceSqSameLength(s, seg_[static_cast<size_t>(dp.other)], beta_sq_,
                                            inv_beta_sq_);
           contact = two_buffer_;
         } else {
+          ++result_.distance_checks;
           d2 = PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position, s);
           contact = fid_contact_;
         }
@@ -592,6 +646,10 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
         if (c < range_) {
           const double x = range_ / c - 1.0;
           u += gain_ * x * x;
+          if (prune && u > best_u) {
+            ok = false;  // cannot win: the rest only adds
+            break;
+          }
         }
       }
       if (ok && (u < best_u || (u == best_u && k < best_index))) {
@@ -600,9 +658,26 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
         best_a = na;
         best_b = nb;
         best_seg = s;
+        best_has_unmeasured = unmeasured;
         clear_best_.swap(clear_now_);
         clear_now_.resize(n_rel);
       }
+    }
+  }
+  if (best_index >= 0 && best_has_unmeasured) {
+    // The winner's clearances to the pairs it did not need, for the wakes.
+    for (size_t r = 0; r < n_rel; ++r) {
+      if (!std::isnan(clear_best_[r])) continue;
+      const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+      ++result_.distance_checks;
+      clear_best_[r] =
+          dp.fiducial
+              ? std::sqrt(PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position,
+                                                 best_seg)) -
+                    fid_contact_
+              : std::sqrt(SegmentDistanceSqSameLength(best_seg, seg_[static_cast<size_t>(dp.other)],
+                                                      beta_sq_, inv_beta_sq_)) -
+                    two_buffer_;
     }
   }
   if (best_index < 0) {

@@ -103,6 +103,54 @@ TEST(Simulator, NoCollisionAtAnyStepWithFiducials) {
   ExpectCleanRuns(*plane, Scenario::kConstrained, 2);
 }
 
+// Issue 15: the measurements the simulator skips (bounds on each candidate's clearances) change
+// no decision: every robot's pose at every step equals that of the run that measures every
+// relevant pair for every candidate, with far fewer distance computations.
+void ExpectSkipsChangeNothing(const FocalPlane& plane, Scenario scenario, int runs) {
+  SimulatorParams every;
+  every.measure_every_candidate = true;
+  auto pruned = Simulator::Create(plane, SimulatorParams{});
+  auto full = Simulator::Create(plane, every);
+  ASSERT_TRUE(pruned.ok() && full.ok());
+  long checks_pruned = 0, checks_full = 0;
+  for (int r = 0; r < runs; ++r) {
+    const Assignment a =
+        SampleAssignment(plane, *pruned, scenario, RunSeed(300, static_cast<std::uint64_t>(r)));
+    std::vector<std::vector<GridPose>> want, got;
+    auto w = full->Run(a, [&](int, const std::vector<GridPose>& p) { want.push_back(p); });
+    auto g = pruned->Run(a, [&](int, const std::vector<GridPose>& p) { got.push_back(p); });
+    ASSERT_TRUE(w.ok() && g.ok());
+    ASSERT_EQ(got.size(), want.size()) << plane.name() << " run " << r;
+    for (size_t step = 0; step < want.size(); ++step) {
+      for (size_t i = 0; i < want[step].size(); ++i) {
+        ASSERT_TRUE(got[step][i].alpha == want[step][i].alpha &&
+                    got[step][i].beta == want[step][i].beta)
+            << plane.name() << " run " << r << " step " << step << " robot " << i;
+      }
+    }
+    EXPECT_EQ(g->steps, w->steps);
+    EXPECT_EQ(g->moves, w->moves);
+    for (size_t i = 0; i < w->robots.size(); ++i)
+      EXPECT_EQ(g->robots[i].arrival_step, w->robots[i].arrival_step);
+    checks_pruned += g->distance_checks;
+    checks_full += w->distance_checks;
+  }
+  EXPECT_LT(2 * checks_pruned, checks_full) << plane.name();
+}
+
+TEST(Simulator, SkippedMeasurementsChangeNoDecision) {
+  ExpectSkipsChangeNothing(FocalPlane::SdssV487(), Scenario::kConstrained, 3);
+  ExpectSkipsChangeNothing(FocalPlane::SdssV487(), Scenario::kGeneralized, 3);
+  // Fiducials: a lattice with obstacles in six of its places.
+  const FocalPlane hex = *FocalPlane::Hexagonal(127);
+  std::vector<Vec2> bases, fiducials;
+  for (const RobotSite& r : hex.robots()) {
+    (r.id % 21 == 5 ? fiducials : bases).push_back(r.base);
+  }
+  ExpectSkipsChangeNothing(*FocalPlane::FromBases("hex-fid", bases, fiducials),
+                           Scenario::kGeneralized, 4);
+}
+
 TEST(Simulator, SameAssignmentSameOutcome) {
   const FocalPlane plane = FocalPlane::SdssV487();
   auto sim = Simulator::Create(plane, SimulatorParams{});
