@@ -1,4 +1,5 @@
-// astroconv bundle inspect|export-libsvm: look into a model bundle.
+// astroconv bundle inspect|merge|export-libsvm|score: look into, assemble and score a model
+// bundle.
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -9,7 +10,9 @@
 #include "core/base/json_writer.h"
 #include "core/base/status_macros.h"
 #include "core/base/utc_time.h"
+#include "core/eval/fast_evaluator.h"
 #include "core/learn/bundle_builder.h"
+#include "core/learn/bundle_score.h"
 #include "core/model/libsvm_export.h"
 #include "core/model/model_bundle.h"
 
@@ -19,7 +22,9 @@ namespace {
 constexpr char kUsage[] =
     "astroconv bundle inspect BUNDLE [--json]\n"
     "       astroconv bundle merge --data DATASET --out BUNDLE [--wok-dir DIR] [--json] SHARD...\n"
-    "       astroconv bundle export-libsvm BUNDLE --robot ID --out FILE";
+    "       astroconv bundle export-libsvm BUNDLE --robot ID --out FILE\n"
+    "       astroconv bundle score BUNDLE --data HELDOUT [--group N] [--decisions FILE.csv] "
+    "[--json]";
 
 absl::Status Inspect(const std::vector<std::string>& args) {
   Flags flags;
@@ -245,6 +250,107 @@ absl::Status Merge(const std::vector<std::string>& args) {
   return absl::OkStatus();
 }
 
+// The served model's predictions on held-out runs against their simulated outcomes (issue 14).
+absl::Status Score(const std::vector<std::string>& args) {
+  Flags flags;
+  const std::string cmd = "bundle score";
+  ASTROCONV_ASSIGN_OR_RETURN(
+      const bool go_on,
+      ParseOrHelp(cmd,
+                  "astroconv bundle score BUNDLE --data HELDOUT [--group N] [--decisions FILE.csv] "
+                  "[--json]",
+                  args,
+                  {{"data", true, "held-out runs (astroconv simulate --out, another seed)"},
+                   {"group", true, "runs a selection group (default 16)"},
+                   {"decisions", true,
+                    "write FILE.csv: run,robot,decision_value,probability,converged of every "
+                    "held-out run and robot"},
+                   {"json", false, "print JSON"}},
+                  flags));
+  if (!go_on) return absl::OkStatus();  // --help printed
+  if (flags.positional().size() != 1 || !flags.Has("data"))
+    return absl::InvalidArgumentError("give BUNDLE and --data HELDOUT");
+  ASTROCONV_ASSIGN_OR_RETURN(auto group, flags.Int("group", 16, 2, 1'000'000));
+  ASTROCONV_ASSIGN_OR_RETURN(auto bundle, LoadServableBundle(flags.positional()[0]));
+  ASTROCONV_ASSIGN_OR_RETURN(auto evaluator, FastEvaluator::Create(bundle));
+  ASTROCONV_ASSIGN_OR_RETURN(auto heldout, Dataset::Load(flags.Get("data")));
+  ASTROCONV_ASSIGN_OR_RETURN(auto s, ScoreBundle(*evaluator, heldout, static_cast<int>(group)));
+  const SwarmRateAgreement& a = s.rate;
+  if (flags.Has("decisions")) {
+    const std::string path = flags.Get("decisions");
+    std::FILE* f = std::fopen((path + ".tmp").c_str(), "w");
+    if (f == nullptr) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", path));
+    std::fprintf(f, "run,robot,decision_value,probability,converged\n");
+    const int n = bundle->robots();
+    for (size_t k = 0; k < s.decisions.size(); ++k) {
+      const int robot = static_cast<int>(k % static_cast<size_t>(n));
+      std::fprintf(f, "%zu,%d,%.17g,%.17g,%d\n", k / static_cast<size_t>(n), robot, s.decisions[k],
+                   evaluator->Probability(robot, s.decisions[k]), s.converged[k]);
+    }
+    const bool ok = std::fclose(f) == 0;
+    if (!ok || std::rename((path + ".tmp").c_str(), path.c_str()) != 0)
+      return absl::DataLossError(absl::StrFormat("%s: write failed", path));
+  }
+  if (flags.Has("json")) {
+    JsonWriter w;
+    w.BeginObject()
+        .Key("bundle")
+        .String(flags.positional()[0])
+        .Key("bundle_checksum")
+        .String(bundle->checksum())
+        .Key("support_vectors")
+        .Int(bundle->support_vectors())
+        .Key("training_runs")
+        .Int(bundle->info().training_runs)
+        .Key("data")
+        .String(flags.Get("data"))
+        .Key("runs")
+        .Int(s.runs)
+        .Key("rate_r")
+        .Double(a.r)
+        .Key("rate_r2")
+        .Double(a.r2)
+        .Key("rate_mae_pp")
+        .Double(a.mae_pp)
+        .Key("rate_bias_pp")
+        .Double(a.bias_pp)
+        .Key("rate_mae_constant_pp")
+        .Double(a.mae_constant_pp)
+        .Key("rate_sd_simulated_pp")
+        .Double(a.sd_simulated_pp)
+        .Key("rate_sd_predicted_pp")
+        .Double(a.sd_predicted_pp)
+        .Key("selection_groups")
+        .Int(a.groups)
+        .Key("selection_gain_pp")
+        .Double(a.selection_gain_pp)
+        .Key("oracle_gain_pp")
+        .Double(a.oracle_gain_pp)
+        .Key("ba_population_weighted")
+        .Double(s.robots.ba)
+        .Key("tpr")
+        .Double(s.robots.tpr)
+        .Key("tnr")
+        .Double(s.robots.tnr)
+        .Key("auc")
+        .Double(s.robots.auc)
+        .EndObject();
+    std::printf("%s\n", w.str().c_str());
+    return absl::OkStatus();
+  }
+  std::printf("%s on %d held-out runs of %s:\n", flags.positional()[0].c_str(), s.runs,
+              flags.Get("data").c_str());
+  std::printf("swarm rate: r %.3f (r2 %.3f), MAE %.2f pp (a constant: %.2f pp), bias %+.2f pp\n",
+              a.r, a.r2, a.mae_pp, a.mae_constant_pp, a.bias_pp);
+  std::printf("spread (sd): simulated %.2f pp, predicted %.2f pp\n", a.sd_simulated_pp,
+              a.sd_predicted_pp);
+  std::printf("best of %d runs, by prediction / by simulation: %+.2f / %+.2f pp (%d groups)\n",
+              static_cast<int>(group), a.selection_gain_pp, a.oracle_gain_pp, a.groups);
+  std::printf("per robot, mean over all %d: BA %.3f (TPR %.3f, TNR %.3f), AUC %.3f\n",
+              bundle->robots(), s.robots.ba, s.robots.tpr, s.robots.tnr, s.robots.auc);
+  return absl::OkStatus();
+}
+
 absl::Status BundleCommand(const std::vector<std::string>& args) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::printf("usage: %s\n", kUsage);
@@ -254,6 +360,7 @@ absl::Status BundleCommand(const std::vector<std::string>& args) {
   if (args[0] == "inspect") return Inspect(rest);
   if (args[0] == "export-libsvm") return ExportLibsvm(rest);
   if (args[0] == "merge") return Merge(rest);
+  if (args[0] == "score") return Score(rest);
   return absl::InvalidArgumentError(
       absl::StrFormat("unknown action '%s'\nusage: %s", args[0], kUsage));
 }

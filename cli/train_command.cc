@@ -24,7 +24,7 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] "
-    "[--shard K/N] [--wok-dir DIR] [--threads T] [--json]";
+    "[--first-runs N] [--shard K/N] [--wok-dir DIR] [--threads T] [--json]";
 
 }  // namespace
 
@@ -38,6 +38,9 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
       {"shard", true,
        "K/N: train only the K-th of N contiguous robot ranges and write a model shard to --out "
        "(astroconv bundle merge assembles the shards; deploy/slurm)"},
+      {"first-runs", true,
+       "N: train (and calibrate) on the dataset's first N runs only (a learning curve's "
+       "points; scripts/learning-curve.sh)"},
       BundleWokDirFlagSpec(),
   };
   for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
@@ -61,8 +64,10 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   const Scenario scenario = data->header().scenario;
   if (data->runs() < 10)
     return absl::InvalidArgumentError("a dataset of at least 10 runs is needed");
+  ASTROCONV_ASSIGN_OR_RETURN(auto first_runs,
+                             flags.Int("first-runs", data->runs(), 10, data->runs()));
   std::vector<int> train_runs, calib_runs;
-  SplitRuns(data->runs(), fraction, seed, train_runs, calib_runs);
+  SplitRuns(static_cast<int>(first_runs), fraction, seed, train_runs, calib_runs);
 
   SilenceLibsvm();
   const int robots = data->robots();

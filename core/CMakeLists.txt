@@ -6,7 +6,7 @@
 #   data   -> sim            the dataset file (HDF5)
 #   model  -> plane          what a trained predictor is (features, SVM, bundle)
 #   eval   -> model          the serving evaluator
-#   learn  -> data, model    training (libsvm), validation, tuning
+#   learn  -> data, eval     training (libsvm), validation, tuning, held-out scores of bundles
 #   plan   -> plane, eval    fields, the baseline planner (CBC), the optimizer
 #   proof  -> plan, sim      planner-bench: the planner loop's assignments, simulated
 #
@@ -69,9 +69,9 @@ endif()
 
 # Learning from a dataset: training (libsvm), k-NN, metrics, cross-validation, PCA, bundles.
 astroconv_layer(learn
-  SOURCES learn/bundle_builder.cc learn/cross_validation.cc learn/evaluation.cc learn/knn.cc learn/metrics.cc learn/pca.cc learn/tuning.cc
-          learn/svm_training.cc learn/trainer.cc
-  PUBLIC astroconv::data astroconv::model
+  SOURCES learn/bundle_builder.cc learn/bundle_score.cc learn/cross_validation.cc learn/evaluation.cc learn/knn.cc
+          learn/metrics.cc learn/pca.cc learn/tuning.cc learn/svm_training.cc learn/trainer.cc
+  PUBLIC astroconv::data astroconv::model astroconv::eval
   PRIVATE svm Eigen3::Eigen)
 
 # The planner loop: fields of targets, given assignments, the static rules, the baseline planner

@@ -172,6 +172,23 @@ expect_error "merge of different jobs" 1 "not a shard of the same job" "$BIN" da
 check "train json" [ "$(json "$WORK/train.json" 'd["robots"], d["support_vectors"] > 0, d["bundle"].endswith("learn.bundle"), "seconds" in d')" = "487 True True True" ]
 "$BIN" bundle inspect "$WORK/learn.bundle" --json >"$WORK/inspect.json"
 check "bundle inspect" [ "$(json "$WORK/inspect.json" 'd["robots"], d["scenario"], d["training_checksum"] == "'"$(json <("$BIN" dataset summary "$WORK/learn.h5" --json) 'd["outcome_checksum"]')"'"')" = "487 constrained True" ]
+# Issue 14: the served model scored on held-out runs of another seed, and the learning curve.
+"$BIN" simulate --runs 20 --seed 22 --out "$WORK/heldout.h5" --quiet >/dev/null
+"$BIN" bundle score "$WORK/learn.bundle" --data "$WORK/heldout.h5" --group 5 --json >"$WORK/score.json"
+check "bundle score json" [ "$(json "$WORK/score.json" 'd["runs"], d["selection_groups"], -1 <= d["rate_r"] <= 1, abs(d["rate_r2"] - d["rate_r"] ** 2) < 1e-12, 0 <= d["ba_population_weighted"] <= 1, d["rate_mae_constant_pp"] > 0, d["oracle_gain_pp"] >= d["selection_gain_pp"], d["support_vectors"] > 0')" = "20 4 True True True True True True" ]
+"$BIN" bundle score "$WORK/learn.bundle" --data "$WORK/heldout.h5" >"$WORK/score.txt"
+check "bundle score text" grep -q "^swarm rate: r -\?[0-9.]* (r2 [0-9.]*), MAE [0-9.]* pp (a constant: [0-9.]* pp)" "$WORK/score.txt"
+"$BIN" simulate --scenario generalized --runs 3 --seed 23 --out "$WORK/heldout-gen.h5" --quiet >/dev/null
+expect_error "bundle score: another scenario" 2 "the held-out runs are generalized; the bundle is constrained" "$BIN" bundle score "$WORK/learn.bundle" --data "$WORK/heldout-gen.h5"
+expect_error "bundle score needs --data" 2 "give BUNDLE and --data HELDOUT" "$BIN" bundle score "$WORK/learn.bundle"
+"$BIN" train --data "$WORK/learn.h5" --first-runs 30 --out "$WORK/first30.bundle" --json --quiet >"$WORK/first30.json"
+check "train --first-runs: 27 training and 3 calibration runs" [ "$(json "$WORK/first30.json" 'd["training_runs"], d["calibration_runs"]')" = "27 3" ]
+expect_error "train --first-runs beyond the dataset" 2 "first-runs" "$BIN" train --data "$WORK/learn.h5" --first-runs 61 --out "$WORK/x.bundle" --quiet
+ASTROCONV_BIN="$(dirname "$BIN")" bash "$SRC/scripts/learning-curve.sh" "$WORK/learn.h5" "$WORK/heldout.h5" "$WORK/curve" 20,60 >"$WORK/curve.log"
+check "learning curve: a point per N" [ "$(json "$WORK/curve/curve.json" '[p["first_runs"] for p in d["points"]], [p["runs"] for p in d["points"]], [p["training_runs"] for p in d["points"]]')" = "[20, 60] [20, 20] [18, 54]" ]
+check "learning curve: its table and plot" bash -c "[ \$(grep -c '^| [0-9]' '$WORK/curve/curve.md') -eq 2 ] && [ \$(stat -c %s '$WORK/curve/curve.png') -gt 10000 ]"
+check "learning curve: the 60-run point is the full bundle's score" [ "$(json "$WORK/curve/curve-60.json" 'd["rate_r"], d["ba_population_weighted"]')" = "$(json "$WORK/score.json" 'd["rate_r"], d["ba_population_weighted"]')" ]
+expect_error "learning curve: a bad point" 2 "is not a run count" bash "$SRC/scripts/learning-curve.sh" "$WORK/learn.h5" "$WORK/heldout.h5" "$WORK/curve" 20,abc
 "$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 10 --out "$WORK/r10.model" >/dev/null
 check "export-libsvm header" grep -q "^kernel_type rbf" "$WORK/r10.model"
 if command -v svm-predict >/dev/null; then

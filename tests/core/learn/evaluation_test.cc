@@ -7,8 +7,12 @@
 #include <set>
 #include <thread>
 
+#include "core/eval/fast_evaluator.h"
+#include "core/learn/bundle_builder.h"
+#include "core/learn/bundle_score.h"
 #include "core/learn/cross_validation.h"
 #include "core/learn/knn.h"
+#include "core/learn/trainer.h"
 #include "core/learn/tuning.h"
 #include "gtest/gtest.h"
 #include "tests/synthetic_dataset.h"
@@ -190,6 +194,69 @@ TEST_F(EvaluationTest, TuneCoversTheGridAndPicksByTheRules) {
   o.sigmas.clear();
   EXPECT_EQ(Tune(*data_, plane_, *features_, o).status().code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace astroconv
+
+namespace astroconv {
+namespace {
+
+// core/learn/bundle_score.h: the served model's predictions on held-out runs, by hand.
+TEST(BundleScore, RatesAndRobotFiguresAreTheEvaluatorsOnTheHeldOutRuns) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(19);
+  auto rule = [&](const Assignment& a, int i) {
+    return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x - 2.0;
+  };
+  const Dataset train = SyntheticDataset(plane, 120, Scenario::kConstrained, rule, 3);
+  const Dataset heldout = SyntheticDataset(plane, 40, Scenario::kConstrained, rule, 4);
+  const FeatureBuilder features(plane, false);
+  std::vector<int> tr, cal;
+  for (int r = 0; r < 120; ++r) (r % 6 == 0 ? cal : tr).push_back(r);
+  std::vector<RobotModel> models;
+  for (int i = 0; i < 19; ++i)
+    models.push_back(*TrainRobot(train, features, i, Hyper{0.8, 1.2, 0}, tr, cal));
+  BundleInfo info;
+  info.layout = plane.name();
+  info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
+  auto bundle = std::make_shared<const ModelBundle>(*BuildBundle(info, train, std::move(models)));
+  auto evaluator = FastEvaluator::Create(bundle);
+  ASSERT_TRUE(evaluator.ok()) << evaluator.status();
+  auto s = ScoreBundle(**evaluator, heldout, 8);
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_EQ(s->runs, 40);
+  auto ws = (*evaluator)->NewWorkspace(1);
+  std::vector<double> f(19);
+  Confusion c3;
+  for (int run = 0; run < 40; ++run) {
+    const RunRecord r = heldout.Run(run);
+    (*evaluator)->Evaluate(r.targets.data(), r.parity.data(), 1, *ws, f.data());
+    double p = 0.0, sim = 0.0;
+    for (int i = 0; i < 19; ++i) {
+      p += (*evaluator)->Probability(i, f[static_cast<size_t>(i)]);
+      sim += heldout.converged(run, i);
+    }
+    EXPECT_NEAR(s->predicted[static_cast<size_t>(run)], p / 19, 1e-12);
+    EXPECT_EQ(s->simulated[static_cast<size_t>(run)], sim / 19);
+    c3.Add(f[3] > 0.0, heldout.converged(run, 3));
+  }
+  double mean = 0.0;
+  for (double v : s->simulated) mean += v / 40;
+  const SwarmRateAgreement want = AgreeSwarmRates(s->predicted, s->simulated, mean, 8);
+  EXPECT_EQ(s->rate.r, want.r);
+  EXPECT_EQ(s->rate.mae_constant_pp, want.mae_constant_pp);
+  EXPECT_EQ(s->rate.groups, 5);
+  // The rule is learnable: the models beat a coin on held-out runs.
+  EXPECT_GT(s->robots.ba, 0.7);
+  EXPECT_LE(s->robots.ba, 1.0);
+
+  const Dataset other = SyntheticDataset(plane, 5, Scenario::kGeneralized, rule, 5);
+  EXPECT_EQ(ScoreBundle(**evaluator, other).status().code(), absl::StatusCode::kInvalidArgument);
+  const Dataset small = SyntheticDataset(
+      *FocalPlane::Hexagonal(7), 5, Scenario::kConstrained,
+      [](const Assignment&, int) { return true; }, 6);
+  EXPECT_NE(ScoreBundle(**evaluator, small).status().message().find("have 7 robots"),
+            std::string::npos);
 }
 
 }  // namespace

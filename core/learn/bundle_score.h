@@ -1,0 +1,42 @@
+// How a bundle's predictions, computed exactly as the server computes them (the serving
+// evaluator), agree with simulated outcomes on held-out runs (issue 14): the swarm rate's
+// Pearson r and r², its MAE against a constant, the spreads, the selection gains of groups of
+// runs, and per-robot balanced accuracy over every robot of the layout (so its mean is the
+// population-weighted figure).
+#ifndef ASTROCONV_CORE_LEARN_BUNDLE_SCORE_H_
+#define ASTROCONV_CORE_LEARN_BUNDLE_SCORE_H_
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/data/dataset.h"
+#include "core/eval/fast_evaluator.h"
+#include "core/learn/metrics.h"
+
+namespace astroconv {
+
+struct BundleScore {
+  int runs = 0;
+  // Per held-out run: the simulated converged fraction and the predicted rate (the mean
+  // calibrated probability). The constant predictor is the held-out runs' own mean rate: the
+  // best-placed constant, stricter than the training runs' mean.
+  std::vector<double> simulated, predicted;
+  SwarmRateAgreement rate;
+  // Means over the layout's robots of each robot's held-out metrics (decision > 0 against
+  // converged; AUC of the decision values). Robots whose held-out runs have one class only
+  // count where the figure is defined.
+  Metrics robots;
+  // Per held-out run and robot (run-major, robots() a run): the decision value and the
+  // simulated outcome, for analyses of the served predictions.
+  std::vector<double> decisions;
+  std::vector<std::uint8_t> converged;
+};
+
+// Errors: INVALID_ARGUMENT when `heldout` has another robot count, other bases (1e-9 mm) or
+// another scenario than the bundle, or no complete run.
+absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Dataset& heldout,
+                                        int group = 16);
+
+}  // namespace astroconv
+
+#endif  // ASTROCONV_CORE_LEARN_BUNDLE_SCORE_H_
