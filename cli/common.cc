@@ -60,9 +60,11 @@ std::vector<FlagSpec> JobFlagSpecs() {
 std::vector<FlagSpec> FeatureFlagSpecs() {
   return {
       {"features", true,
-       "feature set: paper (eq. cons/gen, default) or clearance (paper + target-pose clearances)"},
+       "feature set: paper (eq. cons/gen, default), clearance (paper + target-pose clearances) or "
+       "approach (paper + closest approaches along the free paths)"},
       {"clearance-clip", true,
-       "clearance features are clipped to [0, MM] (default 1 = the simulator's repulsion range)"},
+       "clearance features are clipped to [0, MM], approach features to [-4, MM] (default 1 = the "
+       "simulator's repulsion range)"},
   };
 }
 

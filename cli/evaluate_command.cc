@@ -291,6 +291,10 @@ std::string ReportMarkdown(const Report& rep, const Evaluation& e, const HyperTa
       rep.features.set == FeatureSet::kClearance
           ? absl::StrFormat(" (the paper's, plus target-pose clearances clipped to %.2f mm)",
                             rep.features.clearance_clip_mm)
+      : rep.features.set == FeatureSet::kApproach
+          ? absl::StrFormat(" (the paper's, plus the closest approaches along the free paths "
+                            "clipped to [%.1f, %.2f] mm)",
+                            kApproachFloorMm, rep.features.clearance_clip_mm)
           : std::string(" (the paper's eq. cons / eq. gen)"));
   md += absl::StrFormat(
       "%d runs x %d robots; %d-fold cross-validation (seeded shuffle, seed %d, contiguous folds); "

@@ -4,7 +4,8 @@
 # build (scripts/build.sh). A recipe of the real wok (LAYOUT=sdss-v-apo) needs the SDSS-V tables
 # (wokCoords.csv, positionerTable.csv, fiducialCoords.csv, from SDSS's public kaiju repository,
 # python/kaiju/etc/): WOK_DIR=path/to/kaiju/python/kaiju/etc. RUNS=N overrides the recipe's
-# run count (a quick trial of a recipe; the bundle is then not the recipe's).
+# run count (a quick trial of a recipe; the bundle is then not the recipe's). With HELDOUT_RUNS the
+# bundle is scored on held-out runs of HELDOUT_SEED and the figures printed.
 # Usage: scripts/make-bundle.sh NAME   (e.g. default, sdss-v-apo)
 set -euo pipefail
 # WOK_DIR as the caller meant it, before the cd to the tree's root.
@@ -16,6 +17,7 @@ NAME="${1:?usage: scripts/make-bundle.sh NAME (models/NAME.recipe)}"
 RECIPE="models/$NAME.recipe"
 [ -f "$RECIPE" ] || { echo "make-bundle: no recipe $RECIPE" >&2; exit 2; }
 RUNS_OVERRIDE="${RUNS:-}"
+FEATURES="" CLIP="" HELDOUT_RUNS="" HELDOUT_SEED=""
 # shellcheck disable=SC1090
 source <(grep -E '^[A-Z_]+=' "$RECIPE")
 RUNS="${RUNS_OVERRIDE:-$RUNS}"
@@ -28,9 +30,19 @@ if [ "$LAYOUT" = "sdss-v-apo" ]; then
   # The bundle records the tables' positioner and hole ids and fiducials.
   NAME_FLAGS=(--wok-dir "$WOK_DIR")
 fi
+# Optional recipe keys: FEATURES (paper, clearance, approach) and CLIP (--clearance-clip).
+FEATURE_FLAGS=()
+if [ -n "$FEATURES" ]; then FEATURE_FLAGS+=(--features "$FEATURES"); fi
+if [ -n "$CLIP" ]; then FEATURE_FLAGS+=(--clearance-clip "$CLIP"); fi
 mkdir -p data
 if [ ! -f "models/$NAME.bundle" ]; then
   "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$RUNS" --seed "$SEED" --out "data/$NAME.h5" --resume
-  "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" "${NAME_FLAGS[@]}" --out "models/$NAME.bundle"
+  "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" "${FEATURE_FLAGS[@]}" "${NAME_FLAGS[@]}" --out "models/$NAME.bundle"
 fi
 "$BIN" bundle inspect "models/$NAME.bundle"
+# HELDOUT_RUNS and HELDOUT_SEED: runs of another seed the bundle is scored on as the server
+# predicts (astroconv bundle score): the swarm rate's r is what a planner steers by (issue 14).
+if [ -n "$HELDOUT_RUNS" ]; then
+  "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$HELDOUT_RUNS" --seed "$HELDOUT_SEED" --out "data/$NAME-heldout.h5" --resume --quiet >/dev/null
+  "$BIN" bundle score "models/$NAME.bundle" --data "data/$NAME-heldout.h5"
+fi

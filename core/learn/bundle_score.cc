@@ -11,11 +11,12 @@ absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Da
   const ModelBundle& b = evaluator.bundle();
   const int n = b.robots();
   if (heldout.robots() != n) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "the held-out runs have %d robots; the bundle %d", heldout.robots(), n));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("the held-out runs have %d robots; the bundle %d", heldout.robots(), n));
   }
   for (int i = 0; i < n; ++i) {
-    const Vec2 p = heldout.header().bases[static_cast<size_t>(i)], q = b.bases()[static_cast<size_t>(i)];
+    const Vec2 p = heldout.header().bases[static_cast<size_t>(i)],
+               q = b.bases()[static_cast<size_t>(i)];
     if (!(std::abs(p.x - q.x) <= 1e-9 && std::abs(p.y - q.y) <= 1e-9)) {
       return absl::InvalidArgumentError(absl::StrFormat(
           "robot %d's base differs between the held-out runs (%s) and the bundle (%s)", i,
@@ -23,9 +24,9 @@ absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Da
     }
   }
   if (heldout.header().scenario != b.info().scenario) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "the held-out runs are %s; the bundle is %s", ScenarioName(heldout.header().scenario),
-        ScenarioName(b.info().scenario)));
+    return absl::InvalidArgumentError(absl::StrFormat("the held-out runs are %s; the bundle is %s",
+                                                      ScenarioName(heldout.header().scenario),
+                                                      ScenarioName(b.info().scenario)));
   }
   std::vector<int> runs;
   for (int r = 0; r < heldout.runs(); ++r)

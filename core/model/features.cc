@@ -1,7 +1,9 @@
 #include "core/model/features.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string>
 
@@ -10,14 +12,23 @@
 namespace astroconv {
 
 std::string_view FeatureSetName(FeatureSet set) {
-  return set == FeatureSet::kClearance ? "clearance" : "paper";
+  switch (set) {
+    case FeatureSet::kClearance:
+      return "clearance";
+    case FeatureSet::kApproach:
+      return "approach";
+    case FeatureSet::kPaper:
+      break;
+  }
+  return "paper";
 }
 
 absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name) {
   if (name == "paper") return FeatureSet::kPaper;
   if (name == "clearance") return FeatureSet::kClearance;
-  return absl::InvalidArgumentError(
-      absl::StrFormat("unknown feature set '%s' (expected paper or clearance)", std::string(name)));
+  if (name == "approach") return FeatureSet::kApproach;
+  return absl::InvalidArgumentError(absl::StrFormat(
+      "unknown feature set '%s' (expected paper, clearance or approach)", std::string(name)));
 }
 
 FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, ParityEncoding encoding,
@@ -35,7 +46,7 @@ FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, Parity
 
 int FeatureBuilder::Dimension(int robot) const {
   const int n = static_cast<int>(Neighbourhood(robot).size());
-  return n * PerRobot() + (options_.set == FeatureSet::kClearance ? n - 1 : 0);
+  return n * PerRobot() + (HasPairFeatures(options_.set) ? n - 1 : 0);
 }
 
 void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, double* out) const {
@@ -45,8 +56,14 @@ void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, d
     *out++ = t.y;
     if (with_parity_) *out++ = parity[id] == Parity::kClockwise ? 0.0 : 1.0;
   }
-  if (options_.set != FeatureSet::kClearance) return;
+  if (!HasPairFeatures(options_.set)) return;
   const std::vector<int>& hood = Neighbourhood(robot);
+  if (options_.set == FeatureSet::kApproach) {
+    for (size_t j = 1; j < hood.size(); ++j) {
+      *out++ = PairFeature(std::min(robot, hood[j]), std::max(robot, hood[j]), targets, parity);
+    }
+    return;
+  }
   const std::optional<Segment> own = TargetBetaArm(robot, targets[robot], parity[robot]);
   for (size_t j = 1; j < hood.size(); ++j) {
     const std::optional<Segment> other = TargetBetaArm(hood[j], targets[hood[j]], parity[hood[j]]);
@@ -68,6 +85,74 @@ double FeatureBuilder::ClippedClearance(const std::optional<Segment>& a,
                                         const std::optional<Segment>& b) const {
   if (!a || !b) return options_.clearance_clip_mm;
   return std::clamp(options_.collision.RobotClearance(*a, *b), 0.0, options_.clearance_clip_mm);
+}
+
+namespace {
+
+// A robot's pose after `t` degrees of its free path: each joint one step a tick toward the
+// target, alpha the short way from 0, beta from the folded 180.
+Pose FreePathPose(const Pose& target, double t) {
+  double da = std::fmod(target.alpha_deg, 360.0);
+  if (da > 180.0) da -= 360.0;
+  const double db = target.beta_deg - 180.0;
+  const double a = std::copysign(std::min(t, std::abs(da)), da);
+  const double b = 180.0 + std::copysign(std::min(t, std::abs(db)), db);
+  return {a < 0.0 ? a + 360.0 : a, b};
+}
+
+}  // namespace
+
+double FeatureBuilder::PairFeature(int lo, int hi, const Vec2* targets,
+                                   const Parity* parity) const {
+  if (options_.set != FeatureSet::kApproach) {
+    return ClippedClearance(TargetBetaArm(lo, targets[lo], parity[lo]),
+                            TargetBetaArm(hi, targets[hi], parity[hi]));
+  }
+  return ClippedApproach(ApproachPath(lo, targets[lo], parity[lo]),
+                         ApproachPath(hi, targets[hi], parity[hi]));
+}
+
+std::vector<Segment> FeatureBuilder::ApproachPath(int id, Vec2 target, Parity parity) const {
+  const Vec2 base = bases_[static_cast<size_t>(id)];
+  auto pose = InverseKinematics(options_.arms, base, target, parity);
+  std::vector<Segment> path;
+  if (!pose.ok()) return path;  // a query's unreachable target
+  double da = std::fmod(pose->alpha_deg, 360.0);
+  if (da > 180.0) da -= 360.0;
+  const double span = std::max(std::abs(da), std::abs(pose->beta_deg - 180.0));
+  // Sample k at k steps; the one at or past the span is the target pose (FreePathPose clamps each
+  // joint at its target).
+  const int samples = static_cast<int>(std::ceil(span / kApproachStepDeg)) + 1;
+  path.reserve(static_cast<size_t>(samples));
+  for (int k = 0; k < samples; ++k)
+    path.push_back(BetaArm(options_.arms, base, FreePathPose(*pose, k * kApproachStepDeg)));
+  return path;
+}
+
+double FeatureBuilder::ClippedApproach(const std::vector<Segment>& a,
+                                       const std::vector<Segment>& b) const {
+  const double clip = options_.clearance_clip_mm;
+  if (a.empty() || b.empty()) return clip;
+  // From one sample to the next every point of either arm moves at most (l1 + l2) da + l2 db
+  // (radians), so the clearance changes by at most twice that: a sample that must lie at or
+  // above the clip is not computed (the clipped minimum is the same).
+  const double step_rad = kApproachStepDeg * std::numbers::pi / 180.0;
+  const double per_step =
+      2.0 * ((options_.arms.alpha_mm + options_.arms.beta_mm) + options_.arms.beta_mm) * step_rad +
+      1e-9;
+  const int last = static_cast<int>(std::max(a.size(), b.size())) - 1;
+  const int na = static_cast<int>(a.size()) - 1, nb = static_cast<int>(b.size()) - 1;
+  double closest = std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= last;) {
+    const double c = options_.collision.RobotClearance(a[static_cast<size_t>(std::min(k, na))],
+                                                       b[static_cast<size_t>(std::min(k, nb))]);
+    closest = std::min(closest, c);
+    if (k == last) break;
+    // The next sample that could fall below the clip (the last one is always looked at).
+    const int skip = c > clip ? static_cast<int>((c - clip) / per_step) : 0;
+    k = std::min(last, k + 1 + skip);
+  }
+  return std::clamp(closest, kApproachFloorMm, clip);
 }
 
 FeatureScaling FeatureBuilder::FitScaling(int robot, const std::vector<double>& rows) const {

@@ -11,6 +11,12 @@
 // default clip is the simulator's repulsion range (1 mm): a pair whose final poses lie closer
 // than that still pushes each other when both arrive, which is where deadlocks form. Scaled to
 // [-1, 1] like the coordinates. A target out of reach (only a query can have one) counts as clear.
+//
+// Optional feature set "approach" (issue 14 §2): the same places, but each pair's value is the
+// closest the two beta arms come along their free paths, each robot's joints turning one step a
+// tick from the folded pose toward its target pose (alpha the short way), sampled every
+// kApproachStepDeg and at the end, as clearance (distance - 2 * buffer) clipped to
+// [kApproachFloorMm, clip]: where the paths cross, not only where they end.
 #ifndef ASTROCONV_CORE_MODEL_FEATURES_H_
 #define ASTROCONV_CORE_MODEL_FEATURES_H_
 
@@ -40,9 +46,13 @@ inline double MinMaxScale(double value, double min, double span) {
   return span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0;
 }
 
-enum class FeatureSet { kPaper = 0, kClearance = 1 };
+enum class FeatureSet { kPaper = 0, kClearance = 1, kApproach = 2 };
+inline constexpr double kApproachStepDeg = 3.0;
+inline constexpr double kApproachFloorMm = -4.0;
+// Whether the set adds one feature per neighbour pair (clearance, approach).
+inline bool HasPairFeatures(FeatureSet set) { return set != FeatureSet::kPaper; }
 
-std::string_view FeatureSetName(FeatureSet set);  // "paper", "clearance"
+std::string_view FeatureSetName(FeatureSet set);  // "paper", "clearance", "approach"
 // Error: INVALID_ARGUMENT naming the accepted values.
 absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name);
 
@@ -80,6 +90,14 @@ class FeatureBuilder {
   // `target` (none when out of reach), and the clipped clearance of two such arms.
   std::optional<Segment> TargetBetaArm(int id, Vec2 target, Parity parity) const;
   double ClippedClearance(const std::optional<Segment>& a, const std::optional<Segment>& b) const;
+  // The pair feature of robots lo < hi for the set's kind (clearance: ClippedClearance of the
+  // target arms; approach: the clipped closest approach along the free paths).
+  double PairFeature(int lo, int hi, const Vec2* targets, const Parity* parity) const;
+  // The approach feature's parts: robot `id`'s beta arm at each sample of its free path to
+  // `target` (kApproachStepDeg apart, the last at the target; empty when out of reach), and the
+  // clipped closest approach of two such paths (the shorter one waits at its end).
+  std::vector<Segment> ApproachPath(int id, Vec2 target, Parity parity) const;
+  double ClippedApproach(const std::vector<Segment>& a, const std::vector<Segment>& b) const;
 
   // Ranges of the coordinate features over `rows` (row-major, Dimension(robot) wide).
   FeatureScaling FitScaling(int robot, const std::vector<double>& rows) const;

@@ -130,7 +130,8 @@ absl::Status Evaluator::Init() {
   robots_ = b.robots();
   runs_ = b.stored_runs();
   padded_runs_ = (runs_ + kB - 1) / kB * kB;
-  clearance_ = fb.options().set == FeatureSet::kClearance;
+  clearance_ = HasPairFeatures(fb.options().set);
+  approach_ = fb.options().set == FeatureSet::kApproach;
 
   ASTROCONV_RETURN_IF_ERROR(RegisterSources());
   ASTROCONV_RETURN_IF_ERROR(StoreSupportVectorValues());
@@ -222,28 +223,54 @@ absl::Status Evaluator::StoreSupportVectorValues() {
   // The support-vector runs' scaled values, component-major, and the dense coefficients.
   const size_t pr = static_cast<size_t>(padded_runs_);
   values_.assign(components_.size() * pr, 0);
-  std::vector<std::optional<Segment>> arms(static_cast<size_t>(robots_));
-  std::vector<Vec2> targets(static_cast<size_t>(robots_));
-  std::vector<Parity> parities(static_cast<size_t>(robots_));
-  std::vector<double> v(components_.size());
   max_abs_value_.assign(components_.size(), 0.0);  // for the fixed-point bound below
-  for (int r = 0; r < runs_; ++r) {
-    for (int j = 0; j < robots_; ++j) {
-      targets[static_cast<size_t>(j)] = b.run_target(r, j);
-      parities[static_cast<size_t>(j)] = b.run_parity(r, j);
-    }
-    ComponentValues(targets.data(), parities.data(), arms, v.data());
-    for (size_t c = 0; c < components_.size(); ++c) {
-      const double units = std::nearbyint(v[c] * kUnits);  // == ServedFeature(v) * kUnits
-      if (!(std::abs(units) <= 32767.0)) {
-        return absl::FailedPreconditionError(
-            absl::StrFormat("bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the "
-                            "bundle's scaling is broken",
-                            r, v[c]));
+  // The runs' features are independent (approach features cost milliseconds a run): computed on
+  // every core, each thread a contiguous range of runs, its own maxima, merged after.
+  const int threads = std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1,
+                                 std::max(1, std::min(8, runs_)));
+  std::vector<std::vector<double>> max_abs(static_cast<size_t>(threads),
+                                           std::vector<double>(components_.size(), 0.0));
+  std::vector<int> bad_run(static_cast<size_t>(threads), -1);
+  std::vector<double> bad_value(static_cast<size_t>(threads), 0.0);
+  auto work = [&](int t) {
+    PairScratch scratch;
+    std::vector<Vec2> targets(static_cast<size_t>(robots_));
+    std::vector<Parity> parities(static_cast<size_t>(robots_));
+    std::vector<double> v(components_.size());
+    const int first = static_cast<int>(static_cast<long>(runs_) * t / threads);
+    const int last = static_cast<int>(static_cast<long>(runs_) * (t + 1) / threads);
+    std::vector<double>& m = max_abs[static_cast<size_t>(t)];
+    for (int r = first; r < last; ++r) {
+      for (int j = 0; j < robots_; ++j) {
+        targets[static_cast<size_t>(j)] = b.run_target(r, j);
+        parities[static_cast<size_t>(j)] = b.run_parity(r, j);
       }
-      values_[ValueIndex(c, r)] = static_cast<std::int16_t>(units);
-      max_abs_value_[c] = std::max(max_abs_value_[c], std::abs(units));
+      ComponentValues(targets.data(), parities.data(), scratch, v.data());
+      for (size_t c = 0; c < components_.size(); ++c) {
+        const double units = std::nearbyint(v[c] * kUnits);  // == ServedFeature(v) * kUnits
+        if (!(std::abs(units) <= 32767.0)) {
+          bad_run[static_cast<size_t>(t)] = r;
+          bad_value[static_cast<size_t>(t)] = v[c];
+          return;
+        }
+        values_[ValueIndex(c, r)] = static_cast<std::int16_t>(units);
+        m[c] = std::max(m[c], std::abs(units));
+      }
     }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (std::thread& th : pool) th.join();
+  for (int t = 0; t < threads; ++t) {  // the lowest run first: the same error whatever the cores
+    if (bad_run[static_cast<size_t>(t)] >= 0) {
+      return absl::FailedPreconditionError(
+          absl::StrFormat("bundle: run %d: a scaled feature (%g) is outside [-2, 2]; the "
+                          "bundle's scaling is broken",
+                          bad_run[static_cast<size_t>(t)], bad_value[static_cast<size_t>(t)]));
+    }
+    for (size_t c = 0; c < components_.size(); ++c)
+      max_abs_value_[c] = std::max(max_abs_value_[c], max_abs[static_cast<size_t>(t)][c]);
   }
   for (int i = 0; i < robots_; ++i) {
     if (models_[static_cast<size_t>(i)].has_support_vectors) active_.push_back(i);
@@ -374,7 +401,8 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
   ws->acc.assign(static_cast<size_t>(Chunks()) * static_cast<size_t>(ws->max_batch) *
                      static_cast<size_t>(robots_),
                  0.0);
-  ws->arms.resize(static_cast<size_t>(robots_));
+  ws->pair_scratch.arms.resize(static_cast<size_t>(robots_));
+  ws->pair_scratch.paths.resize(static_cast<size_t>(robots_));
   const size_t b = static_cast<size_t>(ws->max_batch);
   ws->copy_from.assign(b * static_cast<size_t>(robots_), 0);
   ws->todo.assign(b * static_cast<size_t>(robots_), 0);
@@ -394,19 +422,32 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
   return ws;
 }
 
-void Evaluator::ComponentValues(const Vec2* targets, const Parity* parity,
-                                std::vector<std::optional<Segment>>& arms, double* out) const {
+void Evaluator::ComponentValues(const Vec2* targets, const Parity* parity, PairScratch& scratch,
+                                double* out) const {
   const FeatureBuilder& fb = bundle_->features();
-  if (clearance_) {
+  const size_t n = static_cast<size_t>(robots_);
+  if (approach_) {
+    scratch.paths.resize(n);
     for (int j = 0; j < robots_; ++j)
-      arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
+      scratch.paths[static_cast<size_t>(j)] = fb.ApproachPath(j, targets[j], parity[j]);
+  } else if (clearance_) {
+    scratch.arms.resize(n);
+    for (int j = 0; j < robots_; ++j)
+      scratch.arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
   }
   for (size_t c = 0; c < components_.size(); ++c) {
     const Component& k = components_[c];
-    out[c] = k.kind == Component::kClearance
-                 ? ComponentValue(k, targets, parity, arms[static_cast<size_t>(k.robot)],
-                                  arms[static_cast<size_t>(k.other)])
-                 : ComponentValue(k, targets, parity, std::nullopt, std::nullopt);
+    if (k.kind != Component::kClearance) {
+      out[c] = ComponentValue(k, targets, parity, std::nullopt, std::nullopt);
+    } else if (approach_) {
+      // The same value as FeatureBuilder::PairFeature, from the paths computed once.
+      out[c] = MinMaxScale(fb.ClippedApproach(scratch.paths[static_cast<size_t>(k.robot)],
+                                              scratch.paths[static_cast<size_t>(k.other)]),
+                           k.min, k.span);
+    } else {
+      out[c] = ComponentValue(k, targets, parity, scratch.arms[static_cast<size_t>(k.robot)],
+                              scratch.arms[static_cast<size_t>(k.other)]);
+    }
   }
 }
 
@@ -424,6 +465,8 @@ double Evaluator::ComponentValue(const Component& k, const Vec2* targets, const 
     case Component::kClearance:
       break;
   }
+  if (approach_)
+    return MinMaxScale(fb.PairFeature(k.robot, k.other, targets, parity), k.min, k.span);
   return MinMaxScale(fb.ClippedClearance(arm, other_arm), k.min, k.span);
 }
 
@@ -442,7 +485,7 @@ bool Evaluator::ScaleVariant(const Vec2* reference_targets, const Parity* refere
       continue;
     for (int c : robot_components_[static_cast<size_t>(j)]) {
       const Component& k = components_[static_cast<size_t>(c)];
-      q[c] = (k.kind == Component::kClearance
+      q[c] = (k.kind == Component::kClearance && !approach_
                   ? ComponentValue(k, targets, parity,
                                    fb.TargetBetaArm(k.robot, targets[k.robot], parity[k.robot]),
                                    fb.TargetBetaArm(k.other, targets[k.other], parity[k.other]))
@@ -480,7 +523,7 @@ bool Evaluator::SourceFits(const Source& so, const double* q) const {
 void Evaluator::ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws,
                            double* q) const {
   // The query is not rounded: the values FeatureBuilder::Scale gives, in units of the quantum.
-  ComponentValues(targets, parity, ws.arms, q);
+  ComponentValues(targets, parity, ws.pair_scratch, q);
   for (size_t c = 0; c < components_.size(); ++c) q[c] *= kUnits;
 }
 

@@ -20,17 +20,23 @@
 namespace astroconv::internal {
 
 // One caller's buffers for up to max_batch assignments (FastEvaluator::Workspace holds one).
+// Per-robot parts of the pair features, computed once per assignment.
+struct PairScratch {
+  std::vector<std::optional<Segment>> arms;  // clearance: each robot's arm at its target
+  std::vector<std::vector<Segment>> paths;   // approach: each robot's free path
+};
+
 struct WorkspaceBuffers {
   int max_batch = 0;
   int max_threads = 1;
   int threads = 1;
-  std::vector<double> query;                 // max_batch x components
-  int group = 1;                             // candidates evaluated together (kMaxGroup at most)
-  std::vector<std::int32_t> d;               // threads x group x sources x kBlockRuns
-  std::vector<double> exact_d;               // sources x kBlockRuns (queries evaluated in double)
-  std::vector<std::uint8_t> exact;           // max_batch: candidate c is evaluated in double
-  std::vector<double> acc;                   // chunks x max_batch x robots
-  std::vector<std::optional<Segment>> arms;  // robots (clearance features)
+  std::vector<double> query;        // max_batch x components
+  int group = 1;                    // candidates evaluated together (kMaxGroup at most)
+  std::vector<std::int32_t> d;      // threads x group x sources x kBlockRuns
+  std::vector<double> exact_d;      // sources x kBlockRuns (queries evaluated in double)
+  std::vector<std::uint8_t> exact;  // max_batch: candidate c is evaluated in double
+  std::vector<double> acc;          // chunks x max_batch x robots
+  PairScratch pair_scratch;         // robots' target arms or approach paths
   // Batches: the candidate whose result model i of candidate c copies (c: computed), and per
   // candidate the models and sources to compute.
   std::vector<int> copy_from;      // max_batch x robots
@@ -86,9 +92,10 @@ class Evaluator {
   void ChooseFixedPointUnit();
   // 4. Each model's coefficients per block: its two most common values as masks, the rest listed.
   absl::Status StoreCoefficients();
-  // The scaled value of every component for one assignment (`arms`: robots entries, scratch).
-  void ComponentValues(const Vec2* targets, const Parity* parity,
-                       std::vector<std::optional<Segment>>& arms, double* out) const;
+  // The scaled value of every component for one assignment (`scratch`: per robot, its arm at
+  // the target for clearance features, its free path for approach features).
+  void ComponentValues(const Vec2* targets, const Parity* parity, PairScratch& scratch,
+                       double* out) const;
   // One component's value (unscaled by kUnits); `arm` and `other_arm`: the pair's beta arms at
   // their targets, for kClearance only.
   struct Component;
@@ -166,8 +173,9 @@ class Evaluator {
   std::shared_ptr<const ModelBundle> bundle_;
   int robots_ = 0;
   int runs_ = 0;
-  int padded_runs_ = 0;  // runs rounded up to a whole block
-  bool clearance_ = false;
+  int padded_runs_ = 0;     // runs rounded up to a whole block
+  bool clearance_ = false;  // pair features (clearance or approach)
+  bool approach_ = false;   // ... computed along the free paths (FeatureBuilder::PairFeature)
   std::vector<Source> sources_;
   std::vector<Component> components_;
   std::vector<Model> models_;

@@ -131,7 +131,8 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
 INSTANTIATE_TEST_SUITE_P(
     ScenariosAndFeatures, EvaluatorVsLibsvm,
     ::testing::Combine(::testing::Values(Scenario::kConstrained, Scenario::kGeneralized),
-                       ::testing::Values(FeatureSet::kPaper, FeatureSet::kClearance)),
+                       ::testing::Values(FeatureSet::kPaper, FeatureSet::kClearance,
+                                         FeatureSet::kApproach)),
     [](const auto& p) {
       return std::string(ScenarioName(std::get<0>(p.param))) + "_" +
              std::string(FeatureSetName(std::get<1>(p.param)));
@@ -314,11 +315,13 @@ TEST(FastEvaluator, ClearanceBundlesOfFewRunsAreServable) {
   for (Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
     for (int runs : {3, 7, 12, 40}) {
       for (double clip_mm : {1.0, 30.0}) {  // 30 mm: no clearance ever reaches the clip
-        const auto bundle =
-            TrainBundle(plane, scenario, FeatureSet::kClearance, true, runs, clip_mm);
-        auto evaluator = FastEvaluator::Create(bundle);
-        EXPECT_TRUE(evaluator.ok()) << ScenarioName(scenario) << ", " << runs << " runs, clip "
-                                    << clip_mm << ": " << evaluator.status();
+        for (FeatureSet set : {FeatureSet::kClearance, FeatureSet::kApproach}) {
+          const auto bundle = TrainBundle(plane, scenario, set, true, runs, clip_mm);
+          auto evaluator = FastEvaluator::Create(bundle);
+          EXPECT_TRUE(evaluator.ok())
+              << ScenarioName(scenario) << ", " << runs << " runs, clip " << clip_mm << ", "
+              << FeatureSetName(set) << ": " << evaluator.status();
+        }
       }
     }
   }
@@ -329,8 +332,10 @@ TEST(FastEvaluator, ClearanceBundlesOfFewRunsAreServable) {
 // a target far out (evaluated in double); and a far-out reference is never copied from.
 TEST(FastEvaluator, VariantsOfAKnownReferenceEqualSingleQueriesBitForBit) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
-  for (const Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
-    const auto bundle = TrainBundle(plane, scenario, FeatureSet::kClearance);
+  for (const auto& [scenario, set] : {std::pair{Scenario::kConstrained, FeatureSet::kClearance},
+                                      std::pair{Scenario::kGeneralized, FeatureSet::kClearance},
+                                      std::pair{Scenario::kGeneralized, FeatureSet::kApproach}}) {
+    const auto bundle = TrainBundle(plane, scenario, set);
     for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
       auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = isa});
       ASSERT_TRUE(evaluator.ok()) << evaluator.status();

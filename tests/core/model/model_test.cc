@@ -109,6 +109,62 @@ TEST(FeatureBuilder, ClearanceFeatures) {
 
 // With parity, the clearance features follow the parity-coded block and are scaled as
 // coordinates, even where their index is 2 mod 3.
+// The approach feature by hand (issue 14 §2): robot 0 at the origin goes from folded to
+// stretched along +x (beta 180 -> 0, alpha 0), its tip sweeping a half circle of radius 15 about
+// (7.4, 0) through (7.4, 15); robot 1, folded at (7.4, 30), stays: its arm lies on y = 30 from
+// x -0.2 to 14.8. Closest on the way at beta 90 (15 mm apart, clearance 11); at the end 30 apart.
+TEST(FeatureBuilder, ApproachFeatureIsTheClosestOnTheFreePaths) {
+  auto plane = FocalPlane::FromBases("two", {{0, 0}, {7.4, 30}});
+  ASSERT_TRUE(plane.ok());
+  FeatureOptions o;
+  o.set = FeatureSet::kApproach;
+  o.clearance_clip_mm = 30.0;
+  const FeatureBuilder approach(*plane, false, ParityEncoding{}, o);
+  o.set = FeatureSet::kClearance;
+  const FeatureBuilder clearance(*plane, false, ParityEncoding{}, o);
+  const Vec2 targets[2] = {{22.4 - 1e-9, 0.0}, {-0.2, 30.0}};
+  const Parity parity[2] = {Parity::kClockwise, Parity::kClockwise};
+  // (The target 1e-9 mm inside the reach puts alpha 7e-4 degrees off 0: 1e-4 mm.)
+  EXPECT_NEAR(approach.PairFeature(0, 1, targets, parity), 11.0, 1e-3);
+  EXPECT_NEAR(clearance.PairFeature(0, 1, targets, parity), 26.0, 1e-3);
+  // Both folded: no path, the approach is the folded poses' clearance (7.4 apart less 4).
+  auto side = FocalPlane::FromBases("side", {{0, 0}, {22.4, 0}});
+  const FeatureBuilder near(*side, false, ParityEncoding{}, [] {
+    FeatureOptions f;
+    f.set = FeatureSet::kApproach;
+    f.clearance_clip_mm = 20.0;
+    return f;
+  }());
+  const Vec2 folded[2] = {{-7.6, 0.0}, {14.8, 0.0}};
+  EXPECT_NEAR(near.PairFeature(0, 1, folded, parity), 3.4, 1e-6);
+  // The path ends at the targets: never farther than the target poses' clearance; clipped below
+  // at kApproachFloorMm and above at the clip.
+  const FocalPlane hex = *FocalPlane::Hexagonal(19);
+  FeatureOptions d;
+  d.set = FeatureSet::kApproach;
+  const FeatureBuilder a19(hex, false, ParityEncoding{}, d);
+  d.set = FeatureSet::kClearance;
+  const FeatureBuilder c19(hex, false, ParityEncoding{}, d);
+  Rng rng(3);
+  for (int k = 0; k < 200; ++k) {
+    std::vector<Vec2> t(19);
+    std::vector<Parity> p(19, Parity::kClockwise);
+    for (int i = 0; i < 19; ++i) {
+      const double r = rng.Uniform(7.7, 22.3), th = rng.Uniform(0.0, 6.283185307179586);
+      t[static_cast<size_t>(i)] = hex.robot(i).base + Vec2{r * std::cos(th), r * std::sin(th)};
+    }
+    for (int j : hex.robot(0).neighbours) {
+      const double ap = a19.PairFeature(0, j, t.data(), p.data());
+      EXPECT_LE(ap, c19.PairFeature(0, j, t.data(), p.data()) + 1e-12);
+      EXPECT_GE(ap, kApproachFloorMm);
+      EXPECT_LE(ap, 1.0);
+    }
+  }
+  EXPECT_EQ(FeatureSetName(FeatureSet::kApproach), "approach");
+  EXPECT_EQ(ParseFeatureSet("approach").value(), FeatureSet::kApproach);
+  EXPECT_EQ(a19.Dimension(0), 2 * 7 + 6);
+}
+
 TEST(FeatureBuilder, ClearanceFeaturesAreScaledAfterParities) {
   const FocalPlane plane = *FocalPlane::Hexagonal(3);
   const FeatureBuilder gen(plane, true, ParityEncoding{}, Clearance());
