@@ -35,14 +35,31 @@ FEATURE_FLAGS=()
 if [ -n "$FEATURES" ]; then FEATURE_FLAGS+=(--features "$FEATURES"); fi
 if [ -n "$CLIP" ]; then FEATURE_FLAGS+=(--clearance-clip "$CLIP"); fi
 mkdir -p data
+# What the dataset and the bundle were made from: a file made from another recipe (an older
+# default, a RUNS trial) is made again, not reused; an old dataset is kept beside as .old.
+DATA_SUM=$(printf '%s\n' "$LAYOUT" "$SCENARIO" "$RUNS" "$SEED" | sha256sum | cut -c1-16)
+BUNDLE_SUM=$(printf '%s\n' "$DATA_SUM" "$HYPER" "$FEATURES" "$CLIP" | cat - "$HYPER" | sha256sum | cut -c1-16)
+if [ -f "data/$NAME.h5" ] && [ "$(cat "data/$NAME.h5.recipe" 2>/dev/null)" != "$DATA_SUM" ]; then
+  echo "make-bundle: data/$NAME.h5 is not $RECIPE's dataset: kept as data/$NAME.h5.old, simulating again" >&2
+  mv -f "data/$NAME.h5" "data/$NAME.h5.old"
+fi
+if [ -f "models/$NAME.bundle" ] && [ "$(cat "models/$NAME.bundle.recipe" 2>/dev/null)" != "$BUNDLE_SUM" ]; then
+  echo "make-bundle: models/$NAME.bundle was not made from $RECIPE as it is now: training again" >&2
+  rm -f "models/$NAME.bundle"
+fi
 if [ ! -f "models/$NAME.bundle" ]; then
+  echo "$DATA_SUM" >"data/$NAME.h5.recipe"  # before: an interrupted simulation resumes
   "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$RUNS" --seed "$SEED" --out "data/$NAME.h5" --resume
   "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" "${FEATURE_FLAGS[@]}" "${NAME_FLAGS[@]}" --out "models/$NAME.bundle"
+  echo "$BUNDLE_SUM" >"models/$NAME.bundle.recipe"
 fi
 "$BIN" bundle inspect "models/$NAME.bundle"
 # HELDOUT_RUNS and HELDOUT_SEED: runs of another seed the bundle is scored on as the server
 # predicts (astroconv bundle score): the swarm rate's r is what a planner steers by (issue 14).
 if [ -n "$HELDOUT_RUNS" ]; then
+  HELD_SUM=$(printf '%s\n' "$LAYOUT" "$SCENARIO" "$HELDOUT_RUNS" "$HELDOUT_SEED" | sha256sum | cut -c1-16)
+  if [ "$(cat "data/$NAME-heldout.h5.recipe" 2>/dev/null)" != "$HELD_SUM" ]; then rm -f "data/$NAME-heldout.h5"; fi
+  echo "$HELD_SUM" >"data/$NAME-heldout.h5.recipe"
   "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$HELDOUT_RUNS" --seed "$HELDOUT_SEED" --out "data/$NAME-heldout.h5" --resume --quiet >/dev/null
   "$BIN" bundle score "models/$NAME.bundle" --data "data/$NAME-heldout.h5"
 fi

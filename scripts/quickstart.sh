@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's first command: installs the dependencies, builds, makes the embedded default
-# (1,000 constrained runs on the 487-robot layout, data/default.h5, and the model bundle trained
-# from it, models/default.bundle: about a minute, reused when rerun), then starts
+# (2,500 constrained runs on the 487-robot layout, data/default.h5, and the model bundle trained
+# from it, models/default.bundle, scored on 320 held-out runs: about 5 minutes on 2 cores, reused
+# when rerun; models/default.recipe), then starts
 # astroconv-server on that bundle IN THE BACKGROUND and answers a sample query with
 # astroconv-client. The server keeps running; stop it with
 #     kill "$(cat build/astroconv-server.pid)"
@@ -24,7 +25,7 @@ fi
 nohup build/bin/astroconv-server --models models/default.bundle --listen "$LISTEN" \
   >build/astroconv-server.log 2>&1 &
 echo $! >"$PIDFILE"
-for _ in $(seq 100); do
+for _ in $(seq 300); do
   if build/bin/astroconv-client --target "$LISTEN" --deadline-ms 500 health >/dev/null 2>&1; then break; fi
   if ! kill -0 "$(cat "$PIDFILE")" 2>/dev/null; then
     echo "quickstart: the server did not start:"; cat build/astroconv-server.log; exit 1

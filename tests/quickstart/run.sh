@@ -13,6 +13,7 @@ LISTEN=127.0.0.1:50071  # not the default, so that a server a user left running 
 ASTROCONV_LISTEN=$LISTEN bash scripts/quickstart.sh >"$WORK/out" 2>&1
 rc=$?
 check "quickstart exits 0 (got $rc)" test "$rc" -eq 0
+check "the default bundle's held-out swarm-rate r is printed (issue 14 §3)" grep -q "^swarm rate: r 0\.[0-9]* (r2 0\.[0-9]*), MAE" "$WORK/out"
 check "a sample query's swarm rate is printed" grep -q "^predicted swarm convergence rate 0\.[0-9]*: [0-9]* of 487 robots" "$WORK/out"
 check "the first 10 robots' rows are printed" test "$(grep -cE '^ +[0-9]+ +-?[0-9.]+ +-?[0-9.]+ +(yes|no) ' "$WORK/out")" -eq 10
 check "it says how to stop the server" grep -qF 'Stop the server: kill "$(cat build/astroconv-server.pid)"' "$WORK/out"
