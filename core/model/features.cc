@@ -112,27 +112,36 @@ double FeatureBuilder::PairFeature(int lo, int hi, const Vec2* targets,
                          ApproachPath(hi, targets[hi], parity[hi]));
 }
 
-std::vector<Segment> FeatureBuilder::ApproachPath(int id, Vec2 target, Parity parity) const {
-  const Vec2 base = bases_[static_cast<size_t>(id)];
-  auto pose = InverseKinematics(options_.arms, base, target, parity);
-  std::vector<Segment> path;
-  if (!pose.ok()) return path;  // a query's unreachable target
+FeatureBuilder::FreePath FeatureBuilder::ApproachPath(int id, Vec2 target, Parity parity) const {
+  FreePath path;
+  path.arms_ = options_.arms;
+  path.base_ = bases_[static_cast<size_t>(id)];
+  auto pose = InverseKinematics(options_.arms, path.base_, target, parity);
+  if (!pose.ok()) return path;  // a query's unreachable target: no samples
+  path.target_ = *pose;
   double da = std::fmod(pose->alpha_deg, 360.0);
   if (da > 180.0) da -= 360.0;
   const double span = std::max(std::abs(da), std::abs(pose->beta_deg - 180.0));
   // Sample k at k steps; the one at or past the span is the target pose (FreePathPose clamps each
   // joint at its target).
-  const int samples = static_cast<int>(std::ceil(span / kApproachStepDeg)) + 1;
-  path.reserve(static_cast<size_t>(samples));
-  for (int k = 0; k < samples; ++k)
-    path.push_back(BetaArm(options_.arms, base, FreePathPose(*pose, k * kApproachStepDeg)));
+  path.samples_ = static_cast<int>(std::ceil(span / kApproachStepDeg)) + 1;
+  path.arm_.resize(static_cast<size_t>(path.samples_));
+  path.have_.assign(static_cast<size_t>(path.samples_), 0);
   return path;
 }
 
-double FeatureBuilder::ClippedApproach(const std::vector<Segment>& a,
-                                       const std::vector<Segment>& b) const {
+const Segment& FeatureBuilder::FreePath::At(int k) const {
+  const size_t i = static_cast<size_t>(k);
+  if (!have_[i]) {
+    arm_[i] = BetaArm(arms_, base_, FreePathPose(target_, k * kApproachStepDeg));
+    have_[i] = 1;
+  }
+  return arm_[i];
+}
+
+double FeatureBuilder::ClippedApproach(const FreePath& a, const FreePath& b) const {
   const double clip = options_.clearance_clip_mm;
-  if (a.empty() || b.empty()) return clip;
+  if (a.samples() == 0 || b.samples() == 0) return clip;
   // From one sample to the next every point of either arm moves at most (l1 + l2) da + l2 db
   // (radians), so the clearance changes by at most twice that: a sample that must lie at or
   // above the clip is not computed (the clipped minimum is the same).
@@ -140,12 +149,12 @@ double FeatureBuilder::ClippedApproach(const std::vector<Segment>& a,
   const double per_step =
       2.0 * ((options_.arms.alpha_mm + options_.arms.beta_mm) + options_.arms.beta_mm) * step_rad +
       1e-9;
-  const int last = static_cast<int>(std::max(a.size(), b.size())) - 1;
-  const int na = static_cast<int>(a.size()) - 1, nb = static_cast<int>(b.size()) - 1;
+  const int na = a.samples() - 1, nb = b.samples() - 1;
+  const int last = std::max(na, nb);
   double closest = std::numeric_limits<double>::infinity();
   for (int k = 0; k <= last;) {
-    const double c = options_.collision.RobotClearance(a[static_cast<size_t>(std::min(k, na))],
-                                                       b[static_cast<size_t>(std::min(k, nb))]);
+    const double c =
+        options_.collision.RobotClearance(a.At(std::min(k, na)), b.At(std::min(k, nb)));
     closest = std::min(closest, c);
     if (k == last) break;
     // The next sample that could fall below the clip (the last one is always looked at).

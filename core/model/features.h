@@ -20,6 +20,7 @@
 #ifndef ASTROCONV_CORE_MODEL_FEATURES_H_
 #define ASTROCONV_CORE_MODEL_FEATURES_H_
 
+#include <cstdint>
 #include <optional>
 #include <string_view>
 #include <vector>
@@ -93,11 +94,26 @@ class FeatureBuilder {
   // The pair feature of robots lo < hi for the set's kind (clearance: ClippedClearance of the
   // target arms; approach: the clipped closest approach along the free paths).
   double PairFeature(int lo, int hi, const Vec2* targets, const Parity* parity) const;
-  // The approach feature's parts: robot `id`'s beta arm at each sample of its free path to
-  // `target` (kApproachStepDeg apart, the last at the target; empty when out of reach), and the
-  // clipped closest approach of two such paths (the shorter one waits at its end).
-  std::vector<Segment> ApproachPath(int id, Vec2 target, Parity parity) const;
-  double ClippedApproach(const std::vector<Segment>& a, const std::vector<Segment>& b) const;
+  // The approach feature's parts: robot `id`'s free path to `target` (its beta arm at samples
+  // kApproachStepDeg apart, the last at the target, computed when first asked for; no samples
+  // when out of reach), and the clipped closest approach of two such paths (the shorter one
+  // waits at its end).
+  class FreePath {
+   public:
+    int samples() const { return samples_; }
+    const Segment& At(int k) const;  // 0 <= k < samples()
+
+   private:
+    friend class FeatureBuilder;
+    ArmLengths arms_;
+    Vec2 base_;
+    Pose target_;
+    int samples_ = 0;
+    mutable std::vector<Segment> arm_;
+    mutable std::vector<std::uint8_t> have_;
+  };
+  FreePath ApproachPath(int id, Vec2 target, Parity parity) const;
+  double ClippedApproach(const FreePath& a, const FreePath& b) const;
 
   // Ranges of the coordinate features over `rows` (row-major, Dimension(robot) wide).
   FeatureScaling FitScaling(int robot, const std::vector<double>& rows) const;

@@ -22,8 +22,8 @@ namespace astroconv::internal {
 // One caller's buffers for up to max_batch assignments (FastEvaluator::Workspace holds one).
 // Per-robot parts of the pair features, computed once per assignment.
 struct PairScratch {
-  std::vector<std::optional<Segment>> arms;  // clearance: each robot's arm at its target
-  std::vector<std::vector<Segment>> paths;   // approach: each robot's free path
+  std::vector<std::optional<Segment>> arms;     // clearance: each robot's arm at its target
+  std::vector<FeatureBuilder::FreePath> paths;  // approach: each robot's free path
 };
 
 struct WorkspaceBuffers {
