@@ -59,8 +59,11 @@ void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, d
   if (!HasPairFeatures(options_.set)) return;
   const std::vector<int>& hood = Neighbourhood(robot);
   if (options_.set == FeatureSet::kApproach) {
+    const FreePath own = ApproachPath(robot, targets[robot], parity[robot]);
     for (size_t j = 1; j < hood.size(); ++j) {
-      *out++ = PairFeature(std::min(robot, hood[j]), std::max(robot, hood[j]), targets, parity);
+      const FreePath other = ApproachPath(hood[j], targets[hood[j]], parity[hood[j]]);
+      // The lower id's path first, as PairFeature and the fast evaluator take them.
+      *out++ = robot < hood[j] ? ClippedApproach(own, other) : ClippedApproach(other, own);
     }
     return;
   }
@@ -90,13 +93,10 @@ double FeatureBuilder::ClippedClearance(const std::optional<Segment>& a,
 namespace {
 
 // A robot's pose after `t` degrees of its free path: each joint one step a tick toward the
-// target, alpha the short way from 0, beta from the folded 180.
-Pose FreePathPose(const Pose& target, double t) {
-  double da = std::fmod(target.alpha_deg, 360.0);
-  if (da > 180.0) da -= 360.0;
-  const double db = target.beta_deg - 180.0;
-  const double a = std::copysign(std::min(t, std::abs(da)), da);
-  const double b = 180.0 + std::copysign(std::min(t, std::abs(db)), db);
+// target by its signed travel (alpha the short way from 0, beta from the folded 180).
+Pose FreePathPose(double alpha_travel, double beta_travel, double t) {
+  const double a = std::copysign(std::min(t, std::abs(alpha_travel)), alpha_travel);
+  const double b = 180.0 + std::copysign(std::min(t, std::abs(beta_travel)), beta_travel);
   return {a < 0.0 ? a + 360.0 : a, b};
 }
 
@@ -118,10 +118,11 @@ FeatureBuilder::FreePath FeatureBuilder::ApproachPath(int id, Vec2 target, Parit
   path.base_ = bases_[static_cast<size_t>(id)];
   auto pose = InverseKinematics(options_.arms, path.base_, target, parity);
   if (!pose.ok()) return path;  // a query's unreachable target: no samples
-  path.target_ = *pose;
   double da = std::fmod(pose->alpha_deg, 360.0);
   if (da > 180.0) da -= 360.0;
-  const double span = std::max(std::abs(da), std::abs(pose->beta_deg - 180.0));
+  path.alpha_travel_ = da;
+  path.beta_travel_ = pose->beta_deg - 180.0;
+  const double span = std::max(std::abs(da), std::abs(path.beta_travel_));
   // Sample k at k steps; the one at or past the span is the target pose (FreePathPose clamps each
   // joint at its target).
   path.samples_ = static_cast<int>(std::ceil(span / kApproachStepDeg)) + 1;
@@ -133,7 +134,8 @@ FeatureBuilder::FreePath FeatureBuilder::ApproachPath(int id, Vec2 target, Parit
 const Segment& FeatureBuilder::FreePath::At(int k) const {
   const size_t i = static_cast<size_t>(k);
   if (!have_[i]) {
-    arm_[i] = BetaArm(arms_, base_, FreePathPose(target_, k * kApproachStepDeg));
+    arm_[i] =
+        BetaArm(arms_, base_, FreePathPose(alpha_travel_, beta_travel_, k * kApproachStepDeg));
     have_[i] = 1;
   }
   return arm_[i];

@@ -107,7 +107,8 @@ class FeatureBuilder {
     friend class FeatureBuilder;
     ArmLengths arms_;
     Vec2 base_;
-    Pose target_;
+    // Each joint's signed travel from the folded pose: alpha the short way, in (-180, 180].
+    double alpha_travel_ = 0.0, beta_travel_ = 0.0;
     int samples_ = 0;
     mutable std::vector<Segment> arm_;
     mutable std::vector<std::uint8_t> have_;

@@ -130,7 +130,7 @@ absl::Status Evaluator::Init() {
   robots_ = b.robots();
   runs_ = b.stored_runs();
   padded_runs_ = (runs_ + kB - 1) / kB * kB;
-  clearance_ = HasPairFeatures(fb.options().set);
+  pair_features_ = HasPairFeatures(fb.options().set);
   approach_ = fb.options().set == FeatureSet::kApproach;
 
   ASTROCONV_RETURN_IF_ERROR(RegisterSources());
@@ -189,7 +189,7 @@ absl::Status Evaluator::RegisterSources() {
       }
       out.sources.push_back(src);
     }
-    if (!clearance_) continue;
+    if (!pair_features_) continue;
     for (int k = 1; k < n; ++k) {
       const int j = hood[static_cast<size_t>(k)];
       const size_t f = static_cast<size_t>(n * per_robot + k - 1);
@@ -430,7 +430,7 @@ void Evaluator::ComponentValues(const Vec2* targets, const Parity* parity, PairS
     scratch.paths.resize(n);
     for (int j = 0; j < robots_; ++j)
       scratch.paths[static_cast<size_t>(j)] = fb.ApproachPath(j, targets[j], parity[j]);
-  } else if (clearance_) {
+  } else if (pair_features_) {
     scratch.arms.resize(n);
     for (int j = 0; j < robots_; ++j)
       scratch.arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);

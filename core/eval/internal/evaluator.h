@@ -173,9 +173,9 @@ class Evaluator {
   std::shared_ptr<const ModelBundle> bundle_;
   int robots_ = 0;
   int runs_ = 0;
-  int padded_runs_ = 0;     // runs rounded up to a whole block
-  bool clearance_ = false;  // pair features (clearance or approach)
-  bool approach_ = false;   // ... computed along the free paths (FeatureBuilder::PairFeature)
+  int padded_runs_ = 0;         // runs rounded up to a whole block
+  bool pair_features_ = false;  // clearance or approach features, one per neighbour pair
+  bool approach_ = false;       // ... computed along the free paths (FeatureBuilder::PairFeature)
   std::vector<Source> sources_;
   std::vector<Component> components_;
   std::vector<Model> models_;
