@@ -185,6 +185,15 @@ class Simulator::Coordination {
     const Vec2 joint{base_[i].x + l1_ * sim_.cos_[ia], base_[i].y + l1_ * sim_.sin_[ia]};
     return Segment{joint, {joint.x + l2_ * sim_.cos_[iab], joint.y + l2_ * sim_.sin_[iab]}};
   }
+  // The squared distance of beta arm `s` to a due pair's partner (its beta arm, or the
+  // fiducial), and the distance below which the pair collides.
+  double PartnerDistanceSq(const Segment& s, const DuePair& dp) const {
+    return dp.fiducial
+               ? PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position, s)
+               : SegmentDistanceSqSameLength(s, seg_[static_cast<size_t>(dp.other)], beta_sq_,
+                                             inv_beta_sq_);
+  }
+  double Contact(const DuePair& dp) const { return dp.fiducial ? fid_contact_ : two_buffer_; }
   // Robot i within one step of its (unrounded) target pose on both joints: converged.
   bool WithinTolerance(size_t i) const;
   int CountCollisions() const;
@@ -238,6 +247,8 @@ class Simulator::Coordination {
   const int turn_;
   const double step_deg_, l1_, l2_, range_, gain_, att_per_step_, arrived_factor_, two_buffer_,
       fid_contact_, vmax_, beta_sq_, inv_beta_sq_;
+  // The most one alpha step, and one beta step, moves any point of a beta arm (vmax_ is both).
+  const double alpha_motion_, beta_motion_;
 
   // Per-robot state, in grid steps.
   std::vector<int> a_, b_, ta_, tb_, bmin_, bmax_;
@@ -285,6 +296,8 @@ Simulator::Coordination::Coordination(const Simulator& sim, const Assignment& as
       vmax_(sim.max_step_motion_mm_),
       beta_sq_(l2_ * l2_),
       inv_beta_sq_(1.0 / beta_sq_),
+      alpha_motion_((l1_ + l2_) * (step_deg_ * std::numbers::pi / 180.0)),
+      beta_motion_(l2_ * (step_deg_ * std::numbers::pi / 180.0)),
       a_(nz_, 0),
       b_(nz_, turn_ / 2),
       ta_(nz_),
@@ -571,8 +584,6 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
   //   motion bound) is not measured at all.
   constexpr double kMarginMm = 1e-7;
   const bool prune = !params_.measure_every_candidate;
-  const double step_rad = step_deg_ * std::numbers::pi / 180.0;
-  const double alpha_motion = (l1_ + l2_) * step_rad, beta_motion = l2_ * step_rad;
   double best_u = std::numeric_limits<double>::infinity();
   int best_index = -1;
   bool best_has_unmeasured = false;
@@ -588,8 +599,8 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
       const int na = alpha_to[kMoves[k].da + 1];
       const int nb = b_[i] + kMoves[k].db;
       const Segment s = k == 0 ? seg_[i] : ArmSegment(i, na, nb);
-      const double motion =
-          std::abs(kMoves[k].da) * alpha_motion + std::abs(kMoves[k].db) * beta_motion + kMarginMm;
+      const double motion = std::abs(kMoves[k].da) * alpha_motion_ +
+                            std::abs(kMoves[k].db) * beta_motion_ + kMarginMm;
       if (prune && best_index >= 0 && k != 0) {
         // Every clearance is at most its current value plus the motion, and at most the
         // distance of the points that were closest, moved: repulsion at least this much. A
@@ -622,21 +633,9 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
           unmeasured = true;
           continue;
         }
-        double d2;
-        double contact;
-        if (k == 0) {
-          d2 = dp.d2;
-          contact = dp.fiducial ? fid_contact_ : two_buffer_;
-        } else if (!dp.fiducial) {
-          ++result_.distance_checks;
-          d2 = SegmentDistanceSqSameLength(s, seg_[static_cast<size_t>(dp.other)], beta_sq_,
-                                           inv_beta_sq_);
-          contact = two_buffer_;
-        } else {
-          ++result_.distance_checks;
-          d2 = PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position, s);
-          contact = fid_contact_;
-        }
+        if (k != 0) ++result_.distance_checks;
+        const double d2 = k == 0 ? dp.d2 : PartnerDistanceSq(s, dp);
+        const double contact = Contact(dp);
         if (d2 <= contact * contact) {
           ok = false;
           break;
@@ -670,14 +669,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
       if (!std::isnan(clear_best_[r])) continue;
       const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
       ++result_.distance_checks;
-      clear_best_[r] =
-          dp.fiducial
-              ? std::sqrt(PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position,
-                                                 best_seg)) -
-                    fid_contact_
-              : std::sqrt(SegmentDistanceSqSameLength(best_seg, seg_[static_cast<size_t>(dp.other)],
-                                                      beta_sq_, inv_beta_sq_)) -
-                    two_buffer_;
+      clear_best_[r] = std::sqrt(PartnerDistanceSq(best_seg, dp)) - Contact(dp);
     }
   }
   if (best_index < 0) {
