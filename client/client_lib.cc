@@ -17,6 +17,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
+#include "proto/parity.h"
 
 namespace astroconv::client {
 namespace {
@@ -74,7 +75,7 @@ absl::StatusOr<v1::Assignment> ParseCsv(const std::string& path) {
         return absl::InvalidArgumentError(absl::StrFormat(
             "%s:%d: column 'parity': %s", path, table->line_numbers[row], p.status().message()));
       }
-      t->set_parity(*p == Parity::kClockwise ? v1::PARITY_CLOCKWISE : v1::PARITY_COUNTER_CLOCKWISE);
+      t->set_parity(ToProtoParity(*p));
     }
   }
   return a;
@@ -155,8 +156,7 @@ absl::StatusOr<v1::Assignment> RandomAssignment(const v1::ModelInfo& info, std::
     t->set_x_mm(drawn->targets[i].x);
     t->set_y_mm(drawn->targets[i].y);
     if (so.scenario == Scenario::kGeneralized) {
-      t->set_parity(drawn->parity[i] == Parity::kClockwise ? v1::PARITY_CLOCKWISE
-                                                           : v1::PARITY_COUNTER_CLOCKWISE);
+      t->set_parity(ToProtoParity(drawn->parity[i]));
     }
   }
   return a;
@@ -224,8 +224,7 @@ absl::StatusOr<v1::PlannedAssignment> ReadPlannedCsv(const std::string& path) {
         return absl::InvalidArgumentError(absl::StrFormat(
             "%s:%d: column 'parity': %s", path, table->line_numbers[r], p.status().message()));
       }
-      robot->set_parity(*p == Parity::kClockwise ? v1::PARITY_CLOCKWISE
-                                                 : v1::PARITY_COUNTER_CLOCKWISE);
+      robot->set_parity(ToProtoParity(*p));
     }
     if (tc.ok() && !table->rows[r][static_cast<size_t>(*tc)].empty()) {
       auto t = table->Integer(r, *tc);

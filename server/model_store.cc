@@ -7,6 +7,7 @@
 #include "absl/strings/str_format.h"
 #include "core/base/utc_time.h"
 #include "core/plane/focal_plane.h"
+#include "proto/parity.h"
 
 namespace astroconv::server {
 
@@ -31,11 +32,9 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::st
   model->rules.constrained_parity = b.stored_runs() > 0 ? b.run_parity(0, 0) : Parity::kClockwise;
   model->rules.max_candidates = max_candidates;
   model->rules.max_field_targets = max_field_targets;
-  model->rules.robot_of_positioner.clear();
-  for (int r = 0; r < b.robots(); ++r) {
-    if (b.names().named())
-      model->rules.robot_of_positioner.emplace(b.names().positioner_ids[static_cast<size_t>(r)], r);
-  }
+  const std::vector<std::int32_t>& positioners = b.names().positioner_ids;  // empty: unnamed
+  for (size_t r = 0; r < positioners.size(); ++r)
+    model->rules.robot_of_positioner.emplace(positioners[r], static_cast<int>(r));
   model->rules.collision_buffer_mm = b.features().options().collision.buffer_mm;
   // Format 3 bundles carry their layout's fiducials and names; older ones are rebuilt by name.
   auto plane = b.format_version() >= 3 ? b.Layout() : MakeLayout(b.info().layout, "");
@@ -118,9 +117,7 @@ v1::ModelInfo ModelInfoOf(const ServedModel& model) {
   info.set_max_reach_mm(model.rules.arms.max_reach_mm());
   info.set_min_reach_mm(model.rules.arms.min_reach_mm());
   if (model.rules.scenario == Scenario::kConstrained) {
-    info.set_constrained_parity(model.rules.constrained_parity == Parity::kClockwise
-                                    ? v1::PARITY_CLOCKWISE
-                                    : v1::PARITY_COUNTER_CLOCKWISE);
+    info.set_constrained_parity(ToProtoParity(model.rules.constrained_parity));
   }
   return info;
 }

@@ -14,6 +14,7 @@
 #include "core/plan/optimizer.h"
 #include "google/protobuf/stubs/logging.h"
 #include "grpcpp/support/proto_buffer_reader.h"
+#include "proto/parity.h"
 #include "spdlog/spdlog.h"
 
 namespace astroconv::server {
@@ -103,9 +104,9 @@ struct Score {
   int moving = 0;
 };
 
-// Each robot's probability also goes to `probabilities` when given.
 // The swarm's score: the mean calibrated probability and the count of converging robots, over
-// the robots that move (`offline`, when given, marks those that do not).
+// the robots that move (`offline`, when given, marks those that do not); each robot's
+// probability also goes to `probabilities` when given.
 Score Summarize(const ServedModel& m, const double* decisions, double* probabilities = nullptr,
                 const std::uint8_t* offline = nullptr) {
   Score s;
@@ -334,8 +335,7 @@ void ToProto(const PlannedAssignment& a, const Field& field, v1::PlannedAssignme
     r->set_robot_id(i);
     r->set_x_mm(a.position[k].x);
     r->set_y_mm(a.position[k].y);
-    r->set_parity(a.parity[k] == Parity::kClockwise ? v1::PARITY_CLOCKWISE
-                                                    : v1::PARITY_COUNTER_CLOCKWISE);
+    r->set_parity(ToProtoParity(a.parity[k]));
     if (a.target[k] != kSky) r->set_target_id(field.targets()[static_cast<size_t>(a.target[k])].id);
   }
 }
@@ -479,8 +479,7 @@ grpc::Status ConvergenceService::DoPredict(grpc::CallbackServerContext* /*contex
       p->set_offline(s.offline[k] != 0);
       p->set_x_mm(s.targets[k].x);
       p->set_y_mm(s.targets[k].y);
-      p->set_parity(s.parity[k] == Parity::kClockwise ? v1::PARITY_CLOCKWISE
-                                                      : v1::PARITY_COUNTER_CLOCKWISE);
+      p->set_parity(ToProtoParity(s.parity[k]));
     }
   }
   response.set_predicted_convergence_rate(score.rate);

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "absl/strings/str_format.h"
+#include "proto/parity.h"
 
 namespace astroconv::server {
 namespace {
@@ -180,9 +181,10 @@ grpc::Status ConfigurationToAssignment(const v1::Configuration& configuration,
             field, id, da, db));
       }
     }
+    // Beta 180 (folded) lies in both halves: a constrained bundle's own parity, else clockwise.
     Parity p = b < 180.0 ? Parity::kClockwise : Parity::kCounterClockwise;
-    if (b == 180.0 && rules.scenario == Scenario::kConstrained) p = rules.constrained_parity;
-    if (b == 180.0 && rules.scenario == Scenario::kGeneralized) p = Parity::kClockwise;
+    if (b == 180.0)
+      p = rules.scenario == Scenario::kConstrained ? rules.constrained_parity : Parity::kClockwise;
     if (rules.scenario == Scenario::kConstrained && p != rules.constrained_parity &&
         !c.is_offline()) {
       return Invalid(absl::StrFormat(
@@ -196,7 +198,7 @@ grpc::Status ConfigurationToAssignment(const v1::Configuration& configuration,
     t->set_robot_id(id);
     t->set_x_mm(target.x);
     t->set_y_mm(target.y);
-    t->set_parity(p == Parity::kClockwise ? v1::PARITY_CLOCKWISE : v1::PARITY_COUNTER_CLOCKWISE);
+    t->set_parity(ToProtoParity(p));
     t->set_offline(c.is_offline());
   }
   return grpc::Status::OK;
