@@ -39,9 +39,6 @@ absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Da
   std::vector<Vec2> targets(kBatch * nz);
   std::vector<Parity> parity(kBatch * nz);
   std::vector<double> out(kBatch * nz);
-  // Per robot: decision values and labels over the held-out runs.
-  std::vector<std::vector<double>> scores(nz);
-  std::vector<std::vector<std::uint8_t>> labels(nz);
   BundleScore s;
   s.runs = static_cast<int>(runs.size());
   for (size_t first = 0; first < runs.size(); first += kBatch) {
@@ -62,8 +59,6 @@ absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Da
         const bool converged = heldout.converged(run, static_cast<int>(i));
         p += evaluator.Probability(static_cast<int>(i), f);
         sim += converged ? 1.0 : 0.0;
-        scores[i].push_back(f);
-        labels[i].push_back(converged ? 1 : 0);
         s.decisions.push_back(f);
         s.converged.push_back(converged ? 1 : 0);
       }
@@ -75,11 +70,18 @@ absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Da
   for (double v : s.simulated) mean += v;
   mean /= static_cast<double>(s.simulated.size());
   s.rate = AgreeSwarmRates(s.predicted, s.simulated, mean, group);
+  // Each robot's held-out figures, from its column of the run-major decisions and outcomes.
   std::vector<Metrics> per_robot;
+  std::vector<double> scores(runs.size());
+  std::vector<std::uint8_t> labels(runs.size());
   for (size_t i = 0; i < nz; ++i) {
     Confusion c;
-    for (size_t k = 0; k < scores[i].size(); ++k) c.Add(scores[i][k] > 0.0, labels[i][k] != 0);
-    per_robot.push_back(FromConfusion(c, RocAuc(scores[i], labels[i])));
+    for (size_t k = 0; k < runs.size(); ++k) {
+      scores[k] = s.decisions[k * nz + i];
+      labels[k] = s.converged[k * nz + i];
+      c.Add(scores[k] > 0.0, labels[k] != 0);
+    }
+    per_robot.push_back(FromConfusion(c, RocAuc(scores, labels)));
   }
   s.robots = MeanMetrics(per_robot);
   return s;
