@@ -115,9 +115,10 @@ absl::Status Inspect(const std::vector<std::string>& args) {
   std::printf("features: %s", std::string(FeatureSetName(i.features.set)).c_str());
   if (i.features.set == FeatureSet::kClearance)
     std::printf(" (clearances clipped to %.3g mm)", i.features.clearance_clip_mm);
-  if (i.features.set == FeatureSet::kApproach)
-    std::printf(" (closest approaches along the free paths, clipped to [%.3g, %.3g] mm)",
-                kApproachFloorMm, i.features.clearance_clip_mm);
+  if (HasApproachFeatures(i.features.set))
+    std::printf(" (closest approaches along the free paths%s, clipped to [%.3g, %.3g] mm)",
+                HasRingFeatures(i.features.set) ? " and the second ring's" : "", kApproachFloorMm,
+                i.features.clearance_clip_mm);
   std::printf("\n");
   for (const auto& [t, h] : i.hyper.entries())
     std::printf("  NT%d: omega1 %.4g, sigma %.4g (%d robots)\n", t, h.omega1, h.sigma,

@@ -60,10 +60,12 @@ std::vector<FlagSpec> JobFlagSpecs() {
 std::vector<FlagSpec> FeatureFlagSpecs() {
   return {
       {"features", true,
-       "feature set: paper (eq. cons/gen, default), clearance (paper + target-pose clearances) or "
-       "approach (paper + closest approaches along the free paths)"},
+       "feature set: paper (eq. cons/gen, default), clearance (paper + target-pose clearances), "
+       "approach (paper + closest approaches along the free paths) or ring (approach + each "
+       "neighbour's closest approach to its other neighbours)"},
       {"clearance-clip", true,
-       "clearance features are clipped to [0, MM], approach features to [-4, MM] (default 1 = the "
+       "clearance features are clipped to [0, MM], approach and ring features to [-4, MM] "
+       "(default 1 = the "
        "simulator's repulsion range)"},
   };
 }

@@ -291,9 +291,10 @@ std::string ReportMarkdown(const Report& rep, const Evaluation& e, const HyperTa
       rep.features.set == FeatureSet::kClearance
           ? absl::StrFormat(" (the paper's, plus target-pose clearances clipped to %.2f mm)",
                             rep.features.clearance_clip_mm)
-      : rep.features.set == FeatureSet::kApproach
-          ? absl::StrFormat(" (the paper's, plus the closest approaches along the free paths "
+      : HasApproachFeatures(rep.features.set)
+          ? absl::StrFormat(" (the paper's, plus the closest approaches along the free paths%s "
                             "clipped to [%.1f, %.2f] mm)",
+                            HasRingFeatures(rep.features.set) ? " and the second ring's" : "",
                             kApproachFloorMm, rep.features.clearance_clip_mm)
           : std::string(" (the paper's eq. cons / eq. gen)"));
   md += absl::StrFormat(

@@ -10,8 +10,8 @@ std::vector<double> RobotRows(const Dataset& data, const FeatureBuilder& feature
                               const std::vector<int>& runs) {
   const size_t d = static_cast<size_t>(features.Dimension(robot));
   std::vector<double> rows(runs.size() * d);
-  // Only the neighbourhood's targets are needed: gather them per run.
-  const auto& hood = features.Neighbourhood(robot);
+  // Only the targets the features read are needed: gather them per run.
+  const auto& hood = features.Reads(robot);
   std::vector<Vec2> targets(static_cast<size_t>(data.robots()));
   std::vector<Parity> parity(static_cast<size_t>(data.robots()));
   for (size_t r = 0; r < runs.size(); ++r) {

@@ -1,6 +1,7 @@
 #include "core/model/features.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -17,6 +18,8 @@ std::string_view FeatureSetName(FeatureSet set) {
       return "clearance";
     case FeatureSet::kApproach:
       return "approach";
+    case FeatureSet::kRing:
+      return "ring";
     case FeatureSet::kPaper:
       break;
   }
@@ -27,8 +30,9 @@ absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name) {
   if (name == "paper") return FeatureSet::kPaper;
   if (name == "clearance") return FeatureSet::kClearance;
   if (name == "approach") return FeatureSet::kApproach;
+  if (name == "ring") return FeatureSet::kRing;
   return absl::InvalidArgumentError(absl::StrFormat(
-      "unknown feature set '%s' (expected paper, clearance or approach)", std::string(name)));
+      "unknown feature set '%s' (expected paper, clearance, approach or ring)", std::string(name)));
 }
 
 FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, ParityEncoding encoding,
@@ -42,11 +46,25 @@ FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, Parity
     h.push_back(r.id);
     h.insert(h.end(), r.neighbours.begin(), r.neighbours.end());  // already ascending
   }
+  reads_.resize(hoods_.size());
+  for (size_t i = 0; i < hoods_.size(); ++i) {
+    std::vector<int>& reads = reads_[i];
+    for (int j : hoods_[i]) {
+      if (!HasRingFeatures(options_.set) || j == static_cast<int>(i)) {
+        reads.push_back(j);
+        continue;
+      }
+      const auto& hj = hoods_[static_cast<size_t>(j)];
+      reads.insert(reads.end(), hj.begin(), hj.end());
+    }
+    std::sort(reads.begin(), reads.end());
+    reads.erase(std::unique(reads.begin(), reads.end()), reads.end());
+  }
 }
 
 int FeatureBuilder::Dimension(int robot) const {
   const int n = static_cast<int>(Neighbourhood(robot).size());
-  return n * PerRobot() + (HasPairFeatures(options_.set) ? n - 1 : 0);
+  return n * PerRobot() + ExtraFeatures(options_.set, n);
 }
 
 void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, double* out) const {
@@ -58,13 +76,15 @@ void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, d
   }
   if (!HasPairFeatures(options_.set)) return;
   const std::vector<int>& hood = Neighbourhood(robot);
-  if (options_.set == FeatureSet::kApproach) {
+  if (HasApproachFeatures(options_.set)) {
     const FreePath own = ApproachPath(robot, targets[robot], parity[robot]);
     for (size_t j = 1; j < hood.size(); ++j) {
       const FreePath other = ApproachPath(hood[j], targets[hood[j]], parity[hood[j]]);
       // The lower id's path first, as PairFeature and the fast evaluator take them.
       *out++ = robot < hood[j] ? ClippedApproach(own, other) : ClippedApproach(other, own);
     }
+    if (!HasRingFeatures(options_.set)) return;
+    for (size_t j = 1; j < hood.size(); ++j) *out++ = RingFeature(hood[j], robot, targets, parity);
     return;
   }
   const std::optional<Segment> own = TargetBetaArm(robot, targets[robot], parity[robot]);
@@ -92,19 +112,34 @@ double FeatureBuilder::ClippedClearance(const std::optional<Segment>& a,
 
 namespace {
 
-// A robot's pose after `t` degrees of its free path: each joint one step a tick toward the
-// target by its signed travel (alpha the short way from 0, beta from the folded 180).
-Pose FreePathPose(double alpha_travel, double beta_travel, double t) {
-  const double a = std::copysign(std::min(t, std::abs(alpha_travel)), alpha_travel);
-  const double b = 180.0 + std::copysign(std::min(t, std::abs(beta_travel)), beta_travel);
-  return {a < 0.0 ? a + 360.0 : a, b};
+// (cos, sin) of k * kApproachStepDeg for k = 0..kSteps-1 (a free path's joint travels at most
+// 180 degrees, 60 steps).
+constexpr int kSteps = 64;
+const Vec2* StepDirections() {
+  static const std::array<Vec2, kSteps> table = [] {
+    std::array<Vec2, kSteps> t{};
+    for (int k = 0; k < kSteps; ++k) {
+      const double r = k * kApproachStepDeg * std::numbers::pi / 180.0;
+      t[static_cast<size_t>(k)] = {std::cos(r), std::sin(r)};
+    }
+    return t;
+  }();
+  return table.data();
+}
+
+// The direction of angle a + b from the directions of a and b.
+Vec2 Compose(Vec2 a, Vec2 b) { return {a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x}; }
+
+Vec2 Direction(double deg) {
+  const double r = deg * std::numbers::pi / 180.0;
+  return {std::cos(r), std::sin(r)};
 }
 
 }  // namespace
 
 double FeatureBuilder::PairFeature(int lo, int hi, const Vec2* targets,
                                    const Parity* parity) const {
-  if (options_.set != FeatureSet::kApproach) {
+  if (!HasApproachFeatures(options_.set)) {
     return ClippedClearance(TargetBetaArm(lo, targets[lo], parity[lo]),
                             TargetBetaArm(hi, targets[hi], parity[hi]));
   }
@@ -112,30 +147,57 @@ double FeatureBuilder::PairFeature(int lo, int hi, const Vec2* targets,
                          ApproachPath(hi, targets[hi], parity[hi]));
 }
 
+double FeatureBuilder::RingFeature(int id, int excluded, const Vec2* targets,
+                                   const Parity* parity) const {
+  double ring = options_.clearance_clip_mm;
+  for (int k : Neighbourhood(id)) {
+    if (k == id || k == excluded) continue;
+    ring = std::min(ring, PairFeature(std::min(id, k), std::max(id, k), targets, parity));
+  }
+  return ring;
+}
+
 FeatureBuilder::FreePath FeatureBuilder::ApproachPath(int id, Vec2 target, Parity parity) const {
   FreePath path;
+  ApproachPathInto(id, target, parity, path);
+  return path;
+}
+
+void FeatureBuilder::ApproachPathInto(int id, Vec2 target, Parity parity, FreePath& path) const {
   path.arms_ = options_.arms;
   path.base_ = bases_[static_cast<size_t>(id)];
+  path.samples_ = 0;
   auto pose = InverseKinematics(options_.arms, path.base_, target, parity);
-  if (!pose.ok()) return path;  // a query's unreachable target: no samples
+  if (!pose.ok()) return;  // a query's unreachable target: no samples
   double da = std::fmod(pose->alpha_deg, 360.0);
   if (da > 180.0) da -= 360.0;
-  path.alpha_travel_ = da;
-  path.beta_travel_ = pose->beta_deg - 180.0;
-  const double span = std::max(std::abs(da), std::abs(path.beta_travel_));
-  // Sample k at k steps; the one at or past the span is the target pose (FreePathPose clamps each
-  // joint at its target).
+  const double db = pose->beta_deg - 180.0;
+  path.alpha_span_ = std::abs(da);
+  path.beta_span_ = std::abs(db);
+  path.alpha_sign_ = da < 0.0 ? -1.0 : 1.0;
+  path.beta_sign_ = db < 0.0 ? -1.0 : 1.0;
+  path.alpha_end_ = Direction(da);
+  path.beta_end_ = Direction(pose->beta_deg);
+  const double span = std::max(path.alpha_span_, path.beta_span_);
+  // Sample k at k steps; the one at or past the span is the target pose (each joint stops at its
+  // target).
   path.samples_ = static_cast<int>(std::ceil(span / kApproachStepDeg)) + 1;
   path.arm_.resize(static_cast<size_t>(path.samples_));
   path.have_.assign(static_cast<size_t>(path.samples_), 0);
-  return path;
 }
 
 const Segment& FeatureBuilder::FreePath::At(int k) const {
   const size_t i = static_cast<size_t>(k);
   if (!have_[i]) {
-    arm_[i] =
-        BetaArm(arms_, base_, FreePathPose(alpha_travel_, beta_travel_, k * kApproachStepDeg));
+    // Alpha at min(t, span) in its direction; beta from the folded 180 likewise: while moving,
+    // (cos, sin) of 180 + s t is (-cos t, -s sin t).
+    const double t = k * kApproachStepDeg;
+    const Vec2* steps = StepDirections();
+    const Vec2 a = t < alpha_span_ ? Vec2{steps[i].x, alpha_sign_ * steps[i].y} : alpha_end_;
+    const Vec2 b = t < beta_span_ ? Vec2{-steps[i].x, -beta_sign_ * steps[i].y} : beta_end_;
+    const Vec2 joint = base_ + Vec2{arms_.alpha_mm * a.x, arms_.alpha_mm * a.y};
+    const Vec2 ab = Compose(a, b);
+    arm_[i] = {joint, joint + Vec2{arms_.beta_mm * ab.x, arms_.beta_mm * ab.y}};
     have_[i] = 1;
   }
   return arm_[i];

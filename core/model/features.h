@@ -17,6 +17,11 @@
 // tick from the folded pose toward its target pose (alpha the short way), sampled every
 // kApproachStepDeg and at the end, as clearance (distance - 2 * buffer) clipped to
 // [kApproachFloorMm, clip]: where the paths cross, not only where they end.
+//
+// Optional feature set "ring" (issue 14 §2, the second ring): the approach features, then one
+// more per neighbour n_j in the same order: the closest n_j comes to any of its own neighbours
+// other than robot i along the free paths (the minimum of those pairs' approach features; the
+// clip when n_j has no other neighbour). A neighbour blocked by a third robot stands in i's way.
 #ifndef ASTROCONV_CORE_MODEL_FEATURES_H_
 #define ASTROCONV_CORE_MODEL_FEATURES_H_
 
@@ -47,13 +52,23 @@ inline double MinMaxScale(double value, double min, double span) {
   return span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0;
 }
 
-enum class FeatureSet { kPaper = 0, kClearance = 1, kApproach = 2 };
+enum class FeatureSet { kPaper = 0, kClearance = 1, kApproach = 2, kRing = 3 };
 inline constexpr double kApproachStepDeg = 3.0;
 inline constexpr double kApproachFloorMm = -4.0;
 // Whether the set adds one feature per neighbour pair (clearance, approach).
 inline bool HasPairFeatures(FeatureSet set) { return set != FeatureSet::kPaper; }
+// Whether its pair features are closest approaches along the free paths (approach, ring).
+inline bool HasApproachFeatures(FeatureSet set) {
+  return set == FeatureSet::kApproach || set == FeatureSet::kRing;
+}
+// Whether it adds one second-ring feature per neighbour (ring).
+inline bool HasRingFeatures(FeatureSet set) { return set == FeatureSet::kRing; }
+// Features a robot of `hood` robots (itself included) has beyond the targets (and parities).
+inline int ExtraFeatures(FeatureSet set, int hood) {
+  return (HasPairFeatures(set) ? hood - 1 : 0) + (HasRingFeatures(set) ? hood - 1 : 0);
+}
 
-std::string_view FeatureSetName(FeatureSet set);  // "paper", "clearance", "approach"
+std::string_view FeatureSetName(FeatureSet set);  // "paper", "clearance", "approach", "ring"
 // Error: INVALID_ARGUMENT naming the accepted values.
 absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name);
 
@@ -83,6 +98,9 @@ class FeatureBuilder {
     return hoods_[static_cast<size_t>(robot)];
   }
   int Dimension(int robot) const;
+  // The robots whose targets (and parities) a robot's features read, ascending: its
+  // neighbourhood, and for the ring set its neighbours' neighbourhoods too.
+  const std::vector<int>& Reads(int robot) const { return reads_[static_cast<size_t>(robot)]; }
 
   // Unscaled features of `robot` for one run (targets and parities indexed by robot id).
   void Raw(int robot, const Vec2* targets, const Parity* parity, double* out) const;
@@ -107,14 +125,24 @@ class FeatureBuilder {
     friend class FeatureBuilder;
     ArmLengths arms_;
     Vec2 base_;
-    // Each joint's signed travel from the folded pose: alpha the short way, in (-180, 180].
-    double alpha_travel_ = 0.0, beta_travel_ = 0.0;
+    // Each joint's travel from the folded pose (alpha the short way, in (-180, 180]): its size
+    // and direction (+1, -1), and the target angles' (cos, sin). A sample's angles are whole
+    // steps while a joint moves (a table's cos and sin) and its target once it stops.
+    double alpha_span_ = 0.0, beta_span_ = 0.0;
+    double alpha_sign_ = 1.0, beta_sign_ = 1.0;
+    Vec2 alpha_end_, beta_end_;
     int samples_ = 0;
     mutable std::vector<Segment> arm_;
     mutable std::vector<std::uint8_t> have_;
   };
   FreePath ApproachPath(int id, Vec2 target, Parity parity) const;
+  // The same into `path`, reusing its buffers (the fast evaluator's per-query paths).
+  void ApproachPathInto(int id, Vec2 target, Parity parity, FreePath& path) const;
   double ClippedApproach(const FreePath& a, const FreePath& b) const;
+  // The ring feature of neighbour `id` seen from robot `excluded`: the minimum of the approach
+  // features of `id` with its neighbours other than `excluded` (each pair's lower id first, as
+  // PairFeature), the clip when there is none.
+  double RingFeature(int id, int excluded, const Vec2* targets, const Parity* parity) const;
 
   // Ranges of the coordinate features over `rows` (row-major, Dimension(robot) wide).
   FeatureScaling FitScaling(int robot, const std::vector<double>& rows) const;
@@ -134,6 +162,7 @@ class FeatureBuilder {
   FeatureOptions options_;
   std::vector<Vec2> bases_;
   std::vector<std::vector<int>> hoods_;
+  std::vector<std::vector<int>> reads_;
 };
 
 }  // namespace astroconv

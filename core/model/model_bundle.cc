@@ -161,7 +161,7 @@ absl::Status GetInfo(Reader& r, std::uint32_t version, BundleInfo& i) {
   if (version >= 2) {
     std::uint32_t set = 0;
     ASTROCONV_RETURN_IF_ERROR(r.Get(set, "feature_set"));
-    if (set > static_cast<std::uint32_t>(FeatureSet::kApproach)) return r.Bad("bad feature set");
+    if (set > static_cast<std::uint32_t>(FeatureSet::kRing)) return r.Bad("bad feature set");
     i.features.set = static_cast<FeatureSet>(set);
     ASTROCONV_RETURN_IF_ERROR(r.Get(i.features.clearance_clip_mm, "clearance_clip_mm"));
     ASTROCONV_RETURN_IF_ERROR(r.Get(i.features.collision.buffer_mm, "collision_buffer_mm"));
@@ -230,7 +230,8 @@ absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robot
   }
   ASTROCONV_RETURN_IF_ERROR(r.Get(dim, "model.dimension"));
   const std::uint32_t per_robot = i.scenario == Scenario::kGeneralized ? 3 : 2;
-  const std::uint32_t extra = HasPairFeatures(i.features.set) ? hood - 1 : 0;
+  const std::uint32_t extra =
+      static_cast<std::uint32_t>(ExtraFeatures(i.features.set, static_cast<int>(hood)));
   if (dim != per_robot * hood + extra)
     return r.Bad(where + ": dimension does not match the neighbourhood");
   m.svm.dimension = static_cast<int>(dim);
@@ -464,7 +465,7 @@ std::vector<double> ModelBundle::SupportVectorFeatures(int robot) const {
   std::vector<Parity> parity(bases_.size());
   for (size_t k = 0; k < m.svm.sv_rows.size(); ++k) {
     const int run = m.svm.sv_rows[k];
-    for (int id : m.neighbourhood) {
+    for (int id : fb.Reads(robot)) {
       targets[static_cast<size_t>(id)] = run_target(run, id);
       parity[static_cast<size_t>(id)] = run_parity(run, id);
     }

@@ -71,11 +71,11 @@ class SearchState {
     batch_parity_.resize(b);
     batch_out_.resize(b);
     ws_->set_threads(1);
-    // Model i reads the targets of its neighbourhood only (FeatureBuilder), so a robot's move
-    // touches the models whose neighbourhood holds it.
+    // Model i reads the targets of FeatureBuilder::Reads(i) only (its neighbourhood, and the
+    // second ring for ring features), so a robot's move touches the models reading it.
     const FeatureBuilder& features = ev.bundle().features();
     for (int i = 0; i < n_; ++i)
-      for (int r : features.Neighbourhood(i)) touched_[static_cast<size_t>(r)].push_back(i);
+      for (int r : features.Reads(i)) touched_[static_cast<size_t>(r)].push_back(i);
   }
 
   absl::Status Init(const PlannedAssignment& a) {

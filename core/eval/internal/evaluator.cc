@@ -131,7 +131,8 @@ absl::Status Evaluator::Init() {
   runs_ = b.stored_runs();
   padded_runs_ = (runs_ + kB - 1) / kB * kB;
   pair_features_ = HasPairFeatures(fb.options().set);
-  approach_ = fb.options().set == FeatureSet::kApproach;
+  approach_ = HasApproachFeatures(fb.options().set);
+  ring_ = HasRingFeatures(fb.options().set);
 
   ASTROCONV_RETURN_IF_ERROR(RegisterSources());
   ASTROCONV_RETURN_IF_ERROR(StoreSupportVectorValues());
@@ -213,8 +214,39 @@ absl::Status Evaluator::RegisterSources() {
       }
       out.sources.push_back(it->second);
     }
+    if (!ring_) continue;
+    for (int k = 1; k < n; ++k) {
+      // Model i's own: robot j's closest approach to its neighbours other than i.
+      const int j = hood[static_cast<size_t>(k)];
+      const size_t f = static_cast<size_t>(n * per_robot + (n - 1) + k - 1);
+      Source s;
+      s.first_component = add_component(
+          {Component::kRing, j, i, m.scaling.min[f], m.scaling.max[f] - m.scaling.min[f]});
+      s.components = 1;
+      sources_.push_back(s);
+      out.sources.push_back(static_cast<int>(sources_.size()) - 1);
+    }
   }
-
+  for (size_t c = 0; c < components_.size(); ++c)
+    if (components_[c].kind == Component::kClearance)
+      pair_components_.push_back(static_cast<int>(c));
+  if (!ring_) return absl::OkStatus();
+  // Each ring component's pairs, once every model's pairs are registered.
+  ring_pairs_.assign(components_.size(), {});
+  for (size_t c = 0; c < components_.size(); ++c) {
+    const Component& k = components_[c];
+    if (k.kind != Component::kRing) continue;
+    for (int o : b.features().Neighbourhood(k.robot)) {
+      if (o == k.robot || o == k.other) continue;
+      auto it = pair_source.find(std::minmax(k.robot, o));
+      if (it == pair_source.end()) {
+        return absl::FailedPreconditionError(absl::StrFormat(
+            "bundle: no model has the pair of robots %d and %d (the second ring of robot %d)",
+            k.robot, o, k.other));
+      }
+      ring_pairs_[c].push_back(sources_[static_cast<size_t>(it->second)].first_component);
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -289,6 +321,12 @@ absl::Status Evaluator::StoreSupportVectorValues() {
     robot_components_[static_cast<size_t>(k.robot)].push_back(static_cast<int>(c));
     if (k.kind == Component::kClearance && k.other != k.robot)
       robot_components_[static_cast<size_t>(k.other)].push_back(static_cast<int>(c));
+    if (k.kind != Component::kRing) continue;
+    // A ring value moves with its robot's neighbours other than the model's own robot.
+    for (int o : b.features().Neighbourhood(k.robot)) {
+      if (o != k.robot && o != k.other)
+        robot_components_[static_cast<size_t>(o)].push_back(static_cast<int>(c));
+    }
   }
   source_models_.assign(sources_.size(), {});
   for (int i : active_) {
@@ -401,8 +439,7 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
   ws->acc.assign(static_cast<size_t>(Chunks()) * static_cast<size_t>(ws->max_batch) *
                      static_cast<size_t>(robots_),
                  0.0);
-  ws->pair_scratch.arms.resize(static_cast<size_t>(robots_));
-  ws->pair_scratch.paths.resize(static_cast<size_t>(robots_));
+  ws->helper_scratch.resize(t - 1);
   const size_t b = static_cast<size_t>(ws->max_batch);
   ws->copy_from.assign(b * static_cast<size_t>(robots_), 0);
   ws->todo.assign(b * static_cast<size_t>(robots_), 0);
@@ -425,29 +462,98 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
 void Evaluator::ComponentValues(const Vec2* targets, const Parity* parity, PairScratch& scratch,
                                 double* out) const {
   const FeatureBuilder& fb = bundle_->features();
-  const size_t n = static_cast<size_t>(robots_);
   if (approach_) {
-    scratch.paths.resize(n);
-    for (int j = 0; j < robots_; ++j)
-      scratch.paths[static_cast<size_t>(j)] = fb.ApproachPath(j, targets[j], parity[j]);
+    if (ring_) scratch.raw.resize(components_.size());
+    scratch.NextQuery();
+    ApproachValues(targets, parity, 0, static_cast<int>(pair_components_.size()), scratch,
+                   scratch.raw.data(), out);
   } else if (pair_features_) {
-    scratch.arms.resize(n);
+    scratch.arms.resize(static_cast<size_t>(robots_));
     for (int j = 0; j < robots_; ++j)
       scratch.arms[static_cast<size_t>(j)] = fb.TargetBetaArm(j, targets[j], parity[j]);
-  }
-  for (size_t c = 0; c < components_.size(); ++c) {
-    const Component& k = components_[c];
-    if (k.kind != Component::kClearance) {
-      out[c] = ComponentValue(k, targets, parity, std::nullopt, std::nullopt);
-    } else if (approach_) {
-      // The same value as FeatureBuilder::PairFeature, from the paths computed once.
-      out[c] = MinMaxScale(fb.ClippedApproach(scratch.paths[static_cast<size_t>(k.robot)],
-                                              scratch.paths[static_cast<size_t>(k.other)]),
-                           k.min, k.span);
-    } else {
+    for (int c : pair_components_) {
+      const Component& k = components_[static_cast<size_t>(c)];
       out[c] = ComponentValue(k, targets, parity, scratch.arms[static_cast<size_t>(k.robot)],
                               scratch.arms[static_cast<size_t>(k.other)]);
     }
+  }
+  RobotValues(targets, parity, out);
+  if (ring_) RingValues(scratch.raw.data(), out);
+}
+
+void Evaluator::RobotValues(const Vec2* targets, const Parity* parity, double* out) const {
+  for (size_t c = 0; c < components_.size(); ++c) {
+    const Component& k = components_[c];
+    if (k.kind == Component::kX || k.kind == Component::kY || k.kind == Component::kParity)
+      out[c] = ComponentValue(k, targets, parity, std::nullopt, std::nullopt);
+  }
+}
+
+void Evaluator::ApproachValues(const Vec2* targets, const Parity* parity, int first, int last,
+                               PairScratch& scratch, double* raw, double* out) const {
+  const FeatureBuilder& fb = bundle_->features();
+  const size_t n = static_cast<size_t>(robots_);
+  if (scratch.paths.size() != n) {
+    scratch.paths.resize(n);
+    scratch.path_stamp.assign(n, 0);
+  }
+  auto path = [&](int j) -> const FeatureBuilder::FreePath& {
+    const size_t jj = static_cast<size_t>(j);
+    if (scratch.path_stamp[jj] != scratch.stamp) {
+      fb.ApproachPathInto(j, targets[j], parity[j], scratch.paths[jj]);
+      scratch.path_stamp[jj] = scratch.stamp;
+    }
+    return scratch.paths[jj];
+  };
+  for (int p = first; p < last; ++p) {
+    const size_t c = static_cast<size_t>(pair_components_[static_cast<size_t>(p)]);
+    const Component& k = components_[c];
+    // The same value as FeatureBuilder::PairFeature (lower id first), each path made once.
+    const double v = fb.ClippedApproach(path(k.robot), path(k.other));
+    if (ring_) raw[c] = v;
+    out[c] = MinMaxScale(v, k.min, k.span);
+  }
+}
+
+void Evaluator::SharedApproachQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws,
+                                    double* out) const {
+  if (ring_) ws.pair_scratch.raw.resize(components_.size());
+  const int pairs = static_cast<int>(pair_components_.size());
+  // Chunks of contiguous pairs (whose robots overlap) taken in turn by whichever thread is free.
+  struct Args {
+    const Evaluator* self;
+    const Vec2* targets;
+    const Parity* parity;
+    WorkspaceBuffers* ws;
+    double* out;
+    int pairs, chunks;
+    std::atomic<int> next{0};
+  } args{this, targets, parity, &ws, out, pairs, 4 * ws.threads};
+  auto part = [](void* a, int k) {
+    Args& x = *static_cast<Args*>(a);
+    PairScratch& s = k == 0 ? x.ws->pair_scratch : x.ws->helper_scratch[static_cast<size_t>(k - 1)];
+    s.NextQuery();
+    for (int ch = x.next.fetch_add(1, std::memory_order_relaxed); ch < x.chunks;
+         ch = x.next.fetch_add(1, std::memory_order_relaxed)) {
+      x.self->ApproachValues(x.targets, x.parity, x.pairs * ch / x.chunks,
+                             x.pairs * (ch + 1) / x.chunks, s, x.ws->pair_scratch.raw.data(),
+                             x.out);
+    }
+  };
+  helpers_->Run(part, &args);
+  RobotValues(targets, parity, out);
+  if (ring_) RingValues(ws.pair_scratch.raw.data(), out);
+}
+
+void Evaluator::RingValues(const double* raw, double* out) const {
+  const double clip = bundle_->features().options().clearance_clip_mm;
+  for (size_t c = 0; c < components_.size(); ++c) {
+    const Component& k = components_[c];
+    if (k.kind != Component::kRing) continue;
+    // FeatureBuilder::RingFeature's minimum over the same pair values.
+    double ring = clip;
+    for (int p : ring_pairs_[c]) ring = std::min(ring, raw[static_cast<size_t>(p)]);
+    out[c] = MinMaxScale(ring, k.min, k.span);
   }
 }
 
@@ -462,6 +568,8 @@ double Evaluator::ComponentValue(const Component& k, const Vec2* targets, const 
       return MinMaxScale(targets[k.robot].y, k.min, k.span);
     case Component::kParity:
       return fb.encoding().Value(parity[k.robot]);
+    case Component::kRing:
+      return MinMaxScale(fb.RingFeature(k.robot, k.other, targets, parity), k.min, k.span);
     case Component::kClearance:
       break;
   }
@@ -523,7 +631,11 @@ bool Evaluator::SourceFits(const Source& so, const double* q) const {
 void Evaluator::ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws,
                            double* q) const {
   // The query is not rounded: the values FeatureBuilder::Scale gives, in units of the quantum.
-  ComponentValues(targets, parity, ws.pair_scratch, q);
+  if (approach_ && helpers_ && ws.threads > 1 && helpers_->TryBegin()) {
+    SharedApproachQuery(targets, parity, ws, q);
+  } else {
+    ComponentValues(targets, parity, ws.pair_scratch, q);
+  }
   for (size_t c = 0; c < components_.size(); ++c) q[c] *= kUnits;
 }
 

@@ -23,20 +23,31 @@ namespace astroconv::internal {
 // Per-robot parts of the pair features, computed once per assignment.
 struct PairScratch {
   std::vector<std::optional<Segment>> arms;     // clearance: each robot's arm at its target
-  std::vector<FeatureBuilder::FreePath> paths;  // approach: each robot's free path
+  std::vector<FeatureBuilder::FreePath> paths;  // approach: each robot's free path, when needed
+  std::vector<std::uint32_t> path_stamp;        // paths[j] is this query's when == stamp
+  std::uint32_t stamp = 0;
+  std::vector<double> raw;  // ring: each component's unscaled value
+  // A new query: every path is stale.
+  void NextQuery() {
+    if (++stamp == 0) {
+      std::fill(path_stamp.begin(), path_stamp.end(), 0u);
+      stamp = 1;
+    }
+  }
 };
 
 struct WorkspaceBuffers {
   int max_batch = 0;
   int max_threads = 1;
   int threads = 1;
-  std::vector<double> query;        // max_batch x components
-  int group = 1;                    // candidates evaluated together (kMaxGroup at most)
-  std::vector<std::int32_t> d;      // threads x group x sources x kBlockRuns
-  std::vector<double> exact_d;      // sources x kBlockRuns (queries evaluated in double)
-  std::vector<std::uint8_t> exact;  // max_batch: candidate c is evaluated in double
-  std::vector<double> acc;          // chunks x max_batch x robots
-  PairScratch pair_scratch;         // robots' target arms or approach paths
+  std::vector<double> query;                // max_batch x components
+  int group = 1;                            // candidates evaluated together (kMaxGroup at most)
+  std::vector<std::int32_t> d;              // threads x group x sources x kBlockRuns
+  std::vector<double> exact_d;              // sources x kBlockRuns (queries evaluated in double)
+  std::vector<std::uint8_t> exact;          // max_batch: candidate c is evaluated in double
+  std::vector<double> acc;                  // chunks x max_batch x robots
+  PairScratch pair_scratch;                 // robots' target arms or approach paths
+  std::vector<PairScratch> helper_scratch;  // the helpers' paths (one query's pairs shared out)
   // Batches: the candidate whose result model i of candidate c copies (c: computed), and per
   // candidate the models and sources to compute.
   std::vector<int> copy_from;      // max_batch x robots
@@ -96,6 +107,18 @@ class Evaluator {
   // the target for clearance features, its free path for approach features).
   void ComponentValues(const Vec2* targets, const Parity* parity, PairScratch& scratch,
                        double* out) const;
+  // Approach features: the pair components pair_components_[first..last) into out (and their
+  // unscaled values into raw, for ring features), each robot's path made when first needed.
+  void ApproachValues(const Vec2* targets, const Parity* parity, int first, int last,
+                      PairScratch& scratch, double* raw, double* out) const;
+  // The components made from one robot each (coordinates, parities).
+  void RobotValues(const Vec2* targets, const Parity* parity, double* out) const;
+  // The ring components from the pairs' unscaled values.
+  void RingValues(const double* raw, double* out) const;
+  // ComponentValues for one query of approach features, its pairs shared out among the helpers
+  // (the same values: each is computed alone). Requires helpers_->TryBegin() == true.
+  void SharedApproachQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws,
+                           double* out) const;
   // One component's value (unscaled by kUnits); `arm` and `other_arm`: the pair's beta arms at
   // their targets, for kClearance only.
   struct Component;
@@ -163,9 +186,11 @@ class Evaluator {
   };
   // How a query component is made from the assignment.
   struct Component {
-    enum Kind : std::uint8_t { kX, kY, kParity, kClearance } kind = kX;
-    int robot = 0;  // kX, kY, kParity: the robot; kClearance: the first robot of the pair
-    int other = 0;  // kClearance: the second robot
+    enum Kind : std::uint8_t { kX, kY, kParity, kClearance, kRing } kind = kX;
+    // kX, kY, kParity: the robot; kClearance: the first robot of the pair; kRing: the neighbour
+    // whose closest approach to its other neighbours it is
+    int robot = 0;
+    int other = 0;  // kClearance: the second robot; kRing: the robot left out (the model's)
     double min = 0.0;
     double span = 0.0;
   };
@@ -176,6 +201,10 @@ class Evaluator {
   int padded_runs_ = 0;         // runs rounded up to a whole block
   bool pair_features_ = false;  // clearance or approach features, one per neighbour pair
   bool approach_ = false;       // ... computed along the free paths (FeatureBuilder::PairFeature)
+  bool ring_ = false;           // and second-ring features (FeatureBuilder::RingFeature)
+  // kRing components: the kClearance components whose minimum each is (ring_pairs_[c]).
+  std::vector<std::vector<int>> ring_pairs_;
+  std::vector<int> pair_components_;  // the kClearance components, ascending
   std::vector<Source> sources_;
   std::vector<Component> components_;
   std::vector<Model> models_;

@@ -132,7 +132,7 @@ INSTANTIATE_TEST_SUITE_P(
     ScenariosAndFeatures, EvaluatorVsLibsvm,
     ::testing::Combine(::testing::Values(Scenario::kConstrained, Scenario::kGeneralized),
                        ::testing::Values(FeatureSet::kPaper, FeatureSet::kClearance,
-                                         FeatureSet::kApproach)),
+                                         FeatureSet::kApproach, FeatureSet::kRing)),
     [](const auto& p) {
       return std::string(ScenarioName(std::get<0>(p.param))) + "_" +
              std::string(FeatureSetName(std::get<1>(p.param)));
@@ -315,7 +315,7 @@ TEST(FastEvaluator, ClearanceBundlesOfFewRunsAreServable) {
   for (Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
     for (int runs : {3, 7, 12, 40}) {
       for (double clip_mm : {1.0, 30.0}) {  // 30 mm: no clearance ever reaches the clip
-        for (FeatureSet set : {FeatureSet::kClearance, FeatureSet::kApproach}) {
+        for (FeatureSet set : {FeatureSet::kClearance, FeatureSet::kApproach, FeatureSet::kRing}) {
           const auto bundle = TrainBundle(plane, scenario, set, true, runs, clip_mm);
           auto evaluator = FastEvaluator::Create(bundle);
           EXPECT_TRUE(evaluator.ok())
@@ -334,7 +334,8 @@ TEST(FastEvaluator, VariantsOfAKnownReferenceEqualSingleQueriesBitForBit) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   for (const auto& [scenario, set] : {std::pair{Scenario::kConstrained, FeatureSet::kClearance},
                                       std::pair{Scenario::kGeneralized, FeatureSet::kClearance},
-                                      std::pair{Scenario::kGeneralized, FeatureSet::kApproach}}) {
+                                      std::pair{Scenario::kGeneralized, FeatureSet::kApproach},
+                                      std::pair{Scenario::kConstrained, FeatureSet::kRing}}) {
     const auto bundle = TrainBundle(plane, scenario, set);
     for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
       auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = isa});

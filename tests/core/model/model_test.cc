@@ -107,6 +107,16 @@ TEST(FeatureBuilder, ClearanceFeatures) {
   EXPECT_EQ(ParseFeatureSet("poses").status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+// A target for every robot, uniform in angle and radius within the reach.
+std::vector<Vec2> ReachableTargets(const FocalPlane& plane, Rng& rng) {
+  std::vector<Vec2> t(static_cast<size_t>(plane.robot_count()));
+  for (int i = 0; i < plane.robot_count(); ++i) {
+    const double r = rng.Uniform(7.7, 22.3), th = rng.Uniform(0.0, 6.283185307179586);
+    t[static_cast<size_t>(i)] = plane.robot(i).base + Vec2{r * std::cos(th), r * std::sin(th)};
+  }
+  return t;
+}
+
 // With parity, the clearance features follow the parity-coded block and are scaled as
 // coordinates, even where their index is 2 mod 3.
 // The approach feature by hand (issue 14 §2): robot 0 at the origin goes from folded to
@@ -147,12 +157,8 @@ TEST(FeatureBuilder, ApproachFeatureIsTheClosestOnTheFreePaths) {
   const FeatureBuilder c19(hex, false, ParityEncoding{}, d);
   Rng rng(3);
   for (int k = 0; k < 200; ++k) {
-    std::vector<Vec2> t(19);
+    const std::vector<Vec2> t = ReachableTargets(hex, rng);
     std::vector<Parity> p(19, Parity::kClockwise);
-    for (int i = 0; i < 19; ++i) {
-      const double r = rng.Uniform(7.7, 22.3), th = rng.Uniform(0.0, 6.283185307179586);
-      t[static_cast<size_t>(i)] = hex.robot(i).base + Vec2{r * std::cos(th), r * std::sin(th)};
-    }
     for (int j : hex.robot(0).neighbours) {
       const double ap = a19.PairFeature(0, j, t.data(), p.data());
       EXPECT_LE(ap, c19.PairFeature(0, j, t.data(), p.data()) + 1e-12);
@@ -163,6 +169,77 @@ TEST(FeatureBuilder, ApproachFeatureIsTheClosestOnTheFreePaths) {
   EXPECT_EQ(FeatureSetName(FeatureSet::kApproach), "approach");
   EXPECT_EQ(ParseFeatureSet("approach").value(), FeatureSet::kApproach);
   EXPECT_EQ(a19.Dimension(0), 2 * 7 + 6);
+}
+
+// The ring feature by hand (issue 14 §2, the second ring): three robots in a row, 22.4 mm apart.
+// Robot 0's model sees, for its neighbour 1, the closest 1 comes to its other neighbour, 2;
+// robots 1 and 2 folded: arms on y = 0 over [14.8, 29.8] and [37.2, 52.2], 7.4 mm apart,
+// clearance 3.4 mm whatever robot 0 does. Robot 1's neighbours have no other neighbour: the clip.
+TEST(FeatureBuilder, RingFeatureIsTheNeighboursClosestApproachToOthers) {
+  auto plane = FocalPlane::FromBases("row", {{0, 0}, {22.4, 0}, {44.8, 0}});
+  ASSERT_TRUE(plane.ok());
+  ASSERT_EQ(plane->robot(0).neighbours, std::vector<int>{1});
+  ASSERT_EQ(plane->robot(1).neighbours, (std::vector<int>{0, 2}));
+  FeatureOptions o;
+  o.set = FeatureSet::kRing;
+  o.clearance_clip_mm = 20.0;
+  const FeatureBuilder ring(*plane, false, ParityEncoding{}, o);
+  EXPECT_EQ(ring.Dimension(0), 2 * 2 + 1 + 1);
+  EXPECT_EQ(ring.Dimension(1), 2 * 3 + 2 + 2);
+  const ArmLengths arms;
+  std::vector<Vec2> t = {ForwardKinematics(arms, {0, 0}, {0, 90}), {14.8, 0.0}, {37.2, 0.0}};
+  const std::vector<Parity> p(3, Parity::kClockwise);
+  std::vector<double> f(10);
+  ring.Raw(0, t.data(), p.data(), f.data());
+  EXPECT_NEAR(f[5], 3.4, 1e-6);
+  EXPECT_DOUBLE_EQ(f[4], ring.PairFeature(0, 1, t.data(), p.data()));
+  // Robot 0 moving elsewhere does not change it; robot 2 stretching toward robot 1 (alpha 180,
+  // beta 0: its arm ends over [22.4, 44.8] on y = 0) runs into 1's folded arm: the floor.
+  t[0] = ForwardKinematics(arms, {0, 0}, {90, 120});
+  ring.Raw(0, t.data(), p.data(), f.data());
+  EXPECT_NEAR(f[5], 3.4, 1e-6);
+  t[2] = {22.4 + 1e-9, 0.0};
+  ring.Raw(0, t.data(), p.data(), f.data());
+  EXPECT_EQ(f[5], ring.PairFeature(1, 2, t.data(), p.data()));
+  EXPECT_LT(f[5], 0.0);
+  EXPECT_EQ(ring.Reads(0), (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(FeatureBuilder(*plane, false, ParityEncoding{}, {}).Reads(0), (std::vector<int>{0, 1}));
+  ring.Raw(1, t.data(), p.data(), f.data());
+  EXPECT_EQ(f[8], 20.0);  // robot 0 has no neighbour but 1
+  EXPECT_EQ(f[9], 20.0);  // nor has robot 2
+  // On a hexagon of 19: each ring value is the minimum of the neighbour's other pairs, within
+  // [kApproachFloorMm, clip], and the set's first features are the approach set's.
+  const FocalPlane hex = *FocalPlane::Hexagonal(19);
+  FeatureOptions d;
+  d.set = FeatureSet::kRing;
+  const FeatureBuilder r19(hex, false, ParityEncoding{}, d);
+  d.set = FeatureSet::kApproach;
+  const FeatureBuilder a19(hex, false, ParityEncoding{}, d);
+  Rng rng(5);
+  for (int k = 0; k < 50; ++k) {
+    const std::vector<Vec2> q = ReachableTargets(hex, rng);
+    std::vector<Parity> qp(19, Parity::kClockwise);
+    for (int i : {0, 3, 11}) {
+      std::vector<double> fr(static_cast<size_t>(r19.Dimension(i)));
+      std::vector<double> fa(static_cast<size_t>(a19.Dimension(i)));
+      r19.Raw(i, q.data(), qp.data(), fr.data());
+      a19.Raw(i, q.data(), qp.data(), fa.data());
+      ASSERT_EQ(fr.size(), fa.size() + hex.robot(i).neighbours.size());
+      for (size_t x = 0; x < fa.size(); ++x) EXPECT_EQ(fr[x], fa[x]);
+      for (size_t j = 0; j < hex.robot(i).neighbours.size(); ++j) {
+        const int n = hex.robot(i).neighbours[j];
+        double want = 1.0;
+        for (int m : hex.robot(n).neighbours)
+          if (m != i)
+            want = std::min(want,
+                            a19.PairFeature(std::min(n, m), std::max(n, m), q.data(), qp.data()));
+        EXPECT_EQ(fr[fa.size() + j], want);
+        EXPECT_GE(want, kApproachFloorMm);
+      }
+    }
+  }
+  EXPECT_EQ(FeatureSetName(FeatureSet::kRing), "ring");
+  EXPECT_EQ(ParseFeatureSet("ring").value(), FeatureSet::kRing);
 }
 
 TEST(FeatureBuilder, ClearanceFeaturesAreScaledAfterParities) {
