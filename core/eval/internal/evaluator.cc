@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -41,9 +42,15 @@ void SourceBlocks(EvaluatorIsa isa, const std::int16_t* v, int components, int c
 }  // namespace
 
 // Fork-join helpers for one query at a time: job(k) runs on helper k (1..n) while the caller
-// runs job(0). Taken with TryBegin; a busy pool means the caller works alone.
+// runs job(0). Taken with TryBegin; a busy pool means the caller works alone. Waking a sleeping
+// thread costs tens of microseconds on a virtual machine (issue 15: two threads were 1.1-1.6x
+// one on a Skylake-SP VM), so each side first spins a while (kSpin) on an atomic copy of what
+// it waits for, and sleeps on the condition variable only after: back-to-back queries (a busy
+// server, a planner) find the helpers awake.
 class Evaluator::Helpers {
  public:
+  static constexpr std::chrono::microseconds kSpin{50};
+
   explicit Helpers(int n) {
     for (int k = 1; k <= n; ++k) threads_.emplace_back([this, k] { Loop(k); });
   }
@@ -51,6 +58,7 @@ class Evaluator::Helpers {
     {
       MutexLock lock(&mu_);
       stop_ = true;
+      published_.store(~std::uint64_t{0}, std::memory_order_release);
     }
     cv_.SignalAll();
     for (auto& t : threads_) t.join();
@@ -68,10 +76,13 @@ class Evaluator::Helpers {
       job_ = job;
       arg_ = arg;
       pending_ = size();
+      remaining_.store(size(), std::memory_order_relaxed);
       ++generation_;
+      published_.store(generation_, std::memory_order_release);
     }
     cv_.SignalAll();
     job(arg, 0);
+    Spin([this] { return remaining_.load(std::memory_order_acquire) == 0; });
     {
       MutexLock lock(&mu_);
       while (pending_ != 0) done_.Wait(&mu_);
@@ -80,9 +91,25 @@ class Evaluator::Helpers {
   }
 
  private:
+  // Spins until `ready()` or kSpin has passed.
+  template <typename Ready>
+  static void Spin(Ready ready) {
+    const auto until = std::chrono::steady_clock::now() + kSpin;
+    while (!ready()) {
+      for (int k = 0; k < 16; ++k) CpuRelax();
+      if (std::chrono::steady_clock::now() >= until) return;
+    }
+  }
+  static void CpuRelax() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+  }
+
   void Loop(int k) {
     std::uint64_t seen = 0;
     for (;;) {
+      Spin([this, &seen] { return published_.load(std::memory_order_acquire) != seen; });
       void (*job)(void*, int) = nullptr;
       void* arg = nullptr;
       {
@@ -96,6 +123,7 @@ class Evaluator::Helpers {
       job(arg, k);
       {
         MutexLock lock(&mu_);
+        remaining_.fetch_sub(1, std::memory_order_release);
         if (--pending_ == 0) done_.Signal();
       }
     }
@@ -109,6 +137,9 @@ class Evaluator::Helpers {
   int pending_ ABSL_GUARDED_BY(mu_) = 0;
   std::uint64_t generation_ ABSL_GUARDED_BY(mu_) = 0;
   bool stop_ ABSL_GUARDED_BY(mu_) = false;
+  // Atomic copies for the spins (the mutex-guarded values above decide).
+  std::atomic<std::uint64_t> published_{0};
+  std::atomic<int> remaining_{0};
   std::vector<std::thread> threads_;
 };
 
