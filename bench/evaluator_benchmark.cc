@@ -9,10 +9,12 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/base/random.h"
 #include "core/eval/fast_evaluator.h"
+#include "core/model/features.h"
 #include "core/model/model_bundle.h"
 #include "core/sim/target_sampler.h"
 
@@ -270,6 +272,40 @@ BENCHMARK(BM_FastEvaluatorMoves)
     ->UseRealTime();
 
 // The baseline: libsvm's svm_predict_values on each robot's model, features built per robot.
+// The approach features of one 487-robot query alone, one thread: every robot's free path and
+// every neighbour pair's clipped closest approach (what an approach bundle's query computes
+// before its kernels). Skipped for bundles without approach features.
+void BM_ApproachPairFeatures(benchmark::State& state) {
+  Fixture& f = Fixture::Get();
+  const FeatureBuilder& fb = f.bundle->features();
+  if (!HasApproachFeatures(fb.options().set)) {
+    state.SkipWithError("the bundle has no approach features");
+    return;
+  }
+  const int n = f.bundle->robots();
+  std::vector<std::pair<int, int>> pairs;
+  for (int i = 0; i < n; ++i) {
+    for (int j : fb.Neighbourhood(i)) {
+      if (j > i) pairs.emplace_back(i, j);
+    }
+  }
+  std::vector<FeatureBuilder::FreePath> paths(static_cast<size_t>(n));
+  size_t q = 0;
+  double sum = 0.0;
+  for (auto _ : state) {
+    const Assignment& a = f.queries[q++ % f.queries.size()];
+    for (int i = 0; i < n; ++i) {
+      const size_t ii = static_cast<size_t>(i);
+      fb.ApproachPathInto(i, a.targets[ii], a.parity[ii], paths[ii]);
+    }
+    for (auto [i, j] : pairs)
+      sum += fb.ClippedApproach(paths[static_cast<size_t>(i)], paths[static_cast<size_t>(j)]);
+  }
+  benchmark::DoNotOptimize(sum);
+  state.counters["pairs"] = static_cast<double>(pairs.size());
+}
+BENCHMARK(BM_ApproachPairFeatures)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
 double LibsvmQuery(Fixture& f, const Assignment& a, std::vector<double>& values) {
   const FeatureBuilder& fb = f.bundle->features();
   double x[256];

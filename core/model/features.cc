@@ -35,6 +35,33 @@ absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name) {
       "unknown feature set '%s' (expected paper, clearance, approach or ring)", std::string(name)));
 }
 
+namespace {
+
+// (cos, sin) of k * kApproachStepDeg for k = 0..kSteps-1 (a free path's joint travels at most
+// 180 degrees, 60 steps).
+constexpr int kSteps = 64;
+const Vec2* StepDirections() {
+  static const std::array<Vec2, kSteps> table = [] {
+    std::array<Vec2, kSteps> t{};
+    for (int k = 0; k < kSteps; ++k) {
+      const double r = k * kApproachStepDeg * std::numbers::pi / 180.0;
+      t[static_cast<size_t>(k)] = {std::cos(r), std::sin(r)};
+    }
+    return t;
+  }();
+  return table.data();
+}
+
+// The direction of angle a + b from the directions of a and b.
+Vec2 Compose(Vec2 a, Vec2 b) { return {a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x}; }
+
+Vec2 Direction(double deg) {
+  const double r = deg * std::numbers::pi / 180.0;
+  return {std::cos(r), std::sin(r)};
+}
+
+}  // namespace
+
 FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, ParityEncoding encoding,
                                FeatureOptions options)
     : with_parity_(with_parity), encoding_(encoding), options_(options) {
@@ -45,6 +72,14 @@ FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, Parity
     auto& h = hoods_[static_cast<size_t>(r.id)];
     h.push_back(r.id);
     h.insert(h.end(), r.neighbours.begin(), r.neighbours.end());  // already ascending
+  }
+  // The beta arm's farthest point from the base with the joint opened by k steps from folded.
+  static_assert(std::tuple_size_v<decltype(step_reach_)> == kSteps);
+  const double l1 = options_.arms.alpha_mm, l2 = options_.arms.beta_mm;
+  for (size_t k = 0; k < step_reach_.size(); ++k) {
+    const double cos_t = StepDirections()[k].x;
+    step_reach_[k] =
+        std::max(l1, std::sqrt(std::max(0.0, l1 * l1 + l2 * l2 - 2.0 * l1 * l2 * cos_t)));
   }
   reads_.resize(hoods_.size());
   for (size_t i = 0; i < hoods_.size(); ++i) {
@@ -110,33 +145,6 @@ double FeatureBuilder::ClippedClearance(const std::optional<Segment>& a,
   return std::clamp(options_.collision.RobotClearance(*a, *b), 0.0, options_.clearance_clip_mm);
 }
 
-namespace {
-
-// (cos, sin) of k * kApproachStepDeg for k = 0..kSteps-1 (a free path's joint travels at most
-// 180 degrees, 60 steps).
-constexpr int kSteps = 64;
-const Vec2* StepDirections() {
-  static const std::array<Vec2, kSteps> table = [] {
-    std::array<Vec2, kSteps> t{};
-    for (int k = 0; k < kSteps; ++k) {
-      const double r = k * kApproachStepDeg * std::numbers::pi / 180.0;
-      t[static_cast<size_t>(k)] = {std::cos(r), std::sin(r)};
-    }
-    return t;
-  }();
-  return table.data();
-}
-
-// The direction of angle a + b from the directions of a and b.
-Vec2 Compose(Vec2 a, Vec2 b) { return {a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x}; }
-
-Vec2 Direction(double deg) {
-  const double r = deg * std::numbers::pi / 180.0;
-  return {std::cos(r), std::sin(r)};
-}
-
-}  // namespace
-
 double FeatureBuilder::PairFeature(int lo, int hi, const Vec2* targets,
                                    const Parity* parity) const {
   if (!HasApproachFeatures(options_.set)) {
@@ -184,6 +192,34 @@ void FeatureBuilder::ApproachPathInto(int id, Vec2 target, Parity parity, FreePa
   path.samples_ = static_cast<int>(std::ceil(span / kApproachStepDeg)) + 1;
   path.arm_.resize(static_cast<size_t>(path.samples_));
   path.have_.assign(static_cast<size_t>(path.samples_), 0);
+  // How far the arm can travel from one sample to the next: a point s along the beta arm moves
+  // by at most r(s) d_alpha + s d_beta (radians), r(s) its distance from the base, at most
+  // max(l1, |l1 + l2 e(beta)|) over the step. Beta opens from the folded 180 degrees, so that
+  // reach grows along the path and its step's value is the step's end's: early samples, arm
+  // folded over the alpha arm, move by 7.6 d_alpha rather than the full reach's 22.4 d_alpha.
+  path.travel_.resize(static_cast<size_t>(path.samples_));
+  const double l1 = options_.arms.alpha_mm, l2 = options_.arms.beta_mm;
+  const double full_reach = l1 + l2;
+  // |l1 + l2 e(beta)| with beta = 180 + s t: l1^2 + l2^2 - 2 l1 l2 cos t.
+  auto reach = [&](double cos_t) {
+    return std::max(l1, std::sqrt(std::max(0.0, l1 * l1 + l2 * l2 - 2.0 * l1 * l2 * cos_t)));
+  };
+  const bool opens = path.beta_span_ <= 180.0;  // else (not a reachable pose): the full reach
+  const double end_reach = opens ? reach(-path.beta_end_.x) : full_reach;
+  const double rad = std::numbers::pi / 180.0;
+  double travelled = 0.0;
+  path.travel_[0] = 0.0;
+  for (int k = 0; k + 1 < path.samples_; ++k) {
+    const double t0 = k * kApproachStepDeg, t1 = t0 + kApproachStepDeg;
+    const double d_alpha = std::clamp(path.alpha_span_ - t0, 0.0, kApproachStepDeg);
+    const double d_beta = std::clamp(path.beta_span_ - t0, 0.0, kApproachStepDeg);
+    const double r = !opens                 ? full_reach
+                     : t1 < path.beta_span_ ? step_reach_[static_cast<size_t>(k) + 1]
+                                            : end_reach;
+    // With a relative margin far above the rounding of the samples' positions.
+    travelled += (r * d_alpha + l2 * d_beta) * rad * (1.0 + 1e-9) + 1e-12;
+    path.travel_[static_cast<size_t>(k) + 1] = travelled;
+  }
 }
 
 const Segment& FeatureBuilder::FreePath::At(int k) const {
@@ -206,24 +242,25 @@ const Segment& FeatureBuilder::FreePath::At(int k) const {
 double FeatureBuilder::ClippedApproach(const FreePath& a, const FreePath& b) const {
   const double clip = options_.clearance_clip_mm;
   if (a.samples() == 0 || b.samples() == 0) return clip;
-  // From one sample to the next every point of either arm moves at most (l1 + l2) da + l2 db
-  // (radians), so the clearance changes by at most twice that: a sample that must lie at or
-  // above the clip is not computed (the clipped minimum is the same).
-  const double step_rad = kApproachStepDeg * std::numbers::pi / 180.0;
-  const double per_step =
-      2.0 * ((options_.arms.alpha_mm + options_.arms.beta_mm) + options_.arms.beta_mm) * step_rad +
-      1e-9;
+  // From sample k to sample j the clearance changes by at most the two arms' travels between
+  // them, so a sample that must lie above the clip is not computed (the clipped minimum is the
+  // same: every sample at or below the clip is).
   const int na = a.samples() - 1, nb = b.samples() - 1;
   const int last = std::max(na, nb);
+  auto travel = [&](int k) { return a.Travel(std::min(k, na)) + b.Travel(std::min(k, nb)); };
+  constexpr double kMarginMm = 1e-9;
   double closest = std::numeric_limits<double>::infinity();
   for (int k = 0; k <= last;) {
     const double c =
         options_.collision.RobotClearance(a.At(std::min(k, na)), b.At(std::min(k, nb)));
     closest = std::min(closest, c);
-    if (k == last) break;
-    // The next sample that could fall below the clip (the last one is always looked at).
-    const int skip = c > clip ? static_cast<int>((c - clip) / per_step) : 0;
-    k = std::min(last, k + 1 + skip);
+    int j = k + 1;
+    if (c > clip + kMarginMm) {
+      // The next sample that could fall to the clip; none left when even the last cannot.
+      const double reach = travel(k) + (c - clip - kMarginMm);
+      while (j <= last && travel(j) < reach) ++j;
+    }
+    k = j;
   }
   return std::clamp(closest, kApproachFloorMm, clip);
 }

@@ -25,6 +25,7 @@
 #ifndef ASTROCONV_CORE_MODEL_FEATURES_H_
 #define ASTROCONV_CORE_MODEL_FEATURES_H_
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string_view>
@@ -120,6 +121,9 @@ class FeatureBuilder {
    public:
     int samples() const { return samples_; }
     const Segment& At(int k) const;  // 0 <= k < samples()
+    // An upper bound of how far any point of the beta arm travels from sample 0 to sample k
+    // (0 <= k < samples()), in mm: nondecreasing, constant once both joints stop.
+    double Travel(int k) const { return travel_[static_cast<size_t>(k)]; }
 
    private:
     friend class FeatureBuilder;
@@ -134,6 +138,7 @@ class FeatureBuilder {
     int samples_ = 0;
     mutable std::vector<Segment> arm_;
     mutable std::vector<std::uint8_t> have_;
+    std::vector<double> travel_;
   };
   FreePath ApproachPath(int id, Vec2 target, Parity parity) const;
   // The same into `path`, reusing its buffers (the fast evaluator's per-query paths).
@@ -163,6 +168,8 @@ class FeatureBuilder {
   std::vector<Vec2> bases_;
   std::vector<std::vector<int>> hoods_;
   std::vector<std::vector<int>> reads_;
+  // max(l1, |l1 + l2 e(180 + k kApproachStepDeg)|): the reach of a beta arm opened k steps.
+  std::array<double, 64> step_reach_{};
 };
 
 }  // namespace astroconv

@@ -1,9 +1,11 @@
 // core/model: features, calibration, hyperparameter tables and the model bundle format.
 #include <libsvm/svm.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "absl/strings/str_format.h"
 #include "core/base/random.h"
@@ -169,6 +171,57 @@ TEST(FeatureBuilder, ApproachFeatureIsTheClosestOnTheFreePaths) {
   EXPECT_EQ(FeatureSetName(FeatureSet::kApproach), "approach");
   EXPECT_EQ(ParseFeatureSet("approach").value(), FeatureSet::kApproach);
   EXPECT_EQ(a19.Dimension(0), 2 * 7 + 6);
+}
+
+// The approach feature computes only the samples that can fall to the clip: the same bits as the
+// minimum over every sample, clamped, for random targets of both parities and several clips; and
+// a path's Travel bounds how far every point of its arm really moves between samples.
+TEST(FeatureBuilder, ApproachSkipsOnlySamplesAboveTheClip) {
+  const FocalPlane hex = *FocalPlane::Hexagonal(19);
+  Rng rng(11);
+  long computed_pairs = 0;
+  for (double clip : {0.25, 1.0, 2.0, 6.0}) {
+    FeatureOptions o;
+    o.set = FeatureSet::kApproach;
+    o.clearance_clip_mm = clip;
+    const FeatureBuilder fb(hex, true, ParityEncoding{}, o);
+    for (int run = 0; run < 60; ++run) {
+      const std::vector<Vec2> t = ReachableTargets(hex, rng);
+      std::vector<Parity> p(19);
+      for (auto& q : p)
+        q = rng.Uniform(0.0, 1.0) < 0.5 ? Parity::kClockwise : Parity::kCounterClockwise;
+      std::vector<FeatureBuilder::FreePath> paths;
+      for (int i = 0; i < 19; ++i) {
+        paths.push_back(fb.ApproachPath(i, t[static_cast<size_t>(i)], p[static_cast<size_t>(i)]));
+        const auto& path = paths.back();
+        ASSERT_GT(path.samples(), 0);
+        for (int k = 0; k + 1 < path.samples(); ++k) {
+          const Segment s0 = path.At(k), s1 = path.At(k + 1);
+          // Both ends and the middle of the arm (its points move along arcs: a chord is shorter).
+          for (double u : {0.0, 0.5, 1.0}) {
+            const Vec2 a = s0.a + u * (s0.b - s0.a), b = s1.a + u * (s1.b - s1.a);
+            ASSERT_LE(Norm(b - a), path.Travel(k + 1) - path.Travel(k)) << i << " " << k;
+          }
+        }
+      }
+      for (int i = 0; i < 19; ++i) {
+        for (int j : hex.robot(i).neighbours) {
+          if (j < i) continue;
+          const auto& a = paths[static_cast<size_t>(i)];
+          const auto& b = paths[static_cast<size_t>(j)];
+          double brute = std::numeric_limits<double>::infinity();
+          for (int k = 0; k < std::max(a.samples(), b.samples()); ++k) {
+            brute = std::min(brute, o.collision.RobotClearance(a.At(std::min(k, a.samples() - 1)),
+                                                               b.At(std::min(k, b.samples() - 1))));
+          }
+          brute = std::clamp(brute, kApproachFloorMm, clip);
+          ASSERT_EQ(fb.ClippedApproach(a, b), brute) << clip << " " << i << " " << j;
+          ++computed_pairs;
+        }
+      }
+    }
+  }
+  EXPECT_GT(computed_pairs, 4 * 60 * 40);
 }
 
 // The ring feature by hand (issue 14 §2, the second ring): three robots in a row, 22.4 mm apart.
