@@ -1,0 +1,77 @@
+"""Shared by the issue 14 probes: the held-out runs, the served decisions, the layout, and the
+free paths (both joints one step a tick from folded toward the target, alpha the short way) of
+constrained (clockwise) runs, in numpy."""
+import csv
+
+import h5py
+import numpy as np
+
+L1, L2, BUF = 7.4, 15.0, 2.0
+
+
+class Runs:
+    def __init__(self, dec_csv, heldout_h5, layout_csv):
+        dec = np.loadtxt(dec_csv, delimiter=",", skiprows=1)
+        with h5py.File(heldout_h5, "r") as f:
+            self.targets = f["runs/targets_mm"][...]
+            self.converged = f["runs/converged"][...].astype(float)
+        self.runs, self.n = self.converged.shape
+        self.p = dec[:, 3].reshape(self.runs, self.n)
+        rows = list(csv.DictReader(open(layout_csv)))
+        self.base = np.array([[float(r["x_mm"]), float(r["y_mm"])] for r in rows])
+        self.nb = [list(map(int, r["neighbours"].split(";"))) if r["neighbours"] else [] for r in rows]
+        # Inverse kinematics, clockwise parity (beta in [0, 180]).
+        d = self.targets - self.base[None]
+        r = np.hypot(d[..., 0], d[..., 1])
+        c = np.clip((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2), -1, 1)
+        beta = np.degrees(np.arccos(c))
+        tb = np.radians(beta)
+        alpha = (np.degrees(np.arctan2(d[..., 1], d[..., 0]) -
+                            np.arctan2(L2 * np.sin(tb), L1 + L2 * np.cos(tb)))) % 360
+        self.da = ((alpha + 180) % 360) - 180  # signed, the short way from 0
+        self.db = beta - 180.0
+        self.span = np.maximum(np.abs(self.da), np.abs(self.db))  # degrees until the path ends
+
+    def arm(self, k, t):
+        """Robot k's beta arm (joint, tip) in every run after t degrees of its free path."""
+        a = np.sign(self.da[:, k]) * np.minimum(t, np.abs(self.da[:, k]))
+        b = 180 + np.sign(self.db[:, k]) * np.minimum(t, np.abs(self.db[:, k]))
+        ar, abr = np.radians(a), np.radians(a + b)
+        j = self.base[k] + np.stack([L1 * np.cos(ar), L1 * np.sin(ar)], -1)
+        tip = j + np.stack([L2 * np.cos(abr), L2 * np.sin(abr)], -1)
+        return j, tip
+
+
+def segdist(a0, a1, b0, b1):
+    """Distance of segments a0-a1 and b0-b1, row by row (no crossing for non-colliding arms)."""
+    def ps(pt, s0, s1):
+        v = s1 - s0
+        w = pt - s0
+        t = np.clip((w * v).sum(-1) / (v * v).sum(-1), 0, 1)
+        return np.linalg.norm(pt - (s0 + t[..., None] * v), axis=-1)
+    return np.minimum.reduce([ps(a0, b0, b1), ps(a1, b0, b1), ps(b0, a0, a1), ps(b1, a0, a1)])
+
+
+def logit(p):
+    q = np.clip(p, 1e-6, 1 - 1e-6)
+    return np.log(q / (1 - q))
+
+
+def fit_logistic(X, y, iters=30):
+    """Newton's method for the logistic regression of y on the columns of X."""
+    w = np.zeros(X.shape[1])
+    for _ in range(iters):
+        q = 1 / (1 + np.exp(-(X @ w)))
+        g = X.T @ (q - y)
+        H = (X * (q * (1 - q))[:, None]).T @ X + 1e-6 * np.eye(X.shape[1])
+        w -= np.linalg.solve(H, g)
+    return w
+
+
+def auc(s, y):
+    o = np.argsort(s)
+    ranks = np.empty(len(s))
+    ranks[o] = np.arange(1, len(s) + 1)
+    pos = y == 1
+    npos = pos.sum()
+    return (ranks[pos].sum() - npos * (npos + 1) / 2) / (npos * (len(y) - npos))
