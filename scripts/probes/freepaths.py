@@ -10,6 +10,8 @@ L1, L2, BUF = 7.4, 15.0, 2.0
 
 
 class Runs:
+    """Held-out runs with the served decisions (dec.csv) and the layout (layout.csv)."""
+
     def __init__(self, dec_csv, heldout_h5, layout_csv):
         dec = np.loadtxt(dec_csv, delimiter=",", skiprows=1)
         with h5py.File(heldout_h5, "r") as f:
@@ -20,6 +22,22 @@ class Runs:
         rows = list(csv.DictReader(open(layout_csv)))
         self.base = np.array([[float(r["x_mm"]), float(r["y_mm"])] for r in rows])
         self.nb = [list(map(int, r["neighbours"].split(";"))) if r["neighbours"] else [] for r in rows]
+        self.kinematics()
+
+    @classmethod
+    def without_decisions(cls, h5, count, like):
+        """The first `count` runs of a dataset, on the layout of `like`."""
+        self = cls.__new__(cls)
+        with h5py.File(h5, "r") as f:
+            self.targets = f["runs/targets_mm"][:count]
+            self.converged = f["runs/converged"][:count].astype(float)
+        self.runs, self.n = self.converged.shape
+        self.p = None
+        self.base, self.nb = like.base, like.nb
+        self.kinematics()
+        return self
+
+    def kinematics(self):
         # Inverse kinematics, clockwise parity (beta in [0, 180]).
         d = self.targets - self.base[None]
         r = np.hypot(d[..., 0], d[..., 1])
