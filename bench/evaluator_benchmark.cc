@@ -271,7 +271,6 @@ BENCHMARK(BM_FastEvaluatorMoves)
     ->MinTime(2.0)
     ->UseRealTime();
 
-// The baseline: libsvm's svm_predict_values on each robot's model, features built per robot.
 // The approach features of one 487-robot query alone, one thread: every robot's free path and
 // every neighbour pair's clipped closest approach (what an approach bundle's query computes
 // before its kernels). Skipped for bundles without approach features.
@@ -306,6 +305,7 @@ void BM_ApproachPairFeatures(benchmark::State& state) {
 }
 BENCHMARK(BM_ApproachPairFeatures)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
+// The baseline: libsvm's svm_predict_values on each robot's model, features built per robot.
 double LibsvmQuery(Fixture& f, const Assignment& a, std::vector<double>& values) {
   const FeatureBuilder& fb = f.bundle->features();
   double x[256];

@@ -60,6 +60,14 @@ Vec2 Direction(double deg) {
   return {std::cos(r), std::sin(r)};
 }
 
+// The farthest point of a beta arm from its base with the beta joint opened by t from folded
+// (beta = 180 +- t), given cos t: max(l1, |l1 + l2 e(beta)|), |l1 + l2 e(beta)|^2 being
+// l1^2 + l2^2 - 2 l1 l2 cos t.
+double OpenedReach(const ArmLengths& arms, double cos_t) {
+  const double l1 = arms.alpha_mm, l2 = arms.beta_mm;
+  return std::max(l1, std::sqrt(std::max(0.0, l1 * l1 + l2 * l2 - 2.0 * l1 * l2 * cos_t)));
+}
+
 }  // namespace
 
 FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, ParityEncoding encoding,
@@ -75,12 +83,8 @@ FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, Parity
   }
   // The beta arm's farthest point from the base with the joint opened by k steps from folded.
   static_assert(std::tuple_size_v<decltype(step_reach_)> == kSteps);
-  const double l1 = options_.arms.alpha_mm, l2 = options_.arms.beta_mm;
-  for (size_t k = 0; k < step_reach_.size(); ++k) {
-    const double cos_t = StepDirections()[k].x;
-    step_reach_[k] =
-        std::max(l1, std::sqrt(std::max(0.0, l1 * l1 + l2 * l2 - 2.0 * l1 * l2 * cos_t)));
-  }
+  for (size_t k = 0; k < step_reach_.size(); ++k)
+    step_reach_[k] = OpenedReach(options_.arms, StepDirections()[k].x);
   reads_.resize(hoods_.size());
   for (size_t i = 0; i < hoods_.size(); ++i) {
     std::vector<int>& reads = reads_[i];
@@ -198,14 +202,11 @@ void FeatureBuilder::ApproachPathInto(int id, Vec2 target, Parity parity, FreePa
   // reach grows along the path and its step's value is the step's end's: early samples, arm
   // folded over the alpha arm, move by 7.6 d_alpha rather than the full reach's 22.4 d_alpha.
   path.travel_.resize(static_cast<size_t>(path.samples_));
-  const double l1 = options_.arms.alpha_mm, l2 = options_.arms.beta_mm;
-  const double full_reach = l1 + l2;
-  // |l1 + l2 e(beta)| with beta = 180 + s t: l1^2 + l2^2 - 2 l1 l2 cos t.
-  auto reach = [&](double cos_t) {
-    return std::max(l1, std::sqrt(std::max(0.0, l1 * l1 + l2 * l2 - 2.0 * l1 * l2 * cos_t)));
-  };
+  const double l2 = options_.arms.beta_mm;
+  const double full_reach = options_.arms.alpha_mm + l2;
   const bool opens = path.beta_span_ <= 180.0;  // else (not a reachable pose): the full reach
-  const double end_reach = opens ? reach(-path.beta_end_.x) : full_reach;
+  // At the target the joint is opened by beta_span: cos of it is -cos(target beta).
+  const double end_reach = opens ? OpenedReach(options_.arms, -path.beta_end_.x) : full_reach;
   const double rad = std::numbers::pi / 180.0;
   double travelled = 0.0;
   path.travel_[0] = 0.0;
