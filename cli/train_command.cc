@@ -3,9 +3,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
+#include <optional>
 #include <thread>
 
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "cli/parallel.h"
@@ -13,7 +16,9 @@
 #include "core/base/random.h"
 #include "core/base/status_macros.h"
 #include "core/base/utc_time.h"
+#include "core/eval/fast_evaluator.h"
 #include "core/learn/bundle_builder.h"
+#include "core/learn/bundle_score.h"
 #include "core/learn/cross_validation.h"
 #include "core/learn/svm_training.h"
 #include "core/learn/trainer.h"
@@ -24,7 +29,8 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] "
-    "[--first-runs N] [--shard K/N] [--wok-dir DIR] [--threads T] [--json]";
+    "[--first-runs N] [--shard K/N] [--teacher BUNDLE[,...] [--teacher-c C] [--teacher-epsilon E]] "
+    "[--wok-dir DIR] [--threads T] [--json]";
 
 }  // namespace
 
@@ -41,6 +47,15 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
       {"first-runs", true,
        "N: train (and calibrate) on the dataset's first N runs only (a learning curve's "
        "points; scripts/learning-curve.sh)"},
+      {"teacher", true,
+       "BUNDLE[,BUNDLE...]: distil the teachers' decision values (bundles trained on more runs; "
+       "several: their mean) into the models instead of fitting the outcomes: each SVM an "
+       "epsilon-SVR of the teacher on the training runs, calibrated on the outcomes "
+       "(docs/LEARNING.md, \"Distillation\")"},
+      {"teacher-c", true, "with --teacher: the SVR's coefficient bound C (default 1)"},
+      {"teacher-epsilon", true,
+       "with --teacher: the SVR's tube half-width in decision units (default 0.1; wider: fewer "
+       "support vectors)"},
       BundleWokDirFlagSpec(),
   };
   for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
@@ -68,6 +83,39 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
                              flags.Int("first-runs", data->runs(), 10, data->runs()));
   std::vector<int> train_runs, calib_runs;
   SplitRuns(static_cast<int>(first_runs), fraction, seed, train_runs, calib_runs);
+  // Distillation: the teacher's decision values in the training runs, run-major.
+  std::vector<double> teacher_values;
+  std::vector<std::string> teacher_checksums;
+  DistillParams distill;
+  if (!flags.Has("teacher") && (flags.Has("teacher-c") || flags.Has("teacher-epsilon")))
+    return absl::InvalidArgumentError("--teacher-c and --teacher-epsilon need --teacher");
+  if (flags.Has("teacher")) {
+    ASTROCONV_ASSIGN_OR_RETURN(distill.c, flags.Double("teacher-c", 1.0, 1e-6, 1e6));
+    ASTROCONV_ASSIGN_OR_RETURN(distill.epsilon, flags.Double("teacher-epsilon", 0.1, 0.0, 100.0));
+    // Several teachers: the mean of their decision values (an ensemble of bundles trained on
+    // different runs), each loaded, evaluated and released in turn.
+    const std::vector<std::string> paths = absl::StrSplit(flags.Get("teacher"), ',');
+    for (const std::string& path : paths) {
+      auto teacher = LoadServableBundle(path);
+      if (!teacher.ok()) {
+        return absl::Status(teacher.status().code(),
+                            absl::StrFormat("--teacher: %s", teacher.status().message()));
+      }
+      ASTROCONV_RETURN_IF_ERROR(CheckSameLayout(**teacher, *data, "the training runs"));
+      ASTROCONV_ASSIGN_OR_RETURN(
+          auto evaluator,
+          FastEvaluator::Create(*teacher, {.threads = threads, .isa = std::nullopt}));
+      if (!flags.Has("quiet")) {
+        std::fprintf(stderr, "train: the teacher %s's decisions in %zu runs\n", path.c_str(),
+                     train_runs.size());
+      }
+      const std::vector<double> values = BundleDecisions(*evaluator, *data, train_runs);
+      if (teacher_values.empty()) teacher_values.assign(values.size(), 0.0);
+      for (size_t k = 0; k < values.size(); ++k)
+        teacher_values[k] += values[k] / static_cast<double>(paths.size());
+      teacher_checksums.push_back((*teacher)->checksum());
+    }
+  }
 
   SilenceLibsvm();
   const int robots = data->robots();
@@ -91,8 +139,17 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
       count, threads,
       [&](int k) {
         const int i = first + k;
-        models[static_cast<size_t>(k)] = TrainRobot(
-            *data, features, i, hyper.For(plane->NeighbourhoodType(i)), train_runs, calib_runs);
+        const Hyper h = hyper.For(plane->NeighbourhoodType(i));
+        if (!flags.Has("teacher")) {
+          models[static_cast<size_t>(k)] =
+              TrainRobot(*data, features, i, h, train_runs, calib_runs);
+        } else {
+          std::vector<double> target(train_runs.size());
+          for (size_t r = 0; r < target.size(); ++r)
+            target[r] = teacher_values[r * static_cast<size_t>(robots) + static_cast<size_t>(i)];
+          models[static_cast<size_t>(k)] =
+              DistillRobot(*data, features, i, h, train_runs, target, distill, calib_runs);
+        }
         return models[static_cast<size_t>(k)].status();
       },
       &progress));
@@ -176,8 +233,13 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         .Key("calibration_runs")
         .Int(info.calibration_runs)
         .Key("stored_runs")
-        .Int(reloaded->stored_runs())
-        .EndObject();
+        .Int(reloaded->stored_runs());
+    if (!teacher_checksums.empty()) {
+      w.Key("teacher_checksums").BeginArray();
+      for (const std::string& c : teacher_checksums) w.String(c);
+      w.EndArray();
+    }
+    w.EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
     std::printf(
@@ -185,6 +247,9 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         "vectors, bundle %s (%s)\n",
         robots, info.training_runs, info.calibration_runs, seconds, reloaded->support_vectors(),
         flags.Get("out").c_str(), reloaded->checksum().c_str());
+    if (!teacher_checksums.empty())
+      std::printf("distilled from %s (%s)\n", flags.Get("teacher").c_str(),
+                  absl::StrJoin(teacher_checksums, ", ").c_str());
   }
   return absl::OkStatus();
 }

@@ -7,7 +7,9 @@
 #include <memory>
 #include <vector>
 
+#include "core/eval/fast_evaluator.h"
 #include "core/learn/bundle_builder.h"
+#include "core/learn/bundle_score.h"
 #include "core/learn/trainer.h"
 #include "core/model/model_bundle.h"
 #include "tests/synthetic_dataset.h"
@@ -49,6 +51,37 @@ inline std::shared_ptr<const ModelBundle> TrainSyntheticBundle(const FocalPlane&
   info.scenario = scenario;
   info.features = options;
   info.hyper = HyperTable({{6, {0.8, 1.2, 0}}});
+  return std::make_shared<const ModelBundle>(*BuildBundle(info, data, std::move(models)));
+}
+
+// A student of `teacher` (TrainSyntheticBundle's) distilled on `runs` runs of another seed: each
+// model an epsilon-SVR (C `c`, tube `epsilon`) of the teacher's served decision values, with the
+// teacher's feature options.
+inline std::shared_ptr<const ModelBundle> DistilSyntheticBundle(const ModelBundle& teacher,
+                                                                const FocalPlane& plane, int runs,
+                                                                double c, double epsilon) {
+  const Scenario scenario = teacher.info().scenario;
+  const Dataset data = SyntheticDataset(
+      plane, runs, scenario,
+      [](const Assignment& a, int i) { return a.targets[static_cast<size_t>(i)].x > 0; }, 12);
+  const FeatureBuilder features(plane, scenario == Scenario::kGeneralized, ParityEncoding{},
+                                teacher.info().features);
+  auto evaluator = FastEvaluator::Create(std::make_shared<const ModelBundle>(teacher));
+  std::vector<int> train, calib;
+  for (int r = 0; r < runs; ++r) (r % 5 == 0 ? calib : train).push_back(r);
+  const std::vector<double> values = BundleDecisions(**evaluator, data, train);
+  DistillParams dp;
+  dp.c = c;
+  dp.epsilon = epsilon;
+  std::vector<RobotModel> models;
+  const size_t n = static_cast<size_t>(plane.robot_count());
+  for (int i = 0; i < plane.robot_count(); ++i) {
+    std::vector<double> target(train.size());
+    for (size_t r = 0; r < train.size(); ++r) target[r] = values[r * n + static_cast<size_t>(i)];
+    models.push_back(
+        *DistillRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, target, dp, calib));
+  }
+  BundleInfo info = teacher.info();
   return std::make_shared<const ModelBundle>(*BuildBundle(info, data, std::move(models)));
 }
 

@@ -6,6 +6,7 @@
 #ifndef ASTROCONV_CORE_LEARN_BUNDLE_SCORE_H_
 #define ASTROCONV_CORE_LEARN_BUNDLE_SCORE_H_
 
+#include <string_view>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -31,6 +32,16 @@ struct BundleScore {
   std::vector<double> decisions;
   std::vector<std::uint8_t> converged;
 };
+
+// Whether `data` was simulated on the bundle's layout and scenario. Errors: INVALID_ARGUMENT
+// when it has another robot count, other bases (1e-9 mm) or another scenario, naming `what`
+// ("the held-out runs").
+absl::Status CheckSameLayout(const ModelBundle& bundle, const Dataset& data, std::string_view what);
+
+// The served decision values of every robot in `runs` of `data` (run-major: robots() values a
+// run), as the server computes them. Requires CheckSameLayout.
+std::vector<double> BundleDecisions(const FastEvaluator& evaluator, const Dataset& data,
+                                    const std::vector<int>& runs);
 
 // Errors: INVALID_ARGUMENT when `heldout` has another robot count, other bases (1e-9 mm) or
 // another scenario than the bundle, or no complete run.

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <utility>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
@@ -20,6 +22,87 @@ using ModelPtr = std::unique_ptr<svm_model, ModelDeleter>;
 
 void Quiet(const char*) {}
 
+// The rows as libsvm's problem (dense nodes: index 1..d, value, then the terminator).
+struct Problem {
+  std::vector<svm_node> nodes;
+  std::vector<svm_node*> x;
+  std::vector<double> y;
+  svm_problem prob{};
+};
+
+absl::Status CheckRows(const std::vector<double>& rows, int dimension, size_t n) {
+  if (dimension < 1) return absl::InvalidArgumentError("feature dimension must be >= 1");
+  if (rows.size() != n * static_cast<size_t>(dimension)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%d feature values for %d rows of %d", rows.size(), n, dimension));
+  }
+  if (n == 0) return absl::InvalidArgumentError("no training rows");
+  return absl::OkStatus();
+}
+
+void FillProblem(const std::vector<double>& rows, size_t d, std::vector<double> y, Problem& p) {
+  const size_t n = y.size();
+  p.nodes.resize(n * (d + 1));
+  p.x.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    svm_node* row = &p.nodes[i * (d + 1)];
+    for (size_t k = 0; k < d; ++k) row[k] = {static_cast<int>(k + 1), rows[i * d + k]};
+    row[d] = {-1, 0.0};
+    p.x[i] = row;
+  }
+  p.y = std::move(y);
+  p.prob.l = static_cast<int>(n);
+  p.prob.y = p.y.data();
+  p.prob.x = p.x.data();
+}
+
+svm_parameter RbfParameter(int svm_type, double gamma, const SvmParams& p) {
+  svm_parameter param{};
+  param.svm_type = svm_type;
+  param.kernel_type = RBF;
+  param.gamma = gamma;
+  param.C = p.c;
+  param.cache_size = p.cache_mb;
+  param.eps = p.tolerance;
+  param.shrinking = 1;
+  param.probability = 0;
+  return param;
+}
+
+// Trains and converts libsvm's model: decision `sign` * (libsvm's value), support vectors in row
+// order.
+absl::Status Train(const Problem& problem, const svm_parameter& param, bool flip_by_label,
+                   RbfSvm& out) {
+  if (const char* err = svm_check_parameter(&problem.prob, &param)) {
+    return absl::InvalidArgumentError(absl::StrFormat("libsvm: %s", err));
+  }
+  ModelPtr model(svm_train(&problem.prob, &param));
+  if (!model) return absl::InternalError("libsvm training failed");
+  const int nsv = svm_get_nr_sv(model.get());
+  std::vector<int> indices(static_cast<size_t>(nsv));
+  svm_get_sv_indices(model.get(), indices.data());
+  double sign = 1.0;
+  if (flip_by_label) {
+    int labels_out[2] = {0, 0};
+    svm_get_labels(model.get(), labels_out);
+    // libsvm's decision is positive for its first label; make positive mean "converged".
+    sign = labels_out[0] == 1 ? 1.0 : -1.0;
+  }
+  out.rho = sign * model->rho[0];
+  out.sv_rows.resize(static_cast<size_t>(nsv));
+  out.coef.resize(static_cast<size_t>(nsv));
+  // libsvm groups support vectors by class; astroconv keeps them in row order.
+  std::vector<std::pair<int, double>> sv(static_cast<size_t>(nsv));
+  for (int k = 0; k < nsv; ++k)
+    sv[static_cast<size_t>(k)] = {indices[static_cast<size_t>(k)] - 1, sign * model->sv_coef[0][k]};
+  std::sort(sv.begin(), sv.end());
+  for (size_t k = 0; k < sv.size(); ++k) {
+    out.sv_rows[k] = sv[k].first;
+    out.coef[k] = sv[k].second;
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 void SilenceLibsvm() {
@@ -29,14 +112,8 @@ void SilenceLibsvm() {
 
 absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimension,
                                    const std::vector<std::uint8_t>& labels, const SvmParams& p) {
-  if (dimension < 1) return absl::InvalidArgumentError("feature dimension must be >= 1");
-  const size_t d = static_cast<size_t>(dimension);
   const size_t n = labels.size();
-  if (rows.size() != n * d) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%d feature values for %d rows of %d", rows.size(), n, d));
-  }
-  if (n == 0) return absl::InvalidArgumentError("no training rows");
+  if (auto s = CheckRows(rows, dimension, n); !s.ok()) return s;
   if (!(p.omega1 > 0) || !(p.sigma > 0) || !(p.c > 0)) {
     return absl::InvalidArgumentError(
         absl::StrFormat("bad SVM parameters: omega1 %g, sigma %g, C %g", p.omega1, p.sigma, p.c));
@@ -51,59 +128,43 @@ absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimensio
     out.rho = positives == 0 ? 1.0 : -1.0;  // decision = -rho: the only class seen
     return out;
   }
-  // Dense rows as libsvm nodes: (index 1..d, value), then the terminator.
-  std::vector<svm_node> nodes(n * (d + 1));
-  std::vector<svm_node*> x(n);
   std::vector<double> y(n);
-  for (size_t i = 0; i < n; ++i) {
-    svm_node* row = &nodes[i * (d + 1)];
-    for (size_t k = 0; k < d; ++k) row[k] = {static_cast<int>(k + 1), rows[i * d + k]};
-    row[d] = {-1, 0.0};
-    x[i] = row;
-    y[i] = labels[i] ? 1.0 : -1.0;
-  }
-  svm_problem prob;
-  prob.l = static_cast<int>(n);
-  prob.y = y.data();
-  prob.x = x.data();
+  for (size_t i = 0; i < n; ++i) y[i] = labels[i] ? 1.0 : -1.0;
+  Problem problem;
+  FillProblem(rows, static_cast<size_t>(dimension), std::move(y), problem);
   int weight_label[1] = {1};
   double weight[1] = {p.omega1};
-  svm_parameter param{};
-  param.svm_type = C_SVC;
-  param.kernel_type = RBF;
-  param.gamma = out.gamma;
-  param.C = p.c;
-  param.cache_size = p.cache_mb;
-  param.eps = p.tolerance;
-  param.shrinking = 1;
-  param.probability = 0;
+  svm_parameter param = RbfParameter(C_SVC, out.gamma, p);
   param.nr_weight = 1;
   param.weight_label = weight_label;
   param.weight = weight;
-  if (const char* err = svm_check_parameter(&prob, &param)) {
-    return absl::InvalidArgumentError(absl::StrFormat("libsvm: %s", err));
+  if (auto s = Train(problem, param, /*flip_by_label=*/true, out); !s.ok()) return s;
+  return out;
+}
+
+absl::StatusOr<RbfSvm> TrainRbfSvr(const std::vector<double>& rows, int dimension,
+                                   const std::vector<double>& targets, const SvmParams& p,
+                                   double epsilon) {
+  const size_t n = targets.size();
+  if (auto s = CheckRows(rows, dimension, n); !s.ok()) return s;
+  if (!(p.sigma > 0) || !(p.c > 0) || !(epsilon >= 0) || !std::isfinite(epsilon)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("bad SVR parameters: sigma %g, C %g, epsilon %g", p.sigma, p.c, epsilon));
   }
-  ModelPtr model(svm_train(&prob, &param));
-  if (!model) return absl::InternalError("libsvm training failed");
-  const int nsv = svm_get_nr_sv(model.get());
-  std::vector<int> indices(static_cast<size_t>(nsv));
-  svm_get_sv_indices(model.get(), indices.data());
-  int labels_out[2] = {0, 0};
-  svm_get_labels(model.get(), labels_out);
-  // libsvm's decision is positive for its first label; make positive mean "converged".
-  const double sign = labels_out[0] == 1 ? 1.0 : -1.0;
-  out.rho = sign * model->rho[0];
-  out.sv_rows.resize(static_cast<size_t>(nsv));
-  out.coef.resize(static_cast<size_t>(nsv));
-  // libsvm groups support vectors by class; astroconv keeps them in row order.
-  std::vector<std::pair<int, double>> sv(static_cast<size_t>(nsv));
-  for (int k = 0; k < nsv; ++k)
-    sv[static_cast<size_t>(k)] = {indices[static_cast<size_t>(k)] - 1, sign * model->sv_coef[0][k]};
-  std::sort(sv.begin(), sv.end());
-  for (size_t k = 0; k < sv.size(); ++k) {
-    out.sv_rows[k] = sv[k].first;
-    out.coef[k] = sv[k].second;
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(targets[i]))
+      return absl::InvalidArgumentError(absl::StrFormat("target %d is not finite", i));
   }
+  SilenceLibsvm();
+  RbfSvm out;
+  out.dimension = dimension;
+  out.gamma = p.gamma();
+  Problem problem;
+  FillProblem(rows, static_cast<size_t>(dimension), targets, problem);
+  svm_parameter param = RbfParameter(EPSILON_SVR, out.gamma, p);
+  param.p = epsilon;
+  // libsvm's regression value is sum coef K - rho already: no sign to fix.
+  if (auto s = Train(problem, param, /*flip_by_label=*/false, out); !s.ok()) return s;
   return out;
 }
 

@@ -29,6 +29,15 @@ absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimensio
                                    const std::vector<std::uint8_t>& labels,
                                    const SvmParams& params);
 
+// Distillation (issue 14): an RBF epsilon-SVR fitted to real `targets` (a teacher bundle's
+// decision values), C = params.c, gamma from params.sigma (omega1 unused), no penalty inside
+// the tube |f(x) - target| <= epsilon (a wider tube: fewer support vectors). Returned in the
+// same form: decision(x) = sum_k coef_k exp(-gamma |x - sv_k|^2) - rho, the fitted value.
+// Errors: INVALID_ARGUMENT for inconsistent sizes, bad parameters or a non-finite target.
+absl::StatusOr<RbfSvm> TrainRbfSvr(const std::vector<double>& rows, int dimension,
+                                   const std::vector<double>& targets, const SvmParams& params,
+                                   double epsilon);
+
 // Turns libsvm's progress output off (TrainRbfSvm does it on first use; thread-safe).
 void SilenceLibsvm();
 

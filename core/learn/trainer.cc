@@ -1,5 +1,7 @@
 #include "core/learn/trainer.h"
 
+#include <utility>
+
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
 #include "core/learn/svm_training.h"
@@ -31,36 +33,78 @@ std::vector<std::uint8_t> RobotLabels(const Dataset& data, int robot,
   return labels;
 }
 
-absl::StatusOr<RobotModel> TrainRobot(const Dataset& data, const FeatureBuilder& features,
-                                      int robot, const Hyper& hyper,
-                                      const std::vector<int>& train_runs,
-                                      const std::vector<int>& calibration_runs) {
-  if (train_runs.empty()) return absl::InvalidArgumentError("no training runs");
+namespace {
+
+// A model's header and its scaled training rows (the scaling fitted on them).
+RobotModel ModelFrame(const Dataset& data, const FeatureBuilder& features, int robot,
+                      const Hyper& hyper, const std::vector<int>& train_runs,
+                      std::vector<double>& rows) {
   RobotModel m;
   m.robot = robot;
   m.neighbourhood = features.Neighbourhood(robot);
   m.neighbourhood_type = static_cast<int>(m.neighbourhood.size()) - 1;
   m.hyper = hyper;
-  const int d = features.Dimension(robot);
-  std::vector<double> rows = RobotRows(data, features, robot, train_runs);
+  const size_t d = static_cast<size_t>(features.Dimension(robot));
+  rows = RobotRows(data, features, robot, train_runs);
   m.scaling = features.FitScaling(robot, rows);
-  for (size_t r = 0; r < train_runs.size(); ++r)
-    features.Scale(robot, m.scaling, &rows[r * static_cast<size_t>(d)]);
-  SvmParams params;
-  params.omega1 = hyper.omega1;
-  params.sigma = hyper.sigma;
-  auto svm = TrainRbfSvm(rows, d, RobotLabels(data, robot, train_runs), params);
+  for (size_t r = 0; r < train_runs.size(); ++r) features.Scale(robot, m.scaling, &rows[r * d]);
+  return m;
+}
+
+// Takes the fitted SVM (its rows turned into runs) and fits the sigmoid on the calibration runs.
+absl::StatusOr<RobotModel> FinishModel(RobotModel m, absl::StatusOr<RbfSvm> svm,
+                                       const Dataset& data, const FeatureBuilder& features,
+                                       const std::vector<int>& train_runs,
+                                       const std::vector<int>& calibration_runs) {
   if (!svm.ok())
     return absl::Status(svm.status().code(),
-                        absl::StrFormat("robot %d: %s", robot, svm.status().message()));
+                        absl::StrFormat("robot %d: %s", m.robot, svm.status().message()));
   m.svm = *std::move(svm);
   for (int& row : m.svm.sv_rows) row = train_runs[static_cast<size_t>(row)];  // rows -> runs
   if (!calibration_runs.empty()) {
     const std::vector<double> sv = SupportVectorFeatures(m, data, features);
     m.platt = FitPlatt(Decisions(m, sv, features, data, calibration_runs),
-                       RobotLabels(data, robot, calibration_runs));
+                       RobotLabels(data, m.robot, calibration_runs));
   }
   return m;
+}
+
+}  // namespace
+
+absl::StatusOr<RobotModel> TrainRobot(const Dataset& data, const FeatureBuilder& features,
+                                      int robot, const Hyper& hyper,
+                                      const std::vector<int>& train_runs,
+                                      const std::vector<int>& calibration_runs) {
+  if (train_runs.empty()) return absl::InvalidArgumentError("no training runs");
+  std::vector<double> rows;
+  RobotModel m = ModelFrame(data, features, robot, hyper, train_runs, rows);
+  SvmParams params;
+  params.omega1 = hyper.omega1;
+  params.sigma = hyper.sigma;
+  auto svm =
+      TrainRbfSvm(rows, features.Dimension(robot), RobotLabels(data, robot, train_runs), params);
+  return FinishModel(std::move(m), std::move(svm), data, features, train_runs, calibration_runs);
+}
+
+absl::StatusOr<RobotModel> DistillRobot(const Dataset& data, const FeatureBuilder& features,
+                                        int robot, const Hyper& hyper,
+                                        const std::vector<int>& train_runs,
+                                        const std::vector<double>& teacher,
+                                        const DistillParams& distill,
+                                        const std::vector<int>& calibration_runs) {
+  if (train_runs.empty()) return absl::InvalidArgumentError("no training runs");
+  if (teacher.size() != train_runs.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("robot %d: %d teacher values for %d training runs", robot, teacher.size(),
+                        train_runs.size()));
+  }
+  std::vector<double> rows;
+  RobotModel m = ModelFrame(data, features, robot, hyper, train_runs, rows);
+  SvmParams params;
+  params.sigma = hyper.sigma;
+  params.c = distill.c;
+  auto svm = TrainRbfSvr(rows, features.Dimension(robot), teacher, params, distill.epsilon);
+  return FinishModel(std::move(m), std::move(svm), data, features, train_runs, calibration_runs);
 }
 
 std::vector<double> SupportVectorFeatures(const RobotModel& model, const Dataset& training_data,

@@ -27,6 +27,28 @@ absl::StatusOr<RobotModel> TrainRobot(const Dataset& data, const FeatureBuilder&
                                       const std::vector<int>& train_runs,
                                       const std::vector<int>& calibration_runs);
 
+// Distillation (issue 14 §2, "a reduced set of support vectors"): a bundle trained on many runs
+// (the teacher) is too slow to serve, since its support vectors grow with its runs; a student
+// trained on fewer runs can still learn the teacher's decision function there, which is far
+// smoother than the outcomes it was fitted to. The student's SVM is an epsilon-SVR of the
+// teacher's decision values on the student's training runs (its support vectors are rows of
+// those runs, so the bundle and the serving evaluator take it as any other model), with the
+// kernel width of `hyper` (its omega_1 does not apply); its sigmoid is then fitted on the
+// calibration runs' simulated outcomes, as TrainRobot's.
+struct DistillParams {
+  double c = 1.0;        // the SVR's bound on each coefficient
+  double epsilon = 0.1;  // the tube's half-width in decision units: wider, fewer SVs
+};
+// `teacher[k]`: the teacher's decision value of `robot` in train_runs[k].
+// Errors: INVALID_ARGUMENT for an empty training set, a teacher value count other than the
+// training runs', bad parameters.
+absl::StatusOr<RobotModel> DistillRobot(const Dataset& data, const FeatureBuilder& features,
+                                        int robot, const Hyper& hyper,
+                                        const std::vector<int>& train_runs,
+                                        const std::vector<double>& teacher,
+                                        const DistillParams& distill,
+                                        const std::vector<int>& calibration_runs);
+
 // Scaled features of the model's support vectors (rows of `training_data`), row-major.
 std::vector<double> SupportVectorFeatures(const RobotModel& model, const Dataset& training_data,
                                           const FeatureBuilder& features);

@@ -47,10 +47,10 @@ EvaluatorIsa Avx2OrPortable() {
 
 class EvaluatorVsLibsvm : public ::testing::TestWithParam<std::tuple<Scenario, FeatureSet>> {};
 
-TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
-  const auto [scenario, set] = GetParam();
-  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
-  const auto bundle = TrainBundle(plane, scenario, set);
+// Every robot's decision value for `queries` random assignments, from the inner loops this CPU
+// gets, the AVX2 ones and the portable ones, equals libsvm's on the exported models.
+void ExpectLibsvmsValues(const std::shared_ptr<const ModelBundle>& bundle, const FocalPlane& plane,
+                         Scenario scenario, int queries) {
   // The inner loops this CPU gets (AVX-512 where present), the AVX2 one and the portable one.
   auto evaluator = FastEvaluator::Create(bundle);
   ASSERT_TRUE(evaluator.ok()) << evaluator.status();
@@ -60,7 +60,7 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   ASSERT_TRUE(evaluator_avx2.ok()) << evaluator_avx2.status();
   ASSERT_TRUE(evaluator_portable.ok()) << evaluator_portable.status();
   EXPECT_STREQ((*evaluator_portable)->isa(), "portable");
-  RecordProperty("isa", (*evaluator)->isa());
+  ::testing::Test::RecordProperty("isa", (*evaluator)->isa());
   const std::string dir = testing::TempDir("evaluator");
   std::vector<svm_model*> libsvm(kRobots);
   for (int i = 0; i < kRobots; ++i) {
@@ -80,7 +80,7 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
   std::vector<double> fast(kBatch * kRobots), fast2(kBatch * kRobots), fast3(kBatch * kRobots);
   int compared = 0, near_zero = 0;
   double worst = 0.0;
-  for (int q0 = 0; q0 < 10000; q0 += kBatch) {
+  for (int q0 = 0; q0 < queries; q0 += kBatch) {
     for (int c = 0; c < kBatch; ++c) {
       Rng rng(RunSeed(77, static_cast<std::uint64_t>(q0 + c)));
       const Assignment a = *sampler.Sample(rng);
@@ -119,13 +119,36 @@ TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
       }
     }
   }
-  EXPECT_EQ(compared, 10000 * kRobots);
+  EXPECT_EQ(compared, queries * kRobots);
   EXPECT_LT(near_zero, compared / 100);
   char text[32];
   std::snprintf(text, sizeof(text), "%.3g", worst);
-  RecordProperty("worst_relative_difference", text);
+  ::testing::Test::RecordProperty("worst_relative_difference", text);
   for (svm_model*& m : libsvm) svm_free_and_destroy_model(&m);
   std::filesystem::remove_all(dir);
+}
+
+TEST_P(EvaluatorVsLibsvm, DecisionValuesEqualLibsvmsOn10000Queries) {
+  const auto [scenario, set] = GetParam();
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  ExpectLibsvmsValues(TrainBundle(plane, scenario, set), plane, scenario, 10000);
+}
+
+// A distilled bundle's models are epsilon-SVRs: their coefficients lie anywhere in [-C, C], not
+// at the C-SVC's two bounds, so most of them are listed rather than masked. Served as exactly.
+TEST(FastEvaluator, DistilledBundlesEqualLibsvm) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  for (Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
+    const auto teacher = TrainBundle(plane, scenario, FeatureSet::kApproach);
+    const auto student = DistilSyntheticBundle(*teacher, plane, 200, 2.0, 0.05);
+    long listed = 0, total = 0;
+    for (int i = 0; i < kRobots; ++i) {
+      for (double c : student->model(i).svm.coef) listed += std::abs(std::abs(c) - 2.0) > 1e-6;
+      total += static_cast<long>(student->model(i).svm.coef.size());
+    }
+    EXPECT_GT(listed, total / 2) << ScenarioName(scenario);  // most coefficients not at a bound
+    ExpectLibsvmsValues(student, plane, scenario, 2000);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(

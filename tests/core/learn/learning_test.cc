@@ -124,6 +124,88 @@ TEST(Svm, OneClassGivesAConstantModel) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// Distillation's regression: an epsilon-SVR fits a smooth function to within its tube, and a
+// wider tube takes fewer support vectors.
+TEST(Svr, FitsASmoothFunctionWithinItsTube) {
+  std::vector<double> rows, y;
+  for (int a = 0; a < 15; ++a) {
+    for (int b = 0; b < 15; ++b) {
+      const double u = -1.0 + a / 7.0, v = -1.0 + b / 7.0;
+      rows.push_back(u);
+      rows.push_back(v);
+      y.push_back(std::sin(2.0 * u) + 0.5 * v * v);
+    }
+  }
+  SvmParams p;
+  p.sigma = 0.7;
+  p.c = 20.0;
+  p.tolerance = 1e-5;
+  auto narrow = TrainRbfSvr(rows, 2, y, p, 0.02);
+  ASSERT_TRUE(narrow.ok()) << narrow.status();
+  std::vector<double> sv;
+  for (int r : narrow->sv_rows) sv.insert(sv.end(), {rows[2 * r], rows[2 * r + 1]});
+  double worst = 0.0;
+  for (size_t k = 0; k < y.size(); ++k)
+    worst = std::max(worst, std::abs(DecisionValue(*narrow, sv.data(), &rows[2 * k]) - y[k]));
+  EXPECT_LT(worst, 0.02 + 1e-3);
+  auto wide = TrainRbfSvr(rows, 2, y, p, 0.2);
+  ASSERT_TRUE(wide.ok());
+  EXPECT_LT(wide->sv_rows.size() * 2, narrow->sv_rows.size());
+  // A constant target needs no support vector: the value is -rho.
+  auto flat = TrainRbfSvr(rows, 2, std::vector<double>(y.size(), 0.75), p, 0.1);
+  ASSERT_TRUE(flat.ok());
+  EXPECT_TRUE(flat->sv_rows.empty());
+  EXPECT_NEAR(-flat->rho, 0.75, 0.1 + 1e-9);
+  EXPECT_EQ(TrainRbfSvr(rows, 2, y, p, -0.1).status().code(), absl::StatusCode::kInvalidArgument);
+  std::vector<double> bad = y;
+  bad[3] = std::nan("");
+  EXPECT_EQ(TrainRbfSvr(rows, 2, bad, p, 0.1).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(TrainRbfSvr(rows, 2, {1.0}, p, 0.1).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+// A student distilled from a teacher's decision values reproduces them on the training runs
+// (within its tube) and agrees with the teacher's classes on runs neither saw; its sigmoid is
+// fitted on the calibration runs' outcomes.
+TEST(Distillation, StudentFollowsTheTeacher) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(7);
+  const Dataset d =
+      SyntheticDataset(plane, 500, Scenario::kConstrained, [&](const Assignment& a, int i) {
+        const Vec2 t = a.targets[static_cast<size_t>(i)];
+        return t.x - plane.robot(i).base.x + 0.5 * (t.y - plane.robot(i).base.y) > 1.0;
+      });
+  const FeatureBuilder features(plane, false);
+  std::vector<int> teach, student, calib, test;
+  for (int r = 0; r < d.runs(); ++r)
+    (r < 200 ? teach : r < 350 ? student : r < 400 ? calib : test).push_back(r);
+  const int robot = 3;
+  const Hyper hyper{1.0, 1.2, 0};
+  auto teacher = TrainRobot(d, features, robot, hyper, teach, {});
+  ASSERT_TRUE(teacher.ok()) << teacher.status();
+  const std::vector<double> tsv = SupportVectorFeatures(*teacher, d, features);
+  const std::vector<double> targets = Decisions(*teacher, tsv, features, d, student);
+  DistillParams dp;
+  dp.c = 10.0;
+  dp.epsilon = 0.05;
+  auto m = DistillRobot(d, features, robot, hyper, student, targets, dp, calib);
+  ASSERT_TRUE(m.ok()) << m.status();
+  for (int r : m->svm.sv_rows) EXPECT_TRUE(r >= 150 && r < 350) << r;  // the student's runs
+  const std::vector<double> ssv = SupportVectorFeatures(*m, d, features);
+  const std::vector<double> fitted = Decisions(*m, ssv, features, d, student);
+  double worst = 0.0;
+  for (size_t k = 0; k < student.size(); ++k)
+    worst = std::max(worst, std::abs(fitted[k] - targets[k]));
+  EXPECT_LT(worst, 0.06);
+  const std::vector<double> ts = Decisions(*teacher, tsv, features, d, test);
+  const std::vector<double> ss = Decisions(*m, ssv, features, d, test);
+  int agree = 0;
+  for (size_t k = 0; k < test.size(); ++k) agree += (ts[k] > 0) == (ss[k] > 0) ? 1 : 0;
+  EXPECT_GE(agree, static_cast<int>(0.95 * static_cast<double>(test.size())));
+  EXPECT_LT(m->platt.a, 0.0);  // fitted on the outcomes: larger decisions, likelier to converge
+  EXPECT_EQ(DistillRobot(d, features, robot, hyper, student, {1.0, 2.0}, dp, calib).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 TEST(Folds, EveryRunTestedOnce) {
   const auto folds = MakeFolds(103, 10, 4);
   std::vector<int> seen(103, 0);
