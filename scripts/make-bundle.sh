@@ -5,7 +5,11 @@
 # (wokCoords.csv, positionerTable.csv, fiducialCoords.csv, from SDSS's public kaiju repository,
 # python/kaiju/etc/): WOK_DIR=path/to/kaiju/python/kaiju/etc. RUNS=N overrides the recipe's
 # run count (a quick trial of a recipe; the bundle is then not the recipe's). With HELDOUT_RUNS the
-# bundle is scored on held-out runs of HELDOUT_SEED and the figures printed.
+# bundle is scored on held-out runs of HELDOUT_SEED and the figures printed (HELDOUT_RUNS=N in
+# the environment overrides the recipe's count). A recipe with TEACHER=OTHER is a distilled
+# bundle (docs/LEARNING.md, "Distillation"): models/OTHER.bundle is made first from its own
+# recipe, then this recipe's runs (from FIRST_RUN of the job, so that they are not the teacher's)
+# are trained on the teacher's decision values (TEACHER_C, TEACHER_EPSILON: the SVR's C and tube).
 # Usage: scripts/make-bundle.sh NAME   (e.g. default, sdss-v-apo)
 set -euo pipefail
 # WOK_DIR as the caller meant it, before the cd to the tree's root.
@@ -17,10 +21,12 @@ NAME="${1:?usage: scripts/make-bundle.sh NAME (models/NAME.recipe)}"
 RECIPE="models/$NAME.recipe"
 [ -f "$RECIPE" ] || { echo "make-bundle: no recipe $RECIPE" >&2; exit 2; }
 RUNS_OVERRIDE="${RUNS:-}"
-FEATURES="" CLIP="" HELDOUT_RUNS="" HELDOUT_SEED=""
+HELDOUT_OVERRIDE="${HELDOUT_RUNS:-}"
+FEATURES="" CLIP="" HELDOUT_RUNS="" HELDOUT_SEED="" FIRST_RUN=0 TEACHER="" TEACHER_C="" TEACHER_EPSILON=""
 # shellcheck disable=SC1090
 source <(grep -E '^[A-Z_]+=' "$RECIPE")
 RUNS="${RUNS_OVERRIDE:-$RUNS}"
+HELDOUT_RUNS="${HELDOUT_OVERRIDE:-$HELDOUT_RUNS}"
 BIN=build/bin/astroconv
 LAYOUT_FLAGS=(--layout "$LAYOUT")
 NAME_FLAGS=()
@@ -34,11 +40,27 @@ fi
 FEATURE_FLAGS=()
 if [ -n "$FEATURES" ]; then FEATURE_FLAGS+=(--features "$FEATURES"); fi
 if [ -n "$CLIP" ]; then FEATURE_FLAGS+=(--clearance-clip "$CLIP"); fi
+# Optional keys of a distilled bundle: the teacher (made first, with the same RUNS override) and
+# the SVR's parameters.
+TEACHER_FLAGS=()
+TEACHER_SUM=""
+if [ -n "$TEACHER" ]; then
+  [ "$TEACHER" != "$NAME" ] || { echo "make-bundle: $RECIPE names itself as its teacher" >&2; exit 2; }
+  RUNS="$RUNS_OVERRIDE" HELDOUT_RUNS="" bash scripts/make-bundle.sh "$TEACHER" >/dev/null
+  TEACHER_SUM=$(cat "models/$TEACHER.bundle.recipe")
+  TEACHER_FLAGS=(--teacher "models/$TEACHER.bundle")
+  if [ -n "$TEACHER_C" ]; then TEACHER_FLAGS+=(--teacher-c "$TEACHER_C"); fi
+  if [ -n "$TEACHER_EPSILON" ]; then TEACHER_FLAGS+=(--teacher-epsilon "$TEACHER_EPSILON"); fi
+fi
 mkdir -p data
 # What the dataset and the bundle were made from: a file made from another recipe (an older
 # default, a RUNS trial) is made again, not reused; an old dataset is kept beside as .old.
-DATA_SUM=$(printf '%s\n' "$LAYOUT" "$SCENARIO" "$RUNS" "$SEED" | sha256sum | cut -c1-16)
-BUNDLE_SUM=$(printf '%s\n' "$DATA_SUM" "$HYPER" "$FEATURES" "$CLIP" | cat - "$HYPER" | sha256sum | cut -c1-16)
+DATA_KEYS=("$LAYOUT" "$SCENARIO" "$RUNS" "$SEED")
+if [ "$FIRST_RUN" != 0 ]; then DATA_KEYS+=("first run $FIRST_RUN"); fi
+DATA_SUM=$(printf '%s\n' "${DATA_KEYS[@]}" | sha256sum | cut -c1-16)
+BUNDLE_KEYS=("$DATA_SUM" "$HYPER" "$FEATURES" "$CLIP")
+if [ -n "$TEACHER" ]; then BUNDLE_KEYS+=("teacher $TEACHER_SUM" "$TEACHER_C" "$TEACHER_EPSILON"); fi
+BUNDLE_SUM=$(printf '%s\n' "${BUNDLE_KEYS[@]}" | cat - "$HYPER" | sha256sum | cut -c1-16)
 if [ -f "data/$NAME.h5" ] && [ "$(cat "data/$NAME.h5.recipe" 2>/dev/null)" != "$DATA_SUM" ]; then
   echo "make-bundle: data/$NAME.h5 is not $RECIPE's dataset: kept as data/$NAME.h5.old, simulating again" >&2
   mv -f "data/$NAME.h5" "data/$NAME.h5.old"
@@ -49,8 +71,8 @@ if [ -f "models/$NAME.bundle" ] && [ "$(cat "models/$NAME.bundle.recipe" 2>/dev/
 fi
 if [ ! -f "models/$NAME.bundle" ]; then
   echo "$DATA_SUM" >"data/$NAME.h5.recipe"  # before: an interrupted simulation resumes
-  "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$RUNS" --seed "$SEED" --out "data/$NAME.h5" --resume
-  "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" "${FEATURE_FLAGS[@]}" "${NAME_FLAGS[@]}" --out "models/$NAME.bundle"
+  "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$RUNS" --first-run "$FIRST_RUN" --seed "$SEED" --out "data/$NAME.h5" --resume
+  "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" "${FEATURE_FLAGS[@]}" "${NAME_FLAGS[@]}" "${TEACHER_FLAGS[@]}" --out "models/$NAME.bundle"
   echo "$BUNDLE_SUM" >"models/$NAME.bundle.recipe"
 fi
 "$BIN" bundle inspect "models/$NAME.bundle"

@@ -37,6 +37,21 @@ if [ -f "$WOK/positionerTable.csv" ]; then
   expect_error "the sdss-v-apo recipe needs WOK_DIR" 2 "set WOK_DIR" env -u WOK_DIR RUNS=12 bash "$WORK/tree/scripts/make-bundle.sh" sdss-v-apo
   expect_error "make-bundle: unknown recipe" 2 "no recipe" bash "$WORK/tree/scripts/make-bundle.sh" nonesuch
 fi
+# A distilled recipe (issue 14): its teacher's recipe is made first, then the student from runs
+# after the teacher's, scored on held-out runs (RUNS and HELDOUT_RUNS shrink it for a test).
+mkdir -p "$WORK/tree2/models" "$WORK/tree2/build"
+cp -r "$SRC/scripts" "$WORK/tree2/scripts"
+cp "$SRC"/models/*.recipe "$SRC"/models/*.csv "$WORK/tree2/models/"
+ln -s "$(cd "$(dirname "$BIN")" && pwd)" "$WORK/tree2/build/bin"
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended.txt" 2>&1
+check "the recommended recipe makes its teacher first" [ -f "$WORK/tree2/models/teacher-30000.bundle" ]
+check "the student's runs follow the teacher's" grep -q "made by: .*simulate .*--runs 20 --first-run 30000" <("$BIN" dataset summary "$WORK/tree2/data/recommended.h5")
+check "the student names its teacher" grep -q -- "--teacher models/teacher-30000.bundle" <("$BIN" bundle inspect "$WORK/tree2/models/recommended.bundle")
+check "the recommended recipe scores the student" grep -q "^swarm rate: r " "$WORK/recommended.txt"
+touch "$WORK/made"
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended2.txt" 2>&1
+check "made again: the student not retrained" [ ! "$WORK/tree2/models/recommended.bundle" -nt "$WORK/made" ]
+check "made again: the teacher not retrained" [ ! "$WORK/tree2/models/teacher-30000.bundle" -nt "$WORK/made" ]
 "$BIN" layout --robots 20000 --json >"$WORK/big.json"
 check "layout 20000" [ "$(json "$WORK/big.json" 'd["robots"]')" = "20000" ]
 
@@ -189,6 +204,22 @@ check "learning curve: a point per N" [ "$(json "$WORK/curve/curve.json" '[p["fi
 check "learning curve: its table and plot" bash -c "[ \$(grep -c '^| [0-9]' '$WORK/curve/curve.md') -eq 2 ] && [ \$(stat -c %s '$WORK/curve/curve.png') -gt 10000 ]"
 check "learning curve: the 60-run point is the full bundle's score" [ "$(json "$WORK/curve/curve-60.json" 'd["rate_r"], d["ba_population_weighted"]')" = "$(json "$WORK/score.json" 'd["rate_r"], d["ba_population_weighted"]')" ]
 expect_error "learning curve: a bad point" 2 "is not a run count" bash "$SRC/scripts/learning-curve.sh" "$WORK/learn.h5" "$WORK/heldout.h5" "$WORK/curve" 20,abc
+# Distillation (issue 14): a student trained on the held-out seed's runs from learn.bundle's
+# decision values; its support vectors are its own runs, it is served and scored like any bundle.
+"$BIN" simulate --runs 30 --seed 24 --out "$WORK/student.h5" --quiet >/dev/null
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 2 --out "$WORK/student.bundle" --json --quiet >"$WORK/student.json"
+check "train --teacher json" [ "$(json "$WORK/student.json" 'd["teacher_checksums"][0], d["training_runs"], d["stored_runs"] <= 27, d["support_vectors"] > 0')" = "$(json "$WORK/train.json" 'd["bundle_checksum"]') 27 True True" ]
+"$BIN" bundle score "$WORK/student.bundle" --data "$WORK/heldout.h5" --group 5 --json >"$WORK/student-score.json"
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/first30.bundle" --out "$WORK/student2.bundle" --json --quiet >"$WORK/student2.json"
+check "two teachers" [ "$(json "$WORK/student2.json" 'len(d["teacher_checksums"])')" = "2" ]
+check "the student is served and scored" [ "$(json "$WORK/student-score.json" 'd["runs"], -1 <= d["rate_r"] <= 1')" = "20 True" ]
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon 5 --out "$WORK/flat.bundle" --json --quiet >"$WORK/flat.json"
+check "a tube wider than every teacher value: no support vector" [ "$(json "$WORK/flat.json" 'd["support_vectors"]')" = "0" ]
+expect_error "--teacher-epsilon needs --teacher" 2 "need --teacher" "$BIN" train --data "$WORK/student.h5" --teacher-epsilon 0.1 --out "$WORK/x.bundle" --quiet
+"$BIN" simulate --scenario generalized --runs 10 --seed 25 --out "$WORK/student-gen.h5" --quiet >/dev/null
+expect_error "a teacher of another scenario" 2 "the training runs are generalized; the bundle is constrained" "$BIN" train --data "$WORK/student-gen.h5" --teacher "$WORK/learn.bundle" --out "$WORK/x.bundle" --quiet
+expect_error "a teacher that is no bundle" 1 "--teacher: " "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/student.h5" --out "$WORK/x.bundle" --quiet
+expect_error "a bad tube" 2 "teacher-epsilon" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon -1 --out "$WORK/x.bundle" --quiet
 "$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 10 --out "$WORK/r10.model" >/dev/null
 check "export-libsvm header" grep -q "^kernel_type rbf" "$WORK/r10.model"
 if command -v svm-predict >/dev/null; then
