@@ -28,7 +28,7 @@ namespace astroconv::cli {
 namespace {
 
 constexpr char kUsage[] =
-    "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features paper|clearance] "
+    "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features SET] "
     "[--first-runs N] [--shard K/N] [--teacher BUNDLE[,...] [--teacher-c C] [--teacher-epsilon E]] "
     "[--wok-dir DIR] [--threads T] [--json]";
 
