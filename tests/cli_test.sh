@@ -250,6 +250,12 @@ check "bundle merge json" [ "$(json "$WORK/bmerge.json" 'd["robots"], d["shards"
 "$BIN" bundle export-libsvm "$WORK/merged.bundle" --robot 243 --out "$WORK/m243.model" >/dev/null
 "$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 243 --out "$WORK/s243.model" >/dev/null
 check "merged shards' model equals the single-process one" cmp -s "$WORK/m243.model" "$WORK/s243.model"
+# A distilled bundle trained in shards (a cluster's student) is the single-process student.
+for k in 0 1; do "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 2 --shard $k/2 --out "$WORK/spart$k.models" --quiet >/dev/null; done
+"$BIN" bundle merge --data "$WORK/student.h5" --out "$WORK/smerged.bundle" "$WORK/spart0.models" "$WORK/spart1.models" >/dev/null
+"$BIN" bundle export-libsvm "$WORK/smerged.bundle" --robot 300 --out "$WORK/sm300.model" >/dev/null
+"$BIN" bundle export-libsvm "$WORK/student.bundle" --robot 300 --out "$WORK/ss300.model" >/dev/null
+check "a student's shards merge into the single-process student" cmp -s "$WORK/sm300.model" "$WORK/ss300.model"
 expect_error "bundle merge with a shard missing" 1 "is in none of the shards" "$BIN" bundle merge --data "$WORK/learn.h5" --out "$WORK/x.bundle" "$WORK/part0.models"
 expect_error "bad --shard" 2 "--shard: '2/2'" "$BIN" train --data "$WORK/learn.h5" --shard 2/2 --out "$WORK/x.models" --quiet
 expect_error "a shard of another dataset" 1 "was not trained on" "$BIN" bundle merge --data "$WORK/small.h5" --out "$WORK/x.bundle" "$WORK/part0.models" "$WORK/part1.models"

@@ -10,7 +10,7 @@ HERE="$(cd "$(dirname "$0")" && pwd)"
 SHARDS="${SHARDS:-10}"
 TRAIN_SHARDS="${TRAIN_SHARDS:-4}"
 export RUNS SEED="${SEED:-1}" SCENARIO="${SCENARIO:-constrained}" OUT="${OUT:-shards}" BIN="${BIN:-build/bin}" \
-       LAYOUT_ARGS="${LAYOUT_ARGS:-}" SHARDS DATASET BUNDLE="${BUNDLE:-}" HYPER="${HYPER:-}" FEATURES="${FEATURES:-}" \
+       LAYOUT_ARGS="${LAYOUT_ARGS:-}" SHARDS DATASET BUNDLE="${BUNDLE:-}" HYPER="${HYPER:-}" FEATURES="${FEATURES:-}" CLIP="${CLIP:-}" \
        MODELS="${MODELS:-model-shards}" TRAIN_SHARDS
 sim=$(sbatch --parsable --array=0-$((SHARDS - 1)) --export=ALL "$HERE/simulate-array.sbatch")
 merge=$(sbatch --parsable --dependency=afterok:"$sim" --export=ALL "$HERE/merge.sbatch")

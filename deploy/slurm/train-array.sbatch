@@ -13,5 +13,7 @@ set -euo pipefail
 N="${TRAIN_SHARDS:-${SLURM_ARRAY_TASK_COUNT:?run as an array job}}"
 K="${SLURM_ARRAY_TASK_ID:?run as an array job}"
 mkdir -p "$MODELS"
+# FEATURES and CLIP: the feature set and its clip (models/teacher-30000.recipe: approach, 2).
 "$BIN/astroconv" train --data "$DATASET" ${HYPER:+--hyper "$HYPER"} ${FEATURES:+--features "$FEATURES"} \
+  ${CLIP:+--clearance-clip "$CLIP"} \
   --shard "$K/$N" --out "$MODELS/part-$(printf %04d "$K").models" --threads "${SLURM_CPUS_PER_TASK:-1}" --quiet --json

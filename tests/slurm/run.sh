@@ -77,10 +77,11 @@ if ! sinfo -h -o %T 2>/dev/null | grep -q idle; then
 fi
 
 # The job: 24 constrained runs of a 61-robot layout in 4 simulation shards, merged, trained
-# in 3 robot shards, assembled into a bundle.
+# in 3 robot shards (the approach features clipped at 2 mm, as models/teacher-30000.recipe),
+# assembled into a bundle.
 cd "$W"
 ids=$(RUNS=24 SEED=5 SHARDS=4 OUT="$W/shards" DATASET="$W/merged.h5" BUNDLE="$W/merged.bundle" BIN="$BIN" \
-      MODELS="$W/model-shards" TRAIN_SHARDS=3 LAYOUT_ARGS="--robots 61" "$SRC/deploy/slurm/submit.sh")
+      MODELS="$W/model-shards" TRAIN_SHARDS=3 LAYOUT_ARGS="--robots 61" FEATURES=approach CLIP=2 "$SRC/deploy/slurm/submit.sh")
 echo "submitted: $ids"
 for _ in $(seq 600); do [ -z "$(squeue -h 2>/dev/null)" ] && break; sleep 0.5; done
 check "every job finished" [ -z "$(squeue -h)" ]
@@ -92,7 +93,8 @@ check "the bundle was assembled" [ -s "$W/merged.bundle" ]
 single=$("$BIN/astroconv" dataset summary "$W/single.h5" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['outcome_checksum'])")
 merged=$("$BIN/astroconv" dataset summary "$W/merged.h5" --json | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['outcome_checksum'])")
 check "the merged dataset equals the single-process run ($merged)" [ "$single" = "$merged" ]
-"$BIN/astroconv" train --data "$W/single.h5" --out "$W/single.bundle" --quiet >/dev/null
+check "the array trained the approach features clipped at 2 mm" [ "$("$BIN/astroconv" bundle inspect "$W/merged.bundle" --json | /usr/bin/python3 -c "import json,sys; d=json.load(sys.stdin); print(d['features'], float(d['clearance_clip_mm']))")" = "approach 2.0" ]
+"$BIN/astroconv" train --data "$W/single.h5" --features approach --clearance-clip 2 --out "$W/single.bundle" --quiet >/dev/null
 same=0
 for r in 0 19 20 40 41 60; do  # both sides of each robot-shard boundary
   "$BIN/astroconv" bundle export-libsvm "$W/merged.bundle" --robot $r --out "$W/merged-$r.model" >/dev/null
