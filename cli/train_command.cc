@@ -32,6 +32,45 @@ constexpr char kUsage[] =
     "[--first-runs N] [--shard K/N] [--teacher BUNDLE[,...] [--teacher-c C] [--teacher-epsilon E]] "
     "[--wok-dir DIR] [--threads T] [--json]";
 
+// The mean decision values of the comma-separated teacher bundles in `runs` of `data`
+// (run-major), and their checksums; every path is checked to open before any is evaluated
+// (a large teacher takes minutes).
+absl::Status TeacherDecisions(const std::string& list, const Dataset& data,
+                              const std::vector<int>& runs, int threads, bool progress,
+                              std::vector<double>& values, std::vector<std::string>& checksums) {
+  const std::vector<std::string> paths = absl::StrSplit(list, ',');
+  for (const std::string& path : paths) {
+    if (path.empty())
+      return absl::InvalidArgumentError(absl::StrFormat("--teacher: an empty entry in '%s'", list));
+    if (!std::filesystem::is_regular_file(path))
+      return absl::NotFoundError(absl::StrFormat("--teacher: %s: no such file", path));
+  }
+  for (const std::string& path : paths) {
+    auto teacher = ModelBundle::Load(path);
+    if (!teacher.ok()) {
+      return absl::Status(teacher.status().code(),
+                          absl::StrFormat("--teacher: %s", teacher.status().message()));
+    }
+    auto bundle = std::make_shared<const ModelBundle>(*std::move(teacher));
+    if (absl::Status s = CheckSameLayout(*bundle, data, "the training runs"); !s.ok())
+      return absl::Status(s.code(), absl::StrFormat("--teacher %s: %s", path, s.message()));
+    auto evaluator = FastEvaluator::Create(bundle, {.threads = threads, .isa = std::nullopt});
+    if (!evaluator.ok()) {
+      return absl::Status(
+          evaluator.status().code(),
+          absl::StrFormat("--teacher %s cannot be served: %s", path, evaluator.status().message()));
+    }
+    if (progress)
+      std::fprintf(stderr, "train: the teacher %s's decisions in %zu runs\n", path.c_str(),
+                   runs.size());
+    const std::vector<double> v = BundleDecisions(**evaluator, data, runs);
+    if (values.empty()) values.assign(v.size(), 0.0);
+    for (size_t k = 0; k < v.size(); ++k) values[k] += v[k] / static_cast<double>(paths.size());
+    checksums.push_back(bundle->checksum());
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status TrainCommand(const std::vector<std::string>& args) {
@@ -83,40 +122,6 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
                              flags.Int("first-runs", data->runs(), 10, data->runs()));
   std::vector<int> train_runs, calib_runs;
   SplitRuns(static_cast<int>(first_runs), fraction, seed, train_runs, calib_runs);
-  // Distillation: the teacher's decision values in the training runs, run-major.
-  std::vector<double> teacher_values;
-  std::vector<std::string> teacher_checksums;
-  DistillParams distill;
-  if (!flags.Has("teacher") && (flags.Has("teacher-c") || flags.Has("teacher-epsilon")))
-    return absl::InvalidArgumentError("--teacher-c and --teacher-epsilon need --teacher");
-  if (flags.Has("teacher")) {
-    ASTROCONV_ASSIGN_OR_RETURN(distill.c, flags.Double("teacher-c", 1.0, 1e-6, 1e6));
-    ASTROCONV_ASSIGN_OR_RETURN(distill.epsilon, flags.Double("teacher-epsilon", 0.1, 0.0, 100.0));
-    // Several teachers: the mean of their decision values (an ensemble of bundles trained on
-    // different runs), each loaded, evaluated and released in turn.
-    const std::vector<std::string> paths = absl::StrSplit(flags.Get("teacher"), ',');
-    for (const std::string& path : paths) {
-      auto teacher = LoadServableBundle(path);
-      if (!teacher.ok()) {
-        return absl::Status(teacher.status().code(),
-                            absl::StrFormat("--teacher: %s", teacher.status().message()));
-      }
-      ASTROCONV_RETURN_IF_ERROR(CheckSameLayout(**teacher, *data, "the training runs"));
-      ASTROCONV_ASSIGN_OR_RETURN(
-          auto evaluator,
-          FastEvaluator::Create(*teacher, {.threads = threads, .isa = std::nullopt}));
-      if (!flags.Has("quiet")) {
-        std::fprintf(stderr, "train: the teacher %s's decisions in %zu runs\n", path.c_str(),
-                     train_runs.size());
-      }
-      const std::vector<double> values = BundleDecisions(*evaluator, *data, train_runs);
-      if (teacher_values.empty()) teacher_values.assign(values.size(), 0.0);
-      for (size_t k = 0; k < values.size(); ++k)
-        teacher_values[k] += values[k] / static_cast<double>(paths.size());
-      teacher_checksums.push_back((*teacher)->checksum());
-    }
-  }
-
   SilenceLibsvm();
   const int robots = data->robots();
   int first = 0, last = robots;  // the robots trained here
@@ -131,6 +136,21 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
     first = static_cast<int>(static_cast<long long>(robots) * shard_k / shard_n);
     last = static_cast<int>(static_cast<long long>(robots) * (shard_k + 1) / shard_n);
   }
+  // Distillation: the teachers' mean decision values in the training runs, run-major.
+  std::vector<double> teacher_values;
+  std::vector<std::string> teacher_checksums;
+  DistillParams distill;
+  const bool distilling = flags.Has("teacher");
+  if (!distilling && (flags.Has("teacher-c") || flags.Has("teacher-epsilon")))
+    return absl::InvalidArgumentError("--teacher-c and --teacher-epsilon need --teacher");
+  if (distilling) {
+    ASTROCONV_ASSIGN_OR_RETURN(distill.c, flags.Double("teacher-c", 1.0, 1e-6, 1e6));
+    ASTROCONV_ASSIGN_OR_RETURN(distill.epsilon, flags.Double("teacher-epsilon", 0.1, 0.0, 100.0));
+    ASTROCONV_RETURN_IF_ERROR(TeacherDecisions(flags.Get("teacher"), *data, train_runs, threads,
+                                               !flags.Has("quiet"), teacher_values,
+                                               teacher_checksums));
+  }
+
   const int count = last - first;
   std::vector<absl::StatusOr<RobotModel>> models(static_cast<size_t>(count),
                                                  absl::UnknownError(""));
@@ -140,15 +160,13 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
       [&](int k) {
         const int i = first + k;
         const Hyper h = hyper.For(plane->NeighbourhoodType(i));
-        if (!flags.Has("teacher")) {
+        if (!distilling) {
           models[static_cast<size_t>(k)] =
               TrainRobot(*data, features, i, h, train_runs, calib_runs);
         } else {
-          std::vector<double> target(train_runs.size());
-          for (size_t r = 0; r < target.size(); ++r)
-            target[r] = teacher_values[r * static_cast<size_t>(robots) + static_cast<size_t>(i)];
           models[static_cast<size_t>(k)] =
-              DistillRobot(*data, features, i, h, train_runs, target, distill, calib_runs);
+              DistillRobot(*data, features, i, h, train_runs,
+                           RobotColumn(teacher_values, robots, i), distill, calib_runs);
         }
         return models[static_cast<size_t>(k)].status();
       },
@@ -193,13 +211,21 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
           .Key("support_vectors")
           .Int(svs)
           .Key("models")
-          .String(flags.Get("out"))
-          .EndObject();
+          .String(flags.Get("out"));
+      if (distilling) {
+        w.Key("teacher_checksums").BeginArray();
+        for (const std::string& c : teacher_checksums) w.String(c);
+        w.EndArray();
+      }
+      w.EndObject();
       std::printf("%s\n", w.str().c_str());
     } else {
       std::printf(
           "trained robots %d..%d (shard %s) in %.1f s: %ld support vectors, model shard %s\n",
           first, last - 1, flags.Get("shard").c_str(), secs, svs, flags.Get("out").c_str());
+      if (distilling)
+        std::printf("distilled from %s (%s)\n", flags.Get("teacher").c_str(),
+                    absl::StrJoin(teacher_checksums, ", ").c_str());
     }
     return absl::OkStatus();
   }
@@ -234,7 +260,7 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         .Int(info.calibration_runs)
         .Key("stored_runs")
         .Int(reloaded->stored_runs());
-    if (!teacher_checksums.empty()) {
+    if (distilling) {
       w.Key("teacher_checksums").BeginArray();
       for (const std::string& c : teacher_checksums) w.String(c);
       w.EndArray();
@@ -247,7 +273,7 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         "vectors, bundle %s (%s)\n",
         robots, info.training_runs, info.calibration_runs, seconds, reloaded->support_vectors(),
         flags.Get("out").c_str(), reloaded->checksum().c_str());
-    if (!teacher_checksums.empty())
+    if (distilling)
       std::printf("distilled from %s (%s)\n", flags.Get("teacher").c_str(),
                   absl::StrJoin(teacher_checksums, ", ").c_str());
   }

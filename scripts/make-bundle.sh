@@ -45,8 +45,13 @@ if [ -n "$CLIP" ]; then FEATURE_FLAGS+=(--clearance-clip "$CLIP"); fi
 TEACHER_FLAGS=()
 TEACHER_SUM=""
 if [ -n "$TEACHER" ]; then
-  [ "$TEACHER" != "$NAME" ] || { echo "make-bundle: $RECIPE names itself as its teacher" >&2; exit 2; }
-  RUNS="$RUNS_OVERRIDE" HELDOUT_RUNS="" bash scripts/make-bundle.sh "$TEACHER" >/dev/null
+  # The recipes being made, outermost first: a teacher already among them is a cycle.
+  CHAIN="${MAKE_BUNDLE_CHAIN:-} $NAME"
+  case " $CHAIN " in *" $TEACHER "*)
+    echo "make-bundle: $RECIPE's teacher $TEACHER is one of the recipes it is made for:$CHAIN" >&2; exit 2 ;;
+  esac
+  # The teacher is made without scoring (NO_HELDOUT): its held-out runs are not the point.
+  RUNS="$RUNS_OVERRIDE" NO_HELDOUT=1 MAKE_BUNDLE_CHAIN="$CHAIN" bash scripts/make-bundle.sh "$TEACHER" >/dev/null
   TEACHER_SUM=$(cat "models/$TEACHER.bundle.recipe")
   TEACHER_FLAGS=(--teacher "models/$TEACHER.bundle")
   if [ -n "$TEACHER_C" ]; then TEACHER_FLAGS+=(--teacher-c "$TEACHER_C"); fi
@@ -78,7 +83,7 @@ fi
 "$BIN" bundle inspect "models/$NAME.bundle"
 # HELDOUT_RUNS and HELDOUT_SEED: runs of another seed the bundle is scored on as the server
 # predicts (astroconv bundle score): the swarm rate's r is what a planner steers by (issue 14).
-if [ -n "$HELDOUT_RUNS" ]; then
+if [ -n "$HELDOUT_RUNS" ] && [ -z "${NO_HELDOUT:-}" ]; then
   HELD_SUM=$(printf '%s\n' "$LAYOUT" "$SCENARIO" "$HELDOUT_RUNS" "$HELDOUT_SEED" | sha256sum | cut -c1-16)
   if [ "$(cat "data/$NAME-heldout.h5.recipe" 2>/dev/null)" != "$HELD_SUM" ]; then rm -f "data/$NAME-heldout.h5"; fi
   echo "$HELD_SUM" >"data/$NAME-heldout.h5.recipe"

@@ -43,15 +43,22 @@ mkdir -p "$WORK/tree2/models" "$WORK/tree2/build"
 cp -r "$SRC/scripts" "$WORK/tree2/scripts"
 cp "$SRC"/models/*.recipe "$SRC"/models/*.csv "$WORK/tree2/models/"
 ln -s "$(cd "$(dirname "$BIN")" && pwd)" "$WORK/tree2/build/bin"
-RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended.txt" 2>&1
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended.txt" 2>&1 || { cat "$WORK/recommended.txt"; false; }
 check "the recommended recipe makes its teacher first" [ -f "$WORK/tree2/models/teacher-30000.bundle" ]
-check "the student's runs follow the teacher's" grep -q "made by: .*simulate .*--runs 20 --first-run 30000" <("$BIN" dataset summary "$WORK/tree2/data/recommended.h5")
-check "the student names its teacher" grep -q -- "--teacher models/teacher-30000.bundle" <("$BIN" bundle inspect "$WORK/tree2/models/recommended.bundle")
+"$BIN" dataset summary "$WORK/tree2/data/recommended.h5" >"$WORK/recommended-data.txt"
+check "the student's runs follow the teacher's" grep -q "made by: .*simulate .*--runs 20 --first-run 30000" "$WORK/recommended-data.txt"
+"$BIN" bundle inspect "$WORK/tree2/models/recommended.bundle" >"$WORK/recommended-inspect.txt"
+check "the student names its teacher" grep -q -- "--teacher models/teacher-30000.bundle" "$WORK/recommended-inspect.txt"
 check "the recommended recipe scores the student" grep -q "^swarm rate: r " "$WORK/recommended.txt"
 touch "$WORK/made"
-RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended2.txt" 2>&1
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended2.txt" 2>&1 || { cat "$WORK/recommended2.txt"; false; }
 check "made again: the student not retrained" [ ! "$WORK/tree2/models/recommended.bundle" -nt "$WORK/made" ]
 check "made again: the teacher not retrained" [ ! "$WORK/tree2/models/teacher-30000.bundle" -nt "$WORK/made" ]
+grep -v '^TEACHER=' "$WORK/tree2/models/recommended.recipe" >"$WORK/tree2/models/cycle-a.recipe"
+cp "$WORK/tree2/models/cycle-a.recipe" "$WORK/tree2/models/cycle-b.recipe"
+echo "TEACHER=cycle-b" >>"$WORK/tree2/models/cycle-a.recipe"
+echo "TEACHER=cycle-a" >>"$WORK/tree2/models/cycle-b.recipe"
+expect_error "make-bundle: teachers in a cycle" 2 "teacher cycle-a is one of the recipes it is made for: cycle-a cycle-b" env RUNS=20 bash "$WORK/tree2/scripts/make-bundle.sh" cycle-a
 "$BIN" layout --robots 20000 --json >"$WORK/big.json"
 check "layout 20000" [ "$(json "$WORK/big.json" 'd["robots"]')" = "20000" ]
 
@@ -212,6 +219,14 @@ check "train --teacher json" [ "$(json "$WORK/student.json" 'd["teacher_checksum
 "$BIN" bundle score "$WORK/student.bundle" --data "$WORK/heldout.h5" --group 5 --json >"$WORK/student-score.json"
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/first30.bundle" --out "$WORK/student2.bundle" --json --quiet >"$WORK/student2.json"
 check "two teachers" [ "$(json "$WORK/student2.json" 'len(d["teacher_checksums"])')" = "2" ]
+# Two teachers give their mean: the same teacher twice is that teacher (halving and adding is exact).
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 2 --out "$WORK/student-twice.bundle" --quiet >/dev/null
+"$BIN" bundle export-libsvm "$WORK/student-twice.bundle" --robot 100 --out "$WORK/twice100.model" >/dev/null
+"$BIN" bundle export-libsvm "$WORK/student.bundle" --robot 100 --out "$WORK/once100.model" >/dev/null
+check "a teacher given twice is that teacher" cmp -s "$WORK/twice100.model" "$WORK/once100.model"
+expect_error "--teacher-c needs --teacher" 2 "need --teacher" "$BIN" train --data "$WORK/student.h5" --teacher-c 2 --out "$WORK/x.bundle" --quiet
+expect_error "an empty teacher entry" 2 "an empty entry in" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle," --out "$WORK/x.bundle" --quiet
+expect_error "a missing teacher" 1 "no such file" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/nonesuch.bundle" --out "$WORK/x.bundle" --quiet
 check "the student is served and scored" [ "$(json "$WORK/student-score.json" 'd["runs"], -1 <= d["rate_r"] <= 1')" = "20 True" ]
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon 5 --out "$WORK/flat.bundle" --json --quiet >"$WORK/flat.json"
 check "a tube wider than every teacher value: no support vector" [ "$(json "$WORK/flat.json" 'd["support_vectors"]')" = "0" ]

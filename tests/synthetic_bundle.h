@@ -74,12 +74,9 @@ inline std::shared_ptr<const ModelBundle> DistilSyntheticBundle(const ModelBundl
   dp.c = c;
   dp.epsilon = epsilon;
   std::vector<RobotModel> models;
-  const size_t n = static_cast<size_t>(plane.robot_count());
   for (int i = 0; i < plane.robot_count(); ++i) {
-    std::vector<double> target(train.size());
-    for (size_t r = 0; r < train.size(); ++r) target[r] = values[r * n + static_cast<size_t>(i)];
-    models.push_back(
-        *DistillRobot(data, features, i, Hyper{0.8, 1.2, 0}, train, target, dp, calib));
+    models.push_back(*DistillRobot(data, features, i, Hyper{0.8, 1.2, 0}, train,
+                                   RobotColumn(values, plane.robot_count(), i), dp, calib));
   }
   BundleInfo info = teacher.info();
   return std::make_shared<const ModelBundle>(*BuildBundle(info, data, std::move(models)));

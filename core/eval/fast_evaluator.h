@@ -12,7 +12,8 @@
 // over 16 runs at a time (no intermediate arrays). Runs are processed in blocks of 64 whose D
 // values stay in L2 cache. Coefficients are stored as two values per model plus, per block, masks
 // of the runs that have them (most sit at a bound of the C-SVC) and a list of the others: the
-// bytes a query reads are the stored runs' features (int16) and 1/8 of the dense coefficients.
+// bytes a query reads are the stored runs' features (int16) and 1/8 of the dense coefficients
+// (more for distilled bundles, whose SVR coefficients are mostly listed).
 //
 // Precision. Stored values are the bundle's served precision (model_bundle.h): features as
 // int16 multiples of 2^-14, coefficients as float, both exactly what the libsvm export writes.

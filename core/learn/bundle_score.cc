@@ -54,6 +54,13 @@ std::vector<double> BundleDecisions(const FastEvaluator& evaluator, const Datase
   return out;
 }
 
+std::vector<double> RobotColumn(const std::vector<double>& values, int robots, int robot) {
+  const size_t n = static_cast<size_t>(robots);
+  std::vector<double> column(values.size() / n);
+  for (size_t r = 0; r < column.size(); ++r) column[r] = values[r * n + static_cast<size_t>(robot)];
+  return column;
+}
+
 absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Dataset& heldout,
                                         int group) {
   const ModelBundle& b = evaluator.bundle();

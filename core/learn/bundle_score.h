@@ -43,6 +43,9 @@ absl::Status CheckSameLayout(const ModelBundle& bundle, const Dataset& data, std
 std::vector<double> BundleDecisions(const FastEvaluator& evaluator, const Dataset& data,
                                     const std::vector<int>& runs);
 
+// Robot `robot`'s values out of run-major `values` (`robots` a run), in run order.
+std::vector<double> RobotColumn(const std::vector<double>& values, int robots, int robot);
+
 // Errors: INVALID_ARGUMENT when `heldout` has another robot count, other bases (1e-9 mm) or
 // another scenario than the bundle, or no complete run.
 absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Dataset& heldout,

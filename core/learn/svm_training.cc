@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
+#include "core/base/status_macros.h"
 
 namespace astroconv {
 namespace {
@@ -24,6 +25,9 @@ void Quiet(const char*) {}
 
 // The rows as libsvm's problem (dense nodes: index 1..d, value, then the terminator).
 struct Problem {
+  Problem() = default;
+  Problem(const Problem&) = delete;  // prob points into the vectors
+  Problem& operator=(const Problem&) = delete;
   std::vector<svm_node> nodes;
   std::vector<svm_node*> x;
   std::vector<double> y;
@@ -113,7 +117,7 @@ void SilenceLibsvm() {
 absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimension,
                                    const std::vector<std::uint8_t>& labels, const SvmParams& p) {
   const size_t n = labels.size();
-  if (auto s = CheckRows(rows, dimension, n); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(CheckRows(rows, dimension, n));
   if (!(p.omega1 > 0) || !(p.sigma > 0) || !(p.c > 0)) {
     return absl::InvalidArgumentError(
         absl::StrFormat("bad SVM parameters: omega1 %g, sigma %g, C %g", p.omega1, p.sigma, p.c));
@@ -138,7 +142,7 @@ absl::StatusOr<RbfSvm> TrainRbfSvm(const std::vector<double>& rows, int dimensio
   param.nr_weight = 1;
   param.weight_label = weight_label;
   param.weight = weight;
-  if (auto s = Train(problem, param, /*flip_by_label=*/true, out); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(Train(problem, param, /*flip_by_label=*/true, out));
   return out;
 }
 
@@ -146,7 +150,7 @@ absl::StatusOr<RbfSvm> TrainRbfSvr(const std::vector<double>& rows, int dimensio
                                    const std::vector<double>& targets, const SvmParams& p,
                                    double epsilon) {
   const size_t n = targets.size();
-  if (auto s = CheckRows(rows, dimension, n); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(CheckRows(rows, dimension, n));
   if (!(p.sigma > 0) || !(p.c > 0) || !(epsilon >= 0) || !std::isfinite(epsilon)) {
     return absl::InvalidArgumentError(
         absl::StrFormat("bad SVR parameters: sigma %g, C %g, epsilon %g", p.sigma, p.c, epsilon));
@@ -164,7 +168,7 @@ absl::StatusOr<RbfSvm> TrainRbfSvr(const std::vector<double>& rows, int dimensio
   svm_parameter param = RbfParameter(EPSILON_SVR, out.gamma, p);
   param.p = epsilon;
   // libsvm's regression value is sum coef K - rho already: no sign to fix.
-  if (auto s = Train(problem, param, /*flip_by_label=*/false, out); !s.ok()) return s;
+  ASTROCONV_RETURN_IF_ERROR(Train(problem, param, /*flip_by_label=*/false, out));
   return out;
 }
 

@@ -1,6 +1,6 @@
-// Training one robot's classifier with libsvm (SMO): an RBF-kernel C-SVC, C = 1, class weight
-// omega_1 on class 1 (converged), gamma = 1 / (2 sigma^2) (paper §3.3), returned in the form a
-// bundle stores (core/model/svm.h).
+// Training one robot's model with libsvm (SMO), returned in the form a bundle stores
+// (core/model/svm.h): an RBF-kernel C-SVC, C = 1, class weight omega_1 on class 1 (converged),
+// gamma = 1 / (2 sigma^2) (paper §3.3); or, for distillation, an RBF epsilon-SVR of real targets.
 #ifndef ASTROCONV_CORE_LEARN_SVM_TRAINING_H_
 #define ASTROCONV_CORE_LEARN_SVM_TRAINING_H_
 
@@ -38,7 +38,7 @@ absl::StatusOr<RbfSvm> TrainRbfSvr(const std::vector<double>& rows, int dimensio
                                    const std::vector<double>& targets, const SvmParams& params,
                                    double epsilon);
 
-// Turns libsvm's progress output off (TrainRbfSvm does it on first use; thread-safe).
+// Turns libsvm's progress output off (the training functions do it on first use; thread-safe).
 void SilenceLibsvm();
 
 }  // namespace astroconv

@@ -17,7 +17,8 @@ constexpr int kBlockRuns = 64;
 // One model's coefficients over one block of runs. Most of a C-SVC's coefficients sit at one of
 // its two bounds (93 % of them in the 10,100-run bundle), so each model keeps its two most
 // common values (`pos_value`, `neg_value` in ModelArgs) and, per block, which runs have them; the
-// rest are listed in order. 32 bytes a model and block instead of 256 as dense floats.
+// rest are listed in order. 32 bytes a model and block instead of 256 as dense floats. (A
+// distilled model's SVR coefficients mostly lie between its bounds: listed, 4 bytes each.)
 struct CoefBlock {
   std::uint64_t pos = 0;    // runs whose coefficient is the model's pos_value
   std::uint64_t neg = 0;    // runs whose coefficient is the model's neg_value

@@ -146,8 +146,9 @@ TEST(FastEvaluator, DistilledBundlesEqualLibsvm) {
       for (double c : student->model(i).svm.coef) listed += std::abs(std::abs(c) - 2.0) > 1e-6;
       total += static_cast<long>(student->model(i).svm.coef.size());
     }
-    EXPECT_GT(listed, total / 2) << ScenarioName(scenario);  // most coefficients not at a bound
-    ExpectLibsvmsValues(student, plane, scenario, 2000);
+    SCOPED_TRACE(ScenarioName(scenario));
+    EXPECT_GT(listed, total / 2);  // most coefficients not at a bound
+    ASSERT_NO_FATAL_FAILURE(ExpectLibsvmsValues(student, plane, scenario, 2000));
   }
 }
 

@@ -189,7 +189,7 @@ TEST(Distillation, StudentFollowsTheTeacher) {
   dp.epsilon = 0.05;
   auto m = DistillRobot(d, features, robot, hyper, student, targets, dp, calib);
   ASSERT_TRUE(m.ok()) << m.status();
-  for (int r : m->svm.sv_rows) EXPECT_TRUE(r >= 150 && r < 350) << r;  // the student's runs
+  for (int r : m->svm.sv_rows) EXPECT_TRUE(r >= 200 && r < 350) << r;  // the student's runs
   const std::vector<double> ssv = SupportVectorFeatures(*m, d, features);
   const std::vector<double> fitted = Decisions(*m, ssv, features, d, student);
   double worst = 0.0;
