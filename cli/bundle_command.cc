@@ -5,6 +5,7 @@
 #include <map>
 
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "core/base/json_writer.h"
@@ -99,6 +100,14 @@ absl::Status Inspect(const std::vector<std::string>& args) {
         .String(i.command)
         .Key("created_utc")
         .String(i.created_utc)
+        .Key("teachers")
+        .BeginArray();
+    for (const std::string& t : i.teachers) w.String(t);
+    w.EndArray()
+        .Key("teacher_c")
+        .Double(i.teacher_c)
+        .Key("teacher_epsilon")
+        .Double(i.teacher_epsilon)
         .Key("named_robots")
         .Int(static_cast<int64_t>(b->names().positioner_ids.size()))
         .Key("fiducials")
@@ -127,6 +136,11 @@ absl::Status Inspect(const std::vector<std::string>& args) {
               i.training_data.c_str(), i.training_checksum.c_str(), i.training_runs,
               i.calibration_runs, i.calibration.c_str());
   std::printf("made %s by: %s\n", i.created_utc.c_str(), i.command.c_str());
+  if (!i.teachers.empty()) {
+    std::printf("distilled from %zu teacher(s) %s: epsilon-SVRs, C %.4g, tube %.4g\n",
+                i.teachers.size(), absl::StrJoin(i.teachers, ", ").c_str(), i.teacher_c,
+                i.teacher_epsilon);
+  }
   const LayoutNames& names = b->names();
   if (names.named()) {
     std::printf("robots named by SDSS-V positioner and hole ids (robot 0: positioner %d, hole %s)",
@@ -210,6 +224,9 @@ absl::Status Merge(const std::vector<std::string>& args) {
     } else if (i.training_runs != info.training_runs ||
                i.calibration_runs != info.calibration_runs) {
       return mismatch("calibration split");
+    } else if (i.teachers != info.teachers || i.teacher_c != info.teacher_c ||
+               i.teacher_epsilon != info.teacher_epsilon) {
+      return mismatch("distillation (teachers, C or tube)");
     }
     for (size_t k = 0; k < shard.models.size(); ++k) {
       const size_t r = static_cast<size_t>(shard.first_robot) + k;

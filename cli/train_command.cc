@@ -185,6 +185,11 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   info.calibration_runs = static_cast<int>(calib_runs.size());
   info.command = CommandLine();
   info.created_utc = UtcTimestamp();
+  if (distilling) {
+    info.teachers = teacher_checksums;
+    info.teacher_c = distill.c;
+    info.teacher_epsilon = distill.epsilon;
+  }
   if (flags.Has("shard")) {
     ModelShard shard;
     shard.info = info;

@@ -219,6 +219,9 @@ check "train --teacher json" [ "$(json "$WORK/student.json" 'd["teacher_checksum
 "$BIN" bundle score "$WORK/student.bundle" --data "$WORK/heldout.h5" --group 5 --json >"$WORK/student-score.json"
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/first30.bundle" --out "$WORK/student2.bundle" --json --quiet >"$WORK/student2.json"
 check "two teachers" [ "$(json "$WORK/student2.json" 'len(d["teacher_checksums"])')" = "2" ]
+"$BIN" bundle inspect "$WORK/student.bundle" --json >"$WORK/student-inspect.json"
+check "the bundle records its teacher, C and tube" [ "$(json "$WORK/student-inspect.json" 'd["teachers"], float(d["teacher_c"]), float(d["teacher_epsilon"]), d["format_version"]')" = "$(json "$WORK/train.json" '[d["bundle_checksum"]]') 2.0 0.05 4" ]
+check "an ordinary bundle records no teacher" [ "$(json "$WORK/inspect.json" 'd["teachers"], float(d["teacher_c"])')" = "[] 0.0" ]
 # Two teachers give their mean: the same teacher twice is that teacher (halving and adding is exact).
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 2 --out "$WORK/student-twice.bundle" --quiet >/dev/null
 "$BIN" bundle export-libsvm "$WORK/student-twice.bundle" --robot 100 --out "$WORK/twice100.model" >/dev/null
@@ -246,7 +249,7 @@ expect_error "export-libsvm bad robot" 2 "--robot" "$BIN" bundle export-libsvm "
 head -c 1000 "$WORK/learn.bundle" >"$WORK/cut.bundle"
 expect_error "truncated bundle" 1 "checksum mismatch" "$BIN" bundle inspect "$WORK/cut.bundle"
 expect_error "--wok-dir only for apo datasets" 2 "only used with sdss-v-apo datasets" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --wok-dir "$WOK" --quiet
-check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 3" ]
+check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 4" ]
 expect_error "train needs data" 2 "--data and --out are required" "$BIN" train --out "$WORK/x.bundle"
 printf 'neighbourhood_type,omega1,sigma\n6,abc,1\n' >"$WORK/bad-hyper.csv"
 expect_error "bad hyper file" 2 "bad-hyper.csv:2" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --hyper "$WORK/bad-hyper.csv" --quiet
@@ -271,6 +274,8 @@ for k in 0 1; do "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.b
 "$BIN" bundle export-libsvm "$WORK/smerged.bundle" --robot 300 --out "$WORK/sm300.model" >/dev/null
 "$BIN" bundle export-libsvm "$WORK/student.bundle" --robot 300 --out "$WORK/ss300.model" >/dev/null
 check "a student's shards merge into the single-process student" cmp -s "$WORK/sm300.model" "$WORK/ss300.model"
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 3 --shard 1/2 --out "$WORK/spart1c3.models" --quiet >/dev/null
+expect_error "shards distilled with another C do not merge" 1 "its distillation (teachers, C or tube) differs" "$BIN" bundle merge --data "$WORK/student.h5" --out "$WORK/x.bundle" "$WORK/spart0.models" "$WORK/spart1c3.models"
 expect_error "bundle merge with a shard missing" 1 "is in none of the shards" "$BIN" bundle merge --data "$WORK/learn.h5" --out "$WORK/x.bundle" "$WORK/part0.models"
 expect_error "bad --shard" 2 "--shard: '2/2'" "$BIN" train --data "$WORK/learn.h5" --shard 2/2 --out "$WORK/x.models" --quiet
 expect_error "a shard of another dataset" 1 "was not trained on" "$BIN" bundle merge --data "$WORK/small.h5" --out "$WORK/x.bundle" "$WORK/part0.models" "$WORK/part1.models"

@@ -146,6 +146,10 @@ void PutInfo(Writer& w, const BundleInfo& i) {
   w.Put<std::int32_t>(i.calibration_runs);
   w.PutString(i.command);
   w.PutString(i.created_utc);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(i.teachers.size()));
+  for (const std::string& t : i.teachers) w.PutString(t);
+  w.Put<double>(i.teacher_c);
+  w.Put<double>(i.teacher_epsilon);
 }
 
 // The fields of BundleInfo in file order (version 1 files have no feature set).
@@ -189,6 +193,19 @@ absl::Status GetInfo(Reader& r, std::uint32_t version, BundleInfo& i) {
   ASTROCONV_RETURN_IF_ERROR(r.Get(i.calibration_runs, "calibration_runs"));
   ASTROCONV_RETURN_IF_ERROR(r.GetString(i.command, "command"));
   ASTROCONV_RETURN_IF_ERROR(r.GetString(i.created_utc, "created_utc"));
+  if (version >= 4) {
+    std::uint32_t teachers = 0;
+    ASTROCONV_RETURN_IF_ERROR(r.Get(teachers, "teachers"));
+    if (teachers > 1024) return r.Bad("bad teacher count");
+    i.teachers.resize(teachers);
+    for (std::string& t : i.teachers) ASTROCONV_RETURN_IF_ERROR(r.GetString(t, "teachers"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(i.teacher_c, "teacher_c"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(i.teacher_epsilon, "teacher_epsilon"));
+    if (!(i.teacher_c >= 0.0) || !(i.teacher_epsilon >= 0.0) || !std::isfinite(i.teacher_c) ||
+        !std::isfinite(i.teacher_epsilon)) {
+      return r.Bad("bad teacher C or tube");
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -489,7 +506,7 @@ double ModelBundle::Decision(int robot, const Vec2* targets, const Parity* parit
 absl::Status SaveModelShard(const ModelShard& shard, const std::string& path) {
   Writer w;
   w.PutArray(kShardMagic, 8);
-  w.Put<std::uint32_t>(1);
+  w.Put<std::uint32_t>(2);
   PutInfo(w, shard.info);
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.robots));
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.first_robot));
@@ -506,12 +523,13 @@ absl::StatusOr<ModelShard> LoadModelShard(const std::string& path) {
   for (char& c : magic) ASTROCONV_RETURN_IF_ERROR(r.Get(c, "magic"));
   std::uint32_t version = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(version, "format_version"));
-  if (version != 1) {
+  if (version != 1 && version != 2) {
     return absl::FailedPreconditionError(absl::StrFormat(
-        "model shard %s: format version %d; this astroconv reads version 1", path, version));
+        "model shard %s: format version %d; this astroconv reads versions 1 and 2", path, version));
   }
   ModelShard shard;
-  ASTROCONV_RETURN_IF_ERROR(GetInfo(r, kBundleFormatVersion, shard.info));
+  // Shard version 1 holds a bundle version 3's BundleInfo, version 2 a version 4's.
+  ASTROCONV_RETURN_IF_ERROR(GetInfo(r, version == 1 ? 3 : 4, shard.info));
   std::uint32_t robots = 0, first = 0, count = 0, runs = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(robots, "robots"));
   ASTROCONV_RETURN_IF_ERROR(r.Get(first, "first_robot"));

@@ -30,7 +30,8 @@ namespace astroconv {
 
 // Version 2 added the feature set (paper or clearance); version 1 files are read as "paper".
 // Version 3 added the layout's names and fiducials (LayoutNames); older files have none.
-inline constexpr std::uint32_t kBundleFormatVersion = 3;
+// Version 4 added the distillation (BundleInfo::teachers, teacher_c, teacher_epsilon).
+inline constexpr std::uint32_t kBundleFormatVersion = 4;
 
 // What a real focal plane names: per robot its SDSS-V positioner id and hole id (empty vectors
 // for lattice layouts), and the fiducials (fixed obstacles; names empty when unknown).
@@ -57,6 +58,11 @@ struct BundleInfo {
   std::int32_t calibration_runs = 0;
   std::string command;
   std::string created_utc;
+  // Distilled models (`train --teacher`, core/learn/trainer.h DistillRobot): the teacher
+  // bundles' checksums and the SVR's C and tube; no teachers: fitted to the outcomes.
+  std::vector<std::string> teachers;
+  double teacher_c = 0.0;
+  double teacher_epsilon = 0.0;
 };
 
 // The served precision of a bundle's models, so that the serving evaluator can store them
@@ -148,8 +154,9 @@ class ModelBundle {
 // deploy/slurm): the models of robots [first_robot, first_robot + models.size()), their support
 // vectors as run indices of the training dataset. `astroconv bundle merge` assembles the parts
 // into the bundle one `train` would have made (the same models, the same decision values).
-// File: "ACMODELS", u32 version 1, the BundleInfo fields as in a bundle, u32 robots,
-// u32 first_robot, u32 model count, u32 dataset runs, the models as in a bundle, FNV-1a trailer.
+// File: "ACMODELS", u32 version 2 (1: before the distillation fields), the BundleInfo fields as in
+// a bundle, u32 robots, u32 first_robot, u32 model count, u32 dataset runs, the models as in a
+// bundle, FNV-1a trailer.
 struct ModelShard {
   BundleInfo info;
   int robots = 0;  // of the layout

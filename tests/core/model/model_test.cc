@@ -416,12 +416,46 @@ TEST_F(BundleTest, ClearanceFeaturesRoundTrip) {
   }
 }
 
+// Format 4 and shard version 2: a distilled bundle's teachers, C and tube survive saving, in
+// the bundle and in a model shard.
+TEST_F(BundleTest, DistillationFieldsRoundTrip) {
+  BundleInfo info = bundle_->info();
+  EXPECT_TRUE(info.teachers.empty());
+  info.teachers = {"a7fcd9ad6bf0128d", "afcc4b0b8e4d01d6"};
+  info.teacher_c = 4.0;
+  info.teacher_epsilon = 0.1;
+  std::vector<RobotModel> models;
+  for (int i = 0; i < 19; ++i) models.push_back(bundle_->model(i));
+  auto distilled = BuildBundle(info, *data_, models);
+  ASSERT_TRUE(distilled.ok()) << distilled.status();
+  const std::string path = dir_ + "/d.bundle";
+  ASSERT_TRUE(distilled->Save(path).ok());
+  auto loaded = ModelBundle::Load(path);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(loaded->info().teachers, info.teachers);
+  EXPECT_EQ(loaded->info().teacher_c, 4.0);
+  EXPECT_EQ(loaded->info().teacher_epsilon, 0.1);
+  ModelShard shard;
+  shard.info = info;
+  shard.robots = 19;
+  shard.first_robot = 0;
+  shard.dataset_runs = data_->runs();
+  shard.models = models;
+  const std::string shard_path = dir_ + "/d.models";
+  ASSERT_TRUE(SaveModelShard(shard, shard_path).ok());
+  auto back = LoadModelShard(shard_path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->info.teachers, info.teachers);
+  EXPECT_EQ(back->info.teacher_c, 4.0);
+  EXPECT_EQ(back->info.teacher_epsilon, 0.1);
+}
+
 // Format 3: a bundle keeps its layout's SDSS-V names and fiducials, finds robots by positioner
 // id, and refuses names that do not fit its robots.
 TEST_F(BundleTest, NamesAndFiducialsRoundTrip) {
   auto plain = ModelBundle::Load(path_);
   ASSERT_TRUE(plain.ok()) << plain.status();
-  EXPECT_EQ(plain->format_version(), 3u);
+  EXPECT_EQ(plain->format_version(), 4u);
   EXPECT_FALSE(plain->names().named());
   EXPECT_EQ(plain->RobotOfPositioner(1004), -1);
 
