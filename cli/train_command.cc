@@ -5,6 +5,7 @@
 #include <numeric>
 #include <optional>
 #include <thread>
+#include <utility>
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -186,10 +187,23 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   info.command = CommandLine();
   info.created_utc = UtcTimestamp();
   if (distilling) {
-    info.teachers = teacher_checksums;
+    info.teachers = std::move(teacher_checksums);
     info.teacher_c = distill.c;
     info.teacher_epsilon = distill.epsilon;
   }
+  // The teachers in the output, a shard's and a bundle's alike.
+  auto put_teachers = [&](JsonWriter& w) {
+    if (!distilling) return;
+    w.Key("teacher_checksums").BeginArray();
+    for (const std::string& c : info.teachers) w.String(c);
+    w.EndArray();
+  };
+  auto print_teachers = [&] {
+    if (distilling) {
+      std::printf("distilled from %s (%s)\n", flags.Get("teacher").c_str(),
+                  absl::StrJoin(info.teachers, ", ").c_str());
+    }
+  };
   if (flags.Has("shard")) {
     ModelShard shard;
     shard.info = info;
@@ -217,20 +231,14 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
           .Int(svs)
           .Key("models")
           .String(flags.Get("out"));
-      if (distilling) {
-        w.Key("teacher_checksums").BeginArray();
-        for (const std::string& c : teacher_checksums) w.String(c);
-        w.EndArray();
-      }
+      put_teachers(w);
       w.EndObject();
       std::printf("%s\n", w.str().c_str());
     } else {
       std::printf(
           "trained robots %d..%d (shard %s) in %.1f s: %ld support vectors, model shard %s\n",
           first, last - 1, flags.Get("shard").c_str(), secs, svs, flags.Get("out").c_str());
-      if (distilling)
-        std::printf("distilled from %s (%s)\n", flags.Get("teacher").c_str(),
-                    absl::StrJoin(teacher_checksums, ", ").c_str());
+      print_teachers();
     }
     return absl::OkStatus();
   }
@@ -265,11 +273,7 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         .Int(info.calibration_runs)
         .Key("stored_runs")
         .Int(reloaded->stored_runs());
-    if (distilling) {
-      w.Key("teacher_checksums").BeginArray();
-      for (const std::string& c : teacher_checksums) w.String(c);
-      w.EndArray();
-    }
+    put_teachers(w);
     w.EndObject();
     std::printf("%s\n", w.str().c_str());
   } else {
@@ -278,9 +282,7 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         "vectors, bundle %s (%s)\n",
         robots, info.training_runs, info.calibration_runs, seconds, reloaded->support_vectors(),
         flags.Get("out").c_str(), reloaded->checksum().c_str());
-    if (distilling)
-      std::printf("distilled from %s (%s)\n", flags.Get("teacher").c_str(),
-                  absl::StrJoin(teacher_checksums, ", ").c_str());
+    print_teachers();
   }
   return absl::OkStatus();
 }
