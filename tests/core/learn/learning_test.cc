@@ -143,7 +143,10 @@ TEST(Svr, FitsASmoothFunctionWithinItsTube) {
   auto narrow = TrainRbfSvr(rows, 2, y, p, 0.02);
   ASSERT_TRUE(narrow.ok()) << narrow.status();
   std::vector<double> sv;
-  for (int r : narrow->sv_rows) sv.insert(sv.end(), {rows[2 * r], rows[2 * r + 1]});
+  for (int r : narrow->sv_rows) {
+    const auto at = 2 * static_cast<size_t>(r);
+    sv.insert(sv.end(), {rows[at], rows[at + 1]});
+  }
   double worst = 0.0;
   for (size_t k = 0; k < y.size(); ++k)
     worst = std::max(worst, std::abs(DecisionValue(*narrow, sv.data(), &rows[2 * k]) - y[k]));
