@@ -14,7 +14,7 @@ add_library(astroconv_cli STATIC
   field_command.cc
   assign_command.cc
   optimize_command.cc
-  planner_bench_command.cc
+  planner_bench_command.cc pool_command.cc
 )
 target_link_libraries(astroconv_cli PUBLIC astroconv::core absl::strings absl::str_format Threads::Threads PRIVATE astroconv_warnings)
 

@@ -24,6 +24,8 @@ absl::Status FieldCommand(const std::vector<std::string>& args);
 absl::Status AssignCommand(const std::vector<std::string>& args);
 absl::Status OptimizeCommand(const std::vector<std::string>& args);
 absl::Status PlannerBenchCommand(const std::vector<std::string>& args);
+absl::Status PoolCommand(const std::vector<std::string>& args);
+absl::Status PoolCommand(const std::vector<std::string>& args);
 
 }  // namespace astroconv::cli
 

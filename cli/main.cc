@@ -1,6 +1,6 @@
 // astroconv: the offline program (layout, simulate, dataset, render, train, evaluate, tune,
-// bundle, field, assign, optimize, planner-bench): each command returns a Status, which main turns
-// into the exit code.
+// bundle, field, assign, optimize, planner-bench, pool): each command returns a Status, which main
+// turns into the exit code.
 #include <cstdio>
 #include <string>
 #include <utility>
@@ -21,11 +21,13 @@ constexpr char kUsage[] =
     "  train      one SVM per robot from a dataset -> a model bundle\n"
     "  evaluate   k-fold cross-validation, SVM vs k-NN, swarm-rate error -> report\n"
     "  tune       grid search of the hyperparameters per neighbourhood type\n"
-    "  bundle     inspect | export-libsvm\n"
+    "  bundle     inspect | merge | export-libsvm | score\n"
     "  field      a field of targets for the planner loop: generated, or import --csv\n"
     "  assign     the baseline planner: a field -> an assignment (integer program, CBC)\n"
     "  optimize   the assignment optimizer on a bundle: a field -> a better assignment\n"
-    "  planner-bench  baseline vs ranked vs optimized vs oracle, simulated -> report\n";
+    "  planner-bench  baseline vs ranked vs optimized vs oracle, simulated -> report\n"
+    "  pool       train | decisions: one SVM of the interior robots' pooled rows, a teacher\n"
+    "             for train --teacher\n";
 
 }  // namespace
 
@@ -65,6 +67,7 @@ int main(int argc, char** argv) {
       {"assign", astroconv::cli::AssignCommand},
       {"optimize", astroconv::cli::OptimizeCommand},
       {"planner-bench", astroconv::cli::PlannerBenchCommand},
+      {"pool", astroconv::cli::PoolCommand},
   };
   for (const auto& [word, run] : commands) {
     if (command == word) return astroconv::cli::ExitCode(name, run(args));

@@ -1,5 +1,6 @@
 // astroconv train: one RBF SVM per robot from a dataset, calibrated, into a model bundle.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <numeric>
@@ -21,6 +22,7 @@
 #include "core/learn/bundle_builder.h"
 #include "core/learn/bundle_score.h"
 #include "core/learn/cross_validation.h"
+#include "core/learn/pooled_teacher.h"
 #include "core/learn/svm_training.h"
 #include "core/learn/trainer.h"
 #include "core/model/model_bundle.h"
@@ -36,9 +38,13 @@ constexpr char kUsage[] =
 // The mean decision values of the comma-separated teacher bundles in `runs` of `data`
 // (run-major), and their checksums; every path is checked to open before any is evaluated
 // (a large teacher takes minutes).
-absl::Status TeacherDecisions(const std::string& list, const Dataset& data,
+// The teachers' mean decision values in `runs`, run-major. Each teacher is a bundle (every robot)
+// or a pooled teacher (astroconv pool train: its interior robots); each robot takes the mean of
+// the teachers that cover it, and every robot must be covered by one.
+absl::Status TeacherDecisions(const std::string& list, const LearningInput& input,
                               const std::vector<int>& runs, int threads, bool progress,
                               std::vector<double>& values, std::vector<std::string>& checksums) {
+  const Dataset& data = *input.data;
   const std::vector<std::string> paths = absl::StrSplit(list, ',');
   for (const std::string& path : paths) {
     if (path.empty())
@@ -46,29 +52,67 @@ absl::Status TeacherDecisions(const std::string& list, const Dataset& data,
     if (!std::filesystem::is_regular_file(path))
       return absl::NotFoundError(absl::StrFormat("--teacher: %s: no such file", path));
   }
+  const size_t nz = static_cast<size_t>(data.robots());
+  std::vector<double> sum(runs.size() * nz, 0.0);
+  std::vector<int> covered(nz, 0);
   for (const std::string& path : paths) {
-    auto teacher = ModelBundle::Load(path);
-    if (!teacher.ok()) {
-      return absl::Status(teacher.status().code(),
-                          absl::StrFormat("--teacher: %s", teacher.status().message()));
-    }
-    auto bundle = std::make_shared<const ModelBundle>(*std::move(teacher));
-    if (absl::Status s = CheckSameLayout(*bundle, data, "the training runs"); !s.ok())
-      return absl::Status(s.code(), absl::StrFormat("--teacher %s: %s", path, s.message()));
-    auto evaluator = FastEvaluator::Create(bundle, {.threads = threads, .isa = std::nullopt});
-    if (!evaluator.ok()) {
-      return absl::Status(
-          evaluator.status().code(),
-          absl::StrFormat("--teacher %s cannot be served: %s", path, evaluator.status().message()));
-    }
     if (progress)
       std::fprintf(stderr, "train: the teacher %s's decisions in %zu runs\n", path.c_str(),
                    runs.size());
-    const std::vector<double> v = BundleDecisions(**evaluator, data, runs);
-    if (values.empty()) values.assign(v.size(), 0.0);
-    for (size_t k = 0; k < v.size(); ++k) values[k] += v[k] / static_cast<double>(paths.size());
-    checksums.push_back(bundle->checksum());
+    std::vector<double> v;
+    if (IsPooledTeacherFile(path)) {
+      auto pool = LoadPooledTeacher(path);
+      if (!pool.ok()) {
+        return absl::Status(pool.status().code(),
+                            absl::StrFormat("--teacher: %s", pool.status().message()));
+      }
+      const FeatureBuilder features(*input.plane, data.header().scenario == Scenario::kGeneralized,
+                                    pool->encoding,
+                                    PooledFeatureOptions(*pool, input.feature_options));
+      auto dec = PooledDecisions(*pool, *input.plane, features, data, runs,
+                                 ProgressRunner(threads, progress));
+      if (!dec.ok()) {
+        return absl::Status(dec.status().code(),
+                            absl::StrFormat("--teacher %s: %s", path, dec.status().message()));
+      }
+      v = *std::move(dec);
+      checksums.push_back(pool->checksum);
+    } else {
+      auto teacher = ModelBundle::Load(path);
+      if (!teacher.ok()) {
+        return absl::Status(teacher.status().code(),
+                            absl::StrFormat("--teacher: %s", teacher.status().message()));
+      }
+      auto bundle = std::make_shared<const ModelBundle>(*std::move(teacher));
+      if (absl::Status s = CheckSameLayout(*bundle, data, "the training runs"); !s.ok())
+        return absl::Status(s.code(), absl::StrFormat("--teacher %s: %s", path, s.message()));
+      auto evaluator = FastEvaluator::Create(bundle, {.threads = threads, .isa = std::nullopt});
+      if (!evaluator.ok()) {
+        return absl::Status(evaluator.status().code(),
+                            absl::StrFormat("--teacher %s cannot be served: %s", path,
+                                            evaluator.status().message()));
+      }
+      v = BundleDecisions(**evaluator, data, runs);
+      checksums.push_back(bundle->checksum());
+    }
+    for (size_t i = 0; i < nz; ++i) {
+      if (std::isnan(v[i])) continue;  // not this teacher's robot (the same in every run)
+      ++covered[i];
+      for (size_t k = 0; k < runs.size(); ++k) sum[k * nz + i] += v[k * nz + i];
+    }
   }
+  for (size_t i = 0; i < nz; ++i) {
+    if (covered[i] == 0) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "--teacher: robot %d is covered by no teacher (a pooled teacher covers the interior "
+          "robots only: give a bundle beside it)",
+          i));
+    }
+  }
+  values.assign(sum.size(), 0.0);
+  for (size_t k = 0; k < runs.size(); ++k)
+    for (size_t i = 0; i < nz; ++i)
+      values[k * nz + i] = sum[k * nz + i] / static_cast<double>(covered[i]);
   return absl::OkStatus();
 }
 
@@ -88,8 +132,10 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
        "N: train (and calibrate) on the dataset's first N runs only (a learning curve's "
        "points; scripts/learning-curve.sh)"},
       {"teacher", true,
-       "BUNDLE[,BUNDLE...]: distil the teachers' decision values (bundles trained on more runs; "
-       "several: their mean) into the models instead of fitting the outcomes: each SVM an "
+       "TEACHER[,TEACHER...]: distil the teachers' decision values (bundles trained on more "
+       "runs, or pooled teachers of the interior robots: astroconv pool train; several: each "
+       "robot takes the mean of those covering it) into the models instead of fitting the "
+       "outcomes: each SVM an "
        "epsilon-SVR of the teacher on the training runs, calibrated on the outcomes "
        "(docs/LEARNING.md, \"Distillation\")"},
       {"teacher-c", true, "with --teacher: the SVR's coefficient bound C (default 1)"},
@@ -147,7 +193,7 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   if (distilling) {
     ASTROCONV_ASSIGN_OR_RETURN(distill.c, flags.Double("teacher-c", 1.0, 1e-6, 1e6));
     ASTROCONV_ASSIGN_OR_RETURN(distill.epsilon, flags.Double("teacher-epsilon", 0.1, 0.0, 100.0));
-    ASTROCONV_RETURN_IF_ERROR(TeacherDecisions(flags.Get("teacher"), *data, train_runs, threads,
+    ASTROCONV_RETURN_IF_ERROR(TeacherDecisions(flags.Get("teacher"), input, train_runs, threads,
                                                !flags.Has("quiet"), teacher_values,
                                                teacher_checksums));
   }

@@ -238,6 +238,22 @@ expect_error "--teacher-epsilon needs --teacher" 2 "need --teacher" "$BIN" train
 expect_error "a teacher of another scenario" 2 "the training runs are generalized; the bundle is constrained" "$BIN" train --data "$WORK/student-gen.h5" --teacher "$WORK/learn.bundle" --out "$WORK/x.bundle" --quiet
 expect_error "a teacher that is no bundle" 1 "--teacher: " "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/student.h5" --out "$WORK/x.bundle" --quiet
 expect_error "a bad tube" 2 "teacher-epsilon" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon -1 --out "$WORK/x.bundle" --quiet
+# A pooled teacher (issue 14): one SVM of the interior robots' rows, a bundle teaching the rest.
+"$BIN" pool train --data "$WORK/learn.h5" --features approach --clearance-clip 2 --rows 2000 --out "$WORK/learn.pool" --json --quiet >"$WORK/pool.json"
+check "pool train json" [ "$(json "$WORK/pool.json" 'd["pooled_robots"], d["training_runs"], d["rows"], d["dimension"], d["support_vectors"] > 0')" = "337 60 2000 20 True" ]
+"$BIN" pool decisions "$WORK/learn.pool" --data "$WORK/heldout.h5" --out "$WORK/pool-dec.csv" --quiet
+check "pool decisions: the interior robots of every run" [ "$(tail -n +2 "$WORK/pool-dec.csv" | wc -l)" = "$((20 * 337))" ]
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.pool,$WORK/learn.bundle" --out "$WORK/pooled-student.bundle" --json --quiet >"$WORK/pooled-student.json"
+check "a pooled teacher beside a bundle" [ "$(json "$WORK/pooled-student.json" 'd["teacher_checksums"][0], len(d["teacher_checksums"]), d["support_vectors"] > 0')" = "$(json "$WORK/pool.json" 'd["checksum"]') 2 True" ]
+"$BIN" bundle score "$WORK/pooled-student.bundle" --data "$WORK/heldout.h5" --json >"$WORK/pooled-student-score.json"
+check "the pooled teacher's student is served" [ "$(json "$WORK/pooled-student-score.json" 'd["runs"]')" = "20" ]
+expect_error "a pooled teacher alone leaves robots untaught" 2 "is covered by no teacher" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.pool" --out "$WORK/x.bundle" --quiet
+expect_error "pool train needs the approach features" 2 "--features approach" "$BIN" pool train --data "$WORK/learn.h5" --out "$WORK/x.pool"
+expect_error "pool train: the paper features" 2 "needs the approach features" "$BIN" pool train --data "$WORK/learn.h5" --features paper --out "$WORK/x.pool" --quiet
+expect_error "pool decisions: another scenario" 2 "the runs are generalized; the pooled teacher is constrained" "$BIN" pool decisions "$WORK/learn.pool" --data "$WORK/heldout-gen.h5" --out "$WORK/x.csv" --quiet
+head -c 2000 "$WORK/learn.pool" >"$WORK/cut.pool"
+expect_error "a pooled teacher cut short" 1 "truncated" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/cut.pool,$WORK/learn.bundle" --out "$WORK/x.bundle" --quiet
+expect_error "pool: an unknown action" 2 "unknown action 'fit'" "$BIN" pool fit
 "$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 10 --out "$WORK/r10.model" >/dev/null
 check "export-libsvm header" grep -q "^kernel_type rbf" "$WORK/r10.model"
 if command -v svm-predict >/dev/null; then

@@ -1,0 +1,489 @@
+#include "core/learn/pooled_teacher.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <unordered_set>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+#include "core/base/checksum.h"
+#include "core/base/status_macros.h"
+
+namespace astroconv {
+namespace {
+
+constexpr char kMagic[] = "astroconv-pooled-teacher 1\n";
+
+double AngleDeg(Vec2 d) { return std::atan2(d.y, d.x) * 180.0 / std::numbers::pi; }
+
+}  // namespace
+
+PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const FeatureBuilder& features)
+    : features_(&features),
+      reach_(features.options().arms.alpha_mm + features.options().arms.beta_mm),
+      per_robot_(features.with_parity() ? 3 : 2) {
+  const int n = plane.robot_count();
+  for (int i = 0; i < n; ++i) bases_.push_back(plane.robots()[static_cast<size_t>(i)].base);
+  dimension_ = 7 * per_robot_ + 6;
+  auto six = [&](int i) { return features.Neighbourhood(i).size() == 7; };
+  // The lattice axis: the phase of the neighbour directions modulo 60 degrees (their mean on the
+  // circle of 6 * angle), so that rotated lattices are ordered as well as axis-aligned ones.
+  double s = 0.0, c = 0.0;
+  for (int i = 0; i < n; ++i) {
+    for (int j : features.Neighbourhood(i)) {
+      if (j == i) continue;
+      const double a = 6.0 *
+                       AngleDeg(bases_[static_cast<size_t>(j)] - bases_[static_cast<size_t>(i)]) *
+                       std::numbers::pi / 180.0;
+      s += std::sin(a);
+      c += std::cos(a);
+    }
+  }
+  const double phase = std::atan2(s, c) * 180.0 / std::numbers::pi / 6.0;
+  for (int i = 0; i < n; ++i) {
+    const auto& hood = features.Neighbourhood(i);
+    if (!six(i)) continue;
+    bool interior = true;
+    for (size_t j = 1; j < hood.size(); ++j) interior = interior && six(hood[j]);
+    if (!interior) continue;
+    // One neighbour in each 60-degree sector around the axis, within 15 degrees of its centre.
+    std::vector<int> slot(6, -1);
+    for (size_t j = 1; j < hood.size() && interior; ++j) {
+      const double a =
+          AngleDeg(bases_[static_cast<size_t>(hood[j])] - bases_[static_cast<size_t>(i)]) - phase;
+      const double sector = a / 60.0;
+      const long k = std::lround(sector);
+      if (std::abs(sector - static_cast<double>(k)) > 0.25) interior = false;
+      const size_t m = static_cast<size_t>(((k % 6) + 6) % 6);
+      if (slot[m] >= 0) interior = false;
+      slot[m] = hood[j];
+    }
+    if (!interior) continue;
+    std::vector<int> ordered = {i};
+    ordered.insert(ordered.end(), slot.begin(), slot.end());
+    robots_.push_back(i);
+    ordered_.push_back(std::move(ordered));
+  }
+}
+
+double PooledNeighbourhoods::Approach(double a) const {
+  const double lo = kApproachFloorMm, hi = features_->options().clearance_clip_mm;
+  return 2.0 * (a - lo) / (hi - lo) - 1.0;
+}
+
+void PooledNeighbourhoods::Fill(size_t k, const Vec2* targets, const Parity* parity,
+                                const std::vector<FeatureBuilder::FreePath>& paths,
+                                double* out) const {
+  const std::vector<int>& o = ordered_[k];
+  for (int id : o) {
+    const size_t u = static_cast<size_t>(id);
+    *out++ = Coordinate(targets[u].x - bases_[u].x);
+    *out++ = Coordinate(targets[u].y - bases_[u].y);
+    if (per_robot_ == 3) *out++ = features_->encoding().Value(parity[u]);
+  }
+  const int i = o[0];
+  for (size_t j = 1; j < o.size(); ++j) {
+    // The lower id's path first, as the per-robot features take it (the same value both ways).
+    const int lo = std::min(i, o[j]), hi = std::max(i, o[j]);
+    *out++ = Approach(
+        features_->ClippedApproach(paths[static_cast<size_t>(lo)], paths[static_cast<size_t>(hi)]));
+  }
+}
+
+void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* parity,
+                               double* out) const {
+  std::vector<FeatureBuilder::FreePath> paths(bases_.size());
+  for (int id : ordered_[k]) {
+    const size_t u = static_cast<size_t>(id);
+    features_->ApproachPathInto(id, targets[u], parity[u], paths[u]);
+  }
+  Fill(k, targets, parity, paths, out);
+}
+
+void PooledNeighbourhoods::RunRows(const Vec2* targets, const Parity* parity, double* out) const {
+  std::vector<FeatureBuilder::FreePath> paths(bases_.size());
+  for (size_t u = 0; u < bases_.size(); ++u)
+    features_->ApproachPathInto(static_cast<int>(u), targets[u], parity[u], paths[u]);
+  for (size_t k = 0; k < robots_.size(); ++k)
+    Fill(k, targets, parity, paths, out + k * static_cast<size_t>(dimension_));
+}
+
+absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const FocalPlane& plane,
+                                                 const FeatureBuilder& features,
+                                                 const std::vector<int>& runs,
+                                                 const PooledTrainParams& params,
+                                                 const ParallelRunner& runner) {
+  if (!HasApproachFeatures(features.options().set)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("a pooled teacher needs the approach features (the set is %s)",
+                        FeatureSetName(features.options().set)));
+  }
+  if (runs.empty()) return absl::InvalidArgumentError("a pooled teacher needs training runs");
+  if (params.rows < 2) return absl::InvalidArgumentError("a pooled teacher needs >= 2 rows");
+  const PooledNeighbourhoods pool(plane, features);
+  if (pool.robots().empty()) {
+    return absl::InvalidArgumentError(
+        "the layout has no interior robot (six neighbours, each with six) to pool");
+  }
+  // Rows drawn without replacement from runs x robots (Floyd's algorithm over the cells), in
+  // cell order (by run, then robot).
+  const std::uint64_t m = pool.robots().size();
+  const std::uint64_t cells = static_cast<std::uint64_t>(runs.size()) * m;
+  const std::uint64_t take =
+      std::min<std::uint64_t>(cells, static_cast<std::uint64_t>(params.rows));
+  std::vector<std::uint64_t> picked;
+  {
+    std::mt19937_64 rng(params.seed);
+    std::unordered_set<std::uint64_t> chosen;
+    chosen.reserve(take);
+    for (std::uint64_t j = cells - take; j < cells; ++j) {
+      const std::uint64_t v = std::uniform_int_distribution<std::uint64_t>(0, j)(rng);
+      if (!chosen.insert(v).second) chosen.insert(j);
+    }
+    picked.assign(chosen.begin(), chosen.end());
+    std::sort(picked.begin(), picked.end());
+  }
+  const size_t d = static_cast<size_t>(pool.dimension());
+  std::vector<double> rows(picked.size() * d);
+  std::vector<std::uint8_t> labels(picked.size());
+  // Contiguous chunks of the picked cells: each task fills its rows.
+  const int chunks = static_cast<int>(std::min<size_t>(picked.size(), 256));
+  ASTROCONV_RETURN_IF_ERROR(runner("pooled rows", chunks, [&](int c) {
+    const size_t begin = picked.size() * static_cast<size_t>(c) / static_cast<size_t>(chunks);
+    const size_t end = picked.size() * static_cast<size_t>(c + 1) / static_cast<size_t>(chunks);
+    std::vector<Vec2> targets(static_cast<size_t>(data.robots()));
+    std::vector<Parity> parity(static_cast<size_t>(data.robots()));
+    for (size_t r = begin; r < end; ++r) {
+      const int run = runs[static_cast<size_t>(picked[r] / m)];
+      const size_t k = static_cast<size_t>(picked[r] % m);
+      for (int id : pool.Ordered(k)) {
+        targets[static_cast<size_t>(id)] = data.target(run, id);
+        parity[static_cast<size_t>(id)] = data.parity(run, id);
+      }
+      pool.Row(k, targets.data(), parity.data(), &rows[r * d]);
+      labels[r] = data.converged(run, pool.robots()[k]) ? 1 : 0;
+    }
+    return absl::OkStatus();
+  }));
+  absl::StatusOr<RbfSvm> svm = absl::UnknownError("");
+  ASTROCONV_RETURN_IF_ERROR(runner("pooled SVM", 1, [&](int) {
+    svm = TrainRbfSvm(rows, static_cast<int>(d), labels, params.svm);
+    return svm.status();
+  }));
+  PooledTeacher t;
+  t.scenario = data.header().scenario;
+  t.set = features.options().set;
+  t.clip_mm = features.options().clearance_clip_mm;
+  t.encoding = features.encoding();
+  t.arms = features.options().arms;
+  t.buffer_mm = features.options().collision.buffer_mm;
+  t.bases = data.header().bases;
+  t.robots = pool.robots();
+  t.training_runs = static_cast<int>(runs.size());
+  t.training_checksum = data.OutcomeChecksum();
+  t.rows = static_cast<int>(picked.size());
+  t.seed = params.seed;
+  t.sigma = params.svm.sigma;
+  t.c = params.svm.c;
+  t.omega1 = params.svm.omega1;
+  t.dimension = static_cast<int>(d);
+  t.gamma = svm->gamma;
+  t.rho = svm->rho;
+  t.coef = svm->coef;
+  for (int r : svm->sv_rows) {
+    const size_t at = static_cast<size_t>(r) * d;
+    t.sv.insert(t.sv.end(), rows.begin() + static_cast<std::ptrdiff_t>(at),
+                rows.begin() + static_cast<std::ptrdiff_t>(at + d));
+  }
+  return t;
+}
+
+absl::Status CheckPooledTeacherApplies(const PooledTeacher& t, const Dataset& data,
+                                       const FeatureOptions& o) {
+  if (data.header().bases.size() != t.bases.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("the runs have %d robots; the pooled teacher's layout %d",
+                        data.header().bases.size(), t.bases.size()));
+  }
+  for (size_t i = 0; i < t.bases.size(); ++i) {
+    const Vec2 p = data.header().bases[i], q = t.bases[i];
+    if (!(std::abs(p.x - q.x) <= 1e-9 && std::abs(p.y - q.y) <= 1e-9)) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "robot %d's base differs between the runs and the pooled teacher's layout", i));
+    }
+  }
+  if (data.header().scenario != t.scenario) {
+    return absl::InvalidArgumentError(absl::StrFormat("the runs are %s; the pooled teacher is %s",
+                                                      ScenarioName(data.header().scenario),
+                                                      ScenarioName(t.scenario)));
+  }
+  if (o.arms.alpha_mm != t.arms.alpha_mm || o.arms.beta_mm != t.arms.beta_mm ||
+      o.collision.buffer_mm != t.buffer_mm) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("the runs' arms (%g, %g mm, buffer %g mm) differ from the pooled "
+                        "teacher's (%g, %g mm, buffer %g mm)",
+                        o.arms.alpha_mm, o.arms.beta_mm, o.collision.buffer_mm, t.arms.alpha_mm,
+                        t.arms.beta_mm, t.buffer_mm));
+  }
+  return absl::OkStatus();
+}
+
+FeatureOptions PooledFeatureOptions(const PooledTeacher& t, const FeatureOptions& data_options) {
+  FeatureOptions o = data_options;
+  o.set = t.set;
+  o.clearance_clip_mm = t.clip_mm;
+  return o;
+}
+
+absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, const FocalPlane& plane,
+                                                    const FeatureBuilder& features,
+                                                    const Dataset& data,
+                                                    const std::vector<int>& runs,
+                                                    const ParallelRunner& runner) {
+  ASTROCONV_RETURN_IF_ERROR(CheckPooledTeacherApplies(t, data, features.options()));
+  const size_t nz = static_cast<size_t>(data.robots());
+  std::vector<double> out(runs.size() * nz, std::numeric_limits<double>::quiet_NaN());
+  const PooledNeighbourhoods pool(plane, features);
+  if (pool.robots() != t.robots || pool.dimension() != t.dimension) {
+    return absl::InvalidArgumentError(
+        "the layout's interior robots differ from those the pooled teacher was trained on");
+  }
+  const size_t m = pool.robots().size(), d = static_cast<size_t>(t.dimension);
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const Eigen::Index nsv = static_cast<Eigen::Index>(t.coef.size());
+  const Eigen::Map<const RowMajor> sv(t.sv.data(), nsv, static_cast<Eigen::Index>(d));
+  const Eigen::Map<const Eigen::VectorXd> coef(t.coef.data(), nsv);
+  const Eigen::VectorXd sv_norm = sv.rowwise().squaredNorm();
+  // A few runs a task: every interior robot's row of each, then the kernel in blocks. The
+  // distances as |x|^2 + |s|^2 - 2 x.s (one matrix product): the teacher is not served, so it
+  // need not equal libsvm's summation bit for bit.
+  constexpr size_t kRunsPerTask = 4;
+  const int tasks = static_cast<int>((runs.size() + kRunsPerTask - 1) / kRunsPerTask);
+  ASTROCONV_RETURN_IF_ERROR(runner("pooled decisions", tasks, [&](int task) {
+    const size_t r0 = static_cast<size_t>(task) * kRunsPerTask;
+    const size_t r1 = std::min(runs.size(), r0 + kRunsPerTask);
+    RowMajor q(static_cast<Eigen::Index>((r1 - r0) * m), static_cast<Eigen::Index>(d));
+    std::vector<Vec2> targets(nz);
+    std::vector<Parity> parity(nz);
+    for (size_t r = r0; r < r1; ++r) {
+      for (size_t u = 0; u < nz; ++u) {
+        targets[u] = data.target(runs[r], static_cast<int>(u));
+        parity[u] = data.parity(runs[r], static_cast<int>(u));
+      }
+      pool.RunRows(targets.data(), parity.data(), q.data() + (r - r0) * m * d);
+    }
+    const Eigen::VectorXd q_norm = q.rowwise().squaredNorm();
+    Eigen::VectorXd dec = Eigen::VectorXd::Constant(q.rows(), -t.rho);
+    // Support vectors a block, one buffer reused (~q.rows() x 1024 doubles).
+    constexpr Eigen::Index kBlock = 1024;
+    Eigen::MatrixXd kernel(q.rows(),
+                           std::min<Eigen::Index>(kBlock, std::max<Eigen::Index>(nsv, 1)));
+    for (Eigen::Index s0 = 0; s0 < nsv; s0 += kBlock) {
+      const Eigen::Index b = std::min(kBlock, nsv - s0);
+      auto kb = kernel.leftCols(b);
+      kb.noalias() = q * sv.middleRows(s0, b).transpose();
+      for (Eigen::Index j = 0; j < b; ++j) {
+        const double sn = sv_norm(s0 + j);
+        kb.col(j) = ((q_norm.array() + sn - 2.0 * kb.col(j).array()).max(0.0) * -t.gamma).exp();
+      }
+      dec.noalias() += kb * coef.segment(s0, b);
+    }
+    for (size_t r = r0; r < r1; ++r) {
+      for (size_t k = 0; k < m; ++k) {
+        out[r * nz + static_cast<size_t>(pool.robots()[k])] =
+            dec(static_cast<Eigen::Index>((r - r0) * m + k));
+      }
+    }
+    return absl::OkStatus();
+  }));
+  return out;
+}
+
+namespace {
+
+template <typename T>
+void PutArray(std::string& s, const std::vector<T>& v) {
+  s.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+}  // namespace
+
+absl::Status SavePooledTeacher(PooledTeacher& t, const std::string& path) {
+  std::string s = kMagic;
+  auto line = [&](const char* key, const std::string& value) {
+    absl::StrAppendFormat(&s, "%s %s\n", key, value);
+  };
+  auto num = [](double v) { return absl::StrFormat("%.17g", v); };
+  line("scenario", std::string(ScenarioName(t.scenario)));
+  line("features", std::string(FeatureSetName(t.set)));
+  line("clip_mm", num(t.clip_mm));
+  line("parity_clockwise", num(t.encoding.clockwise));
+  line("parity_counter_clockwise", num(t.encoding.counter_clockwise));
+  line("alpha_mm", num(t.arms.alpha_mm));
+  line("beta_mm", num(t.arms.beta_mm));
+  line("buffer_mm", num(t.buffer_mm));
+  line("training_runs", absl::StrFormat("%d", t.training_runs));
+  line("training_checksum", t.training_checksum.empty() ? "-" : t.training_checksum);
+  line("rows", absl::StrFormat("%d", t.rows));
+  line("seed", absl::StrFormat("%d", t.seed));
+  line("sigma", num(t.sigma));
+  line("c", num(t.c));
+  line("omega1", num(t.omega1));
+  line("dimension", absl::StrFormat("%d", t.dimension));
+  line("gamma", num(t.gamma));
+  line("rho", num(t.rho));
+  line("layout_robots", absl::StrFormat("%d", t.bases.size()));
+  line("pooled_robots", absl::StrFormat("%d", t.robots.size()));
+  line("support_vectors", absl::StrFormat("%d", t.coef.size()));
+  s += "data\n";
+  std::vector<double> bases;
+  for (const Vec2& b : t.bases) bases.insert(bases.end(), {b.x, b.y});
+  std::vector<std::int32_t> robots(t.robots.begin(), t.robots.end());
+  PutArray(s, bases);
+  PutArray(s, robots);
+  PutArray(s, t.coef);
+  PutArray(s, t.sv);
+  Fnv1a64 h;
+  h.Update(s);
+  t.checksum = h.Hex();
+  s += "\nchecksum " + t.checksum + "\n";
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", tmp));
+    f.write(s.data(), static_cast<std::streamsize>(s.size()));
+    f.close();
+    if (!f) return absl::DataLossError(absl::StrFormat("%s: write failed", tmp));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    return absl::PermissionDeniedError(absl::StrFormat("%s: cannot rename to %s", tmp, path));
+  return absl::OkStatus();
+}
+
+bool IsPooledTeacherFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::string head(sizeof(kMagic) - 1, '\0');
+  f.read(head.data(), static_cast<std::streamsize>(head.size()));
+  return f && head == kMagic;
+}
+
+absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return absl::NotFoundError(absl::StrFormat("%s: cannot open", path));
+  std::stringstream buf;
+  buf << f.rdbuf();
+  const std::string s = buf.str();
+  if (s.compare(0, sizeof(kMagic) - 1, kMagic) != 0)
+    return absl::InvalidArgumentError(absl::StrFormat("%s: not a pooled teacher", path));
+  const size_t tail = s.rfind("\nchecksum ");
+  if (tail == std::string::npos || s.size() != tail + 10 + 16 + 1 || s.back() != '\n')
+    return absl::DataLossError(absl::StrFormat("%s: truncated (no checksum line)", path));
+  Fnv1a64 h;
+  h.Update(s.data(), tail);
+  PooledTeacher t;
+  t.checksum = s.substr(tail + 10, 16);
+  if (h.Hex() != t.checksum) {
+    return absl::DataLossError(
+        absl::StrFormat("%s: checksum %s, the contents give %s", path, t.checksum, h.Hex()));
+  }
+  const size_t data_at = s.find("\ndata\n");
+  if (data_at == std::string::npos || data_at > tail)
+    return absl::DataLossError(absl::StrFormat("%s: no data section", path));
+  std::map<std::string, std::string> kv;
+  {
+    std::istringstream head(s.substr(sizeof(kMagic) - 1, data_at + 1 - (sizeof(kMagic) - 1)));
+    std::string key, value;
+    while (head >> key >> value) kv[key] = value;
+  }
+  auto get = [&](const char* key) -> absl::StatusOr<std::string> {
+    auto it = kv.find(key);
+    if (it == kv.end())
+      return absl::DataLossError(absl::StrFormat("%s: no '%s' in the header", path, key));
+    return it->second;
+  };
+  auto number = [&](const char* key, double& v) -> absl::Status {
+    ASTROCONV_ASSIGN_OR_RETURN(std::string text, get(key));
+    if (!absl::SimpleAtod(text, &v))
+      return absl::DataLossError(absl::StrFormat("%s: '%s' is not a number: %s", path, key, text));
+    return absl::OkStatus();
+  };
+  auto integer = [&](const char* key, long long& v) -> absl::Status {
+    ASTROCONV_ASSIGN_OR_RETURN(std::string text, get(key));
+    if (!absl::SimpleAtoi(text, &v) || v < 0)
+      return absl::DataLossError(absl::StrFormat("%s: '%s' is not a count: %s", path, key, text));
+    return absl::OkStatus();
+  };
+  ASTROCONV_ASSIGN_OR_RETURN(std::string scenario, get("scenario"));
+  ASTROCONV_ASSIGN_OR_RETURN(t.scenario, ParseScenario(scenario));
+  ASTROCONV_ASSIGN_OR_RETURN(std::string set, get("features"));
+  ASTROCONV_ASSIGN_OR_RETURN(t.set, ParseFeatureSet(set));
+  ASTROCONV_RETURN_IF_ERROR(number("clip_mm", t.clip_mm));
+  ASTROCONV_RETURN_IF_ERROR(number("parity_clockwise", t.encoding.clockwise));
+  ASTROCONV_RETURN_IF_ERROR(number("parity_counter_clockwise", t.encoding.counter_clockwise));
+  ASTROCONV_RETURN_IF_ERROR(number("alpha_mm", t.arms.alpha_mm));
+  ASTROCONV_RETURN_IF_ERROR(number("beta_mm", t.arms.beta_mm));
+  ASTROCONV_RETURN_IF_ERROR(number("buffer_mm", t.buffer_mm));
+  ASTROCONV_RETURN_IF_ERROR(number("sigma", t.sigma));
+  ASTROCONV_RETURN_IF_ERROR(number("c", t.c));
+  ASTROCONV_RETURN_IF_ERROR(number("omega1", t.omega1));
+  ASTROCONV_RETURN_IF_ERROR(number("gamma", t.gamma));
+  ASTROCONV_RETURN_IF_ERROR(number("rho", t.rho));
+  ASTROCONV_ASSIGN_OR_RETURN(t.training_checksum, get("training_checksum"));
+  long long runs, rows, seed, dim, nz, m, nsv;
+  ASTROCONV_RETURN_IF_ERROR(integer("training_runs", runs));
+  ASTROCONV_RETURN_IF_ERROR(integer("rows", rows));
+  ASTROCONV_RETURN_IF_ERROR(integer("seed", seed));
+  ASTROCONV_RETURN_IF_ERROR(integer("dimension", dim));
+  ASTROCONV_RETURN_IF_ERROR(integer("layout_robots", nz));
+  ASTROCONV_RETURN_IF_ERROR(integer("pooled_robots", m));
+  ASTROCONV_RETURN_IF_ERROR(integer("support_vectors", nsv));
+  const int per = t.scenario == Scenario::kGeneralized ? 3 : 2;
+  if (dim != 7 * per + 6 || m > nz || nz > 1000000 || nsv > 100000000)
+    return absl::DataLossError(absl::StrFormat(
+        "%s: inconsistent sizes (dimension %d, %d of %d robots, %d SVs)", path, dim, m, nz, nsv));
+  t.training_runs = static_cast<int>(runs);
+  t.rows = static_cast<int>(rows);
+  t.seed = static_cast<std::uint64_t>(seed);
+  t.dimension = static_cast<int>(dim);
+  const size_t begin = data_at + 6;
+  const size_t bytes = static_cast<size_t>(nz) * 2 * sizeof(double) +
+                       static_cast<size_t>(m) * sizeof(std::int32_t) +
+                       static_cast<size_t>(nsv) * sizeof(double) * static_cast<size_t>(1 + dim);
+  if (tail - begin != bytes) {
+    return absl::DataLossError(
+        absl::StrFormat("%s: %d bytes of data, the header says %d", path, tail - begin, bytes));
+  }
+  const char* p = s.data() + begin;
+  auto take = [&p](auto& v, size_t count) {
+    v.resize(count);
+    std::memcpy(v.data(), p, count * sizeof(v[0]));
+    p += count * sizeof(v[0]);
+  };
+  std::vector<double> bases;
+  std::vector<std::int32_t> robots;
+  take(bases, static_cast<size_t>(nz) * 2);
+  take(robots, static_cast<size_t>(m));
+  take(t.coef, static_cast<size_t>(nsv));
+  take(t.sv, static_cast<size_t>(nsv * dim));
+  for (size_t i = 0; i < static_cast<size_t>(nz); ++i)
+    t.bases.push_back({bases[2 * i], bases[2 * i + 1]});
+  for (std::int32_t r : robots) {
+    if (r < 0 || r >= nz)
+      return absl::DataLossError(absl::StrFormat("%s: pooled robot %d out of range", path, r));
+    t.robots.push_back(r);
+  }
+  return t;
+}
+
+}  // namespace astroconv

@@ -1,0 +1,131 @@
+// A distillation teacher trained on the pooled rows of equivalent robots (issue 14 §2; the probe
+// in docs/RESULTS.md, "Pooling equivalent robots"). The planner's rules do not change under
+// translation, so the interior robots of a focal plane (six neighbours, each with six, one in
+// each 60-degree direction) share one problem once their features are relative: the robot's
+// target offset from its base, its neighbours' offsets from theirs in direction order, and the
+// six pairs' closest approaches along the free paths (the approach features, same clip). One RBF
+// SVM fitted to rows of all of them learns from ~300 times the rows a per-robot model sees in the
+// same runs. Its support vectors are other robots' neighbourhoods, so it is not served: it
+// teaches the per-robot students (`astroconv train --teacher POOL`), whose support vectors are
+// their own runs, as a bundle teacher does.
+//
+// Pooled row of an interior robot (dimension 7 * per_robot + 6; per_robot 2, or 3 with parity):
+//   [dx_0, dy_0, (p_0), dx_1, dy_1, (p_1), ..., dx_6, dy_6, (p_6), a_1, ..., a_6]
+// where 0 is the robot, 1..6 its neighbours counter-clockwise from the direction nearest the
+// layout's lattice axis, d = (target - base) / (alpha + beta) (in [-1, 1]), p the parity encoding,
+// and a_j the pair's approach feature mapped from [kApproachFloorMm, clip] to [-1, 1].
+#ifndef ASTROCONV_CORE_LEARN_POOLED_TEACHER_H_
+#define ASTROCONV_CORE_LEARN_POOLED_TEACHER_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/base/parallel_runner.h"
+#include "core/data/dataset.h"
+#include "core/learn/svm_training.h"
+#include "core/model/features.h"
+#include "core/model/svm.h"
+
+namespace astroconv {
+
+// The interior robots of a plane and their pooled rows.
+class PooledNeighbourhoods {
+ public:
+  // `features` must have approach features (FeatureSet approach or ring; its pair features are
+  // the approach ones).
+  PooledNeighbourhoods(const FocalPlane& plane, const FeatureBuilder& features);
+
+  // Interior robots, ascending, and each one's neighbours in direction order.
+  const std::vector<int>& robots() const { return robots_; }
+  const std::vector<int>& Ordered(size_t k) const { return ordered_[k]; }
+  int dimension() const { return dimension_; }
+  // The pooled row of robots()[k] for one run (targets and parities indexed by robot id).
+  void Row(size_t k, const Vec2* targets, const Parity* parity, double* out) const;
+  // The rows of every interior robot for one run, robots() order (robots() x dimension()).
+  void RunRows(const Vec2* targets, const Parity* parity, double* out) const;
+
+ private:
+  double Coordinate(double v) const { return v / reach_; }
+  double Approach(double a) const;
+  void Fill(size_t k, const Vec2* targets, const Parity* parity,
+            const std::vector<FeatureBuilder::FreePath>& paths, double* out) const;
+
+  const FeatureBuilder* features_;
+  std::vector<Vec2> bases_;
+  double reach_;
+  int per_robot_;
+  int dimension_;
+  std::vector<int> robots_;
+  std::vector<std::vector<int>> ordered_;  // robot first, then the six neighbours
+};
+
+struct PooledTrainParams {
+  SvmParams svm;     // sigma, C, omega_1, tolerance, cache
+  int rows = 50000;  // pooled rows drawn (uniformly, without replacement) from runs x robots
+  std::uint64_t seed = 1;
+};
+
+struct PooledTeacher {
+  // Provenance and the layout it applies to.
+  Scenario scenario = Scenario::kConstrained;
+  FeatureSet set = FeatureSet::kApproach;
+  double clip_mm = 1.0;
+  ParityEncoding encoding;
+  ArmLengths arms;
+  double buffer_mm = 0.0;
+  std::vector<Vec2> bases;  // every robot's, to check a dataset's layout
+  std::vector<int> robots;  // the interior robots it covers
+  int training_runs = 0;
+  std::string training_checksum;  // the dataset's outcome checksum
+  int rows = 0;
+  std::uint64_t seed = 1;
+  double sigma = 1.0, c = 1.0, omega1 = 1.0;
+  // The SVM: decision(x) = sum_k coef_k exp(-gamma |x - sv_k|^2) - rho, > 0 converges.
+  int dimension = 0;
+  double gamma = 1.0;
+  double rho = 0.0;
+  std::vector<double> coef;
+  std::vector<double> sv;  // coef.size() x dimension, row-major
+
+  // FNV-1a of the file's bytes before its checksum line (set by Save and Load).
+  std::string checksum;
+};
+
+// Trains on `params.rows` rows drawn from `runs` x the interior robots (all of them when there
+// are fewer). Errors: INVALID_ARGUMENT when the features have no approach set, the plane has no
+// interior robot, or `runs` is empty; libsvm's parameter errors.
+absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const FocalPlane& plane,
+                                                 const FeatureBuilder& features,
+                                                 const std::vector<int>& runs,
+                                                 const PooledTrainParams& params,
+                                                 const ParallelRunner& runner);
+
+// The same feature builder the teacher's rows come from, for `plane`; checks `data`'s layout,
+// scenario and arms. Errors: INVALID_ARGUMENT naming what differs.
+absl::Status CheckPooledTeacherApplies(const PooledTeacher& teacher, const Dataset& data,
+                                       const FeatureOptions& data_options);
+FeatureOptions PooledFeatureOptions(const PooledTeacher& teacher,
+                                    const FeatureOptions& data_options);
+
+// Decision values for `runs` of `data`, run-major (runs.size() x data.robots()); NaN for robots
+// the teacher does not cover. `features` built with PooledFeatureOptions on data's plane.
+// Errors: CheckPooledTeacherApplies's; INVALID_ARGUMENT when the plane's interior robots are not
+// the teacher's.
+absl::StatusOr<std::vector<double>> PooledDecisions(
+    const PooledTeacher& teacher, const FocalPlane& plane, const FeatureBuilder& features,
+    const Dataset& data, const std::vector<int>& runs, const ParallelRunner& runner);
+
+// The file (docs/LEARNING.md, "Pooled teachers"): a text header of "key value" lines, a "data"
+// line, the arrays as little-endian doubles and int32s, and a "checksum HEX" line over the bytes
+// before it. Errors: the I/O's; on Load DATA_LOSS for a checksum that does not match or a
+// truncated file, INVALID_ARGUMENT for a file that is not a pooled teacher.
+absl::Status SavePooledTeacher(PooledTeacher& teacher, const std::string& path);
+absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path);
+// Whether `path` starts like a pooled teacher file (for commands that take bundles or pools).
+bool IsPooledTeacherFile(const std::string& path);
+
+}  // namespace astroconv
+
+#endif  // ASTROCONV_CORE_LEARN_POOLED_TEACHER_H_

@@ -1,0 +1,250 @@
+// core/learn/pooled_teacher: the interior robots, their pooled rows on constructed geometry, the
+// SVM's decisions against the reference sum, and the file.
+#include "core/learn/pooled_teacher.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include "core/model/svm.h"
+#include "gtest/gtest.h"
+#include "tests/synthetic_dataset.h"
+#include "tests/test_paths.h"
+
+namespace astroconv {
+namespace {
+
+FeatureOptions Approach(double clip) {
+  FeatureOptions o;
+  o.set = FeatureSet::kApproach;
+  o.clearance_clip_mm = clip;
+  return o;
+}
+
+double DirectionDeg(const FocalPlane& plane, int from, int to) {
+  const Vec2 d = plane.robot(to).base - plane.robot(from).base;
+  return std::atan2(d.y, d.x) * 180.0 / std::numbers::pi;
+}
+
+TEST(PooledNeighbourhoods, InteriorRobotsAndTheirDirectionOrder) {
+  // 37 robots: the centre and three rings. Six neighbours: rings 0-2; each with six: rings 0-1.
+  const FocalPlane plane = *FocalPlane::Hexagonal(37);
+  const FeatureBuilder features(plane, false, {}, Approach(2.0));
+  const PooledNeighbourhoods pool(plane, features);
+  ASSERT_EQ(pool.robots().size(), 7u);
+  EXPECT_EQ(pool.dimension(), 7 * 2 + 6);
+  for (size_t k = 0; k < pool.robots().size(); ++k) {
+    const std::vector<int>& o = pool.Ordered(k);
+    ASSERT_EQ(o.size(), 7u);
+    EXPECT_EQ(o[0], pool.robots()[k]);
+    EXPECT_LE(Norm(plane.robot(o[0]).base), 22.4 * 1.01);  // the centre or the first ring
+    // Counter-clockwise, 60 degrees apart, the same first direction for every robot.
+    const double first = DirectionDeg(plane, o[0], o[1]);
+    EXPECT_NEAR(first, DirectionDeg(plane, pool.Ordered(0)[0], pool.Ordered(0)[1]), 1e-6);
+    for (size_t j = 1; j < 7; ++j) {
+      double step = DirectionDeg(plane, o[0], o[j]) - first - 60.0 * static_cast<double>(j - 1);
+      step = std::remainder(step, 360.0);
+      EXPECT_NEAR(step, 0.0, 1e-6) << "robot " << o[0] << " slot " << j;
+    }
+  }
+  // The SDSS-V lattice: 337 interior robots of 487 (docs/RESULTS.md's probe).
+  const FocalPlane sdss = *FocalPlane::Hexagonal(487);
+  const FeatureBuilder sdss_features(sdss, false, {}, Approach(2.0));
+  EXPECT_EQ(PooledNeighbourhoods(sdss, sdss_features).robots().size(), 337u);
+  // Seven robots: the centre has six neighbours, each of them three: none is interior.
+  const FocalPlane seven = *FocalPlane::Hexagonal(7);
+  const FeatureBuilder seven_features(seven, false, {}, Approach(2.0));
+  EXPECT_TRUE(PooledNeighbourhoods(seven, seven_features).robots().empty());
+}
+
+TEST(PooledNeighbourhoods, RowsOnConstructedGeometry) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(37);
+  const FeatureBuilder features(plane, true, {}, Approach(2.0));  // with parity
+  const PooledNeighbourhoods pool(plane, features);
+  ASSERT_EQ(pool.dimension(), 7 * 3 + 6);
+  // Every robot's target 11.2 mm to the right of its base and 6.72 mm down; alternate parities.
+  std::vector<Vec2> targets;
+  std::vector<Parity> parity;
+  for (int i = 0; i < plane.robot_count(); ++i) {
+    targets.push_back(plane.robot(i).base + Vec2{11.2, -6.72});
+    parity.push_back(i % 2 ? Parity::kCounterClockwise : Parity::kClockwise);
+  }
+  std::vector<double> all(pool.robots().size() * static_cast<size_t>(pool.dimension()));
+  pool.RunRows(targets.data(), parity.data(), all.data());
+  for (size_t k = 0; k < pool.robots().size(); ++k) {
+    std::vector<double> row(static_cast<size_t>(pool.dimension()));
+    pool.Row(k, targets.data(), parity.data(), row.data());
+    const std::vector<int>& o = pool.Ordered(k);
+    for (size_t j = 0; j < 7; ++j) {
+      EXPECT_DOUBLE_EQ(row[3 * j], 0.5);               // 11.2 / (7.4 + 15)
+      EXPECT_DOUBLE_EQ(row[3 * j + 1], -6.72 / 22.4);  // -0.3
+      EXPECT_DOUBLE_EQ(row[3 * j + 2], o[j] % 2 ? 0.5 : -0.5);
+    }
+    for (size_t j = 1; j < 7; ++j) {
+      const int lo = std::min(o[0], o[j]), hi = std::max(o[0], o[j]);
+      const double a = features.PairFeature(lo, hi, targets.data(), parity.data());
+      EXPECT_GE(a, kApproachFloorMm);
+      EXPECT_LE(a, 2.0);
+      // [-4, 2] mm onto [-1, 1].
+      EXPECT_DOUBLE_EQ(row[21 + j - 1], (a + 4.0) / 3.0 - 1.0);
+    }
+    for (size_t f = 0; f < row.size(); ++f)
+      EXPECT_EQ(row[f], all[k * row.size() + f]) << "robot " << o[0] << " feature " << f;
+  }
+}
+
+// A rule every interior robot shares (translation invariant): converged when its target lies to
+// the right of its base. One pooled SVM learns it from the rows of all of them.
+Dataset SharedRuleDataset(const FocalPlane& plane, int runs, std::uint64_t seed) {
+  return SyntheticDataset(
+      plane, runs, Scenario::kConstrained,
+      [&](const Assignment& a, int i) {
+        return a.targets[static_cast<size_t>(i)].x > plane.robot(i).base.x + 1.0;
+      },
+      seed);
+}
+
+TEST(PooledTeacher, LearnsASharedRuleAndItsDecisionsAreTheKernelSum) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(37);
+  const FeatureBuilder features(plane, false, {}, Approach(2.0));
+  const Dataset train = SharedRuleDataset(plane, 200, 1);
+  std::vector<int> runs(200);
+  for (int r = 0; r < 200; ++r) runs[static_cast<size_t>(r)] = r;
+  PooledTrainParams p;
+  p.rows = 1000;  // of 1,400 cells
+  p.svm.sigma = 1.0;
+  p.svm.c = 10.0;
+  auto t = TrainPooledTeacher(train, plane, features, runs, p, SequentialRunner);
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_EQ(t->rows, 1000);
+  EXPECT_EQ(t->robots.size(), 7u);
+  EXPECT_GT(t->coef.size(), 0u);
+  EXPECT_EQ(t->sv.size(), t->coef.size() * 20);
+
+  const Dataset test = SharedRuleDataset(plane, 40, 2);
+  std::vector<int> test_runs(40);
+  for (int r = 0; r < 40; ++r) test_runs[static_cast<size_t>(r)] = r;
+  auto dec = PooledDecisions(*t, plane, features, test, test_runs, SequentialRunner);
+  ASSERT_TRUE(dec.ok()) << dec.status();
+  const PooledNeighbourhoods pool(plane, features);
+  RbfSvm svm;
+  svm.dimension = t->dimension;
+  svm.gamma = t->gamma;
+  svm.rho = t->rho;
+  svm.coef = t->coef;
+  int right = 0, total = 0;
+  const size_t nz = static_cast<size_t>(plane.robot_count());
+  for (size_t k = 0; k < test_runs.size(); ++k) {
+    std::vector<Vec2> targets;
+    std::vector<Parity> parity;
+    for (int i = 0; i < plane.robot_count(); ++i) {
+      targets.push_back(test.target(test_runs[k], i));
+      parity.push_back(test.parity(test_runs[k], i));
+    }
+    std::vector<bool> pooled(nz, false);
+    for (size_t m = 0; m < pool.robots().size(); ++m) {
+      const int i = pool.robots()[m];
+      pooled[static_cast<size_t>(i)] = true;
+      std::vector<double> row(20);
+      pool.Row(m, targets.data(), parity.data(), row.data());
+      const double want = DecisionValue(svm, t->sv.data(), row.data());
+      const double got = (*dec)[k * nz + static_cast<size_t>(i)];
+      EXPECT_NEAR(got, want, 1e-9 * (1.0 + std::abs(want)));
+      right += (got > 0) == test.converged(test_runs[k], i) ? 1 : 0;
+      ++total;
+    }
+    for (size_t i = 0; i < nz; ++i) {
+      if (!pooled[i]) {
+        EXPECT_TRUE(std::isnan((*dec)[k * nz + i])) << "robot " << i;
+      }
+    }
+  }
+  EXPECT_GE(right, static_cast<int>(0.9 * total)) << right << " of " << total;
+}
+
+TEST(PooledTeacher, RefusesWhatItCannotPool) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(37);
+  const Dataset d = SharedRuleDataset(plane, 20, 1);
+  const std::vector<int> runs = {0, 1, 2, 3};
+  PooledTrainParams p;
+  p.rows = 10;
+  const FeatureBuilder paper(plane, false);
+  EXPECT_EQ(TrainPooledTeacher(d, plane, paper, runs, p, SequentialRunner).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  const FeatureBuilder approach(plane, false, {}, Approach(2.0));
+  EXPECT_EQ(TrainPooledTeacher(d, plane, approach, {}, p, SequentialRunner).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  const FocalPlane seven = *FocalPlane::Hexagonal(7);
+  const Dataset d7 = SharedRuleDataset(seven, 20, 1);
+  const FeatureBuilder approach7(seven, false, {}, Approach(2.0));
+  auto none = TrainPooledTeacher(d7, seven, approach7, runs, p, SequentialRunner);
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(none.status().message().find("no interior robot"), std::string::npos);
+  // A teacher of one layout on runs of another.
+  auto t = TrainPooledTeacher(d, plane, approach, runs, p, SequentialRunner);
+  ASSERT_TRUE(t.ok()) << t.status();
+  auto other = PooledDecisions(*t, seven, approach7, d7, runs, SequentialRunner);
+  EXPECT_EQ(other.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(other.status().message().find("robots"), std::string::npos) << other.status();
+}
+
+TEST(PooledTeacher, FileRoundTripsAndRefusesDamage) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(37);
+  const FeatureBuilder features(plane, false, {}, Approach(1.5));
+  const Dataset d = SharedRuleDataset(plane, 50, 3);
+  std::vector<int> runs(50);
+  for (int r = 0; r < 50; ++r) runs[static_cast<size_t>(r)] = r;
+  PooledTrainParams p;
+  p.rows = 200;
+  p.seed = 9;
+  auto t = TrainPooledTeacher(d, plane, features, runs, p, SequentialRunner);
+  ASSERT_TRUE(t.ok()) << t.status();
+  const std::string dir = testing::TempDir("pooled-teacher");
+  const std::string path = dir + "/round.pool";
+  ASSERT_TRUE(SavePooledTeacher(*t, path).ok());
+  EXPECT_TRUE(IsPooledTeacherFile(path));
+  auto back = LoadPooledTeacher(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->checksum, t->checksum);
+  EXPECT_EQ(back->clip_mm, 1.5);
+  EXPECT_EQ(back->seed, 9u);
+  EXPECT_EQ(back->rows, 200);
+  EXPECT_EQ(back->training_checksum, d.OutcomeChecksum());
+  EXPECT_EQ(back->robots, t->robots);
+  EXPECT_EQ(back->coef, t->coef);
+  EXPECT_EQ(back->sv, t->sv);
+  EXPECT_EQ(back->rho, t->rho);
+  EXPECT_EQ(back->gamma, t->gamma);
+  ASSERT_EQ(back->bases.size(), t->bases.size());
+  for (size_t i = 0; i < t->bases.size(); ++i) {
+    EXPECT_EQ(back->bases[i].x, t->bases[i].x);
+    EXPECT_EQ(back->bases[i].y, t->bases[i].y);
+  }
+  // One byte of the data changed, the file cut short, a file of another kind.
+  std::string bytes;
+  {
+    std::ifstream f(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(f), {});
+  }
+  auto write = [&](const std::string& name, const std::string& contents) {
+    const std::string p2 = dir + "/" + name;
+    std::ofstream(p2, std::ios::binary) << contents;
+    return p2;
+  };
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x10;
+  auto damaged = LoadPooledTeacher(write("flipped.pool", flipped));
+  EXPECT_EQ(damaged.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(damaged.status().message().find("checksum"), std::string::npos);
+  EXPECT_EQ(
+      LoadPooledTeacher(write("short.pool", bytes.substr(0, bytes.size() - 40))).status().code(),
+      absl::StatusCode::kDataLoss);
+  const std::string other = write("other.pool", "astroconv bundle\n");
+  EXPECT_FALSE(IsPooledTeacherFile(other));
+  EXPECT_EQ(LoadPooledTeacher(other).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(LoadPooledTeacher(dir + "/nonesuch.pool").status().code(), absl::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace astroconv
