@@ -10,6 +10,10 @@
 # bundle (docs/LEARNING.md, "Distillation"): models/OTHER.bundle is made first from its own
 # recipe, then this recipe's runs (from FIRST_RUN of the job, so that they are not the teacher's)
 # are trained on the teacher's decision values (TEACHER_C, TEACHER_EPSILON: the SVR's C and tube).
+# With POOL_ROWS=N beside TEACHER, a pooled teacher (astroconv pool train, docs/LEARNING.md "Pooled
+# teachers") of N rows of the teacher's dataset is trained into models/NAME.pool first and teaches
+# the interior robots with the teacher bundle (POOL_WEIGHT: how many times it counts in their mean,
+# default 1; POOL_SIGMA, POOL_OMEGA1, POOL_SEED: its SVM's width, class weight and the rows' seed).
 # Usage: scripts/make-bundle.sh NAME   (e.g. default, sdss-v-apo)
 set -euo pipefail
 # WOK_DIR as the caller meant it, before the cd to the tree's root.
@@ -23,6 +27,7 @@ RECIPE="models/$NAME.recipe"
 RUNS_OVERRIDE="${RUNS:-}"
 HELDOUT_OVERRIDE="${HELDOUT_RUNS:-}"
 FEATURES="" CLIP="" HELDOUT_RUNS="" HELDOUT_SEED="" FIRST_RUN=0 TEACHER="" TEACHER_C="" TEACHER_EPSILON=""
+POOL_ROWS="" POOL_WEIGHT=1 POOL_SIGMA="" POOL_OMEGA1="" POOL_SEED=""
 # shellcheck disable=SC1090
 source <(grep -E '^[A-Z_]+=' "$RECIPE")
 RUNS="${RUNS_OVERRIDE:-$RUNS}"
@@ -57,6 +62,24 @@ if [ -n "$TEACHER" ]; then
   if [ -n "$TEACHER_C" ]; then TEACHER_FLAGS+=(--teacher-c "$TEACHER_C"); fi
   if [ -n "$TEACHER_EPSILON" ]; then TEACHER_FLAGS+=(--teacher-epsilon "$TEACHER_EPSILON"); fi
 fi
+POOL_SUM=""
+if [ -n "$POOL_ROWS" ]; then
+  [ -n "$TEACHER" ] || { echo "make-bundle: $RECIPE: POOL_ROWS needs TEACHER (the pool is drawn from the teacher's runs; the teacher teaches the robots it does not cover)" >&2; exit 2; }
+  case "$POOL_WEIGHT" in [1-9]) ;; *) echo "make-bundle: $RECIPE: POOL_WEIGHT must be 1 to 9" >&2; exit 2 ;; esac
+  POOL_FLAGS=(--rows "$POOL_ROWS" "${FEATURE_FLAGS[@]}")
+  if [ -n "$POOL_SIGMA" ]; then POOL_FLAGS+=(--sigma "$POOL_SIGMA"); fi
+  if [ -n "$POOL_OMEGA1" ]; then POOL_FLAGS+=(--omega1 "$POOL_OMEGA1"); fi
+  if [ -n "$POOL_SEED" ]; then POOL_FLAGS+=(--seed "$POOL_SEED"); fi
+  POOL_SUM=$(printf '%s\n' "$TEACHER_SUM" "${POOL_FLAGS[@]}" | sha256sum | cut -c1-16)
+  if [ ! -f "models/$NAME.pool" ] || [ "$(cat "models/$NAME.pool.recipe" 2>/dev/null)" != "$POOL_SUM" ]; then
+    rm -f "models/$NAME.pool"
+    "$BIN" pool train --data "data/$TEACHER.h5" "${POOL_FLAGS[@]}" --out "models/$NAME.pool"
+    echo "$POOL_SUM" >"models/$NAME.pool.recipe"
+  fi
+  POOLS=""
+  for _ in $(seq "$POOL_WEIGHT"); do POOLS+="models/$NAME.pool,"; done
+  TEACHER_FLAGS[1]="$POOLS${TEACHER_FLAGS[1]}"
+fi
 mkdir -p data
 # What the dataset and the bundle were made from: a file made from another recipe (an older
 # default, a RUNS trial) is made again, not reused; an old dataset is kept beside as .old.
@@ -65,6 +88,7 @@ if [ "$FIRST_RUN" != 0 ]; then DATA_KEYS+=("first run $FIRST_RUN"); fi
 DATA_SUM=$(printf '%s\n' "${DATA_KEYS[@]}" | sha256sum | cut -c1-16)
 BUNDLE_KEYS=("$DATA_SUM" "$HYPER" "$FEATURES" "$CLIP")
 if [ -n "$TEACHER" ]; then BUNDLE_KEYS+=("teacher $TEACHER_SUM" "$TEACHER_C" "$TEACHER_EPSILON"); fi
+if [ -n "$POOL_SUM" ]; then BUNDLE_KEYS+=("pool $POOL_SUM" "$POOL_WEIGHT"); fi
 BUNDLE_SUM=$(printf '%s\n' "${BUNDLE_KEYS[@]}" | cat - "$HYPER" | sha256sum | cut -c1-16)
 if [ -f "data/$NAME.h5" ] && [ "$(cat "data/$NAME.h5.recipe" 2>/dev/null)" != "$DATA_SUM" ]; then
   echo "make-bundle: data/$NAME.h5 is not $RECIPE's dataset: kept as data/$NAME.h5.old, simulating again" >&2

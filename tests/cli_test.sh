@@ -54,6 +54,23 @@ touch "$WORK/made"
 RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended2.txt" 2>&1 || { cat "$WORK/recommended2.txt"; false; }
 check "made again: the student not retrained" [ ! "$WORK/tree2/models/recommended.bundle" -nt "$WORK/made" ]
 check "made again: the teacher not retrained" [ ! "$WORK/tree2/models/teacher-30000.bundle" -nt "$WORK/made" ]
+# A recipe with a pooled teacher beside its teacher bundle: the pool is drawn from the teacher's
+# dataset, counts POOL_WEIGHT times, and is not trained again when the recipe is made again.
+{ grep -v '^POOL_' "$WORK/tree2/models/recommended.recipe"; echo "POOL_ROWS=500"; echo "POOL_WEIGHT=2"; echo "POOL_SEED=3"; } >"$WORK/tree2/models/pooled.recipe"
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" pooled >"$WORK/pooled.txt" 2>&1 || { cat "$WORK/pooled.txt"; false; }
+check "a pooled recipe trains its pool from the teacher's runs" grep -q "one SVM of 337 interior robots, 500 rows of 20 runs" "$WORK/pooled.txt"
+"$BIN" bundle inspect "$WORK/tree2/models/pooled.bundle" >"$WORK/pooled-inspect.txt"
+check "the pooled student names its pool twice and its teacher" grep -q -- "--teacher models/pooled.pool,models/pooled.pool,models/teacher-30000.bundle" "$WORK/pooled-inspect.txt"
+touch "$WORK/made-pooled"
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" pooled >"$WORK/pooled2.txt" 2>&1 || { cat "$WORK/pooled2.txt"; false; }
+check "made again: the pool not retrained" [ ! "$WORK/tree2/models/pooled.pool" -nt "$WORK/made-pooled" ]
+echo "POOL_SEED=4" >>"$WORK/tree2/models/pooled.recipe"
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" pooled >"$WORK/pooled3.txt" 2>&1 || { cat "$WORK/pooled3.txt"; false; }
+check "another pool seed: the pool and the student made again" test "$WORK/tree2/models/pooled.pool" -nt "$WORK/made-pooled" -a "$WORK/tree2/models/pooled.bundle" -nt "$WORK/made-pooled"
+{ grep -v '^TEACHER' "$WORK/tree2/models/pooled.recipe"; } >"$WORK/tree2/models/pool-alone.recipe"
+expect_error "make-bundle: a pool needs a teacher" 2 "POOL_ROWS needs TEACHER" env RUNS=20 bash "$WORK/tree2/scripts/make-bundle.sh" pool-alone
+{ cat "$WORK/tree2/models/pooled.recipe"; echo "POOL_WEIGHT=0"; } >"$WORK/tree2/models/pool-weightless.recipe"
+expect_error "make-bundle: a pool weight of 0" 2 "POOL_WEIGHT must be 1 to 9" env RUNS=20 bash "$WORK/tree2/scripts/make-bundle.sh" pool-weightless
 grep -v '^TEACHER=' "$WORK/tree2/models/recommended.recipe" >"$WORK/tree2/models/cycle-a.recipe"
 cp "$WORK/tree2/models/cycle-a.recipe" "$WORK/tree2/models/cycle-b.recipe"
 echo "TEACHER=cycle-b" >>"$WORK/tree2/models/cycle-a.recipe"

@@ -35,7 +35,7 @@ PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const Featur
       per_robot_(features.with_parity() ? 3 : 2) {
   const int n = plane.robot_count();
   for (int i = 0; i < n; ++i) bases_.push_back(plane.robots()[static_cast<size_t>(i)].base);
-  dimension_ = 7 * per_robot_ + 6;
+  dimension_ = 7 * per_robot_ + (HasRingFeatures(features.options().set) ? 12 : 6);
   auto six = [&](int i) { return features.Neighbourhood(i).size() == 7; };
   // The lattice axis: the phase of the neighbour directions modulo 60 degrees (their mean on the
   // circle of 6 * angle), so that rotated lattices are ordered as well as axis-aligned ones.
@@ -72,8 +72,17 @@ PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const Featur
     if (!interior) continue;
     std::vector<int> ordered = {i};
     ordered.insert(ordered.end(), slot.begin(), slot.end());
+    std::vector<int> reads = ordered;
+    if (HasRingFeatures(features.options().set)) {
+      for (int j : slot)
+        reads.insert(reads.end(), features.Neighbourhood(j).begin(),
+                     features.Neighbourhood(j).end());
+      std::sort(reads.begin(), reads.end());
+      reads.erase(std::unique(reads.begin(), reads.end()), reads.end());
+    }
     robots_.push_back(i);
     ordered_.push_back(std::move(ordered));
+    reads_.push_back(std::move(reads));
   }
 }
 
@@ -92,19 +101,27 @@ void PooledNeighbourhoods::Fill(size_t k, const Vec2* targets, const Parity* par
     *out++ = Coordinate(targets[u].y - bases_[u].y);
     if (per_robot_ == 3) *out++ = features_->encoding().Value(parity[u]);
   }
+  // The lower id's path first, as the per-robot features take it (the same value both ways).
+  auto pair = [&](int a, int b) {
+    return features_->ClippedApproach(paths[static_cast<size_t>(std::min(a, b))],
+                                      paths[static_cast<size_t>(std::max(a, b))]);
+  };
   const int i = o[0];
+  for (size_t j = 1; j < o.size(); ++j) *out++ = Approach(pair(i, o[j]));
+  if (!HasRingFeatures(features_->options().set)) return;
+  // The ring: each neighbour's closest approach to its other neighbours (not the robot).
   for (size_t j = 1; j < o.size(); ++j) {
-    // The lower id's path first, as the per-robot features take it (the same value both ways).
-    const int lo = std::min(i, o[j]), hi = std::max(i, o[j]);
-    *out++ = Approach(
-        features_->ClippedApproach(paths[static_cast<size_t>(lo)], paths[static_cast<size_t>(hi)]));
+    double ring = features_->options().clearance_clip_mm;
+    for (int n : features_->Neighbourhood(o[j]))
+      if (n != o[j] && n != i) ring = std::min(ring, pair(o[j], n));
+    *out++ = Approach(ring);
   }
 }
 
 void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* parity,
                                double* out) const {
   std::vector<FeatureBuilder::FreePath> paths(bases_.size());
-  for (int id : ordered_[k]) {
+  for (int id : reads_[k]) {
     const size_t u = static_cast<size_t>(id);
     features_->ApproachPathInto(id, targets[u], parity[u], paths[u]);
   }
@@ -167,7 +184,7 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
     for (size_t r = begin; r < end; ++r) {
       const int run = runs[static_cast<size_t>(picked[r] / m)];
       const size_t k = static_cast<size_t>(picked[r] % m);
-      for (int id : pool.Ordered(k)) {
+      for (int id : pool.Reads(k)) {
         targets[static_cast<size_t>(id)] = data.target(run, id);
         parity[static_cast<size_t>(id)] = data.parity(run, id);
       }
@@ -449,7 +466,8 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   ASTROCONV_RETURN_IF_ERROR(integer("pooled_robots", m));
   ASTROCONV_RETURN_IF_ERROR(integer("support_vectors", nsv));
   const int per = t.scenario == Scenario::kGeneralized ? 3 : 2;
-  if (dim != 7 * per + 6 || m > nz || nz > 1000000 || nsv > 100000000)
+  if (dim != 7 * per + (HasRingFeatures(t.set) ? 12 : 6) || m > nz || nz > 1000000 ||
+      nsv > 100000000)
     return absl::DataLossError(absl::StrFormat(
         "%s: inconsistent sizes (dimension %d, %d of %d robots, %d SVs)", path, dim, m, nz, nsv));
   t.training_runs = static_cast<int>(runs);

@@ -13,7 +13,10 @@
 //   [dx_0, dy_0, (p_0), dx_1, dy_1, (p_1), ..., dx_6, dy_6, (p_6), a_1, ..., a_6]
 // where 0 is the robot, 1..6 its neighbours counter-clockwise from the direction nearest the
 // layout's lattice axis, d = (target - base) / (alpha + beta) (in [-1, 1]), p the parity encoding,
-// and a_j the pair's approach feature mapped from [kApproachFloorMm, clip] to [-1, 1].
+// and a_j the pair's approach feature mapped from [kApproachFloorMm, clip] to [-1, 1]. With the
+// ring set, six more (dimension 7 * per_robot + 12): r_1, ..., r_6, each neighbour's closest
+// approach to its neighbours other than the robot (FeatureBuilder::RingFeature's value), mapped
+// alike.
 #ifndef ASTROCONV_CORE_LEARN_POOLED_TEACHER_H_
 #define ASTROCONV_CORE_LEARN_POOLED_TEACHER_H_
 
@@ -40,6 +43,8 @@ class PooledNeighbourhoods {
   // Interior robots, ascending, and each one's neighbours in direction order.
   const std::vector<int>& robots() const { return robots_; }
   const std::vector<int>& Ordered(size_t k) const { return ordered_[k]; }
+  // The robots whose targets its row reads, ascending (with the ring: the neighbours' own).
+  const std::vector<int>& Reads(size_t k) const { return reads_[k]; }
   int dimension() const { return dimension_; }
   // The pooled row of robots()[k] for one run (targets and parities indexed by robot id).
   void Row(size_t k, const Vec2* targets, const Parity* parity, double* out) const;
@@ -59,6 +64,7 @@ class PooledNeighbourhoods {
   int dimension_;
   std::vector<int> robots_;
   std::vector<std::vector<int>> ordered_;  // robot first, then the six neighbours
+  std::vector<std::vector<int>> reads_;
 };
 
 struct PooledTrainParams {

@@ -94,6 +94,37 @@ TEST(PooledNeighbourhoods, RowsOnConstructedGeometry) {
   }
 }
 
+TEST(PooledNeighbourhoods, RingRowsAddEachNeighboursClosestApproachToItsOthers) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(37);
+  FeatureOptions o = Approach(1.0);
+  o.set = FeatureSet::kRing;
+  const FeatureBuilder features(plane, false, {}, o);
+  const PooledNeighbourhoods pool(plane, features);
+  ASSERT_EQ(pool.dimension(), 7 * 2 + 12);
+  // Targets that cross: each robot reaches 14 mm along a direction that turns with its id.
+  std::vector<Vec2> targets;
+  std::vector<Parity> parity(static_cast<size_t>(plane.robot_count()), Parity::kClockwise);
+  for (int i = 0; i < plane.robot_count(); ++i) {
+    const double a = 0.7 * i;
+    targets.push_back(plane.robot(i).base + Vec2{14.0 * std::cos(a), 14.0 * std::sin(a)});
+  }
+  std::vector<double> all(pool.robots().size() * static_cast<size_t>(pool.dimension()));
+  pool.RunRows(targets.data(), parity.data(), all.data());
+  int below_clip = 0;
+  for (size_t k = 0; k < pool.robots().size(); ++k) {
+    std::vector<double> row(static_cast<size_t>(pool.dimension()));
+    pool.Row(k, targets.data(), parity.data(), row.data());
+    const std::vector<int>& ord = pool.Ordered(k);
+    for (size_t j = 1; j < 7; ++j) {
+      const double ring = features.RingFeature(ord[j], ord[0], targets.data(), parity.data());
+      EXPECT_DOUBLE_EQ(row[20 + j - 1], 2.0 * (ring + 4.0) / 5.0 - 1.0) << "slot " << j;
+      below_clip += ring < 1.0 ? 1 : 0;
+    }
+    for (size_t f = 0; f < row.size(); ++f) EXPECT_EQ(row[f], all[k * row.size() + f]);
+  }
+  EXPECT_GT(below_clip, 0);  // the geometry exercises the minimum, not only the clip
+}
+
 // A rule every interior robot shares (translation invariant): converged when its target lies to
 // the right of its base. One pooled SVM learns it from the rows of all of them.
 Dataset SharedRuleDataset(const FocalPlane& plane, int runs, std::uint64_t seed) {
