@@ -48,7 +48,7 @@ check "the recommended recipe makes its teacher first" [ -f "$WORK/tree2/models/
 "$BIN" dataset summary "$WORK/tree2/data/recommended.h5" >"$WORK/recommended-data.txt"
 check "the student's runs follow the teacher's" grep -q "made by: .*simulate .*--runs 20 --first-run 30000" "$WORK/recommended-data.txt"
 "$BIN" bundle inspect "$WORK/tree2/models/recommended.bundle" >"$WORK/recommended-inspect.txt"
-check "the student names its teacher" grep -q -- "--teacher models/teacher-30000.bundle" "$WORK/recommended-inspect.txt"
+check "the student names its pool (twice) and its teacher" grep -q -- "--teacher models/recommended.pool,models/recommended.pool,models/teacher-30000.bundle" "$WORK/recommended-inspect.txt"
 check "the recommended recipe scores the student" grep -q "^swarm rate: r " "$WORK/recommended.txt"
 touch "$WORK/made"
 RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended2.txt" 2>&1 || { cat "$WORK/recommended2.txt"; false; }
