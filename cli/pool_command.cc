@@ -18,7 +18,7 @@ namespace astroconv::cli {
 namespace {
 
 constexpr char kUsage[] =
-    "astroconv pool train --data DATASET --out POOL [--features approach] [--clearance-clip MM] "
+    "astroconv pool train --data DATASET --out POOL --features approach|ring [--clearance-clip MM] "
     "[--rows N] [--first-runs N] [--sigma S] [--c C] [--omega1 W] [--seed S] [--threads N] "
     "[--json] [--quiet]\n"
     "       astroconv pool decisions POOL --data DATASET --out FILE.csv [--threads N] [--quiet]";

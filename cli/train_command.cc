@@ -1,4 +1,5 @@
 // astroconv train: one RBF SVM per robot from a dataset, calibrated, into a model bundle.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -32,15 +33,15 @@ namespace {
 
 constexpr char kUsage[] =
     "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features SET] "
-    "[--first-runs N] [--shard K/N] [--teacher BUNDLE[,...] [--teacher-c C] [--teacher-epsilon E]] "
+    "[--first-runs N] [--shard K/N] [--teacher BUNDLE|POOL[,...] [--teacher-c C] "
+    "[--teacher-epsilon E]] "
     "[--wok-dir DIR] [--threads T] [--json]";
 
-// The mean decision values of the comma-separated teacher bundles in `runs` of `data`
-// (run-major), and their checksums; every path is checked to open before any is evaluated
-// (a large teacher takes minutes).
-// The teachers' mean decision values in `runs`, run-major. Each teacher is a bundle (every robot)
-// or a pooled teacher (astroconv pool train: its interior robots); each robot takes the mean of
-// the teachers that cover it, and every robot must be covered by one.
+// The teachers' mean decision values in `runs`, run-major, and their checksums (one per entry).
+// Each teacher is a bundle (every robot) or a pooled teacher (astroconv pool train: its interior
+// robots); each robot takes the mean of the entries that cover it, and every robot must be
+// covered by one. Every path is checked to be a file before any is evaluated (a large teacher
+// takes minutes), and a path named several times is evaluated once and counted as often.
 absl::Status TeacherDecisions(const std::string& list, const LearningInput& input,
                               const std::vector<int>& runs, int threads, bool progress,
                               std::vector<double>& values, std::vector<std::string>& checksums) {
@@ -52,10 +53,15 @@ absl::Status TeacherDecisions(const std::string& list, const LearningInput& inpu
     if (!std::filesystem::is_regular_file(path))
       return absl::NotFoundError(absl::StrFormat("--teacher: %s: no such file", path));
   }
+  if (runs.empty()) return absl::InvalidArgumentError("--teacher: no training runs");
   const size_t nz = static_cast<size_t>(data.robots());
   std::vector<double> sum(runs.size() * nz, 0.0);
   std::vector<int> covered(nz, 0);
-  for (const std::string& path : paths) {
+  std::vector<std::string> unique;
+  for (const std::string& path : paths)
+    if (std::find(unique.begin(), unique.end(), path) == unique.end()) unique.push_back(path);
+  for (const std::string& path : unique) {
+    const int times = static_cast<int>(std::count(paths.begin(), paths.end(), path));
     if (progress)
       std::fprintf(stderr, "train: the teacher %s's decisions in %zu runs\n", path.c_str(),
                    runs.size());
@@ -76,7 +82,7 @@ absl::Status TeacherDecisions(const std::string& list, const LearningInput& inpu
                             absl::StrFormat("--teacher %s: %s", path, dec.status().message()));
       }
       v = *std::move(dec);
-      checksums.push_back(pool->checksum);
+      checksums.insert(checksums.end(), static_cast<size_t>(times), pool->checksum);
     } else {
       auto teacher = ModelBundle::Load(path);
       if (!teacher.ok()) {
@@ -93,12 +99,12 @@ absl::Status TeacherDecisions(const std::string& list, const LearningInput& inpu
                                             evaluator.status().message()));
       }
       v = BundleDecisions(**evaluator, data, runs);
-      checksums.push_back(bundle->checksum());
+      checksums.insert(checksums.end(), static_cast<size_t>(times), bundle->checksum());
     }
     for (size_t i = 0; i < nz; ++i) {
       if (std::isnan(v[i])) continue;  // not this teacher's robot (the same in every run)
-      ++covered[i];
-      for (size_t k = 0; k < runs.size(); ++k) sum[k * nz + i] += v[k * nz + i];
+      covered[i] += times;
+      for (size_t k = 0; k < runs.size(); ++k) sum[k * nz + i] += times * v[k * nz + i];
     }
   }
   for (size_t i = 0; i < nz; ++i) {

@@ -23,6 +23,7 @@
 namespace astroconv {
 namespace {
 
+constexpr char kKind[] = "astroconv-pooled-teacher ";
 constexpr char kMagic[] = "astroconv-pooled-teacher 1\n";
 
 double AngleDeg(Vec2 d) { return std::atan2(d.y, d.x) * 180.0 / std::numbers::pi; }
@@ -207,6 +208,8 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
   t.buffer_mm = features.options().collision.buffer_mm;
   t.bases = data.header().bases;
   t.robots = pool.robots();
+  for (size_t k = 0; k < t.robots.size(); ++k)
+    t.ordered.insert(t.ordered.end(), pool.Ordered(k).begin(), pool.Ordered(k).end());
   t.training_runs = static_cast<int>(runs.size());
   t.training_checksum = data.OutcomeChecksum();
   t.rows = static_cast<int>(picked.size());
@@ -269,12 +272,24 @@ absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, cons
                                                     const std::vector<int>& runs,
                                                     const ParallelRunner& runner) {
   ASTROCONV_RETURN_IF_ERROR(CheckPooledTeacherApplies(t, data, features.options()));
+  const FeatureOptions& o = features.options();
+  if (o.set != t.set || o.clearance_clip_mm != t.clip_mm ||
+      features.with_parity() != (t.scenario == Scenario::kGeneralized) ||
+      features.encoding().clockwise != t.encoding.clockwise ||
+      features.encoding().counter_clockwise != t.encoding.counter_clockwise) {
+    return absl::InvalidArgumentError(
+        "the features differ from the pooled teacher's (build them with PooledFeatureOptions)");
+  }
   const size_t nz = static_cast<size_t>(data.robots());
   std::vector<double> out(runs.size() * nz, std::numeric_limits<double>::quiet_NaN());
   const PooledNeighbourhoods pool(plane, features);
-  if (pool.robots() != t.robots || pool.dimension() != t.dimension) {
+  std::vector<int> ordered;
+  for (size_t k = 0; k < pool.robots().size(); ++k)
+    ordered.insert(ordered.end(), pool.Ordered(k).begin(), pool.Ordered(k).end());
+  if (pool.robots() != t.robots || ordered != t.ordered || pool.dimension() != t.dimension) {
     return absl::InvalidArgumentError(
-        "the layout's interior robots differ from those the pooled teacher was trained on");
+        "the layout's interior robots or their neighbours' order differ from those the pooled "
+        "teacher was trained on");
   }
   const size_t m = pool.robots().size(), d = static_cast<size_t>(t.dimension);
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -367,8 +382,10 @@ absl::Status SavePooledTeacher(PooledTeacher& t, const std::string& path) {
   std::vector<double> bases;
   for (const Vec2& b : t.bases) bases.insert(bases.end(), {b.x, b.y});
   std::vector<std::int32_t> robots(t.robots.begin(), t.robots.end());
+  std::vector<std::int32_t> ordered(t.ordered.begin(), t.ordered.end());
   PutArray(s, bases);
   PutArray(s, robots);
+  PutArray(s, ordered);
   PutArray(s, t.coef);
   PutArray(s, t.sv);
   Fnv1a64 h;
@@ -390,9 +407,9 @@ absl::Status SavePooledTeacher(PooledTeacher& t, const std::string& path) {
 
 bool IsPooledTeacherFile(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
-  std::string head(sizeof(kMagic) - 1, '\0');
+  std::string head(sizeof(kKind) - 1, '\0');
   f.read(head.data(), static_cast<std::streamsize>(head.size()));
-  return f && head == kMagic;
+  return f && head == kKind;
 }
 
 absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
@@ -401,8 +418,12 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   std::stringstream buf;
   buf << f.rdbuf();
   const std::string s = buf.str();
-  if (s.compare(0, sizeof(kMagic) - 1, kMagic) != 0)
+  if (s.compare(0, sizeof(kKind) - 1, kKind) != 0)
     return absl::InvalidArgumentError(absl::StrFormat("%s: not a pooled teacher", path));
+  if (s.compare(0, sizeof(kMagic) - 1, kMagic) != 0) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: a pooled teacher of another format version (this build reads version 1)", path));
+  }
   const size_t tail = s.rfind("\nchecksum ");
   if (tail == std::string::npos || s.size() != tail + 10 + 16 + 1 || s.back() != '\n')
     return absl::DataLossError(absl::StrFormat("%s: truncated (no checksum line)", path));
@@ -457,10 +478,15 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   ASTROCONV_RETURN_IF_ERROR(number("gamma", t.gamma));
   ASTROCONV_RETURN_IF_ERROR(number("rho", t.rho));
   ASTROCONV_ASSIGN_OR_RETURN(t.training_checksum, get("training_checksum"));
-  long long runs, rows, seed, dim, nz, m, nsv;
+  long long runs, rows, dim, nz, m, nsv;
+  std::uint64_t seed;
   ASTROCONV_RETURN_IF_ERROR(integer("training_runs", runs));
   ASTROCONV_RETURN_IF_ERROR(integer("rows", rows));
-  ASTROCONV_RETURN_IF_ERROR(integer("seed", seed));
+  {
+    ASTROCONV_ASSIGN_OR_RETURN(std::string text, get("seed"));
+    if (!absl::SimpleAtoi(text, &seed))
+      return absl::DataLossError(absl::StrFormat("%s: 'seed' is not a seed: %s", path, text));
+  }
   ASTROCONV_RETURN_IF_ERROR(integer("dimension", dim));
   ASTROCONV_RETURN_IF_ERROR(integer("layout_robots", nz));
   ASTROCONV_RETURN_IF_ERROR(integer("pooled_robots", m));
@@ -472,11 +498,11 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
         "%s: inconsistent sizes (dimension %d, %d of %d robots, %d SVs)", path, dim, m, nz, nsv));
   t.training_runs = static_cast<int>(runs);
   t.rows = static_cast<int>(rows);
-  t.seed = static_cast<std::uint64_t>(seed);
+  t.seed = seed;
   t.dimension = static_cast<int>(dim);
   const size_t begin = data_at + 6;
   const size_t bytes = static_cast<size_t>(nz) * 2 * sizeof(double) +
-                       static_cast<size_t>(m) * sizeof(std::int32_t) +
+                       static_cast<size_t>(m) * 8 * sizeof(std::int32_t) +
                        static_cast<size_t>(nsv) * sizeof(double) * static_cast<size_t>(1 + dim);
   if (tail - begin != bytes) {
     return absl::DataLossError(
@@ -492,6 +518,8 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   std::vector<std::int32_t> robots;
   take(bases, static_cast<size_t>(nz) * 2);
   take(robots, static_cast<size_t>(m));
+  std::vector<std::int32_t> ordered;
+  take(ordered, static_cast<size_t>(m) * 7);
   take(t.coef, static_cast<size_t>(nsv));
   take(t.sv, static_cast<size_t>(nsv * dim));
   for (size_t i = 0; i < static_cast<size_t>(nz); ++i)
@@ -500,6 +528,21 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
     if (r < 0 || r >= nz)
       return absl::DataLossError(absl::StrFormat("%s: pooled robot %d out of range", path, r));
     t.robots.push_back(r);
+  }
+  for (std::int32_t r : ordered) {
+    if (r < 0 || r >= nz)
+      return absl::DataLossError(absl::StrFormat("%s: neighbour %d out of range", path, r));
+    t.ordered.push_back(r);
+  }
+  // Values the checksum cannot vouch for: a file written by something else.
+  bool finite = std::isfinite(t.rho);
+  for (double v : t.coef) finite = finite && std::isfinite(v);
+  for (double v : t.sv) finite = finite && std::isfinite(v);
+  if (!(t.gamma > 0.0) || !std::isfinite(t.gamma) || !(t.clip_mm > kApproachFloorMm) ||
+      !std::isfinite(t.clip_mm) || !finite) {
+    return absl::DataLossError(absl::StrFormat(
+        "%s: invalid values (gamma %g, clip %g mm, or a coefficient or feature not finite)", path,
+        t.gamma, t.clip_mm));
   }
   return t;
 }

@@ -81,8 +81,9 @@ struct PooledTeacher {
   ParityEncoding encoding;
   ArmLengths arms;
   double buffer_mm = 0.0;
-  std::vector<Vec2> bases;  // every robot's, to check a dataset's layout
-  std::vector<int> robots;  // the interior robots it covers
+  std::vector<Vec2> bases;   // every robot's, to check a dataset's layout
+  std::vector<int> robots;   // the interior robots it covers
+  std::vector<int> ordered;  // each one's Ordered(): 7 ids a robot, in robots' order
   int training_runs = 0;
   std::string training_checksum;  // the dataset's outcome checksum
   int rows = 0;
@@ -117,14 +118,15 @@ FeatureOptions PooledFeatureOptions(const PooledTeacher& teacher,
 
 // Decision values for `runs` of `data`, run-major (runs.size() x data.robots()); NaN for robots
 // the teacher does not cover. `features` built with PooledFeatureOptions on data's plane.
-// Errors: CheckPooledTeacherApplies's; INVALID_ARGUMENT when the plane's interior robots are not
-// the teacher's.
+// Errors: CheckPooledTeacherApplies's; INVALID_ARGUMENT when the features are not the teacher's
+// or the plane's interior robots (or their neighbours' order) are not the teacher's.
 absl::StatusOr<std::vector<double>> PooledDecisions(
     const PooledTeacher& teacher, const FocalPlane& plane, const FeatureBuilder& features,
     const Dataset& data, const std::vector<int>& runs, const ParallelRunner& runner);
 
 // The file (docs/LEARNING.md, "Pooled teachers"): a text header of "key value" lines, a "data"
-// line, the arrays as little-endian doubles and int32s, and a "checksum HEX" line over the bytes
+// line, the arrays (bases, robots, their ordered neighbourhoods, coefficients, support vectors)
+// as little-endian doubles and int32s, and a "checksum HEX" line over the bytes
 // before it. Errors: the I/O's; on Load DATA_LOSS for a checksum that does not match or a
 // truncated file, INVALID_ARGUMENT for a file that is not a pooled teacher.
 absl::Status SavePooledTeacher(PooledTeacher& teacher, const std::string& path);

@@ -218,6 +218,12 @@ TEST(PooledTeacher, RefusesWhatItCannotPool) {
   auto other = PooledDecisions(*t, seven, approach7, d7, runs, SequentialRunner);
   EXPECT_EQ(other.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(other.status().message().find("robots"), std::string::npos) << other.status();
+  // Features other than the teacher's (another clip) would give other rows: refused.
+  const FeatureBuilder clip1(plane, false, {}, Approach(1.0));
+  auto wrong = PooledDecisions(*t, plane, clip1, d, runs, SequentialRunner);
+  EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(wrong.status().message().find("features differ"), std::string::npos) << wrong.status();
+  EXPECT_TRUE(PooledDecisions(*t, plane, approach, d, runs, SequentialRunner).ok());
 }
 
 TEST(PooledTeacher, FileRoundTripsAndRefusesDamage) {
@@ -228,7 +234,7 @@ TEST(PooledTeacher, FileRoundTripsAndRefusesDamage) {
   for (int r = 0; r < 50; ++r) runs[static_cast<size_t>(r)] = r;
   PooledTrainParams p;
   p.rows = 200;
-  p.seed = 9;
+  p.seed = (std::uint64_t{1} << 63) + 9;  // above long long's range
   auto t = TrainPooledTeacher(d, plane, features, runs, p, SequentialRunner);
   ASSERT_TRUE(t.ok()) << t.status();
   const std::string dir = testing::TempDir("pooled-teacher");
@@ -239,7 +245,9 @@ TEST(PooledTeacher, FileRoundTripsAndRefusesDamage) {
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->checksum, t->checksum);
   EXPECT_EQ(back->clip_mm, 1.5);
-  EXPECT_EQ(back->seed, 9u);
+  EXPECT_EQ(back->seed, (std::uint64_t{1} << 63) + 9);
+  EXPECT_EQ(back->ordered, t->ordered);
+  EXPECT_EQ(back->ordered.size(), 7 * t->robots.size());
   EXPECT_EQ(back->rows, 200);
   EXPECT_EQ(back->training_checksum, d.OutcomeChecksum());
   EXPECT_EQ(back->robots, t->robots);
@@ -271,6 +279,13 @@ TEST(PooledTeacher, FileRoundTripsAndRefusesDamage) {
   EXPECT_EQ(
       LoadPooledTeacher(write("short.pool", bytes.substr(0, bytes.size() - 40))).status().code(),
       absl::StatusCode::kDataLoss);
+  std::string v2 = bytes;
+  v2[std::string("astroconv-pooled-teacher ").size()] = '2';
+  const std::string newer = write("newer.pool", v2);
+  EXPECT_TRUE(IsPooledTeacherFile(newer));
+  auto refused = LoadPooledTeacher(newer);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.status().message().find("format version"), std::string::npos);
   const std::string other = write("other.pool", "astroconv bundle\n");
   EXPECT_FALSE(IsPooledTeacherFile(other));
   EXPECT_EQ(LoadPooledTeacher(other).status().code(), absl::StatusCode::kInvalidArgument);
