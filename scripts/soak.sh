@@ -10,8 +10,12 @@
 # Every second it samples the server's resident memory, threads and open file descriptors. It
 # fails on any wrong answer, any crash, any libprotobuf line outside the log format, or growth
 # after the warm-up (the first quarter of the run), the rest split in thirds: the last third's
-# median memory may exceed the middle third's by at most 10 % + 8 MiB, its peak memory by 25 % +
-# 16 MiB (over-size requests come and go), its peak threads by 2 and descriptors by 4.
+# low-water memory (its least sample: what the server returns to between requests) may exceed the
+# middle third's by at most 10 % + 4 MiB, its peak memory by 25 % + 16 MiB (over-size requests
+# come and go), its peak threads by 2 and descriptors by 4. (Not the median: with 20 MB
+# requests in flight in some samples and not others, the resident memory swings 36-58 MB from
+# one second to the next, and a third's median of 15 samples moved 40 -> 54 MB with a floor
+# steady at 36-37 MB.)
 # Usage: scripts/soak.sh [SECONDS]   (after scripts/build.sh; CI runs it for 60 s)
 # Environment: SOAK_BIN (default build/bin), SOAK_KEEP=1 keeps the work directory (samples.csv,
 # server.log) and prints where.
@@ -139,12 +143,13 @@ after = [r for r in rows if r["t_s"] >= warm]
 third = max(1, len(after) // 3)
 mid, last = after[third:2 * third], after[2 * third:]
 def peak(rs, k): return max(r[k] for r in rs)
-def median(rs, k): return sorted(r[k] for r in rs)[len(rs) // 2]
+def floor(rs, k): return min(r[k] for r in rs)
 ok = True
 lines = []
 # (measure, statistic, relative and absolute slack): memory swings with the over-size requests in
-# flight (20 MB each), so its median must not grow and its peak only within a wider margin.
-for k, stat, name, slack_rel, slack_abs in [("rss_kb", median, "median", 0.10, 8192), ("rss_kb", peak, "peak", 0.25, 16384),
+# flight (20 MB each), so its floor must not grow (a leak raises it) and its peak only within a
+# wider margin.
+for k, stat, name, slack_rel, slack_abs in [("rss_kb", floor, "floor", 0.10, 4096), ("rss_kb", peak, "peak", 0.25, 16384),
                                             ("threads", peak, "peak", 0.0, 2), ("fds", peak, "peak", 0.0, 4)]:
     a, b = stat(mid, k), stat(last, k)
     limit = a * (1 + slack_rel) + slack_abs
