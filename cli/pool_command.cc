@@ -118,8 +118,7 @@ absl::Status Decisions(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(PooledTeacher t, LoadPooledTeacher(flags.positional()[0]));
   ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
   const Dataset& data = *input.data;
-  const FeatureBuilder features(*input.plane, data.header().scenario == Scenario::kGeneralized,
-                                t.encoding, PooledFeatureOptions(t, input.feature_options));
+  const FeatureBuilder features = PooledFeatureBuilder(t, *input.plane, input.feature_options);
   std::vector<int> runs;
   for (int r = 0; r < data.runs(); ++r)
     if (data.done(r)) runs.push_back(r);

@@ -72,9 +72,8 @@ absl::Status TeacherDecisions(const std::string& list, const LearningInput& inpu
         return absl::Status(pool.status().code(),
                             absl::StrFormat("--teacher: %s", pool.status().message()));
       }
-      const FeatureBuilder features(*input.plane, data.header().scenario == Scenario::kGeneralized,
-                                    pool->encoding,
-                                    PooledFeatureOptions(*pool, input.feature_options));
+      const FeatureBuilder features =
+          PooledFeatureBuilder(*pool, *input.plane, input.feature_options);
       auto dec = PooledDecisions(*pool, *input.plane, features, data, runs,
                                  ProgressRunner(threads, progress));
       if (!dec.ok()) {

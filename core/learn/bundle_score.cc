@@ -9,27 +9,34 @@
 
 namespace astroconv {
 
-absl::Status CheckSameLayout(const ModelBundle& b, const Dataset& data, std::string_view what) {
-  const int n = b.robots();
-  if (data.robots() != n) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%s have %d robots; the bundle %d", what, data.robots(), n));
+absl::Status CheckSameLayout(const std::vector<Vec2>& bases, Scenario scenario,
+                             std::string_view model, std::string_view model_layout,
+                             const Dataset& data, std::string_view what) {
+  if (data.header().bases.size() != bases.size()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s have %d robots; %s %d", what, data.header().bases.size(), model, bases.size()));
   }
-  for (int i = 0; i < n; ++i) {
-    const Vec2 p = data.header().bases[static_cast<size_t>(i)],
-               q = b.bases()[static_cast<size_t>(i)];
+  for (size_t i = 0; i < bases.size(); ++i) {
+    const Vec2 p = data.header().bases[i], q = bases[i];
     if (!(std::abs(p.x - q.x) <= 1e-9 && std::abs(p.y - q.y) <= 1e-9)) {
       return absl::InvalidArgumentError(
-          absl::StrFormat("robot %d's base differs between %s (%s) and the bundle (%s)", i, what,
-                          data.header().layout, b.info().layout));
+          model_layout.empty()
+              ? absl::StrFormat("robot %d's base differs between %s (%s) and %s", i, what,
+                                data.header().layout, model)
+              : absl::StrFormat("robot %d's base differs between %s (%s) and %s (%s)", i, what,
+                                data.header().layout, model, model_layout));
     }
   }
-  if (data.header().scenario != b.info().scenario) {
-    return absl::InvalidArgumentError(absl::StrFormat("%s are %s; the bundle is %s", what,
-                                                      ScenarioName(data.header().scenario),
-                                                      ScenarioName(b.info().scenario)));
+  if (data.header().scenario != scenario) {
+    return absl::InvalidArgumentError(absl::StrFormat("%s are %s; %s is %s", what,
+                                                      ScenarioName(data.header().scenario), model,
+                                                      ScenarioName(scenario)));
   }
   return absl::OkStatus();
+}
+
+absl::Status CheckSameLayout(const ModelBundle& b, const Dataset& data, std::string_view what) {
+  return CheckSameLayout(b.bases(), b.info().scenario, "the bundle", b.info().layout, data, what);
 }
 
 std::vector<double> BundleDecisions(const FastEvaluator& evaluator, const Dataset& data,

@@ -37,6 +37,11 @@ struct BundleScore {
 // when it has another robot count, other bases (1e-9 mm) or another scenario, naming `what`
 // ("the held-out runs").
 absl::Status CheckSameLayout(const ModelBundle& bundle, const Dataset& data, std::string_view what);
+// The same for any model of `bases` and `scenario`, named `model` ("the pooled teacher") with
+// its layout's name (empty: none recorded) in the messages.
+absl::Status CheckSameLayout(const std::vector<Vec2>& bases, Scenario scenario,
+                             std::string_view model, std::string_view model_layout,
+                             const Dataset& data, std::string_view what);
 
 // The served decision values of every robot in `runs` of `data` (run-major: robots() values a
 // run), as the server computes them. Requires CheckSameLayout.

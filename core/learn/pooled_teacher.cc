@@ -19,6 +19,7 @@
 #include "absl/strings/str_format.h"
 #include "core/base/checksum.h"
 #include "core/base/status_macros.h"
+#include "core/learn/bundle_score.h"
 
 namespace astroconv {
 namespace {
@@ -119,6 +120,12 @@ void PooledNeighbourhoods::Fill(size_t k, const Vec2* targets, const Parity* par
   }
 }
 
+std::vector<int> PooledNeighbourhoods::OrderedIds() const {
+  std::vector<int> ids;
+  for (const std::vector<int>& o : ordered_) ids.insert(ids.end(), o.begin(), o.end());
+  return ids;
+}
+
 void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* parity,
                                double* out) const {
   std::vector<FeatureBuilder::FreePath> paths(bases_.size());
@@ -208,8 +215,7 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
   t.buffer_mm = features.options().collision.buffer_mm;
   t.bases = data.header().bases;
   t.robots = pool.robots();
-  for (size_t k = 0; k < t.robots.size(); ++k)
-    t.ordered.insert(t.ordered.end(), pool.Ordered(k).begin(), pool.Ordered(k).end());
+  t.ordered = pool.OrderedIds();
   t.training_runs = static_cast<int>(runs.size());
   t.training_checksum = data.OutcomeChecksum();
   t.rows = static_cast<int>(picked.size());
@@ -231,23 +237,8 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
 
 absl::Status CheckPooledTeacherApplies(const PooledTeacher& t, const Dataset& data,
                                        const FeatureOptions& o) {
-  if (data.header().bases.size() != t.bases.size()) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("the runs have %d robots; the pooled teacher's layout %d",
-                        data.header().bases.size(), t.bases.size()));
-  }
-  for (size_t i = 0; i < t.bases.size(); ++i) {
-    const Vec2 p = data.header().bases[i], q = t.bases[i];
-    if (!(std::abs(p.x - q.x) <= 1e-9 && std::abs(p.y - q.y) <= 1e-9)) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "robot %d's base differs between the runs and the pooled teacher's layout", i));
-    }
-  }
-  if (data.header().scenario != t.scenario) {
-    return absl::InvalidArgumentError(absl::StrFormat("the runs are %s; the pooled teacher is %s",
-                                                      ScenarioName(data.header().scenario),
-                                                      ScenarioName(t.scenario)));
-  }
+  ASTROCONV_RETURN_IF_ERROR(
+      CheckSameLayout(t.bases, t.scenario, "the pooled teacher", "", data, "the runs"));
   if (o.arms.alpha_mm != t.arms.alpha_mm || o.arms.beta_mm != t.arms.beta_mm ||
       o.collision.buffer_mm != t.buffer_mm) {
     return absl::InvalidArgumentError(
@@ -259,11 +250,12 @@ absl::Status CheckPooledTeacherApplies(const PooledTeacher& t, const Dataset& da
   return absl::OkStatus();
 }
 
-FeatureOptions PooledFeatureOptions(const PooledTeacher& t, const FeatureOptions& data_options) {
+FeatureBuilder PooledFeatureBuilder(const PooledTeacher& t, const FocalPlane& plane,
+                                    const FeatureOptions& data_options) {
   FeatureOptions o = data_options;
   o.set = t.set;
   o.clearance_clip_mm = t.clip_mm;
-  return o;
+  return FeatureBuilder(plane, t.scenario == Scenario::kGeneralized, t.encoding, o);
 }
 
 absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, const FocalPlane& plane,
@@ -278,15 +270,13 @@ absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, cons
       features.encoding().clockwise != t.encoding.clockwise ||
       features.encoding().counter_clockwise != t.encoding.counter_clockwise) {
     return absl::InvalidArgumentError(
-        "the features differ from the pooled teacher's (build them with PooledFeatureOptions)");
+        "the features differ from the pooled teacher's (build them with PooledFeatureBuilder)");
   }
   const size_t nz = static_cast<size_t>(data.robots());
   std::vector<double> out(runs.size() * nz, std::numeric_limits<double>::quiet_NaN());
   const PooledNeighbourhoods pool(plane, features);
-  std::vector<int> ordered;
-  for (size_t k = 0; k < pool.robots().size(); ++k)
-    ordered.insert(ordered.end(), pool.Ordered(k).begin(), pool.Ordered(k).end());
-  if (pool.robots() != t.robots || ordered != t.ordered || pool.dimension() != t.dimension) {
+  if (pool.robots() != t.robots || pool.OrderedIds() != t.ordered ||
+      pool.dimension() != t.dimension) {
     return absl::InvalidArgumentError(
         "the layout's interior robots or their neighbours' order differ from those the pooled "
         "teacher was trained on");

@@ -43,6 +43,8 @@ class PooledNeighbourhoods {
   // Interior robots, ascending, and each one's neighbours in direction order.
   const std::vector<int>& robots() const { return robots_; }
   const std::vector<int>& Ordered(size_t k) const { return ordered_[k]; }
+  // Every Ordered() in robots() order, 7 ids a robot (what a teacher file records).
+  std::vector<int> OrderedIds() const;
   // The robots whose targets its row reads, ascending (with the ring: the neighbours' own).
   const std::vector<int>& Reads(size_t k) const { return reads_[k]; }
   int dimension() const { return dimension_; }
@@ -109,15 +111,17 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
                                                  const PooledTrainParams& params,
                                                  const ParallelRunner& runner);
 
-// The same feature builder the teacher's rows come from, for `plane`; checks `data`'s layout,
-// scenario and arms. Errors: INVALID_ARGUMENT naming what differs.
+// Whether `data` (and its features' arms and buffer) is of the teacher's layout, scenario and
+// arms. Errors: INVALID_ARGUMENT naming what differs.
 absl::Status CheckPooledTeacherApplies(const PooledTeacher& teacher, const Dataset& data,
                                        const FeatureOptions& data_options);
-FeatureOptions PooledFeatureOptions(const PooledTeacher& teacher,
+// The features the teacher's rows are built from, on `plane`: the data's arms and buffer, the
+// teacher's set, clip, parity and encoding.
+FeatureBuilder PooledFeatureBuilder(const PooledTeacher& teacher, const FocalPlane& plane,
                                     const FeatureOptions& data_options);
 
 // Decision values for `runs` of `data`, run-major (runs.size() x data.robots()); NaN for robots
-// the teacher does not cover. `features` built with PooledFeatureOptions on data's plane.
+// the teacher does not cover. `features` from PooledFeatureBuilder on data's plane.
 // Errors: CheckPooledTeacherApplies's; INVALID_ARGUMENT when the features are not the teacher's
 // or the plane's interior robots (or their neighbours' order) are not the teacher's.
 absl::StatusOr<std::vector<double>> PooledDecisions(
