@@ -298,19 +298,15 @@ absl::Status Score(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(auto s, ScoreBundle(*evaluator, heldout, static_cast<int>(group)));
   const SwarmRateAgreement& a = s.rate;
   if (flags.Has("decisions")) {
-    const std::string path = flags.Get("decisions");
-    std::FILE* f = std::fopen((path + ".tmp").c_str(), "w");
-    if (f == nullptr) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", path));
-    std::fprintf(f, "run,robot,decision_value,probability,converged\n");
-    const int n = bundle->robots();
-    for (size_t k = 0; k < s.decisions.size(); ++k) {
-      const int robot = static_cast<int>(k % static_cast<size_t>(n));
-      std::fprintf(f, "%zu,%d,%.17g,%.17g,%d\n", k / static_cast<size_t>(n), robot, s.decisions[k],
-                   evaluator->Probability(robot, s.decisions[k]), s.converged[k]);
-    }
-    const bool ok = std::fclose(f) == 0;
-    if (!ok || std::rename((path + ".tmp").c_str(), path.c_str()) != 0)
-      return absl::DataLossError(absl::StrFormat("%s: write failed", path));
+    ASTROCONV_RETURN_IF_ERROR(WriteFileAtomically(flags.Get("decisions"), [&](std::FILE* f) {
+      std::fprintf(f, "run,robot,decision_value,probability,converged\n");
+      const int n = bundle->robots();
+      for (size_t k = 0; k < s.decisions.size(); ++k) {
+        const int robot = static_cast<int>(k % static_cast<size_t>(n));
+        std::fprintf(f, "%zu,%d,%.17g,%.17g,%d\n", k / static_cast<size_t>(n), robot,
+                     s.decisions[k], evaluator->Probability(robot, s.decisions[k]), s.converged[k]);
+      }
+    }));
   }
   if (flags.Has("json")) {
     JsonWriter w;

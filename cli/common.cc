@@ -289,4 +289,16 @@ absl::StatusOr<bool> ParseOrHelp(const std::string& command, const std::string& 
   return true;
 }
 
+absl::Status WriteFileAtomically(const std::string& path,
+                                 const std::function<void(std::FILE*)>& write) {
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (f == nullptr) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", path));
+  write(f);
+  const bool ok = std::fclose(f) == 0;
+  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0)
+    return absl::DataLossError(absl::StrFormat("%s: write failed", path));
+  return absl::OkStatus();
+}
+
 }  // namespace astroconv::cli

@@ -3,6 +3,8 @@
 #ifndef ASTROCONV_CLI_COMMON_H_
 #define ASTROCONV_CLI_COMMON_H_
 
+#include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -100,6 +102,13 @@ void WriteStopReasons(JsonWriter& w, const long (&reasons)[3]);
 // The process's command line, for provenance.
 std::string CommandLine();
 void SetCommandLine(int argc, char** argv);
+
+// Writes `path` through `path`.tmp, renamed into place once `write` has filled it and it closed
+// cleanly, so an interrupted command never leaves a truncated file under `path`. Errors:
+// PERMISSION_DENIED when the temporary file cannot be opened, DATA_LOSS when closing or renaming
+// fails.
+absl::Status WriteFileAtomically(const std::string& path,
+                                 const std::function<void(std::FILE*)>& write);
 
 // Splits a command's arguments into `flags`; prints help for --help and returns false (the
 // command stops there, successfully). Error: INVALID_ARGUMENT, the message followed by a line

@@ -126,19 +126,16 @@ absl::Status Decisions(const std::vector<std::string>& args) {
                              PooledDecisions(t, *input.plane, features, data, runs,
                                              ProgressRunner(threads, !flags.Has("quiet"))));
   const std::string out = flags.Get("out");
-  const std::string tmp = out + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (!f) return absl::PermissionDeniedError(absl::StrFormat("%s: cannot write", tmp));
-  std::fprintf(f, "run,robot,decision,converged\n");
   const size_t nz = static_cast<size_t>(data.robots());
-  for (size_t k = 0; k < runs.size(); ++k) {
-    for (int robot : t.robots) {
-      std::fprintf(f, "%zu,%d,%.17g,%d\n", k, robot, dec[k * nz + static_cast<size_t>(robot)],
-                   data.converged(runs[k], robot) ? 1 : 0);
+  ASTROCONV_RETURN_IF_ERROR(WriteFileAtomically(out, [&](std::FILE* f) {
+    std::fprintf(f, "run,robot,decision,converged\n");
+    for (size_t k = 0; k < runs.size(); ++k) {
+      for (int robot : t.robots) {
+        std::fprintf(f, "%zu,%d,%.17g,%d\n", k, robot, dec[k * nz + static_cast<size_t>(robot)],
+                     data.converged(runs[k], robot) ? 1 : 0);
+      }
     }
-  }
-  if (std::fclose(f) != 0 || std::rename(tmp.c_str(), out.c_str()) != 0)
-    return absl::DataLossError(absl::StrFormat("%s: write failed", out));
+  }));
   if (!flags.Has("quiet"))
     std::printf("wrote %s: %zu runs x %zu robots\n", out.c_str(), runs.size(), t.robots.size());
   return absl::OkStatus();
