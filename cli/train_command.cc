@@ -138,7 +138,8 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
        "points; scripts/learning-curve.sh)"},
       {"teacher", true,
        "TEACHER[,TEACHER...]: distil the teachers' decision values (bundles trained on more "
-       "runs, or pooled teachers of the interior robots: astroconv pool train; several: each "
+       "runs, or pooled teachers of the interior or all robots: astroconv pool train; several: "
+       "each "
        "robot takes the mean of those covering it) into the models instead of fitting the "
        "outcomes: each SVM an "
        "epsilon-SVR of the teacher on the training runs, calibrated on the outcomes "

@@ -18,6 +18,7 @@ add_executable(astroconv_unit_tests
   core/model/model_test.cc
   core/learn/evaluation_test.cc
   core/learn/learning_test.cc
+  core/learn/mlp_test.cc
   core/learn/pooled_teacher_test.cc
   core/eval/evaluator_test.cc
   core/plan/assignment_file_test.cc

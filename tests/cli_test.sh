@@ -270,6 +270,45 @@ expect_error "pool train: the paper features" 2 "needs the approach features" "$
 expect_error "pool decisions: another scenario" 2 "the runs are generalized; the pooled teacher is constrained" "$BIN" pool decisions "$WORK/learn.pool" --data "$WORK/heldout-gen.h5" --out "$WORK/x.csv" --quiet
 head -c 2000 "$WORK/learn.pool" >"$WORK/cut.pool"
 expect_error "a pooled teacher cut short" 1 "truncated" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/cut.pool,$WORK/learn.bundle" --out "$WORK/x.bundle" --quiet
+# The pooled MLP: every row of the fitted runs, the last runs pick the epoch; a teacher as the SVM is.
+"$BIN" pool train --model mlp --data "$WORK/learn.h5" --features approach --clearance-clip 2 --layers 16,8 --epochs 3 --batch 64 --validation-runs 6 --out "$WORK/learn-mlp.pool" --json --quiet >"$WORK/pool-mlp.json"
+check "pool train --model mlp json" [ "$(json "$WORK/pool-mlp.json" 'd["model"], d["training_runs"], d["rows"], d["validation_runs"], d["parameters"], 1 <= d["best_epoch"] <= 3, 0 < d["validation_auc"] <= 1')" = "mlp 60 $((54 * 337)) 6 $(((20 + 1) * 16 + (16 + 1) * 8 + 8 + 1)) True True" ]
+check "an MLP pool is format version 2" [ "$(head -n 1 "$WORK/learn-mlp.pool")" = "astroconv-pooled-teacher 2" ]
+"$BIN" pool decisions "$WORK/learn-mlp.pool" --data "$WORK/heldout.h5" --out "$WORK/pool-mlp-dec.csv" --quiet
+check "MLP pool decisions: the interior robots of every run" [ "$(tail -n +2 "$WORK/pool-mlp-dec.csv" | wc -l)" = "$((20 * 337))" ]
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn-mlp.pool,$WORK/learn.bundle" --out "$WORK/mlp-student.bundle" --json --quiet >"$WORK/mlp-student.json"
+check "an MLP pool teaches beside a bundle" [ "$(json "$WORK/mlp-student.json" 'd["teacher_checksums"][0], d["support_vectors"] > 0')" = "$(json "$WORK/pool-mlp.json" 'd["checksum"]') True" ]
+# A pool of every robot (their missing neighbours marked) teaches alone.
+"$BIN" pool train --model mlp --robots all --data "$WORK/learn.h5" --features approach --clearance-clip 2 --layers 8 --epochs 2 --out "$WORK/learn-all.pool" --json --quiet >"$WORK/pool-all.json"
+check "pool train --robots all json" [ "$(json "$WORK/pool-all.json" 'd["robots"], d["pooled_robots"], d["dimension"], d["validation_runs"], d["rows"]')" = "all 487 32 2 $((58 * 487))" ]
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn-all.pool" --out "$WORK/all-student.bundle" --json --quiet >"$WORK/all-student.json"
+check "a pool of all robots teaches alone" [ "$(json "$WORK/all-student.json" 'd["teacher_checksums"], d["robots"]')" = "['$(json "$WORK/pool-all.json" 'd["checksum"]')'] 487" ]
+"$BIN" pool export --data "$WORK/heldout.h5" --robots all --features approach --clearance-clip 2 --out "$WORK/rows-all.npy" --quiet
+check "pool export --robots all: every robot, 32 features" [ "$(stat -c %s "$WORK/rows-all.npy")" = "$((128 + 20 * 487 * 35 * 4))" ]
+expect_error "pool train: an unknown robot set" 2 "unknown pooled robots 'edge'" "$BIN" pool train --robots edge --data "$WORK/learn.h5" --features approach --out "$WORK/x.pool" --quiet
+expect_error "pool train: SVM flags for the MLP" 2 "--sigma is for --model svm" "$BIN" pool train --model mlp --sigma 2 --data "$WORK/learn.h5" --features approach --out "$WORK/x.pool" --quiet
+expect_error "pool train: MLP flags for the SVM" 2 "--epochs is for --model mlp" "$BIN" pool train --epochs 2 --data "$WORK/learn.h5" --features approach --out "$WORK/x.pool" --quiet
+expect_error "pool train: an unknown model" 2 "unknown pooled model 'tree'" "$BIN" pool train --model tree --data "$WORK/learn.h5" --features approach --out "$WORK/x.pool" --quiet
+expect_error "pool train: bad layers" 2 "--layers: '16,,8'" "$BIN" pool train --model mlp --layers 16,,8 --data "$WORK/learn.h5" --features approach --out "$WORK/x.pool" --quiet
+expect_error "pool train: validation takes every run" 2 "leave none of the 60 runs" "$BIN" pool train --model mlp --validation-runs 60 --data "$WORK/learn.h5" --features approach --out "$WORK/x.pool" --quiet
+# The pooled rows for teachers fitted elsewhere: a NumPy file, run, robot, converged, the row.
+"$BIN" pool export --data "$WORK/heldout.h5" --features approach --clearance-clip 2 --out "$WORK/rows.npy" --quiet
+check "pool export: the .npy header" [ "$(python3 -c "
+import ast, sys
+b = open(sys.argv[1], 'rb').read(128)
+n = b[8] + 256 * b[9]
+h = ast.literal_eval(b[10:10 + n].decode())
+print(b[:8] == b'\\x93NUMPY\\x01\\x00', 10 + n, h['descr'], h['fortran_order'], h['shape'])
+" "$WORK/rows.npy")" = "True 128 <f4 False ($((20 * 337)), 23)" ]
+check "pool export: its size" [ "$(stat -c %s "$WORK/rows.npy")" = "$((128 + 20 * 337 * 23 * 4))" ]
+check "pool export: the labels are the runs' outcomes" [ "$(python3 -c "
+import struct, sys
+b = open(sys.argv[1], 'rb').read()[128:]
+v = struct.unpack('<%df' % (len(b) // 4), b)
+rows = [v[i:i + 23] for i in range(0, len(v), 23)]
+print(len(rows), sum(r[2] for r in rows) == sum(int(l.split(',')[3]) for l in open(sys.argv[2]).read().split()[1:]), rows[337][0], rows[1][1] > rows[0][1])
+" "$WORK/rows.npy" "$WORK/pool-dec.csv")" = "$((20 * 337)) True 1.0 True" ]
+expect_error "pool export needs the approach features" 2 "--features approach" "$BIN" pool export --data "$WORK/heldout.h5" --out "$WORK/x.npy"
 expect_error "pool: an unknown action" 2 "unknown action 'fit'" "$BIN" pool fit
 "$BIN" bundle export-libsvm "$WORK/learn.bundle" --robot 10 --out "$WORK/r10.model" >/dev/null
 check "export-libsvm header" grep -q "^kernel_type rbf" "$WORK/r10.model"

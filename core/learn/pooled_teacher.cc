@@ -9,14 +9,18 @@
 #include <limits>
 #include <map>
 #include <numbers>
+#include <numeric>
 #include <random>
 #include <sstream>
+#include <type_traits>
 #include <unordered_set>
 #include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
 #include "core/base/checksum.h"
 #include "core/base/status_macros.h"
 #include "core/learn/bundle_score.h"
@@ -25,19 +29,32 @@ namespace astroconv {
 namespace {
 
 constexpr char kKind[] = "astroconv-pooled-teacher ";
-constexpr char kMagic[] = "astroconv-pooled-teacher 1\n";
+constexpr char kMagic[] = "astroconv-pooled-teacher 1\n";   // an SVM of the interior robots
+constexpr char kMagic2[] = "astroconv-pooled-teacher 2\n";  // + "model" and "scope" keys
 
 double AngleDeg(Vec2 d) { return std::atan2(d.y, d.x) * 180.0 / std::numbers::pi; }
 
 }  // namespace
 
-PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const FeatureBuilder& features)
+std::string_view PoolScopeName(PoolScope s) { return s == PoolScope::kAll ? "all" : "interior"; }
+
+absl::StatusOr<PoolScope> ParsePoolScope(std::string_view name) {
+  if (name == "interior") return PoolScope::kInterior;
+  if (name == "all") return PoolScope::kAll;
+  return absl::InvalidArgumentError(
+      absl::StrFormat("unknown pooled robots '%s' (interior or all)", name));
+}
+
+PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const FeatureBuilder& features,
+                                           PoolScope scope)
     : features_(&features),
+      scope_(scope),
       reach_(features.options().arms.alpha_mm + features.options().arms.beta_mm),
       per_robot_(features.with_parity() ? 3 : 2) {
   const int n = plane.robot_count();
   for (int i = 0; i < n; ++i) bases_.push_back(plane.robots()[static_cast<size_t>(i)].base);
-  dimension_ = 7 * per_robot_ + (HasRingFeatures(features.options().set) ? 12 : 6);
+  dimension_ = 7 * per_robot_ + (HasRingFeatures(features.options().set) ? 12 : 6) +
+               (scope == PoolScope::kAll ? 12 : 0);
   auto six = [&](int i) { return features.Neighbourhood(i).size() == 7; };
   // The lattice axis: the phase of the neighbour directions modulo 60 degrees (their mean on the
   // circle of 6 * angle), so that rotated lattices are ordered as well as axis-aligned ones.
@@ -55,10 +72,12 @@ PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const Featur
   const double phase = std::atan2(s, c) * 180.0 / std::numbers::pi / 6.0;
   for (int i = 0; i < n; ++i) {
     const auto& hood = features.Neighbourhood(i);
-    if (!six(i)) continue;
     bool interior = true;
-    for (size_t j = 1; j < hood.size(); ++j) interior = interior && six(hood[j]);
-    if (!interior) continue;
+    if (scope == PoolScope::kInterior) {
+      if (!six(i)) continue;
+      for (size_t j = 1; j < hood.size(); ++j) interior = interior && six(hood[j]);
+      if (!interior) continue;
+    }
     // One neighbour in each 60-degree sector around the axis, within 15 degrees of its centre.
     std::vector<int> slot(6, -1);
     for (size_t j = 1; j < hood.size() && interior; ++j) {
@@ -74,11 +93,15 @@ PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const Featur
     if (!interior) continue;
     std::vector<int> ordered = {i};
     ordered.insert(ordered.end(), slot.begin(), slot.end());
-    std::vector<int> reads = ordered;
+    std::vector<int> reads;
+    for (int id : ordered)
+      if (id >= 0) reads.push_back(id);
     if (HasRingFeatures(features.options().set)) {
-      for (int j : slot)
+      for (int j : slot) {
+        if (j < 0) continue;
         reads.insert(reads.end(), features.Neighbourhood(j).begin(),
                      features.Neighbourhood(j).end());
+      }
       std::sort(reads.begin(), reads.end());
       reads.erase(std::unique(reads.begin(), reads.end()), reads.end());
     }
@@ -98,6 +121,10 @@ void PooledNeighbourhoods::Fill(size_t k, const Vec2* targets, const Parity* par
                                 double* out) const {
   const std::vector<int>& o = ordered_[k];
   for (int id : o) {
+    if (id < 0) {  // no neighbour in this direction (PoolScope::kAll)
+      for (int c = 0; c < per_robot_; ++c) *out++ = 0.0;
+      continue;
+    }
     const size_t u = static_cast<size_t>(id);
     *out++ = Coordinate(targets[u].x - bases_[u].x);
     *out++ = Coordinate(targets[u].y - bases_[u].y);
@@ -109,14 +136,23 @@ void PooledNeighbourhoods::Fill(size_t k, const Vec2* targets, const Parity* par
                                       paths[static_cast<size_t>(std::max(a, b))]);
   };
   const int i = o[0];
-  for (size_t j = 1; j < o.size(); ++j) *out++ = Approach(pair(i, o[j]));
-  if (!HasRingFeatures(features_->options().set)) return;
-  // The ring: each neighbour's closest approach to its other neighbours (not the robot).
+  const double clip = features_->options().clearance_clip_mm;
+  for (size_t j = 1; j < o.size(); ++j) *out++ = Approach(o[j] < 0 ? clip : pair(i, o[j]));
+  if (HasRingFeatures(features_->options().set)) {
+    // The ring: each neighbour's closest approach to its other neighbours (not the robot).
+    for (size_t j = 1; j < o.size(); ++j) {
+      double ring = clip;
+      if (o[j] >= 0) {
+        for (int n : features_->Neighbourhood(o[j]))
+          if (n != o[j] && n != i) ring = std::min(ring, pair(o[j], n));
+      }
+      *out++ = Approach(ring);
+    }
+  }
+  if (scope_ != PoolScope::kAll) return;
+  for (size_t j = 1; j < o.size(); ++j) *out++ = o[j] < 0 ? 0.0 : 1.0;
   for (size_t j = 1; j < o.size(); ++j) {
-    double ring = features_->options().clearance_clip_mm;
-    for (int n : features_->Neighbourhood(o[j]))
-      if (n != o[j] && n != i) ring = std::min(ring, pair(o[j], n));
-    *out++ = Approach(ring);
+    *out++ = o[j] < 0 ? 0.0 : static_cast<double>(features_->Neighbourhood(o[j]).size() - 1) / 6.0;
   }
 }
 
@@ -144,6 +180,25 @@ void PooledNeighbourhoods::RunRows(const Vec2* targets, const Parity* parity, do
     Fill(k, targets, parity, paths, out + k * static_cast<size_t>(dimension_));
 }
 
+std::string_view PooledModelName(PooledModel m) { return m == PooledModel::kMlp ? "mlp" : "svm"; }
+
+absl::StatusOr<PooledModel> ParsePooledModel(std::string_view name) {
+  if (name == "svm") return PooledModel::kSvm;
+  if (name == "mlp") return PooledModel::kMlp;
+  return absl::InvalidArgumentError(
+      absl::StrFormat("unknown pooled model '%s' (svm or mlp)", name));
+}
+
+void PooledNeighbourhoods::DatasetRunRows(const Dataset& data, int run, double* out) const {
+  std::vector<Vec2> targets(bases_.size());
+  std::vector<Parity> parity(bases_.size());
+  for (size_t u = 0; u < bases_.size(); ++u) {
+    targets[u] = data.target(run, static_cast<int>(u));
+    parity[u] = data.parity(run, static_cast<int>(u));
+  }
+  RunRows(targets.data(), parity.data(), out);
+}
+
 absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const FocalPlane& plane,
                                                  const FeatureBuilder& features,
                                                  const std::vector<int>& runs,
@@ -154,21 +209,44 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
         absl::StrFormat("a pooled teacher needs the approach features (the set is %s)",
                         FeatureSetName(features.options().set)));
   }
+  const bool mlp = params.model == PooledModel::kMlp;
   if (runs.empty()) return absl::InvalidArgumentError("a pooled teacher needs training runs");
-  if (params.rows < 2) return absl::InvalidArgumentError("a pooled teacher needs >= 2 rows");
-  const PooledNeighbourhoods pool(plane, features);
+  if (mlp && runs.size() < 2)
+    return absl::InvalidArgumentError("an MLP teacher needs >= 2 runs (one validates)");
+  if (params.rows < 0 || (params.rows < 2 && !(mlp && params.rows == 0)))
+    return absl::InvalidArgumentError("a pooled teacher needs >= 2 rows");
+  const PooledNeighbourhoods pool(plane, features, params.scope);
   if (pool.robots().empty()) {
     return absl::InvalidArgumentError(
-        "the layout has no interior robot (six neighbours, each with six) to pool");
+        params.scope == PoolScope::kInterior
+            ? "the layout has no interior robot (six neighbours, each with six) to pool"
+            : "the layout has no robot whose neighbours lie in lattice directions to pool");
   }
+  // The MLP's validation runs: the last of `runs`, never fitted.
+  size_t validation = 0;
+  if (mlp) {
+    validation = params.validation_runs > 0 ? static_cast<size_t>(params.validation_runs)
+                                            : std::max<size_t>(1, runs.size() / 30);
+    if (validation >= runs.size()) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%d validation runs leave none of the %d runs to fit", validation, runs.size()));
+    }
+  }
+  const std::vector<int> fit_runs(runs.begin(),
+                                  runs.end() - static_cast<std::ptrdiff_t>(validation));
+  const std::vector<int> val_runs(runs.end() - static_cast<std::ptrdiff_t>(validation), runs.end());
   // Rows drawn without replacement from runs x robots (Floyd's algorithm over the cells), in
-  // cell order (by run, then robot).
+  // cell order (by run, then robot); every cell for rows 0.
   const std::uint64_t m = pool.robots().size();
-  const std::uint64_t cells = static_cast<std::uint64_t>(runs.size()) * m;
+  const std::uint64_t cells = static_cast<std::uint64_t>(fit_runs.size()) * m;
   const std::uint64_t take =
-      std::min<std::uint64_t>(cells, static_cast<std::uint64_t>(params.rows));
+      params.rows == 0 ? cells
+                       : std::min<std::uint64_t>(cells, static_cast<std::uint64_t>(params.rows));
   std::vector<std::uint64_t> picked;
-  {
+  if (take == cells) {
+    picked.resize(cells);
+    std::iota(picked.begin(), picked.end(), std::uint64_t{0});
+  } else {
     std::mt19937_64 rng(params.seed);
     std::unordered_set<std::uint64_t> chosen;
     chosen.reserve(take);
@@ -180,32 +258,54 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
     std::sort(picked.begin(), picked.end());
   }
   const size_t d = static_cast<size_t>(pool.dimension());
-  std::vector<double> rows(picked.size() * d);
-  std::vector<std::uint8_t> labels(picked.size());
-  // Contiguous chunks of the picked cells: each task fills its rows.
-  const int chunks = static_cast<int>(std::min<size_t>(picked.size(), 256));
-  ASTROCONV_RETURN_IF_ERROR(runner("pooled rows", chunks, [&](int c) {
-    const size_t begin = picked.size() * static_cast<size_t>(c) / static_cast<size_t>(chunks);
-    const size_t end = picked.size() * static_cast<size_t>(c + 1) / static_cast<size_t>(chunks);
-    std::vector<Vec2> targets(static_cast<size_t>(data.robots()));
-    std::vector<Parity> parity(static_cast<size_t>(data.robots()));
-    for (size_t r = begin; r < end; ++r) {
-      const int run = runs[static_cast<size_t>(picked[r] / m)];
-      const size_t k = static_cast<size_t>(picked[r] % m);
-      for (int id : pool.Reads(k)) {
-        targets[static_cast<size_t>(id)] = data.target(run, id);
-        parity[static_cast<size_t>(id)] = data.parity(run, id);
-      }
-      pool.Row(k, targets.data(), parity.data(), &rows[r * d]);
-      labels[r] = data.converged(run, pool.robots()[k]) ? 1 : 0;
+  // The rows of `cell_list` (cells of `cell_runs`), as doubles (the SVM) or floats (the MLP).
+  auto fill = [&](const std::vector<int>& cell_runs, const std::vector<std::uint64_t>& cell_list,
+                  auto& out, std::vector<std::uint8_t>& labels, std::string_view stage) {
+    out.resize(cell_list.size() * d);
+    labels.resize(cell_list.size());
+    if (cell_list.size() == cell_runs.size() * m) {
+      // Every cell (in order): each run's free paths once for all its robots (RunRows).
+      const int tasks = static_cast<int>(std::min<size_t>(cell_runs.size(), 256));
+      return runner(stage, tasks, [&](int c) {
+        const size_t begin = cell_runs.size() * static_cast<size_t>(c) / static_cast<size_t>(tasks);
+        const size_t end =
+            cell_runs.size() * static_cast<size_t>(c + 1) / static_cast<size_t>(tasks);
+        std::vector<double> run_rows(m * d);
+        for (size_t r = begin; r < end; ++r) {
+          const int run = cell_runs[r];
+          pool.DatasetRunRows(data, run, run_rows.data());
+          for (size_t j = 0; j < m * d; ++j)
+            out[r * m * d + j] =
+                static_cast<std::remove_reference_t<decltype(out[0])>>(run_rows[j]);
+          for (size_t k = 0; k < m; ++k)
+            labels[r * m + k] = data.converged(run, pool.robots()[k]) ? 1 : 0;
+        }
+        return absl::OkStatus();
+      });
     }
-    return absl::OkStatus();
-  }));
-  absl::StatusOr<RbfSvm> svm = absl::UnknownError("");
-  ASTROCONV_RETURN_IF_ERROR(runner("pooled SVM", 1, [&](int) {
-    svm = TrainRbfSvm(rows, static_cast<int>(d), labels, params.svm);
-    return svm.status();
-  }));
+    const int chunks = static_cast<int>(std::min<size_t>(cell_list.size(), 256));
+    return runner(stage, chunks, [&](int c) {
+      const size_t begin = cell_list.size() * static_cast<size_t>(c) / static_cast<size_t>(chunks);
+      const size_t end =
+          cell_list.size() * static_cast<size_t>(c + 1) / static_cast<size_t>(chunks);
+      std::vector<Vec2> targets(static_cast<size_t>(data.robots()));
+      std::vector<Parity> parity(static_cast<size_t>(data.robots()));
+      std::vector<double> row(d);
+      for (size_t r = begin; r < end; ++r) {
+        const int run = cell_runs[static_cast<size_t>(cell_list[r] / m)];
+        const size_t k = static_cast<size_t>(cell_list[r] % m);
+        for (int id : pool.Reads(k)) {
+          targets[static_cast<size_t>(id)] = data.target(run, id);
+          parity[static_cast<size_t>(id)] = data.parity(run, id);
+        }
+        pool.Row(k, targets.data(), parity.data(), row.data());
+        for (size_t j = 0; j < d; ++j)
+          out[r * d + j] = static_cast<std::remove_reference_t<decltype(out[0])>>(row[j]);
+        labels[r] = data.converged(run, pool.robots()[k]) ? 1 : 0;
+      }
+      return absl::OkStatus();
+    });
+  };
   PooledTeacher t;
   t.scenario = data.header().scenario;
   t.set = features.options().set;
@@ -214,16 +314,52 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
   t.arms = features.options().arms;
   t.buffer_mm = features.options().collision.buffer_mm;
   t.bases = data.header().bases;
+  t.scope = params.scope;
   t.robots = pool.robots();
   t.ordered = pool.OrderedIds();
   t.training_runs = static_cast<int>(runs.size());
   t.training_checksum = data.OutcomeChecksum();
   t.rows = static_cast<int>(picked.size());
   t.seed = params.seed;
+  t.model = params.model;
+  t.dimension = static_cast<int>(d);
+  std::vector<std::uint8_t> labels;
+  if (mlp) {
+    std::vector<float> rows, vrows;
+    std::vector<std::uint8_t> vlabels;
+    ASTROCONV_RETURN_IF_ERROR(fill(fit_runs, picked, rows, labels, "pooled rows"));
+    std::vector<std::uint64_t> vcells(val_runs.size() * m);
+    std::iota(vcells.begin(), vcells.end(), std::uint64_t{0});
+    ASTROCONV_RETURN_IF_ERROR(fill(val_runs, vcells, vrows, vlabels, "validation rows"));
+    MlpParams mp = params.mlp;
+    mp.seed = params.seed;
+    absl::StatusOr<MlpFit> fit = absl::UnknownError("");
+    ASTROCONV_RETURN_IF_ERROR(runner("pooled MLP", 1, [&](int) {
+      fit = TrainMlp(rows, labels, vrows, vlabels, static_cast<int>(d), mp, params.on_epoch,
+                     params.step_runner);
+      return fit.status();
+    }));
+    t.mlp = std::move(fit->mlp);
+    t.epochs = mp.epochs;
+    t.batch = mp.batch;
+    t.learning_rate = mp.learning_rate;
+    t.best_epoch = fit->best_epoch;
+    t.validation_runs = static_cast<int>(val_runs.size());
+    const MlpEpoch& best = fit->epochs[static_cast<size_t>(fit->best_epoch - 1)];
+    t.validation_logloss = best.validation_logloss;
+    t.validation_auc = best.validation_auc;
+    return t;
+  }
+  std::vector<double> rows;
+  ASTROCONV_RETURN_IF_ERROR(fill(fit_runs, picked, rows, labels, "pooled rows"));
+  absl::StatusOr<RbfSvm> svm = absl::UnknownError("");
+  ASTROCONV_RETURN_IF_ERROR(runner("pooled SVM", 1, [&](int) {
+    svm = TrainRbfSvm(rows, static_cast<int>(d), labels, params.svm);
+    return svm.status();
+  }));
   t.sigma = params.svm.sigma;
   t.c = params.svm.c;
   t.omega1 = params.svm.omega1;
-  t.dimension = static_cast<int>(d);
   t.gamma = svm->gamma;
   t.rho = svm->rho;
   t.coef = svm->coef;
@@ -274,7 +410,7 @@ absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, cons
   }
   const size_t nz = static_cast<size_t>(data.robots());
   std::vector<double> out(runs.size() * nz, std::numeric_limits<double>::quiet_NaN());
-  const PooledNeighbourhoods pool(plane, features);
+  const PooledNeighbourhoods pool(plane, features, t.scope);
   if (pool.robots() != t.robots || pool.OrderedIds() != t.ordered ||
       pool.dimension() != t.dimension) {
     return absl::InvalidArgumentError(
@@ -282,6 +418,28 @@ absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, cons
         "teacher was trained on");
   }
   const size_t m = pool.robots().size(), d = static_cast<size_t>(t.dimension);
+  if (t.model == PooledModel::kMlp) {
+    if (t.mlp.inputs() != t.dimension)
+      return absl::InvalidArgumentError("the pooled MLP's inputs are not the rows' dimension");
+    constexpr size_t kRunsPerTask = 16;
+    const int tasks = static_cast<int>((runs.size() + kRunsPerTask - 1) / kRunsPerTask);
+    ASTROCONV_RETURN_IF_ERROR(runner("pooled decisions", tasks, [&](int task) {
+      const size_t r0 = static_cast<size_t>(task) * kRunsPerTask;
+      const size_t r1 = std::min(runs.size(), r0 + kRunsPerTask);
+      std::vector<double> q((r1 - r0) * m * d);
+      for (size_t r = r0; r < r1; ++r)
+        pool.DatasetRunRows(data, runs[r], q.data() + (r - r0) * m * d);
+      const std::vector<float> qf(q.begin(), q.end());
+      std::vector<float> logits((r1 - r0) * m);
+      t.mlp.Logits(qf.data(), logits.size(), logits.data());
+      for (size_t r = r0; r < r1; ++r) {
+        for (size_t k = 0; k < m; ++k)
+          out[r * nz + static_cast<size_t>(pool.robots()[k])] = logits[(r - r0) * m + k];
+      }
+      return absl::OkStatus();
+    }));
+    return out;
+  }
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const Eigen::Index nsv = static_cast<Eigen::Index>(t.coef.size());
   const Eigen::Map<const RowMajor> sv(t.sv.data(), nsv, static_cast<Eigen::Index>(d));
@@ -296,15 +454,8 @@ absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, cons
     const size_t r0 = static_cast<size_t>(task) * kRunsPerTask;
     const size_t r1 = std::min(runs.size(), r0 + kRunsPerTask);
     RowMajor q(static_cast<Eigen::Index>((r1 - r0) * m), static_cast<Eigen::Index>(d));
-    std::vector<Vec2> targets(nz);
-    std::vector<Parity> parity(nz);
-    for (size_t r = r0; r < r1; ++r) {
-      for (size_t u = 0; u < nz; ++u) {
-        targets[u] = data.target(runs[r], static_cast<int>(u));
-        parity[u] = data.parity(runs[r], static_cast<int>(u));
-      }
-      pool.RunRows(targets.data(), parity.data(), q.data() + (r - r0) * m * d);
-    }
+    for (size_t r = r0; r < r1; ++r)
+      pool.DatasetRunRows(data, runs[r], q.data() + (r - r0) * m * d);
     const Eigen::VectorXd q_norm = q.rowwise().squaredNorm();
     Eigen::VectorXd dec = Eigen::VectorXd::Constant(q.rows(), -t.rho);
     // Support vectors a block, one buffer reused (~q.rows() x 1024 doubles).
@@ -342,7 +493,12 @@ void PutArray(std::string& s, const std::vector<T>& v) {
 }  // namespace
 
 absl::Status SavePooledTeacher(PooledTeacher& t, const std::string& path) {
-  std::string s = kMagic;
+  const bool mlp = t.model == PooledModel::kMlp;
+  if (mlp && (t.mlp.sizes.size() < 2 || t.mlp.params.size() != Mlp::ParamCount(t.mlp.sizes)))
+    return absl::InvalidArgumentError("the pooled MLP's parameters do not match its layers");
+  // Version 1 for what version 1 can hold (its readers know no other model or scope).
+  const bool v2 = mlp || t.scope != PoolScope::kInterior;
+  std::string s = v2 ? kMagic2 : kMagic;
   auto line = [&](const char* key, const std::string& value) {
     absl::StrAppendFormat(&s, "%s %s\n", key, value);
   };
@@ -359,15 +515,34 @@ absl::Status SavePooledTeacher(PooledTeacher& t, const std::string& path) {
   line("training_checksum", t.training_checksum.empty() ? "-" : t.training_checksum);
   line("rows", absl::StrFormat("%d", t.rows));
   line("seed", absl::StrFormat("%d", t.seed));
-  line("sigma", num(t.sigma));
-  line("c", num(t.c));
-  line("omega1", num(t.omega1));
-  line("dimension", absl::StrFormat("%d", t.dimension));
-  line("gamma", num(t.gamma));
-  line("rho", num(t.rho));
-  line("layout_robots", absl::StrFormat("%d", t.bases.size()));
-  line("pooled_robots", absl::StrFormat("%d", t.robots.size()));
-  line("support_vectors", absl::StrFormat("%d", t.coef.size()));
+  if (v2) {
+    line("model", std::string(PooledModelName(t.model)));
+    line("scope", std::string(PoolScopeName(t.scope)));
+  }
+  if (mlp) {
+    line("layers", absl::StrJoin(t.mlp.sizes, ","));
+    line("epochs", absl::StrFormat("%d", t.epochs));
+    line("batch", absl::StrFormat("%d", t.batch));
+    line("learning_rate", num(t.learning_rate));
+    line("best_epoch", absl::StrFormat("%d", t.best_epoch));
+    line("validation_runs", absl::StrFormat("%d", t.validation_runs));
+    line("validation_logloss", num(t.validation_logloss));
+    line("validation_auc", num(t.validation_auc));
+    line("dimension", absl::StrFormat("%d", t.dimension));
+    line("layout_robots", absl::StrFormat("%d", t.bases.size()));
+    line("pooled_robots", absl::StrFormat("%d", t.robots.size()));
+    line("parameters", absl::StrFormat("%d", t.mlp.params.size()));
+  } else {
+    line("sigma", num(t.sigma));
+    line("c", num(t.c));
+    line("omega1", num(t.omega1));
+    line("dimension", absl::StrFormat("%d", t.dimension));
+    line("gamma", num(t.gamma));
+    line("rho", num(t.rho));
+    line("layout_robots", absl::StrFormat("%d", t.bases.size()));
+    line("pooled_robots", absl::StrFormat("%d", t.robots.size()));
+    line("support_vectors", absl::StrFormat("%d", t.coef.size()));
+  }
   s += "data\n";
   std::vector<double> bases;
   for (const Vec2& b : t.bases) bases.insert(bases.end(), {b.x, b.y});
@@ -376,8 +551,12 @@ absl::Status SavePooledTeacher(PooledTeacher& t, const std::string& path) {
   PutArray(s, bases);
   PutArray(s, robots);
   PutArray(s, ordered);
-  PutArray(s, t.coef);
-  PutArray(s, t.sv);
+  if (mlp) {
+    PutArray(s, t.mlp.params);
+  } else {
+    PutArray(s, t.coef);
+    PutArray(s, t.sv);
+  }
   Fnv1a64 h;
   h.Update(s);
   t.checksum = h.Hex();
@@ -410,9 +589,12 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   const std::string s = buf.str();
   if (s.compare(0, sizeof(kKind) - 1, kKind) != 0)
     return absl::InvalidArgumentError(absl::StrFormat("%s: not a pooled teacher", path));
-  if (s.compare(0, sizeof(kMagic) - 1, kMagic) != 0) {
+  static_assert(sizeof(kMagic) == sizeof(kMagic2));
+  const bool v2 = s.compare(0, sizeof(kMagic2) - 1, kMagic2) == 0;
+  if (!v2 && s.compare(0, sizeof(kMagic) - 1, kMagic) != 0) {
     return absl::InvalidArgumentError(absl::StrFormat(
-        "%s: a pooled teacher of another format version (this build reads version 1)", path));
+        "%s: a pooled teacher of another format version (this build reads versions 1 and 2)",
+        path));
   }
   const size_t tail = s.rfind("\nchecksum ");
   if (tail == std::string::npos || s.size() != tail + 10 + 16 + 1 || s.back() != '\n')
@@ -462,13 +644,51 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   ASTROCONV_RETURN_IF_ERROR(number("alpha_mm", t.arms.alpha_mm));
   ASTROCONV_RETURN_IF_ERROR(number("beta_mm", t.arms.beta_mm));
   ASTROCONV_RETURN_IF_ERROR(number("buffer_mm", t.buffer_mm));
-  ASTROCONV_RETURN_IF_ERROR(number("sigma", t.sigma));
-  ASTROCONV_RETURN_IF_ERROR(number("c", t.c));
-  ASTROCONV_RETURN_IF_ERROR(number("omega1", t.omega1));
-  ASTROCONV_RETURN_IF_ERROR(number("gamma", t.gamma));
-  ASTROCONV_RETURN_IF_ERROR(number("rho", t.rho));
+  long long nsv = 0, nparams = 0;
+  if (v2) {
+    ASTROCONV_ASSIGN_OR_RETURN(std::string model, get("model"));
+    ASTROCONV_ASSIGN_OR_RETURN(std::string scope, get("scope"));
+    auto m = ParsePooledModel(model);
+    auto sc = ParsePoolScope(scope);
+    if (!m.ok() || !sc.ok())
+      return absl::DataLossError(absl::StrFormat("%s: model '%s', scope '%s'", path, model, scope));
+    t.model = *m;
+    t.scope = *sc;
+  }
+  const bool mlp = t.model == PooledModel::kMlp;
+  if (mlp) {
+    ASTROCONV_ASSIGN_OR_RETURN(std::string layers, get("layers"));
+    for (absl::string_view w : absl::StrSplit(layers, ',')) {
+      int v = 0;
+      if (!absl::SimpleAtoi(w, &v) || v < 1 || v > 4096)
+        return absl::DataLossError(absl::StrFormat("%s: bad layers '%s'", path, layers));
+      t.mlp.sizes.push_back(v);
+    }
+    long long epochs, batch, best, vruns;
+    ASTROCONV_RETURN_IF_ERROR(integer("epochs", epochs));
+    ASTROCONV_RETURN_IF_ERROR(integer("batch", batch));
+    ASTROCONV_RETURN_IF_ERROR(integer("best_epoch", best));
+    ASTROCONV_RETURN_IF_ERROR(integer("validation_runs", vruns));
+    ASTROCONV_RETURN_IF_ERROR(integer("parameters", nparams));
+    ASTROCONV_RETURN_IF_ERROR(number("learning_rate", t.learning_rate));
+    ASTROCONV_RETURN_IF_ERROR(number("validation_logloss", t.validation_logloss));
+    ASTROCONV_RETURN_IF_ERROR(number("validation_auc", t.validation_auc));
+    if (epochs > 1000000 || batch > 100000000 || best > epochs || vruns > 100000000)
+      return absl::DataLossError(absl::StrFormat("%s: inconsistent training record", path));
+    t.epochs = static_cast<int>(epochs);
+    t.batch = static_cast<int>(batch);
+    t.best_epoch = static_cast<int>(best);
+    t.validation_runs = static_cast<int>(vruns);
+  } else {
+    ASTROCONV_RETURN_IF_ERROR(number("sigma", t.sigma));
+    ASTROCONV_RETURN_IF_ERROR(number("c", t.c));
+    ASTROCONV_RETURN_IF_ERROR(number("omega1", t.omega1));
+    ASTROCONV_RETURN_IF_ERROR(number("gamma", t.gamma));
+    ASTROCONV_RETURN_IF_ERROR(number("rho", t.rho));
+    ASTROCONV_RETURN_IF_ERROR(integer("support_vectors", nsv));
+  }
   ASTROCONV_ASSIGN_OR_RETURN(t.training_checksum, get("training_checksum"));
-  long long runs, rows, dim, nz, m, nsv;
+  long long runs, rows, dim, nz, m;
   std::uint64_t seed;
   ASTROCONV_RETURN_IF_ERROR(integer("training_runs", runs));
   ASTROCONV_RETURN_IF_ERROR(integer("rows", rows));
@@ -480,12 +700,16 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   ASTROCONV_RETURN_IF_ERROR(integer("dimension", dim));
   ASTROCONV_RETURN_IF_ERROR(integer("layout_robots", nz));
   ASTROCONV_RETURN_IF_ERROR(integer("pooled_robots", m));
-  ASTROCONV_RETURN_IF_ERROR(integer("support_vectors", nsv));
   const int per = t.scenario == Scenario::kGeneralized ? 3 : 2;
-  if (dim != 7 * per + (HasRingFeatures(t.set) ? 12 : 6) || m > nz || nz > 1000000 ||
-      nsv > 100000000)
+  if (dim != 7 * per + (HasRingFeatures(t.set) ? 12 : 6) + (t.scope == PoolScope::kAll ? 12 : 0) ||
+      m > nz || nz > 1000000 || nsv > 100000000)
     return absl::DataLossError(absl::StrFormat(
         "%s: inconsistent sizes (dimension %d, %d of %d robots, %d SVs)", path, dim, m, nz, nsv));
+  if (mlp && (t.mlp.sizes.size() < 2 || t.mlp.sizes.front() != dim || t.mlp.sizes.back() != 1 ||
+              static_cast<size_t>(nparams) != Mlp::ParamCount(t.mlp.sizes))) {
+    return absl::DataLossError(absl::StrFormat(
+        "%s: the MLP's layers do not fit (dimension %d, %d parameters)", path, dim, nparams));
+  }
   t.training_runs = static_cast<int>(runs);
   t.rows = static_cast<int>(rows);
   t.seed = seed;
@@ -493,7 +717,8 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   const size_t begin = data_at + 6;
   const size_t bytes = static_cast<size_t>(nz) * 2 * sizeof(double) +
                        static_cast<size_t>(m) * 8 * sizeof(std::int32_t) +
-                       static_cast<size_t>(nsv) * sizeof(double) * static_cast<size_t>(1 + dim);
+                       static_cast<size_t>(nsv) * sizeof(double) * static_cast<size_t>(1 + dim) +
+                       static_cast<size_t>(nparams) * sizeof(float);
   if (tail - begin != bytes) {
     return absl::DataLossError(
         absl::StrFormat("%s: %d bytes of data, the header says %d", path, tail - begin, bytes));
@@ -512,6 +737,7 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   take(ordered, static_cast<size_t>(m) * 7);
   take(t.coef, static_cast<size_t>(nsv));
   take(t.sv, static_cast<size_t>(nsv * dim));
+  take(t.mlp.params, static_cast<size_t>(nparams));
   for (size_t i = 0; i < static_cast<size_t>(nz); ++i)
     t.bases.push_back({bases[2 * i], bases[2 * i + 1]});
   for (std::int32_t r : robots) {
@@ -519,8 +745,11 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
       return absl::DataLossError(absl::StrFormat("%s: pooled robot %d out of range", path, r));
     t.robots.push_back(r);
   }
-  for (std::int32_t r : ordered) {
-    if (r < 0 || r >= nz)
+  for (size_t k = 0; k < ordered.size(); ++k) {
+    const std::int32_t r = ordered[k];
+    // -1: no neighbour in that direction, in a pool of all robots (never the robot itself).
+    const bool none = r == -1 && t.scope == PoolScope::kAll && k % 7 != 0;
+    if ((r < 0 || r >= nz) && !none)
       return absl::DataLossError(absl::StrFormat("%s: neighbour %d out of range", path, r));
     t.ordered.push_back(r);
   }
@@ -528,7 +757,8 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   bool finite = std::isfinite(t.rho);
   for (double v : t.coef) finite = finite && std::isfinite(v);
   for (double v : t.sv) finite = finite && std::isfinite(v);
-  if (!(t.gamma > 0.0) || !std::isfinite(t.gamma) || !(t.clip_mm > kApproachFloorMm) ||
+  for (float v : t.mlp.params) finite = finite && std::isfinite(v);
+  if ((!mlp && (!(t.gamma > 0.0) || !std::isfinite(t.gamma))) || !(t.clip_mm > kApproachFloorMm) ||
       !std::isfinite(t.clip_mm) || !finite) {
     return absl::DataLossError(absl::StrFormat(
         "%s: invalid values (gamma %g, clip %g mm, or a coefficient or feature not finite)", path,

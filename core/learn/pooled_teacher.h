@@ -11,6 +11,8 @@
 //
 // Pooled row of an interior robot (dimension 7 * per_robot + 6; per_robot 2, or 3 with parity):
 //   [dx_0, dy_0, (p_0), dx_1, dy_1, (p_1), ..., dx_6, dy_6, (p_6), a_1, ..., a_6]
+// (a pool of all robots appends [s_1, ..., s_6, n_1, ..., n_6]: neighbour j there (1) or not (0),
+// and its neighbour count / 6; see PoolScope)
 // where 0 is the robot, 1..6 its neighbours counter-clockwise from the direction nearest the
 // layout's lattice axis, d = (target - base) / (alpha + beta) (in [-1, 1]), p the parity encoding,
 // and a_j the pair's approach feature mapped from [kApproachFloorMm, clip] to [-1, 1]. With the
@@ -21,28 +23,43 @@
 #define ASTROCONV_CORE_LEARN_POOLED_TEACHER_H_
 
 #include <cstdint>
+#include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/base/parallel_runner.h"
 #include "core/data/dataset.h"
+#include "core/learn/mlp.h"
 #include "core/learn/svm_training.h"
 #include "core/model/features.h"
 #include "core/model/svm.h"
 
 namespace astroconv {
 
-// The interior robots of a plane and their pooled rows.
+// Which robots share the pooled problem: the interior ones (six neighbours, each with six), or
+// every robot whose neighbours sit one in a lattice direction each, the missing ones marked.
+// All-robot rows append, per direction slot, whether a neighbour is there and its own neighbour
+// count / 6 (12 columns); a missing neighbour's offsets (and parity) are 0 and its approach is
+// the clip's (1 once mapped).
+enum class PoolScope { kInterior, kAll };
+std::string_view PoolScopeName(PoolScope s);
+absl::StatusOr<PoolScope> ParsePoolScope(std::string_view name);
+
+// The pooled robots of a plane and their rows.
 class PooledNeighbourhoods {
  public:
   // `features` must have approach features (FeatureSet approach or ring; its pair features are
   // the approach ones).
-  PooledNeighbourhoods(const FocalPlane& plane, const FeatureBuilder& features);
+  PooledNeighbourhoods(const FocalPlane& plane, const FeatureBuilder& features,
+                       PoolScope scope = PoolScope::kInterior);
 
-  // Interior robots, ascending, and each one's neighbours in direction order.
+  // Pooled robots, ascending, and each one's neighbours in direction order (-1: no neighbour in
+  // that direction; only with PoolScope::kAll).
   const std::vector<int>& robots() const { return robots_; }
   const std::vector<int>& Ordered(size_t k) const { return ordered_[k]; }
+  PoolScope scope() const { return scope_; }
   // Every Ordered() in robots() order, 7 ids a robot (what a teacher file records).
   std::vector<int> OrderedIds() const;
   // The robots whose targets its row reads, ascending (with the ring: the neighbours' own).
@@ -52,6 +69,8 @@ class PooledNeighbourhoods {
   void Row(size_t k, const Vec2* targets, const Parity* parity, double* out) const;
   // The rows of every interior robot for one run, robots() order (robots() x dimension()).
   void RunRows(const Vec2* targets, const Parity* parity, double* out) const;
+  // RunRows of run `run` of `data` (its targets and parities).
+  void DatasetRunRows(const Dataset& data, int run, double* out) const;
 
  private:
   double Coordinate(double v) const { return v / reach_; }
@@ -60,6 +79,7 @@ class PooledNeighbourhoods {
             const std::vector<FeatureBuilder::FreePath>& paths, double* out) const;
 
   const FeatureBuilder* features_;
+  PoolScope scope_;
   std::vector<Vec2> bases_;
   double reach_;
   int per_robot_;
@@ -69,10 +89,27 @@ class PooledNeighbourhoods {
   std::vector<std::vector<int>> reads_;
 };
 
+// What learns the pooled rows: libsvm's RBF C-SVC (a sample of them: its training grows with
+// the square of the rows), or a multilayer perceptron (core/learn/mlp.h) that takes them all.
+enum class PooledModel { kSvm, kMlp };
+std::string_view PooledModelName(PooledModel m);
+absl::StatusOr<PooledModel> ParsePooledModel(std::string_view name);
+
 struct PooledTrainParams {
-  SvmParams svm;     // sigma, C, omega_1, tolerance, cache
-  int rows = 50000;  // pooled rows drawn (uniformly, without replacement) from runs x robots
+  PooledModel model = PooledModel::kSvm;
+  PoolScope scope = PoolScope::kInterior;
+  SvmParams svm;  // sigma, C, omega_1, tolerance, cache
+  MlpParams mlp;  // layers, epochs, batch, learning rate (seed: `seed`)
+  // Pooled rows drawn (uniformly, without replacement) from runs x robots; 0: all of them.
+  int rows = 50000;
   std::uint64_t seed = 1;
+  // MLP: the last runs of the training runs that pick the epoch (their rows are not fitted);
+  // 0: one in 30, at least one.
+  int validation_runs = 0;
+  // MLP: hears each epoch as it ends (may be empty; the CLI's progress lines).
+  std::function<void(int epoch, const MlpEpoch&)> on_epoch;
+  // MLP: runs the halves of each batch (a quiet runner: thousands of calls an epoch).
+  ParallelRunner step_runner = SequentialRunner;
 };
 
 struct PooledTeacher {
@@ -83,20 +120,26 @@ struct PooledTeacher {
   ParityEncoding encoding;
   ArmLengths arms;
   double buffer_mm = 0.0;
-  std::vector<Vec2> bases;   // every robot's, to check a dataset's layout
-  std::vector<int> robots;   // the interior robots it covers
-  std::vector<int> ordered;  // each one's Ordered(): 7 ids a robot, in robots' order
+  std::vector<Vec2> bases;  // every robot's, to check a dataset's layout
+  PoolScope scope = PoolScope::kInterior;
+  std::vector<int> robots;   // the robots it covers
+  std::vector<int> ordered;  // each one's Ordered(): 7 ids a robot (-1 none), in robots' order
   int training_runs = 0;
   std::string training_checksum;  // the dataset's outcome checksum
   int rows = 0;
   std::uint64_t seed = 1;
-  double sigma = 1.0, c = 1.0, omega1 = 1.0;
-  // The SVM: decision(x) = sum_k coef_k exp(-gamma |x - sv_k|^2) - rho, > 0 converges.
+  PooledModel model = PooledModel::kSvm;
   int dimension = 0;
+  // The SVM: decision(x) = sum_k coef_k exp(-gamma |x - sv_k|^2) - rho, > 0 converges.
+  double sigma = 1.0, c = 1.0, omega1 = 1.0;
   double gamma = 1.0;
   double rho = 0.0;
   std::vector<double> coef;
   std::vector<double> sv;  // coef.size() x dimension, row-major
+  // The MLP: decision(x) = its logit (log-odds of converging), > 0 converges.
+  Mlp mlp;
+  int epochs = 0, batch = 0, best_epoch = 0, validation_runs = 0;
+  double learning_rate = 0.0, validation_logloss = 0.0, validation_auc = 0.0;
 
   // FNV-1a of the file's bytes before its checksum line (set by Save and Load).
   std::string checksum;
@@ -129,10 +172,12 @@ absl::StatusOr<std::vector<double>> PooledDecisions(
     const Dataset& data, const std::vector<int>& runs, const ParallelRunner& runner);
 
 // The file (docs/LEARNING.md, "Pooled teachers"): a text header of "key value" lines, a "data"
-// line, the arrays (bases, robots, their ordered neighbourhoods, coefficients, support vectors)
-// as little-endian doubles and int32s, and a "checksum HEX" line over the bytes
-// before it. Errors: the I/O's; on Load DATA_LOSS for a checksum that does not match or a
-// truncated file, INVALID_ARGUMENT for a file that is not a pooled teacher.
+// line, the arrays (bases, robots, their ordered neighbourhoods, then the SVM's coefficients and
+// support vectors as little-endian doubles, or the MLP's parameters as little-endian floats),
+// and a "checksum HEX" line over the bytes before it. Format version 1 holds an SVM of the
+// interior robots (what its readers know); version 2 adds the "model" and "scope" keys. Errors: the
+// I/O's; on Load DATA_LOSS for a checksum that does not match or a truncated file, INVALID_ARGUMENT
+// for a file that is not a pooled teacher.
 absl::Status SavePooledTeacher(PooledTeacher& teacher, const std::string& path);
 absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path);
 // Whether `path` starts like a pooled teacher file (for commands that take bundles or pools).

@@ -94,6 +94,61 @@ TEST(PooledNeighbourhoods, RowsOnConstructedGeometry) {
   }
 }
 
+TEST(PooledNeighbourhoods, AllRobotsMarkTheirMissingNeighbours) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(37);
+  const FeatureBuilder features(plane, false, {}, Approach(2.0));
+  const PooledNeighbourhoods interior(plane, features);
+  const PooledNeighbourhoods pool(plane, features, PoolScope::kAll);
+  ASSERT_EQ(pool.robots().size(), 37u);
+  EXPECT_EQ(pool.scope(), PoolScope::kAll);
+  const size_t d = 7 * 2 + 6 + 12;
+  ASSERT_EQ(pool.dimension(), static_cast<int>(d));
+  std::vector<Vec2> targets;
+  std::vector<Parity> parity(37, Parity::kClockwise);
+  for (int i = 0; i < plane.robot_count(); ++i)
+    targets.push_back(plane.robot(i).base + Vec2{3.0 * (i % 3), -2.0 * (i % 5)});
+  std::vector<double> all(37 * d);
+  pool.RunRows(targets.data(), parity.data(), all.data());
+  std::vector<double> inner(interior.robots().size() * 20);
+  interior.RunRows(targets.data(), parity.data(), inner.data());
+  int missing = 0;
+  for (size_t k = 0; k < 37; ++k) {
+    const int i = pool.robots()[k];
+    EXPECT_EQ(i, static_cast<int>(k));
+    const std::vector<int>& o = pool.Ordered(k);
+    const double* row = &all[k * d];
+    std::vector<double> one(d);
+    pool.Row(k, targets.data(), parity.data(), one.data());
+    for (size_t f = 0; f < d; ++f) EXPECT_EQ(one[f], row[f]) << "robot " << i << " feature " << f;
+    int present = 0;
+    for (size_t j = 1; j < 7; ++j) {
+      const bool there = o[j] >= 0;
+      present += there ? 1 : 0;
+      EXPECT_EQ(row[20 + j - 1], there ? 1.0 : 0.0);
+      if (!there) {
+        ++missing;
+        EXPECT_EQ(row[2 * j], 0.0);
+        EXPECT_EQ(row[2 * j + 1], 0.0);
+        EXPECT_EQ(row[14 + j - 1], 1.0);  // the clip's approach, mapped
+        EXPECT_EQ(row[26 + j - 1], 0.0);
+      } else {
+        EXPECT_DOUBLE_EQ(row[26 + j - 1],
+                         static_cast<double>(features.Neighbourhood(o[j]).size() - 1) / 6.0);
+      }
+    }
+    EXPECT_EQ(present + 1, static_cast<int>(features.Neighbourhood(i).size())) << "robot " << i;
+    // An interior robot's row begins with its interior row.
+    for (size_t m = 0; m < interior.robots().size(); ++m) {
+      if (interior.robots()[m] != i) continue;
+      EXPECT_EQ(interior.Ordered(m), o);
+      for (size_t f = 0; f < 20; ++f) EXPECT_EQ(row[f], inner[m * 20 + f]);
+      for (size_t f = 20; f < 26; ++f) EXPECT_EQ(row[f], 1.0);
+    }
+  }
+  // The outer ring's 18 robots miss 3 or 2 neighbours: 6 x 3 + 12 x 2.
+  EXPECT_EQ(missing, 42);
+}
+
 TEST(PooledNeighbourhoods, RingRowsAddEachNeighboursClosestApproachToItsOthers) {
   const FocalPlane plane = *FocalPlane::Hexagonal(37);
   FeatureOptions o = Approach(1.0);
@@ -194,6 +249,101 @@ TEST(PooledTeacher, LearnsASharedRuleAndItsDecisionsAreTheKernelSum) {
   EXPECT_GE(right, static_cast<int>(0.9 * total)) << right << " of " << total;
 }
 
+TEST(PooledTeacher, AnMlpLearnsTheSharedRuleFromEveryRowAndRoundTrips) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(37);
+  const FeatureBuilder features(plane, false, {}, Approach(2.0));
+  const Dataset train = SharedRuleDataset(plane, 300, 1);
+  std::vector<int> runs(300);
+  for (int r = 0; r < 300; ++r) runs[static_cast<size_t>(r)] = r;
+  PooledTrainParams p;
+  p.model = PooledModel::kMlp;
+  p.rows = 0;  // every cell of the fitted runs
+  p.validation_runs = 30;
+  p.mlp.hidden = {32, 16};
+  p.mlp.epochs = 30;
+  p.mlp.batch = 32;
+  p.mlp.learning_rate = 5e-3;
+  auto t = TrainPooledTeacher(train, plane, features, runs, p, SequentialRunner);
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_EQ(t->model, PooledModel::kMlp);
+  EXPECT_EQ(t->rows, 270 * 7);  // the last 30 runs validate
+  EXPECT_EQ(t->validation_runs, 30);
+  EXPECT_EQ(t->training_runs, 300);
+  EXPECT_EQ(t->mlp.sizes, (std::vector<int>{20, 32, 16, 1}));
+  EXPECT_TRUE(t->coef.empty());
+  EXPECT_GT(t->validation_auc, 0.9);
+
+  const Dataset test = SharedRuleDataset(plane, 40, 2);
+  std::vector<int> test_runs(40);
+  for (int r = 0; r < 40; ++r) test_runs[static_cast<size_t>(r)] = r;
+  auto dec = PooledDecisions(*t, plane, features, test, test_runs, SequentialRunner);
+  ASSERT_TRUE(dec.ok()) << dec.status();
+  const PooledNeighbourhoods pool(plane, features);
+  const size_t nz = static_cast<size_t>(plane.robot_count());
+  int right = 0, total = 0;
+  for (size_t k = 0; k < test_runs.size(); ++k) {
+    std::vector<double> rows(pool.robots().size() * 20);
+    pool.DatasetRunRows(test, test_runs[k], rows.data());
+    for (size_t m = 0; m < pool.robots().size(); ++m) {
+      const int i = pool.robots()[m];
+      const std::vector<float> rowf(rows.begin() + static_cast<std::ptrdiff_t>(m * 20),
+                                    rows.begin() + static_cast<std::ptrdiff_t>((m + 1) * 20));
+      float want = 0.0f;
+      t->mlp.Logits(rowf.data(), 1, &want);
+      const double got = (*dec)[k * nz + static_cast<size_t>(i)];
+      // The logit of the row (a matrix product of 16 runs' rows rounds apart from one row's).
+      EXPECT_NEAR(got, want, 1e-5 * (1.0 + std::abs(want)));
+      right += (got > 0) == test.converged(test_runs[k], i) ? 1 : 0;
+      ++total;
+    }
+  }
+  EXPECT_GE(right, static_cast<int>(0.9 * total)) << right << " of " << total;
+
+  const std::string dir = testing::TempDir("pooled-mlp");
+  const std::string path = dir + "/mlp.pool";
+  ASSERT_TRUE(SavePooledTeacher(*t, path).ok());
+  EXPECT_TRUE(IsPooledTeacherFile(path));
+  auto back = LoadPooledTeacher(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->model, PooledModel::kMlp);
+  EXPECT_EQ(back->checksum, t->checksum);
+  EXPECT_EQ(back->mlp.sizes, t->mlp.sizes);
+  EXPECT_EQ(back->mlp.params, t->mlp.params);
+  EXPECT_EQ(back->best_epoch, t->best_epoch);
+  EXPECT_EQ(back->epochs, 30);
+  EXPECT_EQ(back->batch, 32);
+  EXPECT_EQ(back->learning_rate, 5e-3);
+  EXPECT_EQ(back->validation_logloss, t->validation_logloss);
+  EXPECT_EQ(back->ordered, t->ordered);
+  auto dec2 = PooledDecisions(*back, plane, features, test, test_runs, SequentialRunner);
+  ASSERT_TRUE(dec2.ok()) << dec2.status();
+  for (size_t i = 0; i < dec->size(); ++i) {
+    if (std::isnan((*dec)[i])) {
+      EXPECT_TRUE(std::isnan((*dec2)[i]));
+    } else {
+      EXPECT_EQ((*dec2)[i], (*dec)[i]);
+    }
+  }
+  std::string bytes;
+  {
+    std::ifstream f(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(f), {});
+  }
+  EXPECT_EQ(bytes.rfind("astroconv-pooled-teacher 2\n", 0), 0u);
+  std::string flipped = bytes;
+  flipped[bytes.size() - 30] ^= 0x01;  // a parameter's byte
+  const std::string damaged = dir + "/flipped.pool";
+  std::ofstream(damaged, std::ios::binary) << flipped;
+  EXPECT_EQ(LoadPooledTeacher(damaged).status().code(), absl::StatusCode::kDataLoss);
+  // Fewer than two runs leave none to validate; validation runs that leave none to fit.
+  p.validation_runs = 300;
+  EXPECT_EQ(TrainPooledTeacher(train, plane, features, runs, p, SequentialRunner).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  p.validation_runs = 0;
+  EXPECT_EQ(TrainPooledTeacher(train, plane, features, {0}, p, SequentialRunner).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 TEST(PooledTeacher, RefusesWhatItCannotPool) {
   const FocalPlane plane = *FocalPlane::Hexagonal(37);
   const Dataset d = SharedRuleDataset(plane, 20, 1);
@@ -280,7 +430,7 @@ TEST(PooledTeacher, FileRoundTripsAndRefusesDamage) {
       LoadPooledTeacher(write("short.pool", bytes.substr(0, bytes.size() - 40))).status().code(),
       absl::StatusCode::kDataLoss);
   std::string v2 = bytes;
-  v2[std::string("astroconv-pooled-teacher ").size()] = '2';
+  v2[std::string("astroconv-pooled-teacher ").size()] = '3';
   const std::string newer = write("newer.pool", v2);
   EXPECT_TRUE(IsPooledTeacherFile(newer));
   auto refused = LoadPooledTeacher(newer);

@@ -1,0 +1,65 @@
+// A small multilayer perceptron for binary outcomes (issue 14: the pooled teacher that sees every
+// pooled row; docs/LEARNING.md, "Pooled teachers"). ReLU hidden layers, one logit out, fitted by
+// minibatch Adam on the log-loss with a cosine learning-rate decay; the epoch with the least
+// validation log-loss is kept. Single precision, deterministic for a seed on one
+// build (Eigen's matrix products may round differently on another instruction set).
+#ifndef ASTROCONV_CORE_LEARN_MLP_H_
+#define ASTROCONV_CORE_LEARN_MLP_H_
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/base/parallel_runner.h"
+
+namespace astroconv {
+
+struct Mlp {
+  // Layer widths, input first, 1 last.
+  std::vector<int> sizes;
+  // Per layer k: W_k (sizes[k] x sizes[k+1], row-major), then b_k (sizes[k+1]).
+  std::vector<float> params;
+
+  int inputs() const { return sizes.empty() ? 0 : sizes.front(); }
+  // The parameters a layout of `sizes` has.
+  static size_t ParamCount(const std::vector<int>& sizes);
+  // Logits of n rows (n x inputs(), row-major) into out[0..n).
+  void Logits(const float* rows, size_t n, float* out) const;
+};
+
+struct MlpParams {
+  std::vector<int> hidden = {128, 128, 64};
+  int epochs = 8;
+  int batch = 1024;
+  double learning_rate = 2e-3;
+  std::uint64_t seed = 1;
+};
+
+struct MlpEpoch {
+  double seconds = 0.0;
+  double validation_logloss = 0.0;
+  double validation_auc = 0.0;
+};
+
+struct MlpFit {
+  Mlp mlp;
+  std::vector<MlpEpoch> epochs;
+  int best_epoch = 0;  // 1-based
+};
+
+// Fits on n rows of `inputs` features (row-major) with 0/1 labels; validation rows pick the
+// epoch. `on_epoch` (may be empty) hears each epoch as it ends; `runner` computes the two halves
+// of each batch (the same result on one thread or two). Errors: INVALID_ARGUMENT for
+// empty training or validation sets, sizes that do not match, or parameters out of range.
+absl::StatusOr<MlpFit> TrainMlp(const std::vector<float>& rows,
+                                const std::vector<std::uint8_t>& labels,
+                                const std::vector<float>& validation_rows,
+                                const std::vector<std::uint8_t>& validation_labels, int inputs,
+                                const MlpParams& params,
+                                const std::function<void(int, const MlpEpoch&)>& on_epoch,
+                                const ParallelRunner& runner = SequentialRunner);
+
+}  // namespace astroconv
+
+#endif  // ASTROCONV_CORE_LEARN_MLP_H_
