@@ -1,0 +1,130 @@
+#!/usr/bin/env python3
+"""Issue 14 probe: can a served-size RBF model follow the pooled MLP teacher? For a few robots,
+an RBF expansion on M centres (the first M fit runs; least squares with a ridge of LAMBDA x the
+mean diagonal, an unpenalized intercept) is fitted to the teacher's logits (clipped to [-8, 8])
+on T fit runs, and its correlation with the teacher's logits on held-out runs is reported: the
+best a per-robot model of that many support vectors can do with the teacher's own features
+(the pooled rows), far more fit runs than a student's and no outcomes needed. --ard scales each
+feature by the RMS of the teacher's gradient along it (its importance) over the fit rows.
+--noise instead: the swarm rate's r on the held-out runs of a student whose logits were the
+teacher's plus independent Gaussian noise, at correlations 0.85, 0.90 and 0.95 with the teacher
+(each robot's sigmoid refitted on the outcomes): what correlation r 0.75 asks for.
+Usage: scripts/probes/student_capacity.py POOL FIT.npy HELDOUT.npy HELDOUT_DEC.csv
+  [--fit-runs T] [--centres M] [--sigma S] [--lam L] [--ard] [--robots 0,5,...]
+(POOL an all-robot MLP pool, astroconv pool train --model mlp --robots all; FIT.npy and
+HELDOUT.npy from astroconv pool export --robots all; HELDOUT_DEC.csv from astroconv pool
+decisions POOL on the held-out runs.)"""
+import argparse
+
+import numpy as np
+
+ap = argparse.ArgumentParser()
+for name in ("pool", "fit", "heldout", "heldout_dec"):
+    ap.add_argument(name)
+ap.add_argument("--fit-runs", type=int, default=4500)
+ap.add_argument("--centres", type=int, default=1100)
+ap.add_argument("--sigma", type=float, default=2.4)
+ap.add_argument("--lam", type=float, default=1e-5)
+ap.add_argument("--ard", action="store_true")
+ap.add_argument("--robots", default="0,5,40,100,200,300,400,450,480,486")
+ap.add_argument("--noise", action="store_true")
+args = ap.parse_args()
+
+if args.noise:
+    dec = np.genfromtxt(args.heldout_dec, delimiter=",", skip_header=1)
+    runs, nz = int(dec[:, 0].max()) + 1, int(dec[:, 1].max()) + 1
+    t, y = dec[:, 2].reshape(runs, nz), dec[:, 3].reshape(runs, nz)
+
+    def rate_r(s):
+        p = np.zeros_like(s)
+        for i in range(nz):  # a sigmoid a s + b per robot by Newton's method on the log-loss
+            x, yy, a, b = s[:, i], y[:, i], 1.0, 0.0
+            for _ in range(30):
+                q = 1 / (1 + np.exp(-np.clip(a * x + b, -30, 30)))
+                g = np.array([((q - yy) * x).sum(), (q - yy).sum()])
+                w = q * (1 - q) + 1e-9
+                hm = np.array([[(w * x * x).sum(), (w * x).sum()], [(w * x).sum(), w.sum()]])
+                step = np.linalg.solve(hm + 1e-6 * np.eye(2), g)
+                a, b = a - step[0], b - step[1]
+            p[:, i] = 1 / (1 + np.exp(-np.clip(a * x + b, -30, 30)))
+        return np.corrcoef(p.mean(1), y.mean(1))[0, 1]
+
+    rng = np.random.default_rng(1)
+    print("the teacher: r %.3f" % rate_r(t))
+    for c in (0.85, 0.90, 0.95):
+        noisy = t + rng.standard_normal(t.shape) * t.std(0) * np.sqrt(1 / c ** 2 - 1)
+        print("correlation %.2f with the teacher: r %.3f" % (c, rate_r(noisy)))
+    raise SystemExit(0)
+
+# The MLP from the pool file (format version 2: header, data, bases, robots, ordered, params).
+s = open(args.pool, "rb").read()
+at = s.index(b"\ndata\n")
+kv = dict(line.split(" ", 1) for line in s[:at].decode().split("\n")[1:])
+assert kv["model"] == "mlp" and kv["scope"] == "all", "an all-robot MLP pool"
+sizes = [int(v) for v in kv["layers"].split(",")]
+nz, m, npar = int(kv["layout_robots"]), int(kv["pooled_robots"]), int(kv["parameters"])
+off = at + 6 + nz * 16 + m * 8 * 4
+P = np.frombuffer(s[off:off + npar * 4], dtype="<f4").astype(np.float64)
+W, B = [], []
+k = 0
+for a, b in zip(sizes[:-1], sizes[1:]):
+    W.append(P[k:k + a * b].reshape(a, b))
+    k += a * b
+    B.append(P[k:k + b])
+    k += b
+
+
+def logit_and_gradient(X):
+    h, masks = X, []
+    for j in range(len(W)):
+        z = h @ W[j] + B[j]
+        if j < len(W) - 1:
+            masks.append(z > 0)
+            h = np.maximum(z, 0)
+        else:
+            h = z
+    g = np.ones((len(X), 1))
+    for j in range(len(W) - 1, -1, -1):
+        g = g @ W[j].T
+        if j > 0:
+            g = g * masks[j - 1]
+    return h[:, 0], g
+
+
+def kernel(A, C, gamma):
+    d = (A * A).sum(1)[:, None] + (C * C).sum(1)[None, :] - 2 * A @ C.T
+    return np.exp(-gamma * np.maximum(d, 0))
+
+
+F = np.load(args.fit, mmap_mode="r")
+H = np.load(args.heldout)
+d = F.shape[1] - 3
+Xh = H[:, 3:].reshape(-1, nz, d).astype(np.float64)
+dec = np.genfromtxt(args.heldout_dec, delimiter=",", skip_header=1)
+th = np.full((len(Xh), nz), np.nan)
+th[dec[:, 0].astype(int), dec[:, 1].astype(int)] = dec[:, 2]
+T, M, gamma = args.fit_runs, args.centres, 1 / (2 * args.sigma ** 2)
+corr = []
+for i in [int(r) for r in args.robots.split(",")]:
+    X = np.asarray(F[i:T * nz:nz, 3:], dtype=np.float64)  # robot i's rows of the first T runs
+    y, g = logit_and_gradient(X)
+    w = np.ones(d)
+    if args.ard:
+        w = np.sqrt((g ** 2).mean(0))
+        w /= w.mean()
+    y = np.clip(y, -8, 8)
+    Xw = X * w
+    C = Xw[:M]
+    G, h = np.zeros((M + 1, M + 1)), np.zeros(M + 1)
+    for a in range(0, T, 5000):
+        A = np.hstack([kernel(Xw[a:a + 5000], C, gamma), np.ones((len(Xw[a:a + 5000]), 1))])
+        G += A.T @ A
+        h += A.T @ y[a:a + 5000]
+    R = args.lam * np.trace(G) / M * np.eye(M + 1)
+    R[M, M] = 0
+    coef = np.linalg.solve(G + R, h)
+    pred = np.hstack([kernel(Xh[:, i] * w, C, gamma), np.ones((len(Xh), 1))]) @ coef
+    corr.append(np.corrcoef(pred, th[:, i])[0, 1])
+print("fit runs %d, centres %d, sigma %g, lambda %g%s: correlation with the teacher %.3f "
+      "(robots: %s)" % (T, M, args.sigma, args.lam, ", ARD" if args.ard else "", np.mean(corr),
+                        " ".join("%.3f" % c for c in corr)))
