@@ -702,7 +702,7 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   ASTROCONV_RETURN_IF_ERROR(integer("pooled_robots", m));
   const int per = t.scenario == Scenario::kGeneralized ? 3 : 2;
   if (dim != 7 * per + (HasRingFeatures(t.set) ? 12 : 6) + (t.scope == PoolScope::kAll ? 12 : 0) ||
-      m > nz || nz > 1000000 || nsv > 100000000)
+      m > nz || nz > 1000000 || nsv > 100000000 || nparams > 100000000)
     return absl::DataLossError(absl::StrFormat(
         "%s: inconsistent sizes (dimension %d, %d of %d robots, %d SVs)", path, dim, m, nz, nsv));
   if (mlp && (t.mlp.sizes.size() < 2 || t.mlp.sizes.front() != dim || t.mlp.sizes.back() != 1 ||
