@@ -5,7 +5,8 @@ mean diagonal, an unpenalized intercept) is fitted to the teacher's logits (clip
 on T fit runs, and its correlation with the teacher's logits on held-out runs is reported: the
 best a per-robot model of that many support vectors can do with the teacher's own features
 (the pooled rows), far more fit runs than a student's and no outcomes needed. --ard scales each
-feature by the RMS of the teacher's gradient along it (its importance) over the fit rows.
+feature by the RMS of the teacher's gradient along it (its importance) over the fit rows;
+--pow2 makes that one weight per source rounded to a power of two. Constrained rows only.
 --noise instead: the swarm rate's r on the held-out runs of a student whose logits were the
 teacher's plus independent Gaussian noise, at correlations 0.85, 0.90 and 0.95 with the teacher
 (each robot's sigmoid refitted on the outcomes): what correlation r 0.75 asks for.
@@ -26,6 +27,9 @@ ap.add_argument("--centres", type=int, default=1100)
 ap.add_argument("--sigma", type=float, default=2.4)
 ap.add_argument("--lam", type=float, default=1e-5)
 ap.add_argument("--ard", action="store_true")
+ap.add_argument("--pow2", action="store_true",
+                help="with --ard: one weight a source (a robot's dx, dy together; a pair's "
+                "approach), rounded to a power of two (what the evaluator's exact sums allow)")
 ap.add_argument("--robots", default="0,5,40,100,200,300,400,450,480,486")
 ap.add_argument("--noise", action="store_true")
 args = ap.parse_args()
@@ -111,7 +115,12 @@ for i in [int(r) for r in args.robots.split(",")]:
     w = np.ones(d)
     if args.ard:
         w = np.sqrt((g ** 2).mean(0))
+        if args.pow2:  # the seven robots' (dx, dy) and the six approaches; the rest is constant
+            for j in range(7):
+                w[2 * j:2 * j + 2] = np.sqrt((w[2 * j:2 * j + 2] ** 2).mean())
         w /= w.mean()
+        if args.pow2:
+            w = 2.0 ** np.round(np.log2(np.maximum(w, 1e-6)))
     y = np.clip(y, -8, 8)
     Xw = X * w
     C = Xw[:M]
@@ -125,6 +134,7 @@ for i in [int(r) for r in args.robots.split(",")]:
     coef = np.linalg.solve(G + R, h)
     pred = np.hstack([kernel(Xh[:, i] * w, C, gamma), np.ones((len(Xh), 1))]) @ coef
     corr.append(np.corrcoef(pred, th[:, i])[0, 1])
+how = (", ARD, powers of two" if args.pow2 else ", ARD") if args.ard else ""
 print("fit runs %d, centres %d, sigma %g, lambda %g%s: correlation with the teacher %.3f "
-      "(robots: %s)" % (T, M, args.sigma, args.lam, ", ARD" if args.ard else "", np.mean(corr),
+      "(robots: %s)" % (T, M, args.sigma, args.lam, how, np.mean(corr),
                         " ".join("%.3f" % c for c in corr)))
