@@ -1,8 +1,9 @@
 // A small multilayer perceptron for binary outcomes (issue 14: the pooled teacher that sees every
 // pooled row; docs/LEARNING.md, "Pooled teachers"). ReLU hidden layers, one logit out, fitted by
 // minibatch Adam on the log-loss with a cosine learning-rate decay; the epoch with the least
-// validation log-loss is kept. Single precision, deterministic for a seed on one
-// build (Eigen's matrix products may round differently on another instruction set).
+// validation log-loss is kept. Single precision, deterministic for a seed on one machine
+// (Eigen sizes its matrix products' blocks by the CPU's caches, so another CPU may round
+// differently).
 #ifndef ASTROCONV_CORE_LEARN_MLP_H_
 #define ASTROCONV_CORE_LEARN_MLP_H_
 
