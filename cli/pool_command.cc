@@ -5,10 +5,9 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "absl/strings/str_split.h"
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "cli/parallel.h"
@@ -78,14 +77,10 @@ absl::Status Train(const std::vector<std::string>& args) {
   p.rows = static_cast<int>(rows);
   if (mlp) {
     if (flags.Has("layers")) {
-      p.mlp.hidden.clear();
-      for (absl::string_view w : absl::StrSplit(flags.Get("layers"), ',')) {
-        int v = 0;
-        if (!absl::SimpleAtoi(w, &v) || v < 1 || v > 4096)
-          return absl::InvalidArgumentError(absl::StrFormat(
-              "--layers: '%s' is not a list of widths in [1, 4096]", flags.Get("layers")));
-        p.mlp.hidden.push_back(v);
-      }
+      auto widths = ParseMlpWidths(flags.Get("layers"));
+      if (!widths.ok())
+        return absl::InvalidArgumentError(absl::StrCat("--layers: ", widths.status().message()));
+      p.mlp.hidden = *std::move(widths);
     }
     ASTROCONV_ASSIGN_OR_RETURN(auto epochs, flags.Int("epochs", 8, 1, 1000));
     ASTROCONV_ASSIGN_OR_RETURN(auto batch, flags.Int("batch", 1024, 1, 1'000'000));
@@ -116,9 +111,7 @@ absl::Status Train(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
   const Dataset& data = *input.data;
   ASTROCONV_ASSIGN_OR_RETURN(auto first_runs, flags.Int("first-runs", data.runs(), 1, data.runs()));
-  std::vector<int> runs;
-  for (int r = 0; r < first_runs; ++r)
-    if (data.done(r)) runs.push_back(r);
+  const std::vector<int> runs = data.CompleteRuns(static_cast<int>(first_runs));
   SilenceLibsvm();
   ASTROCONV_ASSIGN_OR_RETURN(PooledTeacher t,
                              TrainPooledTeacher(data, *input.plane, *input.features, runs, p,
@@ -199,9 +192,7 @@ absl::Status Decisions(const std::vector<std::string>& args) {
   ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
   const Dataset& data = *input.data;
   const FeatureBuilder features = PooledFeatureBuilder(t, *input.plane, input.feature_options);
-  std::vector<int> runs;
-  for (int r = 0; r < data.runs(); ++r)
-    if (data.done(r)) runs.push_back(r);
+  const std::vector<int> runs = data.CompleteRuns();
   ASTROCONV_ASSIGN_OR_RETURN(auto dec,
                              PooledDecisions(t, *input.plane, features, data, runs,
                                              ProgressRunner(threads, !flags.Has("quiet"))));
@@ -250,9 +241,7 @@ absl::Status Export(const std::vector<std::string>& args) {
                              ParsePoolScope(flags.Get("robots", "interior")));
   const PooledNeighbourhoods pool(*input.plane, *input.features, scope);
   if (pool.robots().empty()) return absl::InvalidArgumentError("the layout has no robot to pool");
-  std::vector<int> runs;
-  for (int r = 0; r < first_runs; ++r)
-    if (data.done(r)) runs.push_back(r);
+  const std::vector<int> runs = data.CompleteRuns(static_cast<int>(first_runs));
   const size_t m = pool.robots().size();
   const size_t d = static_cast<size_t>(pool.dimension());
   const size_t cols = 3 + d;

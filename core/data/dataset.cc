@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -652,6 +653,14 @@ int Dataset::completed_runs() const {
   int n = 0;
   for (std::uint8_t d : done_) n += d;
   return n;
+}
+
+std::vector<int> Dataset::CompleteRuns(int limit) const {
+  const int end = limit < 0 ? runs() : std::min(limit, runs());
+  std::vector<int> complete;
+  for (int r = 0; r < end; ++r)
+    if (done(r)) complete.push_back(r);
+  return complete;
 }
 
 const RunRecord Dataset::Run(int run) const {

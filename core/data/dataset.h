@@ -111,6 +111,8 @@ class Dataset {
   int robots() const { return header_.robots(); }
   bool done(int run) const { return done_[static_cast<size_t>(run)] != 0; }
   int completed_runs() const;
+  // The complete runs among the first `limit` (all runs when limit < 0 or beyond them), ascending.
+  std::vector<int> CompleteRuns(int limit = -1) const;
 
   Vec2 target(int run, int robot) const { return targets_[Index(run, robot)]; }
   Parity parity(int run, int robot) const {

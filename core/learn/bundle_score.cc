@@ -73,9 +73,7 @@ absl::StatusOr<BundleScore> ScoreBundle(const FastEvaluator& evaluator, const Da
   const ModelBundle& b = evaluator.bundle();
   const int n = b.robots();
   ASTROCONV_RETURN_IF_ERROR(CheckSameLayout(b, heldout, "the held-out runs"));
-  std::vector<int> runs;
-  for (int r = 0; r < heldout.runs(); ++r)
-    if (heldout.done(r)) runs.push_back(r);
+  const std::vector<int> runs = heldout.CompleteRuns();
   if (runs.empty()) return absl::InvalidArgumentError("the held-out dataset has no complete run");
 
   const size_t nz = static_cast<size_t>(n);

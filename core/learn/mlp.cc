@@ -10,7 +10,9 @@
 #include <random>
 
 #include "absl/status/status.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "core/base/status_macros.h"
 #include "core/learn/metrics.h"
 
@@ -41,6 +43,21 @@ Offsets LayerOffsets(const std::vector<int>& sizes) {
   return o;
 }
 
+// The forward pass: acts[0] holds the input rows; acts[k + 1] gets layer k's output (ReLU but
+// for the last, the logits).
+void Forward(const Mlp& mlp, const Offsets& o, std::vector<Matrix>& acts) {
+  const std::vector<int>& sizes = mlp.sizes;
+  const size_t layers = sizes.size() - 1;
+  acts.resize(layers + 1);
+  for (size_t k = 0; k < layers; ++k) {
+    const ConstMatrixMap w(mlp.params.data() + o.w[k], sizes[k], sizes[k + 1]);
+    const ConstVectorMap bias(mlp.params.data() + o.b[k], sizes[k + 1]);
+    acts[k + 1].noalias() = acts[k] * w;
+    acts[k + 1].rowwise() += bias;
+    if (k + 1 < layers) acts[k + 1] = acts[k + 1].cwiseMax(0.0f);
+  }
+}
+
 // log(1 + e^z) - y z, without overflow.
 double LogLoss(float z, std::uint8_t y) {
   const double zd = z;
@@ -48,6 +65,19 @@ double LogLoss(float z, std::uint8_t y) {
 }
 
 }  // namespace
+
+absl::StatusOr<std::vector<int>> ParseMlpWidths(std::string_view text) {
+  std::vector<int> widths;
+  for (absl::string_view w : absl::StrSplit(absl::string_view(text.data(), text.size()), ',')) {
+    int v = 0;
+    if (!absl::SimpleAtoi(w, &v) || v < 1 || v > kMaxMlpWidth) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("'%s' is not a list of widths in [1, %d]", text, kMaxMlpWidth));
+    }
+    widths.push_back(v);
+  }
+  return widths;
+}
 
 size_t Mlp::ParamCount(const std::vector<int>& sizes) {
   size_t n = 0;
@@ -58,23 +88,13 @@ size_t Mlp::ParamCount(const std::vector<int>& sizes) {
 
 void Mlp::Logits(const float* rows, size_t n, float* out) const {
   const Offsets o = LayerOffsets(sizes);
-  const size_t layers = sizes.size() - 1;
   constexpr size_t kChunk = 4096;
-  Matrix h, z;
+  std::vector<Matrix> acts(1);
   for (size_t r0 = 0; r0 < n; r0 += kChunk) {
     const auto b = static_cast<Eigen::Index>(std::min(kChunk, n - r0));
-    h = ConstMatrixMap(rows + r0 * static_cast<size_t>(sizes[0]), b, sizes[0]);
-    for (size_t k = 0; k < layers; ++k) {
-      const ConstMatrixMap w(params.data() + o.w[k], sizes[k], sizes[k + 1]);
-      const ConstVectorMap bias(params.data() + o.b[k], sizes[k + 1]);
-      z.noalias() = h * w;
-      z.rowwise() += bias;
-      if (k + 1 < layers) {
-        h = z.cwiseMax(0.0f);
-      } else {
-        for (Eigen::Index i = 0; i < b; ++i) out[r0 + static_cast<size_t>(i)] = z(i, 0);
-      }
-    }
+    acts[0] = ConstMatrixMap(rows + r0 * static_cast<size_t>(sizes[0]), b, sizes[0]);
+    Forward(*this, o, acts);
+    for (Eigen::Index i = 0; i < b; ++i) out[r0 + static_cast<size_t>(i)] = acts.back()(i, 0);
   }
 }
 
@@ -96,8 +116,11 @@ absl::StatusOr<MlpFit> TrainMlp(const std::vector<float>& rows,
       !std::isfinite(p.learning_rate))
     return absl::InvalidArgumentError(
         "an MLP needs >= 1 hidden layer, >= 1 epoch, a batch >= 1 and a positive learning rate");
-  for (int h : p.hidden)
-    if (h < 1 || h > 4096) return absl::InvalidArgumentError("hidden widths must be in [1, 4096]");
+  for (int h : p.hidden) {
+    if (h < 1 || h > kMaxMlpWidth)
+      return absl::InvalidArgumentError(
+          absl::StrFormat("hidden widths must be in [1, %d]", kMaxMlpWidth));
+  }
 
   MlpFit fit;
   Mlp& mlp = fit.mlp;
@@ -148,13 +171,7 @@ absl::StatusOr<MlpFit> TrainMlp(const std::vector<float>& rows,
     x.resize(count, inputs);
     for (size_t i = begin; i < end; ++i)
       x.row(static_cast<Eigen::Index>(i - begin)) = ConstVectorMap(&rows[idx[i] * d], inputs);
-    for (size_t k = 0; k < layers; ++k) {
-      const ConstMatrixMap w(mlp.params.data() + o.w[k], sizes[k], sizes[k + 1]);
-      const ConstVectorMap bias(mlp.params.data() + o.b[k], sizes[k + 1]);
-      part.acts[k + 1].noalias() = part.acts[k] * w;
-      part.acts[k + 1].rowwise() += bias;
-      if (k + 1 < layers) part.acts[k + 1] = part.acts[k + 1].cwiseMax(0.0f);
-    }
+    Forward(mlp, o, part.acts);
     // d loss / d logit = sigmoid(z) - y, averaged over the whole batch.
     Matrix& g = part.g;
     g.resize(count, 1);

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string_view>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -28,6 +29,11 @@ struct Mlp {
   // Logits of n rows (n x inputs(), row-major) into out[0..n).
   void Logits(const float* rows, size_t n, float* out) const;
 };
+
+// Layer widths written "128,128,64": each in [1, kMaxMlpWidth]. Error: INVALID_ARGUMENT
+// "'TEXT' is not a list of widths in [1, 4096]".
+inline constexpr int kMaxMlpWidth = 4096;
+absl::StatusOr<std::vector<int>> ParseMlpWidths(std::string_view text);
 
 struct MlpParams {
   std::vector<int> hidden = {128, 128, 64};

@@ -20,7 +20,6 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "absl/strings/str_split.h"
 #include "core/base/checksum.h"
 #include "core/base/status_macros.h"
 #include "core/learn/bundle_score.h"
@@ -53,8 +52,7 @@ PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const Featur
       per_robot_(features.with_parity() ? 3 : 2) {
   const int n = plane.robot_count();
   for (int i = 0; i < n; ++i) bases_.push_back(plane.robots()[static_cast<size_t>(i)].base);
-  dimension_ = 7 * per_robot_ + (HasRingFeatures(features.options().set) ? 12 : 6) +
-               (scope == PoolScope::kAll ? 12 : 0);
+  dimension_ = RowDimension(features.with_parity(), features.options().set, scope);
   auto six = [&](int i) { return features.Neighbourhood(i).size() == 7; };
   // The lattice axis: the phase of the neighbour directions modulo 60 degrees (their mean on the
   // circle of 6 * angle), so that rotated lattices are ordered as well as axis-aligned ones.
@@ -187,6 +185,11 @@ absl::StatusOr<PooledModel> ParsePooledModel(std::string_view name) {
   if (name == "mlp") return PooledModel::kMlp;
   return absl::InvalidArgumentError(
       absl::StrFormat("unknown pooled model '%s' (svm or mlp)", name));
+}
+
+int PooledNeighbourhoods::RowDimension(bool with_parity, FeatureSet set, PoolScope scope) {
+  return 7 * (with_parity ? 3 : 2) + (HasRingFeatures(set) ? 12 : 6) +
+         (scope == PoolScope::kAll ? 12 : 0);
 }
 
 void PooledNeighbourhoods::DatasetRunRows(const Dataset& data, int run, double* out) const {
@@ -529,9 +532,6 @@ absl::Status SavePooledTeacher(PooledTeacher& t, const std::string& path) {
     line("validation_logloss", num(t.validation_logloss));
     line("validation_auc", num(t.validation_auc));
     line("dimension", absl::StrFormat("%d", t.dimension));
-    line("layout_robots", absl::StrFormat("%d", t.bases.size()));
-    line("pooled_robots", absl::StrFormat("%d", t.robots.size()));
-    line("parameters", absl::StrFormat("%d", t.mlp.params.size()));
   } else {
     line("sigma", num(t.sigma));
     line("c", num(t.c));
@@ -539,8 +539,12 @@ absl::Status SavePooledTeacher(PooledTeacher& t, const std::string& path) {
     line("dimension", absl::StrFormat("%d", t.dimension));
     line("gamma", num(t.gamma));
     line("rho", num(t.rho));
-    line("layout_robots", absl::StrFormat("%d", t.bases.size()));
-    line("pooled_robots", absl::StrFormat("%d", t.robots.size()));
+  }
+  line("layout_robots", absl::StrFormat("%d", t.bases.size()));
+  line("pooled_robots", absl::StrFormat("%d", t.robots.size()));
+  if (mlp) {
+    line("parameters", absl::StrFormat("%d", t.mlp.params.size()));
+  } else {
     line("support_vectors", absl::StrFormat("%d", t.coef.size()));
   }
   s += "data\n";
@@ -658,12 +662,10 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   const bool mlp = t.model == PooledModel::kMlp;
   if (mlp) {
     ASTROCONV_ASSIGN_OR_RETURN(std::string layers, get("layers"));
-    for (absl::string_view w : absl::StrSplit(layers, ',')) {
-      int v = 0;
-      if (!absl::SimpleAtoi(w, &v) || v < 1 || v > 4096)
-        return absl::DataLossError(absl::StrFormat("%s: bad layers '%s'", path, layers));
-      t.mlp.sizes.push_back(v);
-    }
+    auto sizes = ParseMlpWidths(layers);
+    if (!sizes.ok())
+      return absl::DataLossError(absl::StrFormat("%s: bad layers '%s'", path, layers));
+    t.mlp.sizes = *std::move(sizes);
     long long epochs, batch, best, vruns;
     ASTROCONV_RETURN_IF_ERROR(integer("epochs", epochs));
     ASTROCONV_RETURN_IF_ERROR(integer("batch", batch));
@@ -700,8 +702,8 @@ absl::StatusOr<PooledTeacher> LoadPooledTeacher(const std::string& path) {
   ASTROCONV_RETURN_IF_ERROR(integer("dimension", dim));
   ASTROCONV_RETURN_IF_ERROR(integer("layout_robots", nz));
   ASTROCONV_RETURN_IF_ERROR(integer("pooled_robots", m));
-  const int per = t.scenario == Scenario::kGeneralized ? 3 : 2;
-  if (dim != 7 * per + (HasRingFeatures(t.set) ? 12 : 6) + (t.scope == PoolScope::kAll ? 12 : 0) ||
+  if (dim != PooledNeighbourhoods::RowDimension(t.scenario == Scenario::kGeneralized, t.set,
+                                                t.scope) ||
       m > nz || nz > 1000000 || nsv > 100000000 || nparams > 100000000)
     return absl::DataLossError(absl::StrFormat(
         "%s: inconsistent sizes (dimension %d, %d of %d robots, %d SVs)", path, dim, m, nz, nsv));

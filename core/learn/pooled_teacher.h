@@ -60,6 +60,8 @@ class PooledNeighbourhoods {
   const std::vector<int>& robots() const { return robots_; }
   const std::vector<int>& Ordered(size_t k) const { return ordered_[k]; }
   PoolScope scope() const { return scope_; }
+  // The dimension of a row (see the file comment).
+  static int RowDimension(bool with_parity, FeatureSet set, PoolScope scope);
   // Every Ordered() in robots() order, 7 ids a robot (what a teacher file records).
   std::vector<int> OrderedIds() const;
   // The robots whose targets its row reads, ascending (with the ring: the neighbours' own).

@@ -102,6 +102,10 @@ TEST_F(DatasetTest, IncompleteFileIsRefusedUnlessAsked) {
   EXPECT_TRUE(partial->done(0));
   EXPECT_FALSE(partial->done(1));
   EXPECT_EQ(partial->completed_runs(), 2);
+  EXPECT_EQ(partial->CompleteRuns(), (std::vector<int>{0, 2}));
+  EXPECT_EQ(partial->CompleteRuns(2), (std::vector<int>{0}));
+  EXPECT_EQ(partial->CompleteRuns(0), (std::vector<int>{}));
+  EXPECT_EQ(partial->CompleteRuns(10), (std::vector<int>{0, 2}));
 }
 
 TEST_F(DatasetTest, ResumeKeepsDoneRunsAndFinishes) {

@@ -195,8 +195,7 @@ TEST(PooledTeacher, LearnsASharedRuleAndItsDecisionsAreTheKernelSum) {
   const FocalPlane plane = *FocalPlane::Hexagonal(37);
   const FeatureBuilder features(plane, false, {}, Approach(2.0));
   const Dataset train = SharedRuleDataset(plane, 200, 1);
-  std::vector<int> runs(200);
-  for (int r = 0; r < 200; ++r) runs[static_cast<size_t>(r)] = r;
+  const std::vector<int> runs = train.CompleteRuns();
   PooledTrainParams p;
   p.rows = 1000;  // of 1,400 cells
   p.svm.sigma = 1.0;
@@ -209,8 +208,7 @@ TEST(PooledTeacher, LearnsASharedRuleAndItsDecisionsAreTheKernelSum) {
   EXPECT_EQ(t->sv.size(), t->coef.size() * 20);
 
   const Dataset test = SharedRuleDataset(plane, 40, 2);
-  std::vector<int> test_runs(40);
-  for (int r = 0; r < 40; ++r) test_runs[static_cast<size_t>(r)] = r;
+  const std::vector<int> test_runs = test.CompleteRuns();
   auto dec = PooledDecisions(*t, plane, features, test, test_runs, SequentialRunner);
   ASSERT_TRUE(dec.ok()) << dec.status();
   const PooledNeighbourhoods pool(plane, features);
@@ -253,8 +251,7 @@ TEST(PooledTeacher, AnMlpLearnsTheSharedRuleFromEveryRowAndRoundTrips) {
   const FocalPlane plane = *FocalPlane::Hexagonal(37);
   const FeatureBuilder features(plane, false, {}, Approach(2.0));
   const Dataset train = SharedRuleDataset(plane, 300, 1);
-  std::vector<int> runs(300);
-  for (int r = 0; r < 300; ++r) runs[static_cast<size_t>(r)] = r;
+  const std::vector<int> runs = train.CompleteRuns();
   PooledTrainParams p;
   p.model = PooledModel::kMlp;
   p.rows = 0;  // every cell of the fitted runs
@@ -274,8 +271,7 @@ TEST(PooledTeacher, AnMlpLearnsTheSharedRuleFromEveryRowAndRoundTrips) {
   EXPECT_GT(t->validation_auc, 0.9);
 
   const Dataset test = SharedRuleDataset(plane, 40, 2);
-  std::vector<int> test_runs(40);
-  for (int r = 0; r < 40; ++r) test_runs[static_cast<size_t>(r)] = r;
+  const std::vector<int> test_runs = test.CompleteRuns();
   auto dec = PooledDecisions(*t, plane, features, test, test_runs, SequentialRunner);
   ASSERT_TRUE(dec.ok()) << dec.status();
   const PooledNeighbourhoods pool(plane, features);
@@ -380,8 +376,7 @@ TEST(PooledTeacher, FileRoundTripsAndRefusesDamage) {
   const FocalPlane plane = *FocalPlane::Hexagonal(37);
   const FeatureBuilder features(plane, false, {}, Approach(1.5));
   const Dataset d = SharedRuleDataset(plane, 50, 3);
-  std::vector<int> runs(50);
-  for (int r = 0; r < 50; ++r) runs[static_cast<size_t>(r)] = r;
+  const std::vector<int> runs = d.CompleteRuns();
   PooledTrainParams p;
   p.rows = 200;
   p.seed = (std::uint64_t{1} << 63) + 9;  // above long long's range
