@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+from freepaths import auc
+
 ap = argparse.ArgumentParser()
 ap.add_argument("train")
 ap.add_argument("heldout")
@@ -69,15 +71,6 @@ def logits(X, chunk=65536):
 
 def logloss(z, y):
     return float(np.mean(np.logaddexp(0, z) - y * z))
-
-
-def auc(s, labels):
-    order = np.argsort(s, kind="mergesort")
-    rank = np.empty(len(s))
-    rank[order] = np.arange(1, len(s) + 1)
-    pos = labels > 0.5
-    npos = pos.sum()
-    return (rank[pos].sum() - npos * (npos + 1) / 2) / (npos * (len(labels) - npos))
 
 
 steps_per_epoch = len(yt) // args.batch

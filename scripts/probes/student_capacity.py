@@ -19,6 +19,8 @@ import argparse
 
 import numpy as np
 
+from freepaths import fit_logistic
+
 ap = argparse.ArgumentParser()
 for name in ("pool", "fit", "heldout", "heldout_dec"):
     ap.add_argument(name)
@@ -41,16 +43,9 @@ if args.noise:
 
     def rate_r(s):
         p = np.zeros_like(s)
-        for i in range(nz):  # a sigmoid a s + b per robot by Newton's method on the log-loss
-            x, yy, a, b = s[:, i], y[:, i], 1.0, 0.0
-            for _ in range(30):
-                q = 1 / (1 + np.exp(-np.clip(a * x + b, -30, 30)))
-                g = np.array([((q - yy) * x).sum(), (q - yy).sum()])
-                w = q * (1 - q) + 1e-9
-                hm = np.array([[(w * x * x).sum(), (w * x).sum()], [(w * x).sum(), w.sum()]])
-                step = np.linalg.solve(hm + 1e-6 * np.eye(2), g)
-                a, b = a - step[0], b - step[1]
-            p[:, i] = 1 / (1 + np.exp(-np.clip(a * x + b, -30, 30)))
+        for i in range(nz):  # a sigmoid of a s + b per robot (logistic regression)
+            X = np.column_stack([s[:, i], np.ones(len(s))])
+            p[:, i] = 1 / (1 + np.exp(-np.clip(X @ fit_logistic(X, y[:, i]), -30, 30)))
         return np.corrcoef(p.mean(1), y.mean(1))[0, 1]
 
     rng = np.random.default_rng(1)
