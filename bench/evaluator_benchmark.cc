@@ -14,6 +14,8 @@
 
 #include "core/base/random.h"
 #include "core/eval/fast_evaluator.h"
+#include "core/learn/mlp.h"
+#include "core/learn/pooled_teacher.h"
 #include "core/model/features.h"
 #include "core/model/model_bundle.h"
 #include "core/sim/target_sampler.h"
@@ -304,6 +306,69 @@ void BM_ApproachPairFeatures(benchmark::State& state) {
   state.counters["pairs"] = static_cast<double>(pairs.size());
 }
 BENCHMARK(BM_ApproachPairFeatures)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// What serving the pooled MLP teacher instead of the per-robot SVMs would cost (issue 14's
+// trade-off; docs/LEARNING.md "The pooled MLP"): one 487-robot query's pooled rows (every free
+// path, every pair's approach, as the approach bundle computes them) and the MLP's logits, one
+// thread. ASTROCONV_BENCH_POOL=P takes an all-robot MLP pool; without it an MLP of the default
+// widths (128, 128, 64) with random weights on the bundle's plane and approach features (the
+// time of its dense products does not depend on the weights). range(0): 0 the whole query, 1 the
+// rows alone, 2 the logits alone.
+void BM_PooledMlpQuery(benchmark::State& state) {
+  Fixture& f = Fixture::Get();
+  static const auto* setup = [&f]() -> std::pair<FeatureBuilder, Mlp>* {
+    const char* env = std::getenv("ASTROCONV_BENCH_POOL");
+    if (env != nullptr) {
+      auto t = LoadPooledTeacher(env);
+      if (!t.ok() || t->model != PooledModel::kMlp || t->scope != PoolScope::kAll) return nullptr;
+      return new std::pair<FeatureBuilder, Mlp>(
+          PooledFeatureBuilder(*t, *f.plane, f.bundle->features().options()), t->mlp);
+    }
+    const FeatureBuilder& fb = f.bundle->features();
+    if (!HasApproachFeatures(fb.options().set)) return nullptr;
+    Mlp mlp;
+    mlp.sizes = {
+        PooledNeighbourhoods::RowDimension(fb.with_parity(), fb.options().set, PoolScope::kAll),
+        128, 128, 64, 1};
+    Rng rng(5);
+    mlp.params.resize(Mlp::ParamCount(mlp.sizes));
+    for (float& v : mlp.params) v = static_cast<float>(rng.Uniform() - 0.5) * 0.2F;
+    return new std::pair<FeatureBuilder, Mlp>(fb, mlp);
+  }();
+  if (setup == nullptr) {
+    state.SkipWithError(
+        "needs an approach bundle, or ASTROCONV_BENCH_POOL naming an all-robot MLP pool");
+    return;
+  }
+  const PooledNeighbourhoods pool(*f.plane, setup->first, PoolScope::kAll);
+  const size_t m = pool.robots().size(), d = static_cast<size_t>(pool.dimension());
+  std::vector<double> rows(m * d);
+  std::vector<float> frows(m * d);
+  std::vector<float> logits(m);
+  const Assignment& first = f.queries[0];
+  pool.RunRows(first.targets.data(), first.parity.data(), rows.data());
+  std::copy(rows.begin(), rows.end(), frows.begin());
+  size_t q = 0;
+  for (auto _ : state) {
+    const Assignment& a = f.queries[q++ % f.queries.size()];
+    if (state.range(0) != 2) {
+      pool.RunRows(a.targets.data(), a.parity.data(), rows.data());
+      std::copy(rows.begin(), rows.end(), frows.begin());
+    }
+    if (state.range(0) != 1) setup->second.Logits(frows.data(), m, logits.data());
+    benchmark::DoNotOptimize(logits.data());
+    benchmark::DoNotOptimize(frows.data());
+  }
+  state.counters["robots"] = static_cast<double>(m);
+  state.counters["parameters"] = static_cast<double>(setup->second.params.size());
+}
+BENCHMARK(BM_PooledMlpQuery)
+    ->ArgName("part")
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 
 // The baseline: libsvm's svm_predict_values on each robot's model, features built per robot.
 double LibsvmQuery(Fixture& f, const Assignment& a, std::vector<double>& values) {

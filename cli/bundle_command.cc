@@ -108,6 +108,14 @@ absl::Status Inspect(const std::vector<std::string>& args) {
         .Double(i.teacher_c)
         .Key("teacher_epsilon")
         .Double(i.teacher_epsilon)
+        .Key("teacher_fit")
+        .String(i.teacher_fit)
+        .Key("teacher_fit_runs")
+        .Int(i.teacher_fit_runs)
+        .Key("teacher_fit_checksum")
+        .String(i.teacher_fit_checksum)
+        .Key("teacher_lambda")
+        .Double(i.teacher_lambda)
         .Key("named_robots")
         .Int(static_cast<int64_t>(b->names().positioner_ids.size()))
         .Key("fiducials")
@@ -136,7 +144,13 @@ absl::Status Inspect(const std::vector<std::string>& args) {
               i.training_data.c_str(), i.training_checksum.c_str(), i.training_runs,
               i.calibration_runs, i.calibration.c_str());
   std::printf("made %s by: %s\n", i.created_utc.c_str(), i.command.c_str());
-  if (!i.teachers.empty()) {
+  if (!i.teachers.empty() && i.teacher_fit == "ridge") {
+    std::printf(
+        "distilled from %zu teacher(s) %s: ridge fits on %d teacher-labelled runs (outcome "
+        "checksum %s), lambda %.4g\n",
+        i.teachers.size(), absl::StrJoin(i.teachers, ", ").c_str(), i.teacher_fit_runs,
+        i.teacher_fit_checksum.c_str(), i.teacher_lambda);
+  } else if (!i.teachers.empty()) {
     std::printf("distilled from %zu teacher(s) %s: epsilon-SVRs, C %.4g, tube %.4g\n",
                 i.teachers.size(), absl::StrJoin(i.teachers, ", ").c_str(), i.teacher_c,
                 i.teacher_epsilon);
@@ -225,8 +239,11 @@ absl::Status Merge(const std::vector<std::string>& args) {
                i.calibration_runs != info.calibration_runs) {
       return mismatch("calibration split");
     } else if (i.teachers != info.teachers || i.teacher_c != info.teacher_c ||
-               i.teacher_epsilon != info.teacher_epsilon) {
-      return mismatch("distillation (teachers, C or tube)");
+               i.teacher_epsilon != info.teacher_epsilon || i.teacher_fit != info.teacher_fit ||
+               i.teacher_fit_runs != info.teacher_fit_runs ||
+               i.teacher_fit_checksum != info.teacher_fit_checksum ||
+               i.teacher_lambda != info.teacher_lambda) {
+      return mismatch("distillation (teachers, fit, C, tube or ridge)");
     }
     for (size_t k = 0; k < shard.models.size(); ++k) {
       const size_t r = static_cast<size_t>(shard.first_robot) + k;

@@ -43,9 +43,9 @@ constexpr char kUsage[] =
 // covered by one. Every path is checked to be a file before any is evaluated (a large teacher
 // takes minutes), and a path named several times is evaluated once and counted as often.
 absl::Status TeacherDecisions(const std::string& list, const LearningInput& input,
+                              const Dataset& data, std::string_view what,
                               const std::vector<int>& runs, int threads, bool progress,
                               std::vector<double>& values, std::vector<std::string>& checksums) {
-  const Dataset& data = *input.data;
   const std::vector<std::string> paths = absl::StrSplit(list, ',');
   for (const std::string& path : paths) {
     if (path.empty())
@@ -53,7 +53,8 @@ absl::Status TeacherDecisions(const std::string& list, const LearningInput& inpu
     if (!std::filesystem::is_regular_file(path))
       return absl::NotFoundError(absl::StrFormat("--teacher: %s: no such file", path));
   }
-  if (runs.empty()) return absl::InvalidArgumentError("--teacher: no training runs");
+  if (runs.empty())
+    return absl::InvalidArgumentError(absl::StrFormat("--teacher: %s are none", what));
   const size_t nz = static_cast<size_t>(data.robots());
   std::vector<double> sum(runs.size() * nz, 0.0);
   std::vector<int> covered(nz, 0);
@@ -89,7 +90,7 @@ absl::Status TeacherDecisions(const std::string& list, const LearningInput& inpu
                             absl::StrFormat("--teacher: %s", teacher.status().message()));
       }
       auto bundle = std::make_shared<const ModelBundle>(*std::move(teacher));
-      if (absl::Status s = CheckSameLayout(*bundle, data, "the training runs"); !s.ok())
+      if (absl::Status s = CheckSameLayout(*bundle, data, what); !s.ok())
         return absl::Status(s.code(), absl::StrFormat("--teacher %s: %s", path, s.message()));
       auto evaluator = FastEvaluator::Create(bundle, {.threads = threads, .isa = std::nullopt});
       if (!evaluator.ok()) {
@@ -144,6 +145,21 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
        "outcomes: each SVM an "
        "epsilon-SVR of the teacher on the training runs, calibrated on the outcomes "
        "(docs/LEARNING.md, \"Distillation\")"},
+      {"teacher-fit", true,
+       "with --teacher: svr (default: an epsilon-SVR of the teacher on the training runs) or "
+       "ridge (every training run a centre, the coefficients fitted by least squares to the "
+       "teacher on the fit runs: docs/LEARNING.md, \"Ridge distillation\")"},
+      {"fit-data", true,
+       "with --teacher-fit ridge: the dataset whose runs the teacher labels for the fit (its "
+       "outcomes are not read: `simulate --max-steps 1` makes one in seconds; default --data)"},
+      {"fit-runs", true,
+       "with --teacher-fit ridge: the fit data's first N complete runs (default all)"},
+      {"centres", true,
+       "with --teacher-fit ridge: the first N training runs are the centres, and the bundle stores "
+       "only those (default all: its serving cost follows its stored runs)"},
+      {"ridge-lambda", true,
+       "with --teacher-fit ridge: the ridge, relative to the normal matrix's mean diagonal "
+       "(default 1e-5)"},
       {"teacher-c", true, "with --teacher: the SVR's coefficient bound C (default 1)"},
       {"teacher-epsilon", true,
        "with --teacher: the SVR's tube half-width in decision units (default 0.1; wider: fewer "
@@ -193,15 +209,53 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   std::vector<double> teacher_values;
   std::vector<std::string> teacher_checksums;
   DistillParams distill;
+  RidgeDistillParams ridge;
   const bool distilling = flags.Has("teacher");
-  if (!distilling && (flags.Has("teacher-c") || flags.Has("teacher-epsilon")))
-    return absl::InvalidArgumentError("--teacher-c and --teacher-epsilon need --teacher");
+  if (!distilling &&
+      (flags.Has("teacher-c") || flags.Has("teacher-epsilon") || flags.Has("teacher-fit")))
+    return absl::InvalidArgumentError(
+        "--teacher-c, --teacher-epsilon and --teacher-fit need --teacher");
+  const std::string fit = flags.Get("teacher-fit", "svr");
+  if (fit != "svr" && fit != "ridge")
+    return absl::InvalidArgumentError("--teacher-fit: '" + fit + "' is not svr or ridge");
+  const bool by_ridge = fit == "ridge";
+  if (!by_ridge && (flags.Has("fit-data") || flags.Has("fit-runs") || flags.Has("ridge-lambda") ||
+                    flags.Has("centres")))
+    return absl::InvalidArgumentError(
+        "--fit-data, --fit-runs, --centres and --ridge-lambda need --teacher-fit ridge");
+  if (by_ridge && (flags.Has("teacher-c") || flags.Has("teacher-epsilon")))
+    return absl::InvalidArgumentError(
+        "--teacher-c and --teacher-epsilon are the SVR's: not with --teacher-fit ridge");
+  // Ridge: the runs the teacher labels for the fit (another dataset, or the training data).
+  std::unique_ptr<Dataset> fit_data_owned;
+  const Dataset* fit_data = data;
+  std::vector<int> fit_runs;
+  if (by_ridge) {
+    if (flags.Has("fit-data")) {
+      ASTROCONV_ASSIGN_OR_RETURN(auto fd, Dataset::Load(flags.Get("fit-data")));
+      fit_data_owned = std::make_unique<Dataset>(std::move(fd));
+      fit_data = fit_data_owned.get();
+      if (absl::Status s = CheckSameLayout(data->header().bases, scenario, "the training runs",
+                                           data->header().layout, *fit_data, "--fit-data");
+          !s.ok())
+        return s;
+    }
+    const int complete = static_cast<int>(fit_data->CompleteRuns().size());
+    if (complete < 1) return absl::InvalidArgumentError("--fit-data has no complete run");
+    ASTROCONV_ASSIGN_OR_RETURN(auto n, flags.Int("fit-runs", complete, 1, complete));
+    fit_runs = fit_data->CompleteRuns(static_cast<int>(n));
+    ASTROCONV_ASSIGN_OR_RETURN(ridge.lambda, flags.Double("ridge-lambda", 1e-5, 0.0, 1e3));
+    const int all = static_cast<int>(train_runs.size());
+    ASTROCONV_ASSIGN_OR_RETURN(auto centres, flags.Int("centres", all, 1, all));
+    train_runs.resize(static_cast<size_t>(centres));
+  }
   if (distilling) {
     ASTROCONV_ASSIGN_OR_RETURN(distill.c, flags.Double("teacher-c", 1.0, 1e-6, 1e6));
     ASTROCONV_ASSIGN_OR_RETURN(distill.epsilon, flags.Double("teacher-epsilon", 0.1, 0.0, 100.0));
-    ASTROCONV_RETURN_IF_ERROR(TeacherDecisions(flags.Get("teacher"), input, train_runs, threads,
-                                               !flags.Has("quiet"), teacher_values,
-                                               teacher_checksums));
+    ASTROCONV_RETURN_IF_ERROR(TeacherDecisions(
+        flags.Get("teacher"), input, by_ridge ? *fit_data : *data,
+        by_ridge ? "the fit runs" : "the training runs", by_ridge ? fit_runs : train_runs, threads,
+        !flags.Has("quiet"), teacher_values, teacher_checksums));
   }
 
   const int count = last - first;
@@ -216,6 +270,10 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
         if (!distilling) {
           models[static_cast<size_t>(k)] =
               TrainRobot(*data, features, i, h, train_runs, calib_runs);
+        } else if (by_ridge) {
+          models[static_cast<size_t>(k)] =
+              RidgeDistillRobot(*data, features, i, h, train_runs, *fit_data, fit_runs,
+                                RobotColumn(teacher_values, robots, i), ridge, calib_runs);
         } else {
           models[static_cast<size_t>(k)] =
               DistillRobot(*data, features, i, h, train_runs,
@@ -240,8 +298,16 @@ absl::Status TrainCommand(const std::vector<std::string>& args) {
   info.created_utc = UtcTimestamp();
   if (distilling) {
     info.teachers = std::move(teacher_checksums);
-    info.teacher_c = distill.c;
-    info.teacher_epsilon = distill.epsilon;
+    if (by_ridge) {
+      info.teacher_fit = "ridge";
+      info.teacher_fit_runs = static_cast<std::int32_t>(fit_runs.size());
+      info.teacher_fit_checksum = fit_data->OutcomeChecksum();
+      info.teacher_lambda = ridge.lambda;
+    } else {
+      info.teacher_fit = "svr";
+      info.teacher_c = distill.c;
+      info.teacher_epsilon = distill.epsilon;
+    }
   }
   // The teachers in the output, a shard's and a bundle's alike.
   auto put_teachers = [&](JsonWriter& w) {

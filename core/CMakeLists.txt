@@ -70,7 +70,7 @@ endif()
 # Learning from a dataset: training (libsvm), k-NN, metrics, cross-validation, PCA, bundles.
 astroconv_layer(learn
   SOURCES learn/bundle_builder.cc learn/bundle_score.cc learn/cross_validation.cc learn/evaluation.cc learn/knn.cc
-          learn/metrics.cc learn/mlp.cc learn/pca.cc learn/pooled_teacher.cc learn/tuning.cc learn/svm_training.cc learn/trainer.cc
+          learn/metrics.cc learn/mlp.cc learn/pca.cc learn/pooled_teacher.cc learn/rbf_ridge.cc learn/tuning.cc learn/svm_training.cc learn/trainer.cc
   PUBLIC astroconv::data astroconv::model astroconv::eval
   PRIVATE svm Eigen3::Eigen)
 

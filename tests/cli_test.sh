@@ -237,7 +237,7 @@ check "train --teacher json" [ "$(json "$WORK/student.json" 'd["teacher_checksum
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/first30.bundle" --out "$WORK/student2.bundle" --json --quiet >"$WORK/student2.json"
 check "two teachers" [ "$(json "$WORK/student2.json" 'len(d["teacher_checksums"])')" = "2" ]
 "$BIN" bundle inspect "$WORK/student.bundle" --json >"$WORK/student-inspect.json"
-check "the bundle records its teacher, C and tube" [ "$(json "$WORK/student-inspect.json" 'd["teachers"], float(d["teacher_c"]), float(d["teacher_epsilon"]), d["format_version"]')" = "$(json "$WORK/train.json" '[d["bundle_checksum"]]') 2.0 0.05 4" ]
+check "the bundle records its teacher, C and tube" [ "$(json "$WORK/student-inspect.json" 'd["teachers"], float(d["teacher_c"]), float(d["teacher_epsilon"]), d["format_version"]')" = "$(json "$WORK/train.json" '[d["bundle_checksum"]]') 2.0 0.05 5" ]
 check "an ordinary bundle records no teacher" [ "$(json "$WORK/inspect.json" 'd["teachers"], float(d["teacher_c"])')" = "[] 0.0" ]
 # Two teachers give their mean: the same teacher twice is that teacher (halving and adding is exact).
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 2 --out "$WORK/student-twice.bundle" --quiet >/dev/null
@@ -248,6 +248,29 @@ expect_error "--teacher-c needs --teacher" 2 "need --teacher" "$BIN" train --dat
 expect_error "an empty teacher entry" 2 "an empty entry in" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle," --out "$WORK/x.bundle" --quiet
 expect_error "a missing teacher" 1 "no such file" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/nonesuch.bundle" --out "$WORK/x.bundle" --quiet
 check "the student is served and scored" [ "$(json "$WORK/student-score.json" 'd["runs"], -1 <= d["rate_r"] <= 1')" = "20 True" ]
+# Ridge distillation: every training run a centre, the coefficients fitted to the teacher on runs
+# whose outcomes are not read (a job's targets alone: --max-steps 1).
+"$BIN" simulate --runs 40 --seed 25 --max-steps 1 --out "$WORK/labelled.h5" --quiet >/dev/null
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --fit-data "$WORK/labelled.h5" --fit-runs 35 --out "$WORK/ridge.bundle" --json --quiet >"$WORK/ridge.json"
+check "a ridge student keeps every training run in every model" [ "$(json "$WORK/ridge.json" 'd["stored_runs"], d["support_vectors"], d["teacher_checksums"][0]')" = "27 $((27 * 487)) $(json "$WORK/train.json" 'd["bundle_checksum"]')" ]
+"$BIN" bundle inspect "$WORK/ridge.bundle" --json >"$WORK/ridge-inspect.json"
+check "the bundle records the ridge fit" [ "$(json "$WORK/ridge-inspect.json" 'd["teacher_fit"], d["teacher_fit_runs"], d["teacher_fit_checksum"], d["teacher_lambda"]')" = "ridge 35 $(json <("$BIN" dataset summary "$WORK/labelled.h5" --json) 'd["outcome_checksum"]') 1e-05" ]
+check "an SVR student records its fit" [ "$(json "$WORK/student-inspect.json" 'd["teacher_fit"], d["teacher_fit_runs"]')" = "svr 0" ]
+check "bundle inspect names the ridge fit" bash -c "'$BIN' bundle inspect '$WORK/ridge.bundle' | grep -q 'ridge fits on 35 teacher-labelled runs'"
+"$BIN" bundle score "$WORK/ridge.bundle" --data "$WORK/heldout.h5" --json >"$WORK/ridge-score.json"
+check "the ridge student is served and scored" [ "$(json "$WORK/ridge-score.json" 'd["runs"], -1 <= d["rate_r"] <= 1')" = "20 True" ]
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --out "$WORK/ridge-self.bundle" --json --quiet >"$WORK/ridge-self.json"
+check "without --fit-data the training runs are labelled" [ "$(json <("$BIN" bundle inspect "$WORK/ridge-self.bundle" --json) 'd["teacher_fit_runs"], d["teacher_fit_checksum"]')" = "30 $(json <("$BIN" dataset summary "$WORK/student.h5" --json) 'd["outcome_checksum"]')" ]
+"$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --fit-data "$WORK/labelled.h5" --centres 10 --out "$WORK/ridge10.bundle" --json --quiet >"$WORK/ridge10.json"
+check "--centres: the first N training runs, stored alone" [ "$(json "$WORK/ridge10.json" 'd["stored_runs"], d["support_vectors"], d["training_runs"]')" = "10 4870 10" ]
+expect_error "--centres beyond the training runs" 2 "centres" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --centres 28 --out "$WORK/x.bundle" --quiet
+expect_error "--fit-data needs --teacher-fit ridge" 2 "need --teacher-fit ridge" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --fit-data "$WORK/labelled.h5" --out "$WORK/x.bundle" --quiet
+expect_error "--teacher-fit needs --teacher" 2 "need --teacher" "$BIN" train --data "$WORK/student.h5" --teacher-fit ridge --out "$WORK/x.bundle" --quiet
+expect_error "an unknown --teacher-fit" 2 "'lasso' is not svr or ridge" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit lasso --out "$WORK/x.bundle" --quiet
+expect_error "the SVR's C with a ridge" 2 "not with --teacher-fit ridge" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --teacher-c 2 --out "$WORK/x.bundle" --quiet
+expect_error "--fit-runs beyond the fit data" 2 "fit-runs" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --fit-data "$WORK/labelled.h5" --fit-runs 41 --out "$WORK/x.bundle" --quiet
+"$BIN" simulate --robots 19 --runs 3 --seed 25 --max-steps 1 --out "$WORK/labelled19.h5" --quiet >/dev/null
+expect_error "--fit-data of another layout" 2 "--fit-data" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --fit-data "$WORK/labelled19.h5" --out "$WORK/x.bundle" --quiet
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon 5 --out "$WORK/flat.bundle" --json --quiet >"$WORK/flat.json"
 check "a tube wider than every teacher value: no support vector" [ "$(json "$WORK/flat.json" 'd["support_vectors"]')" = "0" ]
 expect_error "--teacher-epsilon needs --teacher" 2 "need --teacher" "$BIN" train --data "$WORK/student.h5" --teacher-epsilon 0.1 --out "$WORK/x.bundle" --quiet
@@ -321,7 +344,7 @@ expect_error "export-libsvm bad robot" 2 "--robot" "$BIN" bundle export-libsvm "
 head -c 1000 "$WORK/learn.bundle" >"$WORK/cut.bundle"
 expect_error "truncated bundle" 1 "checksum mismatch" "$BIN" bundle inspect "$WORK/cut.bundle"
 expect_error "--wok-dir only for apo datasets" 2 "only used with sdss-v-apo datasets" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --wok-dir "$WOK" --quiet
-check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 4" ]
+check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 5" ]
 expect_error "train needs data" 2 "--data and --out are required" "$BIN" train --out "$WORK/x.bundle"
 printf 'neighbourhood_type,omega1,sigma\n6,abc,1\n' >"$WORK/bad-hyper.csv"
 expect_error "bad hyper file" 2 "bad-hyper.csv:2" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --hyper "$WORK/bad-hyper.csv" --quiet
@@ -347,7 +370,7 @@ for k in 0 1; do "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.b
 "$BIN" bundle export-libsvm "$WORK/student.bundle" --robot 300 --out "$WORK/ss300.model" >/dev/null
 check "a student's shards merge into the single-process student" cmp -s "$WORK/sm300.model" "$WORK/ss300.model"
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 3 --shard 1/2 --out "$WORK/spart1c3.models" --quiet >/dev/null
-expect_error "shards distilled with another C do not merge" 1 "its distillation (teachers, C or tube) differs" "$BIN" bundle merge --data "$WORK/student.h5" --out "$WORK/x.bundle" "$WORK/spart0.models" "$WORK/spart1c3.models"
+expect_error "shards distilled with another C do not merge" 1 "its distillation (teachers, fit, C, tube or ridge) differs" "$BIN" bundle merge --data "$WORK/student.h5" --out "$WORK/x.bundle" "$WORK/spart0.models" "$WORK/spart1c3.models"
 expect_error "bundle merge with a shard missing" 1 "is in none of the shards" "$BIN" bundle merge --data "$WORK/learn.h5" --out "$WORK/x.bundle" "$WORK/part0.models"
 expect_error "bad --shard" 2 "--shard: '2/2'" "$BIN" train --data "$WORK/learn.h5" --shard 2/2 --out "$WORK/x.models" --quiet
 expect_error "a shard of another dataset" 1 "was not trained on" "$BIN" bundle merge --data "$WORK/small.h5" --out "$WORK/x.bundle" "$WORK/part0.models" "$WORK/part1.models"

@@ -1,9 +1,11 @@
 #include "core/learn/trainer.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
+#include "core/learn/rbf_ridge.h"
 #include "core/learn/svm_training.h"
 
 namespace astroconv {
@@ -104,6 +106,32 @@ absl::StatusOr<RobotModel> DistillRobot(const Dataset& data, const FeatureBuilde
   params.sigma = hyper.sigma;
   params.c = distill.c;
   auto svm = TrainRbfSvr(rows, features.Dimension(robot), teacher, params, distill.epsilon);
+  return FinishModel(std::move(m), std::move(svm), data, features, train_runs, calibration_runs);
+}
+
+absl::StatusOr<RobotModel> RidgeDistillRobot(
+    const Dataset& data, const FeatureBuilder& features, int robot, const Hyper& hyper,
+    const std::vector<int>& train_runs, const Dataset& fit_data, const std::vector<int>& fit_runs,
+    const std::vector<double>& fit_teacher, const RidgeDistillParams& ridge,
+    const std::vector<int>& calibration_runs) {
+  if (train_runs.empty()) return absl::InvalidArgumentError("no training runs");
+  if (fit_runs.empty()) return absl::InvalidArgumentError("no fit runs");
+  if (fit_teacher.size() != fit_runs.size()) {
+    return absl::InvalidArgumentError(absl::StrFormat("robot %d: %d teacher values for %d fit runs",
+                                                      robot, fit_teacher.size(), fit_runs.size()));
+  }
+  if (!(ridge.clip > 0.0)) return absl::InvalidArgumentError("the teacher clip must be > 0");
+  std::vector<double> centres;
+  RobotModel m = ModelFrame(data, features, robot, hyper, train_runs, centres);
+  const size_t d = static_cast<size_t>(features.Dimension(robot));
+  std::vector<double> rows = RobotRows(fit_data, features, robot, fit_runs);
+  for (size_t r = 0; r < fit_runs.size(); ++r) features.Scale(robot, m.scaling, &rows[r * d]);
+  std::vector<double> y(fit_teacher.size());
+  for (size_t k = 0; k < y.size(); ++k) y[k] = std::clamp(fit_teacher[k], -ridge.clip, ridge.clip);
+  RbfRidgeParams params;
+  params.gamma = 1.0 / (2.0 * hyper.sigma * hyper.sigma);
+  params.lambda = ridge.lambda;
+  auto svm = FitRbfRidge(centres, rows, y, static_cast<int>(d), params);
   return FinishModel(std::move(m), std::move(svm), data, features, train_runs, calibration_runs);
 }
 

@@ -49,6 +49,26 @@ absl::StatusOr<RobotModel> DistillRobot(const Dataset& data, const FeatureBuilde
                                         const DistillParams& distill,
                                         const std::vector<int>& calibration_runs);
 
+// Ridge distillation (issue 14; docs/LEARNING.md, "Ridge distillation"): the SVR student keeps
+// the support vectors its tube picks among the training runs and fits the teacher there only;
+// this student keeps every training run as a centre (a bundle's cost follows its stored runs,
+// not its coefficients: core/eval/fast_evaluator.h) and fits the coefficients by least squares
+// (core/learn/rbf_ridge.h) to the teacher's values on `fit_runs` of `fit_data`, runs that need
+// no outcomes (the teacher labels them), as many as time allows. The kernel width is `hyper`'s,
+// the scaling the training runs'; the sigmoid is fitted on the calibration runs' outcomes.
+struct RidgeDistillParams {
+  double lambda = 1e-5;  // the ridge, relative to the normal matrix's mean diagonal
+  double clip = 8.0;     // teacher values clipped to [-clip, clip] (a logit's saturated tails)
+};
+// `fit_teacher[k]`: the teacher's decision value of `robot` in fit_runs[k] of fit_data (of the
+// same layout and scenario as data). Errors: INVALID_ARGUMENT for empty training or fit runs, a
+// teacher value count other than the fit runs', bad parameters; FitRbfRidge's.
+absl::StatusOr<RobotModel> RidgeDistillRobot(
+    const Dataset& data, const FeatureBuilder& features, int robot, const Hyper& hyper,
+    const std::vector<int>& train_runs, const Dataset& fit_data, const std::vector<int>& fit_runs,
+    const std::vector<double>& fit_teacher, const RidgeDistillParams& ridge,
+    const std::vector<int>& calibration_runs);
+
 // Scaled features of the model's support vectors (rows of `training_data`), row-major.
 std::vector<double> SupportVectorFeatures(const RobotModel& model, const Dataset& training_data,
                                           const FeatureBuilder& features);

@@ -150,6 +150,10 @@ void PutInfo(Writer& w, const BundleInfo& i) {
   for (const std::string& t : i.teachers) w.PutString(t);
   w.Put<double>(i.teacher_c);
   w.Put<double>(i.teacher_epsilon);
+  w.PutString(i.teacher_fit);
+  w.Put<std::int32_t>(i.teacher_fit_runs);
+  w.PutString(i.teacher_fit_checksum);
+  w.Put<double>(i.teacher_lambda);
 }
 
 // The fields of BundleInfo in file order (version 1 files have no feature set).
@@ -205,6 +209,17 @@ absl::Status GetInfo(Reader& r, std::uint32_t version, BundleInfo& i) {
         !std::isfinite(i.teacher_epsilon)) {
       return r.Bad("bad teacher C or tube");
     }
+    if (!i.teachers.empty()) i.teacher_fit = "svr";
+  }
+  if (version >= 5) {
+    ASTROCONV_RETURN_IF_ERROR(r.GetString(i.teacher_fit, "teacher_fit"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(i.teacher_fit_runs, "teacher_fit_runs"));
+    ASTROCONV_RETURN_IF_ERROR(r.GetString(i.teacher_fit_checksum, "teacher_fit_checksum"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(i.teacher_lambda, "teacher_lambda"));
+    if (i.teacher_fit != "" && i.teacher_fit != "svr" && i.teacher_fit != "ridge")
+      return r.Bad("bad teacher fit '" + i.teacher_fit + "'");
+    if (i.teacher_fit_runs < 0 || !(i.teacher_lambda >= 0.0) || !std::isfinite(i.teacher_lambda))
+      return r.Bad("bad ridge fit runs or lambda");
   }
   return absl::OkStatus();
 }
@@ -506,7 +521,7 @@ double ModelBundle::Decision(int robot, const Vec2* targets, const Parity* parit
 absl::Status SaveModelShard(const ModelShard& shard, const std::string& path) {
   Writer w;
   w.PutArray(kShardMagic, 8);
-  w.Put<std::uint32_t>(2);
+  w.Put<std::uint32_t>(3);
   PutInfo(w, shard.info);
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.robots));
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.first_robot));
@@ -523,13 +538,13 @@ absl::StatusOr<ModelShard> LoadModelShard(const std::string& path) {
   for (char& c : magic) ASTROCONV_RETURN_IF_ERROR(r.Get(c, "magic"));
   std::uint32_t version = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(version, "format_version"));
-  if (version != 1 && version != 2) {
+  if (version < 1 || version > 3) {
     return absl::FailedPreconditionError(absl::StrFormat(
-        "model shard %s: format version %d; this astroconv reads versions 1 and 2", path, version));
+        "model shard %s: format version %d; this astroconv reads versions 1 to 3", path, version));
   }
   ModelShard shard;
-  // Shard version 1 holds a bundle version 3's BundleInfo, version 2 a version 4's.
-  ASTROCONV_RETURN_IF_ERROR(GetInfo(r, version == 1 ? 3 : 4, shard.info));
+  // Shard version 1 holds a bundle version 3's BundleInfo, version 2 a version 4's, 3 a 5's.
+  ASTROCONV_RETURN_IF_ERROR(GetInfo(r, version + 2, shard.info));
   std::uint32_t robots = 0, first = 0, count = 0, runs = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(robots, "robots"));
   ASTROCONV_RETURN_IF_ERROR(r.Get(first, "first_robot"));

@@ -31,7 +31,9 @@ namespace astroconv {
 // Version 2 added the feature set (paper or clearance); version 1 files are read as "paper".
 // Version 3 added the layout's names and fiducials (LayoutNames); older files have none.
 // Version 4 added the distillation (BundleInfo::teachers, teacher_c, teacher_epsilon).
-inline constexpr std::uint32_t kBundleFormatVersion = 4;
+// Version 5 added how a student was fitted (teacher_fit and the ridge's fields); a version 4
+// distilled bundle reads as "svr".
+inline constexpr std::uint32_t kBundleFormatVersion = 5;
 
 // What a real focal plane names: per robot its SDSS-V positioner id and hole id (empty vectors
 // for lattice layouts), and the fiducials (fixed obstacles; names empty when unknown).
@@ -63,6 +65,13 @@ struct BundleInfo {
   std::vector<std::string> teachers;
   double teacher_c = 0.0;
   double teacher_epsilon = 0.0;
+  // How the students were fitted: "svr" (DistillRobot: C and tube above) or "ridge"
+  // (RidgeDistillRobot: the fit runs' count, their dataset's outcome checksum and the ridge);
+  // empty when not distilled.
+  std::string teacher_fit;
+  std::int32_t teacher_fit_runs = 0;
+  std::string teacher_fit_checksum;
+  double teacher_lambda = 0.0;
 };
 
 // The served precision of a bundle's models, so that the serving evaluator can store them

@@ -93,3 +93,48 @@ def auc(s, y):
     pos = y == 1
     npos = pos.sum()
     return (ranks[pos].sum() - npos * (npos + 1) / 2) / (npos * (len(y) - npos))
+
+
+def load_pool_mlp(path):
+    """The MLP of an all-robot pool file (format version 2: header, data, bases, robots,
+    ordered, params): (layout robots, logit_and_gradient), the latter giving the logits of rows X
+    and their gradients with respect to X."""
+    s = open(path, "rb").read()
+    at = s.index(b"\ndata\n")
+    kv = dict(line.split(" ", 1) for line in s[:at].decode().split("\n")[1:])
+    assert kv["model"] == "mlp" and kv["scope"] == "all", "an all-robot MLP pool"
+    sizes = [int(v) for v in kv["layers"].split(",")]
+    nz, m, npar = int(kv["layout_robots"]), int(kv["pooled_robots"]), int(kv["parameters"])
+    off = at + 6 + nz * 16 + m * 8 * 4
+    P = np.frombuffer(s[off:off + npar * 4], dtype="<f4").astype(np.float64)
+    W, B = [], []
+    k = 0
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        W.append(P[k:k + a * b].reshape(a, b))
+        k += a * b
+        B.append(P[k:k + b])
+        k += b
+
+    def logit_and_gradient(X):
+        h, masks = X, []
+        for j in range(len(W)):
+            z = h @ W[j] + B[j]
+            if j < len(W) - 1:
+                masks.append(z > 0)
+                h = np.maximum(z, 0)
+            else:
+                h = z
+        g = np.ones((len(X), 1))
+        for j in range(len(W) - 1, -1, -1):
+            g = g @ W[j].T
+            if j > 0:
+                g = g * masks[j - 1]
+        return h[:, 0], g
+
+    return nz, logit_and_gradient
+
+
+def rbf_kernel(A, C, gamma):
+    """exp(-gamma |a - c|^2) for every row a of A and c of C."""
+    d = (A * A).sum(1)[:, None] + (C * C).sum(1)[None, :] - 2 * A @ C.T
+    return np.exp(-gamma * np.maximum(d, 0))

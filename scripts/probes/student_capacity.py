@@ -19,7 +19,7 @@ import argparse
 
 import numpy as np
 
-from freepaths import fit_logistic
+from freepaths import fit_logistic, load_pool_mlp, rbf_kernel
 
 ap = argparse.ArgumentParser()
 for name in ("pool", "fit", "heldout", "heldout_dec"):
@@ -55,44 +55,8 @@ if args.noise:
         print("correlation %.2f with the teacher: r %.3f" % (c, rate_r(noisy)))
     raise SystemExit(0)
 
-# The MLP from the pool file (format version 2: header, data, bases, robots, ordered, params).
-s = open(args.pool, "rb").read()
-at = s.index(b"\ndata\n")
-kv = dict(line.split(" ", 1) for line in s[:at].decode().split("\n")[1:])
-assert kv["model"] == "mlp" and kv["scope"] == "all", "an all-robot MLP pool"
-sizes = [int(v) for v in kv["layers"].split(",")]
-nz, m, npar = int(kv["layout_robots"]), int(kv["pooled_robots"]), int(kv["parameters"])
-off = at + 6 + nz * 16 + m * 8 * 4
-P = np.frombuffer(s[off:off + npar * 4], dtype="<f4").astype(np.float64)
-W, B = [], []
-k = 0
-for a, b in zip(sizes[:-1], sizes[1:]):
-    W.append(P[k:k + a * b].reshape(a, b))
-    k += a * b
-    B.append(P[k:k + b])
-    k += b
-
-
-def logit_and_gradient(X):
-    h, masks = X, []
-    for j in range(len(W)):
-        z = h @ W[j] + B[j]
-        if j < len(W) - 1:
-            masks.append(z > 0)
-            h = np.maximum(z, 0)
-        else:
-            h = z
-    g = np.ones((len(X), 1))
-    for j in range(len(W) - 1, -1, -1):
-        g = g @ W[j].T
-        if j > 0:
-            g = g * masks[j - 1]
-    return h[:, 0], g
-
-
-def kernel(A, C, gamma):
-    d = (A * A).sum(1)[:, None] + (C * C).sum(1)[None, :] - 2 * A @ C.T
-    return np.exp(-gamma * np.maximum(d, 0))
+nz, logit_and_gradient = load_pool_mlp(args.pool)
+kernel = rbf_kernel
 
 
 F = np.load(args.fit, mmap_mode="r")

@@ -10,6 +10,7 @@
 #include "core/learn/cross_validation.h"
 #include "core/learn/knn.h"
 #include "core/learn/metrics.h"
+#include "core/learn/rbf_ridge.h"
 #include "core/learn/svm_training.h"
 #include "core/learn/trainer.h"
 #include "core/model/calibration.h"
@@ -206,6 +207,127 @@ TEST(Distillation, StudentFollowsTheTeacher) {
   EXPECT_GE(agree, static_cast<int>(0.95 * static_cast<double>(test.size())));
   EXPECT_LT(m->platt.a, 0.0);  // fitted on the outcomes: larger decisions, likelier to converge
   EXPECT_EQ(DistillRobot(d, features, robot, hyper, student, {1.0, 2.0}, dp, calib).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+// The least-squares expansion on given centres: a function that is such an expansion is
+// recovered (coefficients, intercept, values anywhere), a constant gives no coefficients, the
+// ridge shrinks them, and bad input is refused.
+TEST(RbfRidge, RecoversAnExpansionAndShrinksWithTheRidge) {
+  Rng rng(3);
+  const int d = 2;
+  std::vector<double> centres, rows;
+  for (int k = 0; k < 6 * d; ++k) centres.push_back(rng.Uniform(-1.0, 1.0));
+  for (int k = 0; k < 400 * d; ++k) rows.push_back(rng.Uniform(-1.0, 1.0));
+  const std::vector<double> a = {1.5, -2.0, 0.5, 3.0, -1.0, 0.25};
+  const double b = -0.3, gamma = 1.7;
+  RbfSvm truth;
+  truth.dimension = d;
+  truth.gamma = gamma;
+  truth.rho = -b;
+  truth.coef = a;
+  for (int k = 0; k < 6; ++k) truth.sv_rows.push_back(k);
+  std::vector<double> y;
+  for (size_t r = 0; r < 400; ++r) y.push_back(DecisionValue(truth, centres.data(), &rows[r * d]));
+  RbfRidgeParams p;
+  p.gamma = gamma;
+  p.lambda = 0.0;
+  auto fit = FitRbfRidge(centres, rows, y, d, p);
+  ASSERT_TRUE(fit.ok()) << fit.status();
+  ASSERT_EQ(fit->coef.size(), 6u);
+  for (size_t k = 0; k < 6; ++k) {
+    EXPECT_EQ(fit->sv_rows[k], static_cast<int>(k));
+    EXPECT_NEAR(fit->coef[k], a[k], 1e-6);
+  }
+  EXPECT_NEAR(fit->rho, -b, 1e-6);
+  EXPECT_EQ(fit->gamma, gamma);
+  const double x[2] = {0.9, -0.8};
+  EXPECT_NEAR(DecisionValue(*fit, centres.data(), x), DecisionValue(truth, centres.data(), x),
+              1e-6);
+
+  auto flat = FitRbfRidge(centres, rows, std::vector<double>(400, 0.75), d, p);
+  ASSERT_TRUE(flat.ok()) << flat.status();
+  for (double c : flat->coef) EXPECT_NEAR(c, 0.0, 1e-6);
+  EXPECT_NEAR(flat->rho, -0.75, 1e-6);
+
+  double l1_free = 0.0, l1_ridge = 0.0;
+  p.lambda = 0.1;
+  auto shrunk = FitRbfRidge(centres, rows, y, d, p);
+  ASSERT_TRUE(shrunk.ok()) << shrunk.status();
+  for (size_t k = 0; k < 6; ++k) {
+    l1_free += std::abs(fit->coef[k]);
+    l1_ridge += std::abs(shrunk->coef[k]);
+  }
+  EXPECT_LT(l1_ridge, 0.9 * l1_free);
+
+  p.lambda = 0.0;
+  std::vector<double> twice = centres;
+  twice.insert(twice.end(), centres.begin(), centres.begin() + d);  // centre 0 twice
+  EXPECT_EQ(FitRbfRidge(twice, rows, y, d, p).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  std::vector<double> bad = y;
+  bad[7] = std::nan("");
+  EXPECT_EQ(FitRbfRidge(centres, rows, bad, d, p).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FitRbfRidge(centres, rows, {1.0}, d, p).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(FitRbfRidge({}, rows, y, d, p).status().code(), absl::StatusCode::kInvalidArgument);
+  p.gamma = 0.0;
+  EXPECT_EQ(FitRbfRidge(centres, rows, y, d, p).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+// A ridge student keeps every training run as a centre, follows the teacher's values on the fit
+// runs (another dataset's: their outcomes unread), agrees with its classes on runs neither saw,
+// and fits its sigmoid on the calibration runs' outcomes.
+TEST(Distillation, RidgeStudentFollowsTheTeacherOnTheFitRuns) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(7);
+  const auto rule = [&](const Assignment& a, int i) {
+    const Vec2 t = a.targets[static_cast<size_t>(i)];
+    return t.x - plane.robot(i).base.x + 0.5 * (t.y - plane.robot(i).base.y) > 1.0;
+  };
+  const Dataset d = SyntheticDataset(plane, 500, Scenario::kConstrained, rule);
+  const Dataset fit_data = SyntheticDataset(plane, 600, Scenario::kConstrained, rule, 99);
+  const FeatureBuilder features(plane, false);
+  std::vector<int> teach, student, calib, test, fit_runs;
+  for (int r = 0; r < d.runs(); ++r)
+    (r < 200 ? teach : r < 350 ? student : r < 400 ? calib : test).push_back(r);
+  for (int r = 0; r < fit_data.runs(); ++r) fit_runs.push_back(r);
+  const int robot = 3;
+  const Hyper hyper{1.0, 1.2, 0};
+  auto teacher = TrainRobot(d, features, robot, hyper, teach, {});
+  ASSERT_TRUE(teacher.ok()) << teacher.status();
+  const std::vector<double> tsv = SupportVectorFeatures(*teacher, d, features);
+  const std::vector<double> targets = Decisions(*teacher, tsv, features, fit_data, fit_runs);
+  RidgeDistillParams rp;
+  rp.lambda = 1e-6;
+  auto m =
+      RidgeDistillRobot(d, features, robot, hyper, student, fit_data, fit_runs, targets, rp, calib);
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_EQ(m->svm.sv_rows, student);  // every training run a centre
+  const std::vector<double> ssv = SupportVectorFeatures(*m, d, features);
+  const std::vector<double> fitted = Decisions(*m, ssv, features, fit_data, fit_runs);
+  double sq = 0.0, var = 0.0, mean = 0.0;
+  for (double t : targets) mean += t / static_cast<double>(targets.size());
+  for (size_t k = 0; k < fit_runs.size(); ++k) {
+    sq += (fitted[k] - targets[k]) * (fitted[k] - targets[k]);
+    var += (targets[k] - mean) * (targets[k] - mean);
+  }
+  EXPECT_LT(sq, 0.02 * var);  // explains > 98 % of the teacher's variance on the fit runs
+  const std::vector<double> ts = Decisions(*teacher, tsv, features, d, test);
+  const std::vector<double> ss = Decisions(*m, ssv, features, d, test);
+  int agree = 0;
+  for (size_t k = 0; k < test.size(); ++k) agree += (ts[k] > 0) == (ss[k] > 0) ? 1 : 0;
+  EXPECT_GE(agree, static_cast<int>(0.95 * static_cast<double>(test.size())));
+  EXPECT_LT(m->platt.a, 0.0);
+  EXPECT_EQ(
+      RidgeDistillRobot(d, features, robot, hyper, student, fit_data, fit_runs, {1.0}, rp, calib)
+          .status()
+          .code(),
+      absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(RidgeDistillRobot(d, features, robot, hyper, student, fit_data, {}, {}, rp, calib)
+                .status()
+                .code(),
             absl::StatusCode::kInvalidArgument);
 }
 

@@ -416,14 +416,19 @@ TEST_F(BundleTest, ClearanceFeaturesRoundTrip) {
   }
 }
 
-// Format 4 and shard version 2: a distilled bundle's teachers, C and tube survive saving, in
-// the bundle and in a model shard.
+// Formats 4 and 5 (shard versions 2 and 3): a distilled bundle's teachers, C and tube, and a
+// ridge student's fit, survive saving, in the bundle and in a model shard.
 TEST_F(BundleTest, DistillationFieldsRoundTrip) {
   BundleInfo info = bundle_->info();
   EXPECT_TRUE(info.teachers.empty());
+  EXPECT_EQ(info.teacher_fit, "");
   info.teachers = {"a7fcd9ad6bf0128d", "afcc4b0b8e4d01d6"};
   info.teacher_c = 4.0;
   info.teacher_epsilon = 0.1;
+  info.teacher_fit = "ridge";
+  info.teacher_fit_runs = 1234;
+  info.teacher_fit_checksum = "0123456789abcdef";
+  info.teacher_lambda = 2e-5;
   std::vector<RobotModel> models;
   for (int i = 0; i < 19; ++i) models.push_back(bundle_->model(i));
   auto distilled = BuildBundle(info, *data_, models);
@@ -435,6 +440,10 @@ TEST_F(BundleTest, DistillationFieldsRoundTrip) {
   EXPECT_EQ(loaded->info().teachers, info.teachers);
   EXPECT_EQ(loaded->info().teacher_c, 4.0);
   EXPECT_EQ(loaded->info().teacher_epsilon, 0.1);
+  EXPECT_EQ(loaded->info().teacher_fit, "ridge");
+  EXPECT_EQ(loaded->info().teacher_fit_runs, 1234);
+  EXPECT_EQ(loaded->info().teacher_fit_checksum, "0123456789abcdef");
+  EXPECT_EQ(loaded->info().teacher_lambda, 2e-5);
   ModelShard shard;
   shard.info = info;
   shard.robots = 19;
@@ -448,6 +457,9 @@ TEST_F(BundleTest, DistillationFieldsRoundTrip) {
   EXPECT_EQ(back->info.teachers, info.teachers);
   EXPECT_EQ(back->info.teacher_c, 4.0);
   EXPECT_EQ(back->info.teacher_epsilon, 0.1);
+  EXPECT_EQ(back->info.teacher_fit, "ridge");
+  EXPECT_EQ(back->info.teacher_fit_runs, 1234);
+  EXPECT_EQ(back->info.teacher_lambda, 2e-5);
 }
 
 // Format 3: a bundle keeps its layout's SDSS-V names and fiducials, finds robots by positioner
@@ -455,7 +467,7 @@ TEST_F(BundleTest, DistillationFieldsRoundTrip) {
 TEST_F(BundleTest, NamesAndFiducialsRoundTrip) {
   auto plain = ModelBundle::Load(path_);
   ASSERT_TRUE(plain.ok()) << plain.status();
-  EXPECT_EQ(plain->format_version(), 4u);
+  EXPECT_EQ(plain->format_version(), kBundleFormatVersion);
   EXPECT_FALSE(plain->names().named());
   EXPECT_EQ(plain->RobotOfPositioner(1004), -1);
 
