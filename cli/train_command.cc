@@ -34,7 +34,8 @@ namespace {
 constexpr char kUsage[] =
     "astroconv train --data FILE --out BUNDLE|SHARD [--hyper FILE] [--features SET] "
     "[--first-runs N] [--shard K/N] [--teacher BUNDLE|POOL[,...] [--teacher-c C] "
-    "[--teacher-epsilon E]] "
+    "[--teacher-epsilon E] | [--teacher-fit ridge [--fit-data FILE] [--fit-runs N] "
+    "[--centres N] [--ridge-lambda L]]] "
     "[--wok-dir DIR] [--threads T] [--json]";
 
 // The teachers' mean decision values in `runs`, run-major, and their checksums (one per entry).
