@@ -195,7 +195,8 @@ void FeatureBuilder::ApproachPathInto(int id, Vec2 target, Parity parity, FreePa
   // target).
   path.samples_ = static_cast<int>(std::ceil(span / kApproachStepDeg)) + 1;
   path.arm_.resize(static_cast<size_t>(path.samples_));
-  path.have_.assign(static_cast<size_t>(path.samples_), 0);
+  path.box_.resize(
+      static_cast<size_t>((path.samples_ + FreePath::kBoxSamples - 1) / FreePath::kBoxSamples));
   // How far the arm can travel from one sample to the next: a point s along the beta arm moves
   // by at most r(s) d_alpha + s d_beta (radians), r(s) its distance from the base, at most
   // max(l1, |l1 + l2 e(beta)|) over the step. Beta opens from the folded 180 degrees, so that
@@ -221,23 +222,30 @@ void FeatureBuilder::ApproachPathInto(int id, Vec2 target, Parity parity, FreePa
     travelled += (r * d_alpha + l2 * d_beta) * rad * (1.0 + 1e-9) + 1e-12;
     path.travel_[static_cast<size_t>(k) + 1] = travelled;
   }
-}
-
-const Segment& FeatureBuilder::FreePath::At(int k) const {
-  const size_t i = static_cast<size_t>(k);
-  if (!have_[i]) {
-    // Alpha at min(t, span) in its direction; beta from the folded 180 likewise: while moving,
-    // (cos, sin) of 180 + s t is (-cos t, -s sin t).
+  // The samples: alpha at min(t, span) in its direction; beta from the folded 180 likewise:
+  // while moving, (cos, sin) of 180 + s t is (-cos t, -s sin t). And their boxes.
+  const Vec2* steps = StepDirections();
+  for (int k = 0; k < path.samples_; ++k) {
+    const size_t i = static_cast<size_t>(k);
     const double t = k * kApproachStepDeg;
-    const Vec2* steps = StepDirections();
-    const Vec2 a = t < alpha_span_ ? Vec2{steps[i].x, alpha_sign_ * steps[i].y} : alpha_end_;
-    const Vec2 b = t < beta_span_ ? Vec2{-steps[i].x, -beta_sign_ * steps[i].y} : beta_end_;
-    const Vec2 joint = base_ + Vec2{arms_.alpha_mm * a.x, arms_.alpha_mm * a.y};
+    const Vec2 a =
+        t < path.alpha_span_ ? Vec2{steps[i].x, path.alpha_sign_ * steps[i].y} : path.alpha_end_;
+    const Vec2 b =
+        t < path.beta_span_ ? Vec2{-steps[i].x, -path.beta_sign_ * steps[i].y} : path.beta_end_;
+    const Vec2 joint = path.base_ + Vec2{path.arms_.alpha_mm * a.x, path.arms_.alpha_mm * a.y};
     const Vec2 ab = Compose(a, b);
-    arm_[i] = {joint, joint + Vec2{arms_.beta_mm * ab.x, arms_.beta_mm * ab.y}};
-    have_[i] = 1;
+    const Segment arm{joint, joint + Vec2{path.arms_.beta_mm * ab.x, path.arms_.beta_mm * ab.y}};
+    path.arm_[i] = arm;
+    FreePath::Box& box = path.box_[i / FreePath::kBoxSamples];
+    const FreePath::Box own{std::min(arm.a.x, arm.b.x), std::min(arm.a.y, arm.b.y),
+                            std::max(arm.a.x, arm.b.x), std::max(arm.a.y, arm.b.y)};
+    if (k % FreePath::kBoxSamples == 0) {
+      box = own;
+    } else {
+      box = {std::min(box.lo_x, own.lo_x), std::min(box.lo_y, own.lo_y),
+             std::max(box.hi_x, own.hi_x), std::max(box.hi_y, own.hi_y)};
+    }
   }
-  return arm_[i];
 }
 
 double FeatureBuilder::ClippedApproach(const FreePath& a, const FreePath& b) const {
@@ -250,8 +258,30 @@ double FeatureBuilder::ClippedApproach(const FreePath& a, const FreePath& b) con
   const int last = std::max(na, nb);
   auto travel = [&](int k) { return a.Travel(std::min(k, na)) + b.Travel(std::min(k, nb)); };
   constexpr double kMarginMm = 1e-9;
+  constexpr int kBox = FreePath::kBoxSamples;
+  // The samples of a box-sized stretch k in [kBox m, kBox (m + 1)) lie in a's box m (or, past
+  // its end, in the box of its last sample, which it keeps) and b's: when the boxes are farther
+  // apart than the clip, the stretch is skipped (each arm is in its box, so its clearance is at
+  // least the boxes' distance less the buffers; the margin covers the rounding).
+  const double box_limit = clip + kMarginMm + 2.0 * options_.collision.buffer_mm;
+  const double box_limit_sq = box_limit * box_limit;
+  auto box_at = [](const FreePath& p, int n, int m) -> const FreePath::Box& {
+    return p.BoxOf(std::min(m, n / kBox));
+  };
+  int checked_box = -1;
   double closest = std::numeric_limits<double>::infinity();
   for (int k = 0; k <= last;) {
+    if (const int m = k / kBox; m != checked_box) {
+      checked_box = m;
+      const FreePath::Box& p = box_at(a, na, m);
+      const FreePath::Box& q = box_at(b, nb, m);
+      const double dx = std::max({0.0, q.lo_x - p.hi_x, p.lo_x - q.hi_x});
+      const double dy = std::max({0.0, q.lo_y - p.hi_y, p.lo_y - q.hi_y});
+      if (dx * dx + dy * dy > box_limit_sq) {
+        k = kBox * (m + 1);
+        continue;
+      }
+    }
     const double c =
         options_.collision.RobotClearance(a.At(std::min(k, na)), b.At(std::min(k, nb)));
     closest = std::min(closest, c);

@@ -114,13 +114,20 @@ class FeatureBuilder {
   // target arms; approach: the clipped closest approach along the free paths).
   double PairFeature(int lo, int hi, const Vec2* targets, const Parity* parity) const;
   // The approach feature's parts: robot `id`'s free path to `target` (its beta arm at samples
-  // kApproachStepDeg apart, the last at the target, computed when first asked for; no samples
-  // when out of reach), and the clipped closest approach of two such paths (the shorter one
-  // waits at its end).
+  // kApproachStepDeg apart, the last at the target; no samples when out of reach), and the
+  // clipped closest approach of two such paths (the shorter one waits at its end).
   class FreePath {
    public:
+    // Samples a box bounds (kBoxSamples consecutive ones, from a multiple of it).
+    static constexpr int kBoxSamples = 4;
+    struct Box {
+      double lo_x, lo_y, hi_x, hi_y;
+    };
     int samples() const { return samples_; }
-    const Segment& At(int k) const;  // 0 <= k < samples()
+    const Segment& At(int k) const { return arm_[static_cast<size_t>(k)]; }  // 0 <= k < samples()
+    // The bounding box of samples [kBoxSamples m, kBoxSamples (m + 1)) that exist (both ends of
+    // each arm), 0 <= kBoxSamples m < samples().
+    const Box& BoxOf(int m) const { return box_[static_cast<size_t>(m)]; }
     // An upper bound of how far any point of the beta arm travels from sample 0 to sample k
     // (0 <= k < samples()), in mm: nondecreasing, constant once both joints stop.
     double Travel(int k) const { return travel_[static_cast<size_t>(k)]; }
@@ -136,8 +143,8 @@ class FeatureBuilder {
     double alpha_sign_ = 1.0, beta_sign_ = 1.0;
     Vec2 alpha_end_, beta_end_;
     int samples_ = 0;
-    mutable std::vector<Segment> arm_;
-    mutable std::vector<std::uint8_t> have_;
+    std::vector<Segment> arm_;
+    std::vector<Box> box_;
     std::vector<double> travel_;
   };
   FreePath ApproachPath(int id, Vec2 target, Parity parity) const;

@@ -174,8 +174,9 @@ TEST(FeatureBuilder, ApproachFeatureIsTheClosestOnTheFreePaths) {
 }
 
 // The approach feature computes only the samples that can fall to the clip: the same bits as the
-// minimum over every sample, clamped, for random targets of both parities and several clips; and
-// a path's Travel bounds how far every point of its arm really moves between samples.
+// minimum over every sample, clamped, for random targets of both parities and several clips; a
+// path's Travel bounds how far every point of its arm really moves between samples, and its
+// boxes hold their samples' arms.
 TEST(FeatureBuilder, ApproachSkipsOnlySamplesAboveTheClip) {
   const FocalPlane hex = *FocalPlane::Hexagonal(19);
   Rng rng(11);
@@ -195,6 +196,13 @@ TEST(FeatureBuilder, ApproachSkipsOnlySamplesAboveTheClip) {
         paths.push_back(fb.ApproachPath(i, t[static_cast<size_t>(i)], p[static_cast<size_t>(i)]));
         const auto& path = paths.back();
         ASSERT_GT(path.samples(), 0);
+        for (int k = 0; k < path.samples(); ++k) {
+          const auto& box = path.BoxOf(k / FeatureBuilder::FreePath::kBoxSamples);
+          for (Vec2 e : {path.At(k).a, path.At(k).b}) {
+            ASSERT_TRUE(e.x >= box.lo_x && e.x <= box.hi_x && e.y >= box.lo_y && e.y <= box.hi_y)
+                << i << " " << k;
+          }
+        }
         for (int k = 0; k + 1 < path.samples(); ++k) {
           const Segment s0 = path.At(k), s1 = path.At(k + 1);
           // Both ends and the middle of the arm (its points move along arcs: a chord is shorter).
