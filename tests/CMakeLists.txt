@@ -60,5 +60,12 @@ if(ASTROCONV_BUILD_SERVING)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_manifests_test.py ${PROJECT_SOURCE_DIR} $<TARGET_FILE_DIR:astroconv>)
 endif()
 
+if(ASTROCONV_BUILD_SERVING AND ASTROCONV_BUILD_BENCHMARKS)
+  # scripts/machine-bench.sh, issue 15's per-machine table: one repetition on a small bundle.
+  add_test(NAME machine_bench_test
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/machine_bench_test.sh $<TARGET_FILE_DIR:astroconv> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(machine_bench_test PROPERTIES TIMEOUT 600)
+endif()
+
 # The core's layers: every include names a layer its target links (core/CMakeLists.txt).
 add_test(NAME layering_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.py ${PROJECT_SOURCE_DIR})
