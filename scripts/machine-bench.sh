@@ -36,6 +36,8 @@ print(statistics.median(b["real_time"] * scale[b["time_unit"]] for b in runs))
 EOF
 }
 field() { /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print($2)" "$1"; }
+# The median of the numbers given.
+med() { /usr/bin/python3 -c "import statistics,sys; print(statistics.median(map(float, sys.argv[1:])))" "$@"; }
 
 flags=$(grep -m1 '^flags' /proc/cpuinfo || true)
 isa="SSE2"
@@ -84,7 +86,7 @@ for k in $(seq "$REPS"); do
   "$BIN/astroconv" simulate --runs 200 --seed 3 --threads 2 --json --quiet >"$WORK/simulate.json"
   rates+=("$(field "$WORK/simulate.json" 'd["runs_per_second"]')")
 done
-rate=$(/usr/bin/python3 -c "import statistics,sys; print(statistics.median(map(float, sys.argv[1:])))" "${rates[@]}")
+rate=$(med "${rates[@]}")
 
 "$BIN/astroconv-server" --models "$BUNDLE" --listen 127.0.0.1:0 --port-file "$WORK/port" >"$WORK/server.log" 2>&1 &
 PID=$!
@@ -104,7 +106,6 @@ done
 kill -TERM "$PID"
 wait "$PID"
 PID=""
-med() { /usr/bin/python3 -c "import statistics,sys; print(statistics.median(map(float, sys.argv[1:])))" "$@"; }
 
 # The table, formatted in one step (a value that is missing or not a number fails the script).
 E1=$e1 E2=$e2 LIB=$lib SVS=$svs WORST=$worst SIGNS=$signs AVX2=$avx2 APP=$app RUN487=$run487 \
