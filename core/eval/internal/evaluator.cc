@@ -550,7 +550,12 @@ void Evaluator::SharedApproachQuery(const Vec2* targets, const Parity* parity, W
                                     double* out) const {
   if (ring_) ws.pair_scratch.raw.resize(components_.size());
   const int pairs = static_cast<int>(pair_components_.size());
-  // Chunks of contiguous pairs (whose robots overlap) taken in turn by whichever thread is free.
+  // Chunks of contiguous pairs taken in turn by whichever thread is free. A thread makes the
+  // paths of its chunks' robots, so a robot whose pairs fall in two threads' chunks has its path
+  // made twice; with one helper (two threads), the caller takes the chunks from the front and the
+  // other from the back, so that each one's chunks are contiguous and only the robots where they
+  // meet are made twice (taking the chunks in turn, each thread made the edges of half the chunks:
+  // about 1.5x the paths' work in all).
   struct Args {
     const Evaluator* self;
     const Vec2* targets;
@@ -558,14 +563,20 @@ void Evaluator::SharedApproachQuery(const Vec2* targets, const Parity* parity, W
     WorkspaceBuffers* ws;
     double* out;
     int pairs, chunks;
+    bool two_ended;
     std::atomic<int> next{0};
-  } args{this, targets, parity, &ws, out, pairs, 4 * ws.threads};
+  } args{this, targets, parity, &ws, out, pairs, 0, helpers_->size() == 1};
+  // Two ends balance without cost, so smaller chunks: a slow core takes fewer.
+  args.chunks = args.two_ended ? 16 : 4 * ws.threads;
   auto part = [](void* a, int k) {
     Args& x = *static_cast<Args*>(a);
     PairScratch& s = k == 0 ? x.ws->pair_scratch : x.ws->helper_scratch[static_cast<size_t>(k - 1)];
     s.NextQuery();
-    for (int ch = x.next.fetch_add(1, std::memory_order_relaxed); ch < x.chunks;
-         ch = x.next.fetch_add(1, std::memory_order_relaxed)) {
+    for (int taken = x.next.fetch_add(1, std::memory_order_relaxed), mine = 0; taken < x.chunks;
+         taken = x.next.fetch_add(1, std::memory_order_relaxed), ++mine) {
+      // Two ends: the caller's chunks are 0, 1, ..., the helper's chunks - 1, chunks - 2, ...;
+      // the chunks taken in all never exceed `chunks`, so the two never meet on one chunk.
+      const int ch = !x.two_ended ? taken : (k == 0 ? mine : x.chunks - 1 - mine);
       x.self->ApproachValues(x.targets, x.parity, x.pairs * ch / x.chunks,
                              x.pairs * (ch + 1) / x.chunks, s, x.ws->pair_scratch.raw.data(),
                              x.out);

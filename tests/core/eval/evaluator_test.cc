@@ -237,6 +237,34 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
   }
 }
 
+// Approach features shared out among the threads (with one helper the caller takes the pair
+// chunks from the front and the helper from the back; with more, in turn) give the bits of one
+// thread, query after query (the helpers' cached paths must not leak into the next query).
+TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kApproach);
+  auto one = FastEvaluator::Create(bundle, {.threads = 1, .isa = BestEvaluatorIsa()});
+  ASSERT_TRUE(one.ok()) << one.status();
+  auto ws1 = (*one)->NewWorkspace(1);
+  const TargetSampler sampler = QuerySampler(plane, Scenario::kConstrained);
+  for (const int threads : {2, 3}) {
+    auto many = FastEvaluator::Create(bundle, {.threads = threads, .isa = BestEvaluatorIsa()});
+    ASSERT_TRUE(many.ok()) << many.status();
+    auto ws = (*many)->NewWorkspace(1);
+    std::vector<double> want(kRobots), got(kRobots);
+    Rng rng(11);
+    for (int q = 0; q < 20; ++q) {
+      const Assignment a = *sampler.Sample(rng);
+      (*one)->Evaluate(a.targets.data(), a.parity.data(), 1, *ws1, want.data());
+      (*many)->Evaluate(a.targets.data(), a.parity.data(), 1, *ws, got.data());
+      for (int i = 0; i < kRobots; ++i) {
+        ASSERT_EQ(got[static_cast<size_t>(i)], want[static_cast<size_t>(i)])
+            << threads << " threads, query " << q << ", robot " << i;
+      }
+    }
+  }
+}
+
 // A query whose scaled values lie far outside the training range (an unreachable target: the
 // evaluator does not validate) cannot use the fixed-point sums without overflow; it is evaluated
 // in double, to libsvm's values within 1e-9, also inside a batch of ordinary candidates (which
