@@ -550,12 +550,13 @@ void Evaluator::SharedApproachQuery(const Vec2* targets, const Parity* parity, W
                                     double* out) const {
   if (ring_) ws.pair_scratch.raw.resize(components_.size());
   const int pairs = static_cast<int>(pair_components_.size());
-  // Chunks of contiguous pairs taken in turn by whichever thread is free. A thread makes the
+  // Chunks of contiguous pairs, each taken by whichever thread is free. A thread makes the
   // paths of its chunks' robots, so a robot whose pairs fall in two threads' chunks has its path
-  // made twice; with one helper (two threads), the caller takes the chunks from the front and the
-  // other from the back, so that each one's chunks are contiguous and only the robots where they
-  // meet are made twice (taking the chunks in turn, each thread made the edges of half the chunks:
-  // about 1.5x the paths' work in all).
+  // made twice. With one helper (two threads) the caller takes the chunks from the front and the
+  // helper from the back, so that each one's chunks are contiguous and only the robots where they
+  // meet are made twice; with two or more helpers (all of them run the job, whatever ws.threads)
+  // the chunks are taken in turn (which made the robots at the edges of half the chunks twice:
+  // about 1.5x the paths' work in all, with two threads).
   struct Args {
     const Evaluator* self;
     const Vec2* targets;

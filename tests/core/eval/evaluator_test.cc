@@ -238,8 +238,10 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
 }
 
 // Approach features shared out among the threads (with one helper the caller takes the pair
-// chunks from the front and the helper from the back; with more, in turn) give the bits of one
-// thread, query after query (the helpers' cached paths must not leak into the next query).
+// chunks from the front and the helper from the back; with more, in turn, also when a workspace
+// asks for fewer threads than the evaluator has) give the bits of one thread, query after query
+// (the helpers' cached paths must not leak into the next query). A wrong split shows as stale
+// values from the query before, in the queries where the helpers take part.
 TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kApproach);
@@ -247,10 +249,12 @@ TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
   ASSERT_TRUE(one.ok()) << one.status();
   auto ws1 = (*one)->NewWorkspace(1);
   const TargetSampler sampler = QuerySampler(plane, Scenario::kConstrained);
-  for (const int threads : {2, 3}) {
+  // (evaluator's threads, workspace's threads)
+  for (const auto& [threads, ws_threads] : {std::pair{2, 2}, std::pair{3, 3}, std::pair{3, 2}}) {
     auto many = FastEvaluator::Create(bundle, {.threads = threads, .isa = BestEvaluatorIsa()});
     ASSERT_TRUE(many.ok()) << many.status();
     auto ws = (*many)->NewWorkspace(1);
+    ws->set_threads(ws_threads);
     std::vector<double> want(kRobots), got(kRobots);
     Rng rng(11);
     for (int q = 0; q < 20; ++q) {
@@ -259,7 +263,8 @@ TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
       (*many)->Evaluate(a.targets.data(), a.parity.data(), 1, *ws, got.data());
       for (int i = 0; i < kRobots; ++i) {
         ASSERT_EQ(got[static_cast<size_t>(i)], want[static_cast<size_t>(i)])
-            << threads << " threads, query " << q << ", robot " << i;
+            << threads << " threads (workspace " << ws_threads << "), query " << q << ", robot "
+            << i;
       }
     }
   }
