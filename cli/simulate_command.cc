@@ -158,11 +158,18 @@ absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const 
   std::deque<Finished> finished;
   std::atomic<size_t> next{0};
   std::atomic<bool> stop{false};
-  int workers_left = static_cast<int>(
-      std::min<size_t>(static_cast<size_t>(threads), std::max<size_t>(pending.size(), 1)));
+  // The workers to start, fixed before any starts: workers_left (under mu) counts down as they
+  // end, and a worker can end before the last one is started (short runs: the first worker took
+  // them all), so the loop must not read it (it did, and started fewer workers than it counted:
+  // the loop below then waited for ever).
+  const int n_workers =
+      pending.empty()
+          ? 0
+          : static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), pending.size()));
+  int workers_left = n_workers;
   std::vector<std::thread> workers;
-  if (!pending.empty()) {
-    for (int t = 0; t < workers_left; ++t) {
+  if (n_workers > 0) {
+    for (int t = 0; t < n_workers; ++t) {
       workers.emplace_back([&] {
         while (!stop.load() && !g_interrupted.load()) {
           const size_t k = next.fetch_add(1);
@@ -180,8 +187,6 @@ absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const 
         cv.notify_one();
       });
     }
-  } else {
-    workers_left = 0;
   }
 
   Progress progress("simulate", static_cast<long>(stats.size()), done_count,

@@ -269,6 +269,14 @@ expect_error "--teacher-fit needs --teacher" 2 "need --teacher" "$BIN" train --d
 expect_error "an unknown --teacher-fit" 2 "'lasso' is not svr or ridge" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit lasso --out "$WORK/x.bundle" --quiet
 expect_error "the SVR's C with a ridge" 2 "not with --teacher-fit ridge" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --teacher-c 2 --out "$WORK/x.bundle" --quiet
 expect_error "--fit-runs beyond the fit data" 2 "fit-runs" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --fit-data "$WORK/labelled.h5" --fit-runs 41 --out "$WORK/x.bundle" --quiet
+# Jobs of a few short runs on two workers, where the first worker can take every run and end
+# before the second starts: the job used to count a worker it never started and wait for it for
+# ever (a CI run hung here; 3 of 30 such jobs hung before the fix). Each must end, well within
+# the limit (SIGKILL 5 s after it).
+for k in $(seq 1 20); do
+  rm -f "$WORK/tiny.h5"
+  check "a job of 3 short runs on 2 threads ends ($k)" timeout -k 5 60 "$BIN" simulate --robots 19 --runs 3 --seed "$k" --max-steps 1 --threads 2 --out "$WORK/tiny.h5" --quiet
+done
 "$BIN" simulate --robots 19 --runs 3 --seed 25 --max-steps 1 --out "$WORK/labelled19.h5" --quiet >/dev/null
 expect_error "--fit-data of another layout" 2 "--fit-data" "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-fit ridge --fit-data "$WORK/labelled19.h5" --out "$WORK/x.bundle" --quiet
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle" --teacher-epsilon 5 --out "$WORK/flat.bundle" --json --quiet >"$WORK/flat.json"
