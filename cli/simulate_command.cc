@@ -168,25 +168,23 @@ absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const 
           : static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), pending.size()));
   int workers_left = n_workers;
   std::vector<std::thread> workers;
-  if (n_workers > 0) {
-    for (int t = 0; t < n_workers; ++t) {
-      workers.emplace_back([&] {
-        while (!stop.load() && !g_interrupted.load()) {
-          const size_t k = next.fetch_add(1);
-          if (k >= pending.size()) break;
-          const int index = pending[k];
-          absl::StatusOr<RunRecord> record =
-              SimulateJobRun(sim, sampler, seed, first_run, index,
-                             given ? &given->assignments[static_cast<size_t>(index)] : nullptr);
-          std::lock_guard<std::mutex> lock(mu);
-          finished.push_back({index, std::move(record)});
-          cv.notify_one();
-        }
+  for (int t = 0; t < n_workers; ++t) {
+    workers.emplace_back([&] {
+      while (!stop.load() && !g_interrupted.load()) {
+        const size_t k = next.fetch_add(1);
+        if (k >= pending.size()) break;
+        const int index = pending[k];
+        absl::StatusOr<RunRecord> record =
+            SimulateJobRun(sim, sampler, seed, first_run, index,
+                           given ? &given->assignments[static_cast<size_t>(index)] : nullptr);
         std::lock_guard<std::mutex> lock(mu);
-        --workers_left;
+        finished.push_back({index, std::move(record)});
         cv.notify_one();
-      });
-    }
+      }
+      std::lock_guard<std::mutex> lock(mu);
+      --workers_left;
+      cv.notify_one();
+    });
   }
 
   Progress progress("simulate", static_cast<long>(stats.size()), done_count,
