@@ -360,9 +360,13 @@ absl::Status Evaluator::StoreSupportVectorValues() {
     }
   }
   source_models_.assign(sources_.size(), {});
+  std::vector<char> read(sources_.size(), 0);
   for (int i : active_) {
-    for (int src : models_[static_cast<size_t>(i)].sources)
+    for (int src : models_[static_cast<size_t>(i)].sources) {
       source_models_[static_cast<size_t>(src)].push_back(i);
+      if (!read[static_cast<size_t>(src)]) lone_need_.push_back(src);
+      read[static_cast<size_t>(src)] = 1;
+    }
   }
 
   return absl::OkStatus();
@@ -756,6 +760,20 @@ void Evaluator::PlanBatch(int count, WorkspaceBuffers& ws) const {
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
   const size_t ns = sources_.size();
+  if (count == 1 && !ws.exact[0] && !ws.known_first) {
+    // A lone query computes every active model, so its plan is the same every time (the lists
+    // below would give it; made at load: ~12 us of a 1 ms query on two threads).
+    std::fill_n(ws.copy_from.begin(), nr, 0);
+    std::copy(active_.begin(), active_.end(), ws.todo.begin());
+    std::copy(active_.begin(), active_.end(), ws.group_todo.begin());
+    std::copy(lone_need_.begin(), lone_need_.end(), ws.need.begin());
+    std::copy(lone_need_.begin(), lone_need_.end(), ws.group_need.begin());
+    ws.todo_count[0] = ws.group_todo_count[0] = static_cast<int>(active_.size());
+    ws.need_count[0] = ws.group_need_count[0] = static_cast<int>(lone_need_.size());
+    std::fill_n(ws.group_todo_mask.begin(), active_.size(), std::uint8_t{1});
+    std::fill_n(ws.group_need_mask.begin(), lone_need_.size(), std::uint8_t{1});
+    return;
+  }
   auto same = [&](int a, int b, const Model& m) {
     const double* qa = &ws.query[static_cast<size_t>(a) * nc];
     const double* qb = &ws.query[static_cast<size_t>(b) * nc];
@@ -1060,8 +1078,9 @@ void Evaluator::Compute(int count, WorkspaceBuffers& ws, const double* known, do
   const size_t nr = static_cast<size_t>(robots_);
   const int first = known != nullptr ? 1 : 0;
   PlanBatch(count, ws);
-  // The blocks are cut into chunks taken in turn by whichever thread is free (a helper that wakes
-  // late or a core that the machine slows takes fewer); each chunk has its own sums, added in
+  // The blocks are cut into chunks, largest first (ChunkBegin), taken in turn by whichever thread
+  // is free (a helper that wakes late or a core that the machine slows takes fewer, and the small
+  // last ones even out the ends); each chunk has its own sums, added in
   // chunk order at the end, so the result has the same bits whatever thread ran what, and
   // whatever the thread count.
   const int blocks = padded_runs_ / kB;
@@ -1085,19 +1104,17 @@ void Evaluator::Compute(int count, WorkspaceBuffers& ws, const double* known, do
   struct Args {
     const Evaluator* self;
     WorkspaceBuffers* ws;
-    int count, blocks, chunks;
+    int count, chunks;
     size_t per_chunk_acc;
     std::atomic<int> next{0};
-  } args{this, &ws, count, blocks, chunks, per_chunk_acc};
+  } args{this, &ws, count, chunks, per_chunk_acc};
   auto part = [](void* raw, int k) {
     Args& x = *static_cast<Args*>(raw);
     std::int32_t* d = x.ws->d.data() + static_cast<size_t>(k) * static_cast<size_t>(x.ws->group) *
                                            x.self->sources_.size() * kB;
     for (int ch = x.next.fetch_add(1, std::memory_order_relaxed); ch < x.chunks;
          ch = x.next.fetch_add(1, std::memory_order_relaxed)) {
-      const int b0 = static_cast<int>(static_cast<long long>(x.blocks) * ch / x.chunks);
-      const int b1 = static_cast<int>(static_cast<long long>(x.blocks) * (ch + 1) / x.chunks);
-      x.self->RunBlocks(b0, b1, x.count, *x.ws, d,
+      x.self->RunBlocks(x.self->ChunkBegin(ch), x.self->ChunkBegin(ch + 1), x.count, *x.ws, d,
                         x.ws->acc.data() + static_cast<size_t>(ch) * x.per_chunk_acc);
     }
   };
@@ -1129,6 +1146,15 @@ void Evaluator::Compute(int count, WorkspaceBuffers& ws, const double* known, do
       dest[i] = from == 0 && known != nullptr ? known[i] : total[from * nr + i] - models_[i].rho;
     }
   }
+}
+
+int Evaluator::ChunkBegin(int ch) const {
+  const long long blocks = padded_runs_ / kB;
+  const long long c = Chunks();
+  if (blocks <= c) return ch;  // a block each
+  // Chunks 0..k-1 weigh sum_j (5c - 4j) = 5kc - 2k(k - 1) of 5c^2 - 2c(c - 1).
+  const long long k = ch;
+  return static_cast<int>(blocks * (5 * k * c - 2 * k * (k - 1)) / (5 * c * c - 2 * c * (c - 1)));
 }
 
 double Evaluator::Probability(int robot, double decision) const {

@@ -135,10 +135,15 @@ class Evaluator {
   bool SourceFits(const Source& so, const double* q) const;
   // Writes the scaled query components of one assignment, in units of the feature quantum.
   void ScaleQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws, double* q) const;
-  // The chunks of blocks that Evaluate's threads take in turn: kMaxChunks (~9 blocks each for
-  // SDSS-V's 10,100-run bundle), fewer for bundles of fewer blocks; each has its own sums.
+  // The chunks of blocks that Evaluate's threads take in turn: kMaxChunks, fewer for bundles of
+  // fewer blocks; each has its own sums.
   static constexpr int kMaxChunks = 16;
   int Chunks() const { return std::max(1, std::min(kMaxChunks, padded_runs_ / kBlockRuns)); }
+  // The first block of chunk ch (ChunkBegin(Chunks()): the number of blocks). The chunks shrink
+  // from first to last (chunk k weighs 5C - 4k of C chunks, about 4:1), so that threads taking
+  // them in turn end within about a block of each other; fixed for the bundle, whatever the
+  // thread count.
+  int ChunkBegin(int ch) const;
   // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc: for
   // candidate c, the ws.todo models, from the ws.need sources, ws.group candidates at a time
   // (the ws.group_* lists) so that they share each block's stored values and coefficients.
@@ -226,6 +231,8 @@ class Evaluator {
   std::vector<int> component_source_;               // components: the source each belongs to
   std::vector<std::vector<int>> robot_components_;  // robots: the components each moves
   std::vector<std::vector<int>> source_models_;     // sources: the active models reading each
+  // A lone query's sources (PlanBatch's need list when it computes every active model).
+  std::vector<int> lone_need_;
   std::vector<double> max_abs_value_;  // components: the largest |stored value|, in quanta
   // The fixed-point D: D (squared quanta) * d_unit_ (a power of four; d_root_unit_ its root),
   // below d_limit_ / d_unit_ for every query FitsFixedPoint admits, so that the largest model's

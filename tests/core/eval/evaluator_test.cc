@@ -5,9 +5,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include "core/base/random.h"
 #include "core/eval/fast_evaluator.h"
@@ -237,20 +240,15 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
   }
 }
 
-// Approach features shared out among the threads (with one helper the caller takes the pair
-// chunks from the front and the helper from the back; with more, in turn, also when a workspace
-// asks for fewer threads than the evaluator has) give the bits of one thread, query after query
-// (the helpers' cached paths must not leak into the next query). A wrong split shows as stale
-// values from the query before, in the queries where the helpers take part.
-TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
-  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
-  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kApproach);
+// 20 lone queries of `scenario` give the bits of one thread from evaluators of more, for each
+// (evaluator's threads, workspace's threads) of `counts`.
+void ExpectOneThreadsBits(const std::shared_ptr<const ModelBundle>& bundle, const FocalPlane& plane,
+                          Scenario scenario, std::initializer_list<std::pair<int, int>> counts) {
   auto one = FastEvaluator::Create(bundle, {.threads = 1, .isa = BestEvaluatorIsa()});
   ASSERT_TRUE(one.ok()) << one.status();
   auto ws1 = (*one)->NewWorkspace(1);
-  const TargetSampler sampler = QuerySampler(plane, Scenario::kConstrained);
-  // (evaluator's threads, workspace's threads)
-  for (const auto& [threads, ws_threads] : {std::pair{2, 2}, std::pair{3, 3}, std::pair{3, 2}}) {
+  const TargetSampler sampler = QuerySampler(plane, scenario);
+  for (const auto& [threads, ws_threads] : counts) {
     auto many = FastEvaluator::Create(bundle, {.threads = threads, .isa = BestEvaluatorIsa()});
     ASSERT_TRUE(many.ok()) << many.status();
     auto ws = (*many)->NewWorkspace(1);
@@ -268,6 +266,29 @@ TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
       }
     }
   }
+}
+
+// Approach features shared out among the threads (with one helper the caller takes the pair
+// chunks from the front and the helper from the back; with more, in turn, also when a workspace
+// asks for fewer threads than the evaluator has) give the bits of one thread, query after query
+// (the helpers' cached paths must not leak into the next query). A wrong split shows as stale
+// values from the query before, in the queries where the helpers take part.
+TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kApproach);
+  ExpectOneThreadsBits(bundle, plane, Scenario::kConstrained, {{2, 2}, {3, 3}, {3, 2}});
+}
+
+// A bundle of more blocks of runs than the 16 chunks that hold its sums: the chunks shrink from
+// the first to the last (Evaluator::ChunkBegin) and must cover every block once, whatever thread
+// takes which: libsvm's values, and the same bits from one, two and three threads.
+TEST(FastEvaluator, BundlesOfMoreBlocksThanChunksAreSummedWhole) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  // 1,600 runs: 25 blocks of 64 runs in 16 chunks of 3 down to 1 block.
+  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kPaper, true, 1600);
+  ASSERT_GT(bundle->stored_runs(), 16 * 64);
+  ExpectLibsvmsValues(bundle, plane, Scenario::kConstrained, 200);
+  ExpectOneThreadsBits(bundle, plane, Scenario::kConstrained, {{2, 2}, {3, 3}});
 }
 
 // A query whose scaled values lie far outside the training range (an unreachable target: the
