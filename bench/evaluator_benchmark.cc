@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -102,6 +103,17 @@ struct Fixture {
         }
         options.isa = *parsed;
       }
+      // ASTROCONV_EVALUATOR_PREFETCH=on|off: fetch the next block ahead or not, instead of what
+      // Create measures (the two-thread evaluator takes the one-thread one's choice, so that
+      // their ratio compares threads only).
+      if (const char* pf = std::getenv("ASTROCONV_EVALUATOR_PREFETCH"); pf != nullptr) {
+        if (std::string_view(pf) != "on" && std::string_view(pf) != "off") {
+          std::fprintf(stderr,
+                       "evaluator_benchmark: ASTROCONV_EVALUATOR_PREFETCH must be on or off\n");
+          std::exit(2);
+        }
+        options.prefetch = std::string_view(pf) == "on";
+      }
       auto e = FastEvaluator::Create(x->bundle, options);
       if (!e.ok()) {
         std::fprintf(stderr, "evaluator_benchmark: %s\n",
@@ -110,6 +122,7 @@ struct Fixture {
       }
       x->evaluator = *std::move(e);
       options.threads = 2;
+      options.prefetch = x->evaluator->prefetch();
       x->evaluator2 = *FastEvaluator::Create(x->bundle, options);
       x->plane = std::make_unique<FocalPlane>(
           *FocalPlane::FromBases(x->bundle->info().layout, x->bundle->bases()));
@@ -119,9 +132,11 @@ struct Fixture {
                                                    PoseGrid{}, so);
       for (int q = 0; q < 64; ++q) x->queries.push_back(x->Query(q));
       std::fprintf(stderr,
-                   "bundle %s: %d robots, %ld support vectors, %d stored runs; inner loop %s\n",
+                   "bundle %s: %d robots, %ld support vectors, %d stored runs; inner loop %s, "
+                   "next block fetched ahead: %s\n",
                    path.c_str(), x->bundle->robots(), x->bundle->support_vectors(),
-                   x->bundle->stored_runs(), x->evaluator->isa());
+                   x->bundle->stored_runs(), x->evaluator->isa(),
+                   x->evaluator->prefetch() ? "yes" : "no");
       return x;
     }();
     return *f;

@@ -87,8 +87,9 @@ absl::Status OptimizeCommand(const std::vector<std::string>& args) {
   const bool free_parity = bundle->info().scenario == Scenario::kGeneralized;
   ASTROCONV_ASSIGN_OR_RETURN(auto field, Field::ReadCsv(flags.Get("field"), plane, arms));
   const PlanGeometry geometry(plane, arms, collision);
-  ASTROCONV_ASSIGN_OR_RETURN(auto evaluator,
-                             FastEvaluator::Create(bundle, {.threads = 1, .isa = std::nullopt}));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      auto evaluator,
+      FastEvaluator::Create(bundle, {.threads = 1, .isa = std::nullopt, .prefetch = std::nullopt}));
   PlannedAssignment initial;
   if (flags.Has("initial")) {
     ASTROCONV_ASSIGN_OR_RETURN(auto file,

@@ -165,8 +165,9 @@ absl::Status PlannerBenchCommand(const std::vector<std::string>& args) {
                         params.collision.buffer_mm, bundle->info().features.collision.buffer_mm));
   }
   ASTROCONV_ASSIGN_OR_RETURN(auto sim, Simulator::Create(plane, params));
-  ASTROCONV_ASSIGN_OR_RETURN(auto evaluator,
-                             FastEvaluator::Create(bundle, {.threads = 1, .isa = std::nullopt}));
+  ASTROCONV_ASSIGN_OR_RETURN(
+      auto evaluator,
+      FastEvaluator::Create(bundle, {.threads = 1, .isa = std::nullopt, .prefetch = std::nullopt}));
   const PlanGeometry geometry(plane, params.arms, params.collision, params.steps_per_turn);
   const bool json = flags.Has("json");
   ASTROCONV_ASSIGN_OR_RETURN(

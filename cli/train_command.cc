@@ -93,7 +93,8 @@ absl::Status TeacherDecisions(const std::string& list, const LearningInput& inpu
       auto bundle = std::make_shared<const ModelBundle>(*std::move(teacher));
       if (absl::Status s = CheckSameLayout(*bundle, data, what); !s.ok())
         return absl::Status(s.code(), absl::StrFormat("--teacher %s: %s", path, s.message()));
-      auto evaluator = FastEvaluator::Create(bundle, {.threads = threads, .isa = std::nullopt});
+      auto evaluator = FastEvaluator::Create(
+          bundle, {.threads = threads, .isa = std::nullopt, .prefetch = std::nullopt});
       if (!evaluator.ok()) {
         return absl::Status(evaluator.status().code(),
                             absl::StrFormat("--teacher %s cannot be served: %s", path,

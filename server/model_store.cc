@@ -20,8 +20,8 @@ absl::StatusOr<std::shared_ptr<const ServedModel>> LoadServedModel(const std::st
   if (!bundle.ok()) return bundle.status();
   auto model = std::make_shared<ServedModel>();
   model->bundle = std::make_shared<const ModelBundle>(*std::move(bundle));
-  auto evaluator =
-      FastEvaluator::Create(model->bundle, {.threads = query_threads, .isa = std::nullopt});
+  auto evaluator = FastEvaluator::Create(
+      model->bundle, {.threads = query_threads, .isa = std::nullopt, .prefetch = std::nullopt});
   if (!evaluator.ok()) return evaluator.status();
   model->evaluator = *std::move(evaluator);
   const ModelBundle& b = *model->bundle;

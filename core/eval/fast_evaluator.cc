@@ -74,7 +74,8 @@ absl::StatusOr<std::unique_ptr<FastEvaluator>> FastEvaluator::Create(
         isa == EvaluatorIsa::kAvx512 ? "AVX-512F" : "AVX2 and FMA"));
   }
   ASTROCONV_ASSIGN_OR_RETURN(
-      auto impl, internal::Evaluator::Create(std::move(bundle), std::max(1, options.threads), isa));
+      auto impl, internal::Evaluator::Create(std::move(bundle), std::max(1, options.threads), isa,
+                                             options.prefetch));
   return std::unique_ptr<FastEvaluator>(new FastEvaluator(std::move(impl)));
 }
 
@@ -92,6 +93,7 @@ std::unique_ptr<FastEvaluator::Workspace> FastEvaluator::NewWorkspace(int max_ba
 
 const ModelBundle& FastEvaluator::bundle() const { return impl_->bundle(); }
 const char* FastEvaluator::isa() const { return EvaluatorIsaName(impl_->isa()); }
+bool FastEvaluator::prefetch() const { return impl_->prefetch(); }
 int FastEvaluator::robots() const { return impl_->robots(); }
 
 void FastEvaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, Workspace& ws,

@@ -34,7 +34,8 @@
 // reduction to double) longer than the core can look ahead, so the loops run independent chains
 // side by side: a batch's candidates four at a time on each model, a single query's models in
 // pairs, and a batch's models that one candidate needs in pairs (the same operations for each,
-// so the same bits as alone). The next block's stored values are prefetched meanwhile.
+// so the same bits as alone). The next block's stored values are prefetched meanwhile where that
+// is faster (Options::prefetch).
 //
 // Batches (RankAssignments): a planner's candidates differ in a few robots' targets, and a
 // model's decision depends only on its neighbourhood, so a model whose neighbourhood is the same
@@ -79,6 +80,10 @@ EvaluatorIsa BestEvaluatorIsa();
 struct EvaluatorOptions {
   int threads = 1;                  // cores one query may use (1: the caller's only)
   std::optional<EvaluatorIsa> isa;  // none: BestEvaluatorIsa()
+  // Fetch the next block's stored values while a block's models run. It saves the wait for L3 on
+  // some CPUs (Zen 4) and costs more than it saves on others (Zen 5); none: Create times a query's
+  // blocks both ways (~15 passes, a few ms to ~0.1 s) and keeps the faster. The bits are the same.
+  std::optional<bool> prefetch;
 };
 
 class FastEvaluator {
@@ -113,6 +118,8 @@ class FastEvaluator {
   const ModelBundle& bundle() const;
   // "avx512", "avx2" or "portable": the loops Create chose.
   const char* isa() const;
+  // Whether the next block is fetched ahead (Options::prefetch, or what Create measured).
+  bool prefetch() const;
   int robots() const;
 
   // Decision values of every robot for `count` assignments: targets[c * robots + j] and

@@ -146,11 +146,13 @@ class Evaluator::Helpers {
 Evaluator::~Evaluator() = default;
 
 absl::StatusOr<std::unique_ptr<Evaluator>> Evaluator::Create(
-    std::shared_ptr<const ModelBundle> bundle, int threads, EvaluatorIsa isa) {
+    std::shared_ptr<const ModelBundle> bundle, int threads, EvaluatorIsa isa,
+    std::optional<bool> prefetch) {
   std::unique_ptr<Evaluator> e(new Evaluator());
   e->bundle_ = std::move(bundle);
   e->isa_ = isa;
   ASTROCONV_RETURN_IF_ERROR(e->Init());
+  e->prefetch_ = prefetch.has_value() ? *prefetch : e->MeasurePrefetch();
   if (threads > 1) e->helpers_ = std::make_unique<Helpers>(threads - 1);
   return e;
 }
@@ -900,7 +902,9 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
   // are fetched, per_call lines each; and the source rows a block needs. A planner's variants
   // need a few sources a block (a move: the ~20 around the moved robot), so fetching the whole
   // next block would move every stored value for them (the bundle's size per batch); then only
-  // the needed sources' rows of the next block are fetched.
+  // the needed sources' rows of the next block are fetched. Fetching the whole next block is
+  // prefetch_'s choice: it saved the D pass's wait for L3 on Zen 4 (one core 2.16 -> 1.69 ms)
+  // and costs more than it saves on Zen 5 (docs/BENCHMARKS.md), so Create measures it.
   size_t calls = 0, needed = 0;
   if (gs == 1) {
     for (int c = 0; c < count; ++c) {
@@ -914,7 +918,7 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
     }
   }
   const bool sparse = 2 * needed < ns;
-  const size_t per_call = calls > 0 && !sparse ? (block_lines + calls - 1) / calls : 0;
+  const size_t per_call = calls > 0 && !sparse && prefetch_ ? (block_lines + calls - 1) / calls : 0;
   auto prefetch_needed = [&](const char* next_block) {
     auto rows = [&](int src) {
       const Source& so = sources_[static_cast<size_t>(src)];
@@ -1146,6 +1150,27 @@ void Evaluator::Compute(int count, WorkspaceBuffers& ws, const double* known, do
       dest[i] = from == 0 && known != nullptr ? known[i] : total[from * nr + i] - models_[i].rho;
     }
   }
+}
+
+bool Evaluator::MeasurePrefetch() {
+  const int blocks = padded_runs_ / kB;
+  if (blocks < 2 || !fixed_point_) return false;
+  // Stored run 0's own values as the query: a lone query's work, whatever the values.
+  auto ws = NewWorkspace(1);
+  for (size_t c = 0; c < components_.size(); ++c) ws->query[c] = values_[ValueIndex(c, 0)];
+  if (!FitsFixedPoint(ws->query.data())) return false;
+  PlanBatch(1, *ws);
+  std::vector<double> seconds[2];
+  for (int k = 0; k < 15; ++k) {
+    const int on = k % 2;
+    prefetch_ = on == 1;
+    const auto t0 = std::chrono::steady_clock::now();
+    RunBlocks(0, blocks, 1, *ws, ws->d.data(), ws->acc.data());
+    const std::chrono::duration<double> dt = std::chrono::steady_clock::now() - t0;
+    if (k > 0) seconds[on].push_back(dt.count());  // the first one warms the caches
+  }
+  for (auto& s : seconds) std::nth_element(s.begin(), s.begin() + 3, s.end());
+  return seconds[1][3] < seconds[0][3];
 }
 
 int Evaluator::ChunkBegin(int ch) const {

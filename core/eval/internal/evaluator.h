@@ -73,9 +73,10 @@ struct WorkspaceBuffers {
 class Evaluator {
  public:
   // `threads`: cores one query may use; `isa`: the inner loops (the caller checked the CPU has
-  // them).
+  // them); `prefetch`: EvaluatorOptions::prefetch (none: MeasurePrefetch).
   static absl::StatusOr<std::unique_ptr<Evaluator>> Create(
-      std::shared_ptr<const ModelBundle> bundle, int threads, EvaluatorIsa isa);
+      std::shared_ptr<const ModelBundle> bundle, int threads, EvaluatorIsa isa,
+      std::optional<bool> prefetch);
   ~Evaluator();
 
   std::unique_ptr<WorkspaceBuffers> NewWorkspace(int max_batch) const;
@@ -89,6 +90,7 @@ class Evaluator {
   const ModelBundle& bundle() const { return *bundle_; }
   int robots() const { return robots_; }
   EvaluatorIsa isa() const { return isa_; }
+  bool prefetch() const { return prefetch_; }
 
  private:
   Evaluator() = default;
@@ -244,6 +246,11 @@ class Evaluator {
   bool fixed_point_ = false;
   std::unique_ptr<Helpers> helpers_;
   EvaluatorIsa isa_ = EvaluatorIsa::kPortable;
+  // RunBlocks fetches the next block's stored values while a block's models run (Create).
+  bool prefetch_ = false;
+  // Whether that makes a lone query's blocks faster here: each way 7 times, alternating; the
+  // lower median wins (off for a bundle of one block or no fixed point).
+  bool MeasurePrefetch();
 };
 
 }  // namespace astroconv::internal

@@ -57,9 +57,10 @@ void ExpectLibsvmsValues(const std::shared_ptr<const ModelBundle>& bundle, const
   // The inner loops this CPU gets (AVX-512 where present), the AVX2 one and the portable one.
   auto evaluator = FastEvaluator::Create(bundle);
   ASSERT_TRUE(evaluator.ok()) << evaluator.status();
-  auto evaluator_avx2 = FastEvaluator::Create(bundle, {.threads = 2, .isa = Avx2OrPortable()});
-  auto evaluator_portable =
-      FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kPortable});
+  auto evaluator_avx2 =
+      FastEvaluator::Create(bundle, {.threads = 2, .isa = Avx2OrPortable(), .prefetch = true});
+  auto evaluator_portable = FastEvaluator::Create(
+      bundle, {.threads = 1, .isa = EvaluatorIsa::kPortable, .prefetch = false});
   ASSERT_TRUE(evaluator_avx2.ok()) << evaluator_avx2.status();
   ASSERT_TRUE(evaluator_portable.ok()) << evaluator_portable.status();
   EXPECT_STREQ((*evaluator_portable)->isa(), "portable");
@@ -200,7 +201,8 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
   // one at a time over its candidates, and the bits must agree.
   for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
     SCOPED_TRACE(EvaluatorIsaName(isa));
-    auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = isa});
+    auto evaluator =
+        FastEvaluator::Create(bundle, {.threads = 2, .isa = isa, .prefetch = std::nullopt});
     ASSERT_TRUE(evaluator.ok());
     const TargetSampler sampler = QuerySampler(plane, Scenario::kGeneralized);
     constexpr int kBatch = 8;
@@ -241,15 +243,18 @@ TEST(FastEvaluator, BatchesEqualSingleQueriesBitForBit) {
 }
 
 // 20 lone queries of `scenario` give the bits of one thread from evaluators of more, for each
-// (evaluator's threads, workspace's threads) of `counts`.
+// (evaluator's threads, workspace's threads) of `counts`; the one thread does not fetch blocks
+// ahead, the others do (the same bits either way).
 void ExpectOneThreadsBits(const std::shared_ptr<const ModelBundle>& bundle, const FocalPlane& plane,
                           Scenario scenario, std::initializer_list<std::pair<int, int>> counts) {
-  auto one = FastEvaluator::Create(bundle, {.threads = 1, .isa = BestEvaluatorIsa()});
+  auto one =
+      FastEvaluator::Create(bundle, {.threads = 1, .isa = BestEvaluatorIsa(), .prefetch = false});
   ASSERT_TRUE(one.ok()) << one.status();
   auto ws1 = (*one)->NewWorkspace(1);
   const TargetSampler sampler = QuerySampler(plane, scenario);
   for (const auto& [threads, ws_threads] : counts) {
-    auto many = FastEvaluator::Create(bundle, {.threads = threads, .isa = BestEvaluatorIsa()});
+    auto many = FastEvaluator::Create(
+        bundle, {.threads = threads, .isa = BestEvaluatorIsa(), .prefetch = true});
     ASSERT_TRUE(many.ok()) << many.status();
     auto ws = (*many)->NewWorkspace(1);
     ws->set_threads(ws_threads);
@@ -281,7 +286,8 @@ TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
 
 // A bundle of more blocks of runs than the 16 chunks that hold its sums: the chunks shrink from
 // the first to the last (Evaluator::ChunkBegin) and must cover every block once, whatever thread
-// takes which: libsvm's values, and the same bits from one, two and three threads.
+// takes which: libsvm's values, and the same bits from one, two and three threads, fetching
+// the next block ahead or not.
 TEST(FastEvaluator, BundlesOfMoreBlocksThanChunksAreSummedWhole) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   // 1,600 runs: 25 blocks of 64 runs in 16 chunks of 3 down to 1 block.
@@ -299,7 +305,8 @@ TEST(FastEvaluator, FarOutQueriesAreEvaluatedInDouble) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
   const auto bundle = TrainBundle(plane, Scenario::kGeneralized, FeatureSet::kPaper);
   for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
-    auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = isa});
+    auto evaluator =
+        FastEvaluator::Create(bundle, {.threads = 2, .isa = isa, .prefetch = std::nullopt});
     ASSERT_TRUE(evaluator.ok()) << evaluator.status();
     const TargetSampler sampler = QuerySampler(plane, Scenario::kGeneralized);
     constexpr int kBatch = 3;
@@ -353,12 +360,13 @@ TEST(FastEvaluator, InstructionSetIsAnOptionOfCreate) {
   auto best = FastEvaluator::Create(bundle);
   ASSERT_TRUE(best.ok()) << best.status();
   EXPECT_STREQ((*best)->isa(), EvaluatorIsaName(BestEvaluatorIsa()));
-  auto portable = FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kPortable});
+  auto portable = FastEvaluator::Create(
+      bundle, {.threads = 1, .isa = EvaluatorIsa::kPortable, .prefetch = std::nullopt});
   ASSERT_TRUE(portable.ok());
   EXPECT_STREQ((*portable)->isa(), "portable");
   if (BestEvaluatorIsa() != EvaluatorIsa::kAvx512) {  // a CPU without AVX-512F refuses it by name
-    const auto refused =
-        FastEvaluator::Create(bundle, {.threads = 1, .isa = EvaluatorIsa::kAvx512});
+    const auto refused = FastEvaluator::Create(
+        bundle, {.threads = 1, .isa = EvaluatorIsa::kAvx512, .prefetch = std::nullopt});
     EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition);
     EXPECT_NE(std::string(refused.status().message()).find("AVX-512F"), std::string::npos);
   }
@@ -416,7 +424,8 @@ TEST(FastEvaluator, VariantsOfAKnownReferenceEqualSingleQueriesBitForBit) {
                                       std::pair{Scenario::kConstrained, FeatureSet::kRing}}) {
     const auto bundle = TrainBundle(plane, scenario, set);
     for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
-      auto evaluator = FastEvaluator::Create(bundle, {.threads = 2, .isa = isa});
+      auto evaluator =
+          FastEvaluator::Create(bundle, {.threads = 2, .isa = isa, .prefetch = std::nullopt});
       ASSERT_TRUE(evaluator.ok()) << evaluator.status();
       const TargetSampler sampler = QuerySampler(plane, scenario);
       Rng rng(9);
