@@ -80,9 +80,11 @@ EvaluatorIsa BestEvaluatorIsa();
 struct EvaluatorOptions {
   int threads = 1;                  // cores one query may use (1: the caller's only)
   std::optional<EvaluatorIsa> isa;  // none: BestEvaluatorIsa()
-  // Fetch the next block's stored values while a block's models run. It saves the wait for L3 on
-  // some CPUs (Zen 4) and costs more than it saves on others (Zen 5); none: Create times a query's
-  // blocks both ways (~15 passes, a few ms to ~0.1 s) and keeps the faster. The bits are the same.
+  // Fetch the next block's stored values while a block's models run (lone queries and batches
+  // that read most sources; a planner's few-robot variants fetch only the rows they need either
+  // way). It saves the wait for L3 on some CPUs (Zen 4) and costs more than it saves on others
+  // (Zen 5); none: Create times a query's blocks both ways (~15 passes, a few ms to ~0.1 s) and
+  // keeps the faster. The bits are the same.
   std::optional<bool> prefetch;
 };
 

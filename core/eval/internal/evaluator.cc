@@ -941,10 +941,11 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
   for (int b = block_begin; b < block_end; ++b) {
     const std::int16_t* values = &values_[ValueIndex(0, b * kB)];  // this block: nc rows of kB
     const CoefBlock* coefs = &coef_blocks_[static_cast<size_t>(b) * nr];  // this block: nr models
-    // The next block's stored values (contiguous after this one's) are fetched into L2 while
-    // this block's models run, spread over the model calls, so that its D pass does not wait for
-    // them (one core, same run: a single query 2.16 -> 1.69 ms, a planner's variants 4.88 ->
-    // 4.38 ms; random batches, whose D passes are a smaller part, neither gain nor lose).
+    // Where prefetch_ says so, the next block's stored values (contiguous after this one's) are
+    // fetched into L2 while this block's models run, spread over the model calls, so that its D
+    // pass does not wait for them (Zen 4, one core, same run: a single query 2.16 -> 1.69 ms, a
+    // planner's variants 4.88 -> 4.38 ms; random batches, whose D passes are a smaller part,
+    // neither gain nor lose).
     const char* next =
         b + 1 < padded_runs_ / kB ? reinterpret_cast<const char*>(values + nc * kB) : nullptr;
     if (sparse && next != nullptr) prefetch_needed(next);
@@ -1176,7 +1177,7 @@ bool Evaluator::MeasurePrefetch() {
 int Evaluator::ChunkBegin(int ch) const {
   const long long blocks = padded_runs_ / kB;
   const long long c = Chunks();
-  if (blocks <= c) return ch;  // a block each
+  if (blocks <= c) return static_cast<int>(std::min<long long>(ch, blocks));  // a block each
   // Chunks 0..k-1 weigh sum_j (5c - 4j) = 5kc - 2k(k - 1) of 5c^2 - 2c(c - 1).
   const long long k = ch;
   return static_cast<int>(blocks * (5 * k * c - 2 * k * (k - 1)) / (5 * c * c - 2 * c * (c - 1)));

@@ -141,11 +141,15 @@ class Evaluator {
   // fewer blocks; each has its own sums.
   static constexpr int kMaxChunks = 16;
   int Chunks() const { return std::max(1, std::min(kMaxChunks, padded_runs_ / kBlockRuns)); }
-  // The first block of chunk ch (ChunkBegin(Chunks()): the number of blocks). The chunks shrink
-  // from first to last (chunk k weighs 5C - 4k of C chunks, about 4:1), so that threads taking
-  // them in turn end within about a block of each other; fixed for the bundle, whatever the
-  // thread count.
+  // The first block of chunk ch (ChunkBegin(Chunks()): the number of blocks, 0 for a bundle of
+  // no runs). The chunks shrink from first to last, give or take a block of rounding (chunk k
+  // weighs 5C - 4k of C chunks, about 4:1), so that threads taking them in turn end within about
+  // a block of each other; fixed for the bundle, whatever the thread count.
   int ChunkBegin(int ch) const;
+  // Whether fetching the next block ahead makes a lone query's blocks faster here: each way 7
+  // times, alternating; the lower median wins (off for a bundle of one block, no fixed point, or
+  // whose run 0 does not fit it).
+  bool MeasurePrefetch();
   // Accumulates blocks [block_begin, block_end) of `count` scaled queries into acc: for
   // candidate c, the ws.todo models, from the ws.need sources, ws.group candidates at a time
   // (the ws.group_* lists) so that they share each block's stored values and coefficients.
@@ -248,9 +252,6 @@ class Evaluator {
   EvaluatorIsa isa_ = EvaluatorIsa::kPortable;
   // RunBlocks fetches the next block's stored values while a block's models run (Create).
   bool prefetch_ = false;
-  // Whether that makes a lone query's blocks faster here: each way 7 times, alternating; the
-  // lower median wins (off for a bundle of one block or no fixed point).
-  bool MeasurePrefetch();
 };
 
 }  // namespace astroconv::internal

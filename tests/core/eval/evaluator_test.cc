@@ -290,11 +290,42 @@ TEST(FastEvaluator, ApproachQueriesAreTheSameOnAnyThreadCount) {
 // the next block ahead or not.
 TEST(FastEvaluator, BundlesOfMoreBlocksThanChunksAreSummedWhole) {
   const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
-  // 1,600 runs: 25 blocks of 64 runs in 16 chunks of 3 down to 1 block.
+  // 1,600 runs: 25 blocks of 64 runs in 16 chunks of 1 to 3 blocks, the larger first.
   const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kPaper, true, 1600);
   ASSERT_GT(bundle->stored_runs(), 16 * 64);
   ExpectLibsvmsValues(bundle, plane, Scenario::kConstrained, 200);
   ExpectOneThreadsBits(bundle, plane, Scenario::kConstrained, {{2, 2}, {3, 3}});
+}
+
+// A student whose tube holds every teacher value has no support vector, and its bundle no stored
+// runs (so no block and no chunk with work): every decision value is the model's -rho, on one
+// thread or two, alone or in a batch.
+TEST(FastEvaluator, BundlesWithoutSupportVectorsGiveTheirOffsets) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto teacher = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kPaper);
+  const auto flat = DistilSyntheticBundle(*teacher, plane, 50, 1.0, 1e3);
+  ASSERT_EQ(flat->support_vectors(), 0);
+  ASSERT_EQ(flat->stored_runs(), 0);
+  const TargetSampler sampler = QuerySampler(plane, Scenario::kConstrained);
+  Rng rng(5);
+  const Assignment a = *sampler.Sample(rng), b = *sampler.Sample(rng);
+  std::vector<Vec2> targets(a.targets);
+  targets.insert(targets.end(), b.targets.begin(), b.targets.end());
+  std::vector<Parity> parity(a.parity);
+  parity.insert(parity.end(), b.parity.begin(), b.parity.end());
+  for (const int threads : {1, 2}) {
+    auto evaluator = FastEvaluator::Create(
+        flat, {.threads = threads, .isa = BestEvaluatorIsa(), .prefetch = std::nullopt});
+    ASSERT_TRUE(evaluator.ok()) << evaluator.status();
+    auto ws = (*evaluator)->NewWorkspace(2);
+    for (const int count : {1, 2}) {
+      std::vector<double> out(static_cast<size_t>(count * kRobots));
+      (*evaluator)->Evaluate(targets.data(), parity.data(), count, *ws, out.data());
+      for (int k = 0; k < count * kRobots; ++k)
+        ASSERT_EQ(out[static_cast<size_t>(k)], -flat->model(k % kRobots).svm.rho)
+            << threads << " threads, " << count << " candidates, entry " << k;
+    }
+  }
 }
 
 // A query whose scaled values lie far outside the training range (an unreachable target: the
