@@ -407,7 +407,7 @@ absl::Status Evaluator::StoreCoefficients() {
   std::vector<float> dense(static_cast<size_t>(robots_) * pr, 0.0f);
   for (int i = 0; i < robots_; ++i) {
     const RbfSvm& svm = b.model(i).svm;
-    float* row = &dense[static_cast<size_t>(i) * pr];
+    float* row = dense.data() + static_cast<size_t>(i) * pr;  // (no runs: empty, not indexed)
     for (size_t j = 0; j < svm.sv_rows.size(); ++j)
       row[svm.sv_rows[j]] += static_cast<float>(svm.coef[j]);
     std::map<float, int> count;
@@ -437,7 +437,7 @@ absl::Status Evaluator::StoreCoefficients() {
             "bundle: too many distinct coefficients for the evaluator's 32-bit index");
       }
       const Model& m = models_[static_cast<size_t>(i)];
-      const float* row = &dense[static_cast<size_t>(i) * pr + static_cast<size_t>(blk) * kB];
+      const float* row = dense.data() + static_cast<size_t>(i) * pr + static_cast<size_t>(blk) * kB;
       CoefBlock& cb = coef_blocks_[static_cast<size_t>(blk) * static_cast<size_t>(robots_) +
                                    static_cast<size_t>(i)];
       cb.first_other = static_cast<std::uint32_t>(other_coefs_.size());
