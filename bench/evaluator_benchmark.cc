@@ -106,13 +106,14 @@ struct Fixture {
       // ASTROCONV_EVALUATOR_PREFETCH=on|off: fetch the next block ahead or not, instead of what
       // Create measures (the two-thread evaluator takes the one-thread one's choice, so that
       // their ratio compares threads only).
-      if (const char* pf = std::getenv("ASTROCONV_EVALUATOR_PREFETCH"); pf != nullptr) {
-        if (std::string_view(pf) != "on" && std::string_view(pf) != "off") {
+      if (const char* env_pf = std::getenv("ASTROCONV_EVALUATOR_PREFETCH"); env_pf != nullptr) {
+        const std::string_view pf(env_pf);
+        if (pf != "on" && pf != "off") {
           std::fprintf(stderr,
                        "evaluator_benchmark: ASTROCONV_EVALUATOR_PREFETCH must be on or off\n");
           std::exit(2);
         }
-        options.prefetch = std::string_view(pf) == "on";
+        options.prefetch = pf == "on";
       }
       auto e = FastEvaluator::Create(x->bundle, options);
       if (!e.ok()) {

@@ -163,9 +163,7 @@ absl::Status RunPendingRuns(const std::vector<int>& pending, int threads, const 
   // them all), so the loop must not read it (it did, and started fewer workers than it counted:
   // the loop below then waited for ever).
   const int n_workers =
-      pending.empty()
-          ? 0
-          : static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), pending.size()));
+      static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), pending.size()));
   int workers_left = n_workers;
   std::vector<std::thread> workers;
   for (int t = 0; t < n_workers; ++t) {

@@ -12,8 +12,8 @@ cmake -S . -B build-fuzz -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=
 cmake --build build-fuzz --target validation_fuzzer bundle_fuzzer astroconv astroconv_python_stubs
 F=build-fuzz
 rm -rf "$F/corpus" && mkdir -p "$F/corpus/bundle" "$F/corpus/validation"
-# Seeds: a 7-robot bundle trained on 12 runs (and a student of it), and requests for the 19-robot layout the
-# validation fuzzer uses (valid, one robot off, NaN), as serialized protobuf.
+# Seeds: a 7-robot bundle trained on 12 runs (and a student of it), and requests for the
+# 19-robot layout the validation fuzzer uses (valid, one robot off, NaN), as serialized protobuf.
 ASAN_OPTIONS=detect_leaks=0 "$F/bin/astroconv" simulate --robots 7 --runs 12 --seed 3 --out "$F/seed.h5" --overwrite --quiet >/dev/null
 ASAN_OPTIONS=detect_leaks=0 "$F/bin/astroconv" train --data "$F/seed.h5" --out "$F/corpus/bundle/seed.bundle" --quiet >/dev/null
 # And a bundle of no support vectors and no stored runs (a student whose tube holds every
