@@ -18,6 +18,7 @@
 #include "core/learn/mlp.h"
 #include "core/learn/pooled_teacher.h"
 #include "core/model/features.h"
+#include "core/model/mlp.h"
 #include "core/model/model_bundle.h"
 #include "core/sim/target_sampler.h"
 
@@ -329,7 +330,8 @@ BENCHMARK(BM_ApproachPairFeatures)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 // thread. ASTROCONV_BENCH_POOL=P takes an all-robot MLP pool; without it an MLP of the default
 // widths (128, 128, 64) with random weights on the bundle's plane and approach features (the
 // time of its dense products does not depend on the weights). range(0): 0 the whole query, 1 the
-// rows alone, 2 the logits alone.
+// rows alone, 2 the logits alone; range(1): the forward pass's loops (MlpKernel: 0 portable, 1
+// AVX2, 2 AVX-512; -1 the best this CPU has), the same bits each (core/model/mlp.h).
 void BM_PooledMlpQuery(benchmark::State& state) {
   Fixture& f = Fixture::Get();
   static const auto* setup = [&f]() -> std::pair<FeatureBuilder, Mlp>* {
@@ -356,6 +358,12 @@ void BM_PooledMlpQuery(benchmark::State& state) {
         "needs an approach bundle, or ASTROCONV_BENCH_POOL naming an all-robot MLP pool");
     return;
   }
+  const MlpKernel kernel =
+      state.range(1) < 0 ? BestMlpKernel() : static_cast<MlpKernel>(state.range(1));
+  if (!MlpKernelAvailable(kernel)) {
+    state.SkipWithError("this build or CPU lacks the kernel");
+    return;
+  }
   const PooledNeighbourhoods pool(*f.plane, setup->first, PoolScope::kAll);
   const size_t m = pool.robots().size(), d = static_cast<size_t>(pool.dimension());
   std::vector<double> rows(m * d);
@@ -371,18 +379,22 @@ void BM_PooledMlpQuery(benchmark::State& state) {
       pool.RunRows(a.targets.data(), a.parity.data(), rows.data());
       std::copy(rows.begin(), rows.end(), frows.begin());
     }
-    if (state.range(0) != 1) setup->second.Logits(frows.data(), m, logits.data());
+    if (state.range(0) != 1) setup->second.Logits(kernel, frows.data(), m, logits.data());
     benchmark::DoNotOptimize(logits.data());
     benchmark::DoNotOptimize(frows.data());
   }
   state.counters["robots"] = static_cast<double>(m);
   state.counters["parameters"] = static_cast<double>(setup->second.params.size());
+  state.SetLabel(MlpKernelName(kernel));
 }
 BENCHMARK(BM_PooledMlpQuery)
-    ->ArgName("part")
-    ->Arg(0)
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgNames({"part", "kernel"})
+    ->Args({0, -1})
+    ->Args({1, -1})
+    ->Args({2, -1})
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Args({2, 2})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
 

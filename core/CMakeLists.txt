@@ -47,8 +47,16 @@ target_compile_definitions(astroconv_data PRIVATE ${HDF5_C_DEFINITIONS})
 # What a trained predictor is: features, SVM, calibration, hyperparameters, the bundle format.
 astroconv_layer(model
   SOURCES model/calibration.cc model/features.cc model/hyperparameters.cc model/libsvm_export.cc
-          model/model_bundle.cc model/svm.cc
+          model/mlp.cc model/mlp_avx2.cc model/mlp_avx512.cc model/model_bundle.cc model/svm.cc
   PUBLIC astroconv::plane)
+# The MLP forward pass's loops (core/model/internal/mlp_kernels.h): one file per instruction set,
+# chosen at run time, products and sums never fused (-ffp-contract=off), so that every one gives
+# the portable loop's bits.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set_source_files_properties(model/mlp_avx2.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v3;-O3;-ffp-contract=off;-Wno-psabi")
+  set_source_files_properties(model/mlp_avx512.cc PROPERTIES COMPILE_OPTIONS "-march=x86-64-v4;-O3;-ffp-contract=off;-Wno-psabi;-Wno-maybe-uninitialized;-Wno-uninitialized")
+endif()
+set_source_files_properties(model/mlp.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 
 # The serving evaluator.
 astroconv_layer(eval

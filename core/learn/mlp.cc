@@ -79,25 +79,6 @@ absl::StatusOr<std::vector<int>> ParseMlpWidths(std::string_view text) {
   return widths;
 }
 
-size_t Mlp::ParamCount(const std::vector<int>& sizes) {
-  size_t n = 0;
-  for (size_t k = 0; k + 1 < sizes.size(); ++k)
-    n += static_cast<size_t>(sizes[k] + 1) * static_cast<size_t>(sizes[k + 1]);
-  return n;
-}
-
-void Mlp::Logits(const float* rows, size_t n, float* out) const {
-  const Offsets o = LayerOffsets(sizes);
-  constexpr size_t kChunk = 4096;
-  std::vector<Matrix> acts(1);
-  for (size_t r0 = 0; r0 < n; r0 += kChunk) {
-    const auto b = static_cast<Eigen::Index>(std::min(kChunk, n - r0));
-    acts[0] = ConstMatrixMap(rows + r0 * static_cast<size_t>(sizes[0]), b, sizes[0]);
-    Forward(*this, o, acts);
-    for (Eigen::Index i = 0; i < b; ++i) out[r0 + static_cast<size_t>(i)] = acts.back()(i, 0);
-  }
-}
-
 absl::StatusOr<MlpFit> TrainMlp(const std::vector<float>& rows,
                                 const std::vector<std::uint8_t>& labels,
                                 const std::vector<float>& validation_rows,

@@ -1,9 +1,10 @@
-// A small multilayer perceptron for binary outcomes (issue 14: the pooled teacher that sees every
-// pooled row; docs/LEARNING.md, "Pooled teachers"). ReLU hidden layers, one logit out, fitted by
-// minibatch Adam on the log-loss with a cosine learning-rate decay; the epoch with the least
-// validation log-loss is kept. Single precision, deterministic for a seed on one machine
-// (Eigen sizes its matrix products' blocks by the CPU's caches, so another CPU may round
-// differently).
+// Fitting a small multilayer perceptron for binary outcomes (issue 14: the pooled teacher that
+// sees every pooled row; docs/LEARNING.md, "Pooled teachers"; the model and its served forward
+// pass are core/model/mlp.h). ReLU hidden layers, one logit out, fitted by minibatch Adam on the
+// log-loss with a cosine learning-rate decay; the epoch with the least validation log-loss is
+// kept. Single precision, deterministic for a seed on one machine (Eigen sizes its matrix
+// products' blocks by the CPU's caches, so another CPU may round the fit differently; the
+// fitted model's logits do not depend on the CPU).
 #ifndef ASTROCONV_CORE_LEARN_MLP_H_
 #define ASTROCONV_CORE_LEARN_MLP_H_
 
@@ -14,21 +15,9 @@
 
 #include "absl/status/statusor.h"
 #include "core/base/parallel_runner.h"
+#include "core/model/mlp.h"
 
 namespace astroconv {
-
-struct Mlp {
-  // Layer widths, input first, 1 last.
-  std::vector<int> sizes;
-  // Per layer k: W_k (sizes[k] x sizes[k+1], row-major), then b_k (sizes[k+1]).
-  std::vector<float> params;
-
-  int inputs() const { return sizes.empty() ? 0 : sizes.front(); }
-  // The parameters a layout of `sizes` has.
-  static size_t ParamCount(const std::vector<int>& sizes);
-  // Logits of n rows (n x inputs(), row-major) into out[0..n).
-  void Logits(const float* rows, size_t n, float* out) const;
-};
 
 // Layer widths written "128,128,64": each in [1, kMaxMlpWidth]. Error: INVALID_ARGUMENT
 // "'TEXT' is not a list of widths in [1, 4096]".

@@ -1,0 +1,193 @@
+#include "core/model/mlp.h"
+
+#include <algorithm>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include "core/base/check.h"
+#include "core/model/internal/mlp_kernels.h"
+
+namespace astroconv {
+namespace internal {
+
+namespace {
+
+// Units [j, j + 8) of R rows, each weight load serving R rows: SSE2 (every x86-64 CPU has it)
+// where built for x86-64, else plain loops.
+template <int R>
+void PortableBlock(const float* x, int n_in, const float* w, const float* b, size_t n_out, size_t j,
+                   bool relu, float* o) {
+  const auto si = static_cast<size_t>(n_in);
+#if defined(__SSE2__)
+  __m128 acc[R][2];
+  const __m128 b0 = _mm_loadu_ps(b + j), b1 = _mm_loadu_ps(b + j + 4);
+  for (int r = 0; r < R; ++r) {
+    acc[r][0] = b0;
+    acc[r][1] = b1;
+  }
+  for (int k = 0; k < n_in; ++k) {
+    const float* wk = w + static_cast<size_t>(k) * n_out + j;
+    const __m128 w0 = _mm_loadu_ps(wk), w1 = _mm_loadu_ps(wk + 4);
+    for (int r = 0; r < R; ++r) {
+      const __m128 xk = _mm_set1_ps(x[static_cast<size_t>(r) * si + static_cast<size_t>(k)]);
+      acc[r][0] = _mm_add_ps(acc[r][0], _mm_mul_ps(xk, w0));
+      acc[r][1] = _mm_add_ps(acc[r][1], _mm_mul_ps(xk, w1));
+    }
+  }
+  const __m128 zero = _mm_setzero_ps();
+  for (int r = 0; r < R; ++r) {
+    float* orow = o + static_cast<size_t>(r) * n_out + j;
+    // max(x, 0) gives its second operand, 0, for a NaN: x > 0 ? x : 0.
+    _mm_storeu_ps(orow, relu ? _mm_max_ps(acc[r][0], zero) : acc[r][0]);
+    _mm_storeu_ps(orow + 4, relu ? _mm_max_ps(acc[r][1], zero) : acc[r][1]);
+  }
+#else
+  float acc[R][8];
+  for (int r = 0; r < R; ++r)
+    for (int u = 0; u < 8; ++u) acc[r][u] = b[j + static_cast<size_t>(u)];
+  for (int k = 0; k < n_in; ++k) {
+    const float* wk = w + static_cast<size_t>(k) * n_out + j;
+    for (int r = 0; r < R; ++r) {
+      const float xk = x[static_cast<size_t>(r) * si + static_cast<size_t>(k)];
+      for (int u = 0; u < 8; ++u) {
+        const float p = xk * wk[u];
+        acc[r][u] = acc[r][u] + p;
+      }
+    }
+  }
+  for (int r = 0; r < R; ++r)
+    for (int u = 0; u < 8; ++u) {
+      const float v = acc[r][u];
+      o[static_cast<size_t>(r) * n_out + j + static_cast<size_t>(u)] =
+          relu ? (v > 0.0f ? v : 0.0f) : v;
+    }
+#endif
+}
+
+// The units past the last whole block, one row: any width.
+void PortableTail(const float* x, int n_in, const float* w, const float* b, size_t n_out, size_t j,
+                  bool relu, float* o) {
+  for (size_t u = j; u < n_out; ++u) {
+    float acc = b[u];
+    for (int k = 0; k < n_in; ++k) {
+      const float p = x[k] * w[static_cast<size_t>(k) * n_out + u];
+      acc = acc + p;
+    }
+    o[u] = relu ? (acc > 0.0f ? acc : 0.0f) : acc;
+  }
+}
+
+template <int R>
+void PortableRows(const float* x, int n_in, const float* w, const float* b, size_t n_out, bool relu,
+                  float* o) {
+  constexpr size_t kW = 8;
+  size_t j = 0;
+  for (; j + kW <= n_out; j += kW) PortableBlock<R>(x, n_in, w, b, n_out, j, relu, o);
+  for (int r = 0; r < R; ++r)
+    PortableTail(x + static_cast<size_t>(r) * static_cast<size_t>(n_in), n_in, w, b, n_out, j, relu,
+                 o + static_cast<size_t>(r) * n_out);
+}
+
+}  // namespace
+
+void MlpLayerPortable(const float* in, size_t rows, int n_in, const float* w, const float* b,
+                      int n_out, bool relu, float* out) {
+  const auto si = static_cast<size_t>(n_in), so = static_cast<size_t>(n_out);
+  size_t r = 0;
+  for (; r + 4 <= rows; r += 4) PortableRows<4>(in + r * si, n_in, w, b, so, relu, out + r * so);
+  for (; r < rows; ++r) PortableRows<1>(in + r * si, n_in, w, b, so, relu, out + r * so);
+}
+
+}  // namespace internal
+
+const char* MlpKernelName(MlpKernel k) {
+  switch (k) {
+    case MlpKernel::kAvx512:
+      return "avx512";
+    case MlpKernel::kAvx2:
+      return "avx2";
+    case MlpKernel::kPortable:
+      return "portable";
+  }
+  return "portable";
+}
+
+bool MlpKernelAvailable(MlpKernel k) {
+  switch (k) {
+    // What the files are built for (x86-64-v4, x86-64-v3), as far as both GCC and clang can
+    // ask: the compiler may use any of it, not only the loops' instructions.
+    case MlpKernel::kAvx512:
+#if defined(__x86_64__)
+      return internal::MlpAvx512Built() && __builtin_cpu_supports("avx512f") &&
+             __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512dq") &&
+             __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512cd") &&
+             MlpKernelAvailable(MlpKernel::kAvx2);
+#else
+      return false;
+#endif
+    case MlpKernel::kAvx2:
+#if defined(__x86_64__)
+      return internal::MlpAvx2Built() && __builtin_cpu_supports("avx2") &&
+             __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi") &&
+             __builtin_cpu_supports("bmi2");
+#else
+      return false;
+#endif
+    case MlpKernel::kPortable:
+      return true;
+  }
+  return false;
+}
+
+MlpKernel BestMlpKernel() {
+  static const MlpKernel best = [] {
+    for (MlpKernel k : {MlpKernel::kAvx512, MlpKernel::kAvx2})
+      if (MlpKernelAvailable(k)) return k;
+    return MlpKernel::kPortable;
+  }();
+  return best;
+}
+
+size_t Mlp::ParamCount(const std::vector<int>& sizes) {
+  size_t n = 0;
+  for (size_t k = 0; k + 1 < sizes.size(); ++k)
+    n += static_cast<size_t>(sizes[k] + 1) * static_cast<size_t>(sizes[k + 1]);
+  return n;
+}
+
+void Mlp::Logits(const float* rows, size_t n, float* out) const {
+  Logits(BestMlpKernel(), rows, n, out);
+}
+
+void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out) const {
+  ASTROCONV_CHECK(sizes.size() >= 2 && sizes.back() == 1 && params.size() == ParamCount(sizes));
+  ASTROCONV_CHECK(MlpKernelAvailable(kernel));
+  const internal::MlpLayerFn layer = kernel == MlpKernel::kAvx512 ? internal::MlpLayerAvx512
+                                     : kernel == MlpKernel::kAvx2 ? internal::MlpLayerAvx2
+                                                                  : internal::MlpLayerPortable;
+  // Rows a chunk: its activations stay in the first cache levels (64 x 128 floats = 32 KB).
+  constexpr size_t kChunk = 64;
+  const size_t layers = sizes.size() - 1;
+  const int widest = *std::max_element(sizes.begin() + 1, sizes.end());
+  std::vector<float> a(kChunk * static_cast<size_t>(widest));
+  std::vector<float> b(a.size());
+  for (size_t r0 = 0; r0 < n; r0 += kChunk) {
+    const size_t m = std::min(kChunk, n - r0);
+    const float* in = rows + r0 * static_cast<size_t>(sizes[0]);
+    const float* p = params.data();
+    for (size_t k = 0; k < layers; ++k) {
+      const int ni = sizes[k], no = sizes[k + 1];
+      const float* w = p;
+      const float* bias = w + static_cast<size_t>(ni) * static_cast<size_t>(no);
+      p = bias + no;
+      const bool last = k + 1 == layers;
+      float* o = last ? out + r0 : (k % 2 == 0 ? a.data() : b.data());
+      layer(in, m, ni, w, bias, no, !last, o);
+      in = o;
+    }
+  }
+}
+
+}  // namespace astroconv
