@@ -20,6 +20,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "core/base/check.h"
 #include "core/base/checksum.h"
 #include "core/base/status_macros.h"
 #include "core/learn/bundle_score.h"
@@ -107,6 +108,37 @@ PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const Featur
     ordered_.push_back(std::move(ordered));
     reads_.push_back(std::move(reads));
   }
+  // Every neighbour pair once (the rows of both robots read its approach).
+  pair_of_.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    for (int j : features.Neighbourhood(i)) {
+      if (j <= i) continue;
+      const int index = static_cast<int>(pairs_.size());
+      pairs_.emplace_back(i, j);
+      pair_of_[static_cast<size_t>(i)].emplace_back(j, index);
+      pair_of_[static_cast<size_t>(j)].emplace_back(i, index);
+    }
+  }
+}
+
+int PooledNeighbourhoods::PairIndex(int a, int b) const {
+  for (const auto& [other, index] : pair_of_[static_cast<size_t>(a)])
+    if (other == b) return index;
+  ASTROCONV_CHECK(false);  // a and b are not neighbours
+  return -1;
+}
+
+void PooledNeighbourhoods::PairValues(const std::vector<FeatureBuilder::FreePath>& paths,
+                                      const std::vector<std::uint8_t>* wanted,
+                                      std::vector<double>& values) const {
+  values.resize(pairs_.size());
+  for (size_t p = 0; p < pairs_.size(); ++p) {
+    if (wanted != nullptr && !(*wanted)[p]) continue;
+    // The lower id's path first, as the per-robot features take it (the same value both ways).
+    const auto [lo, hi] = pairs_[p];
+    values[p] =
+        features_->ClippedApproach(paths[static_cast<size_t>(lo)], paths[static_cast<size_t>(hi)]);
+  }
 }
 
 double PooledNeighbourhoods::Approach(double a) const {
@@ -115,8 +147,7 @@ double PooledNeighbourhoods::Approach(double a) const {
 }
 
 void PooledNeighbourhoods::Fill(size_t k, const Vec2* targets, const Parity* parity,
-                                const std::vector<FeatureBuilder::FreePath>& paths,
-                                double* out) const {
+                                const std::vector<double>& pair_values, double* out) const {
   const std::vector<int>& o = ordered_[k];
   for (int id : o) {
     if (id < 0) {  // no neighbour in this direction (PoolScope::kAll)
@@ -128,11 +159,7 @@ void PooledNeighbourhoods::Fill(size_t k, const Vec2* targets, const Parity* par
     *out++ = Coordinate(targets[u].y - bases_[u].y);
     if (per_robot_ == 3) *out++ = features_->encoding().Value(parity[u]);
   }
-  // The lower id's path first, as the per-robot features take it (the same value both ways).
-  auto pair = [&](int a, int b) {
-    return features_->ClippedApproach(paths[static_cast<size_t>(std::min(a, b))],
-                                      paths[static_cast<size_t>(std::max(a, b))]);
-  };
+  auto pair = [&](int a, int b) { return pair_values[static_cast<size_t>(PairIndex(a, b))]; };
   const int i = o[0];
   const double clip = features_->options().clearance_clip_mm;
   for (size_t j = 1; j < o.size(); ++j) *out++ = Approach(o[j] < 0 ? clip : pair(i, o[j]));
@@ -163,19 +190,30 @@ std::vector<int> PooledNeighbourhoods::OrderedIds() const {
 void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* parity,
                                double* out) const {
   std::vector<FeatureBuilder::FreePath> paths(bases_.size());
+  std::vector<std::uint8_t> read(bases_.size(), 0);
   for (int id : reads_[k]) {
     const size_t u = static_cast<size_t>(id);
     features_->ApproachPathInto(id, targets[u], parity[u], paths[u]);
+    read[u] = 1;
   }
-  Fill(k, targets, parity, paths, out);
+  // The pairs of the robots it reads (those its row takes, and a few more).
+  std::vector<std::uint8_t> wanted(pairs_.size(), 0);
+  for (size_t p = 0; p < pairs_.size(); ++p)
+    wanted[p] =
+        read[static_cast<size_t>(pairs_[p].first)] & read[static_cast<size_t>(pairs_[p].second)];
+  std::vector<double> values;
+  PairValues(paths, &wanted, values);
+  Fill(k, targets, parity, values, out);
 }
 
 void PooledNeighbourhoods::RunRows(const Vec2* targets, const Parity* parity, double* out) const {
   std::vector<FeatureBuilder::FreePath> paths(bases_.size());
   for (size_t u = 0; u < bases_.size(); ++u)
     features_->ApproachPathInto(static_cast<int>(u), targets[u], parity[u], paths[u]);
+  std::vector<double> values;
+  PairValues(paths, nullptr, values);
   for (size_t k = 0; k < robots_.size(); ++k)
-    Fill(k, targets, parity, paths, out + k * static_cast<size_t>(dimension_));
+    Fill(k, targets, parity, values, out + k * static_cast<size_t>(dimension_));
 }
 
 std::string_view PooledModelName(PooledModel m) { return m == PooledModel::kMlp ? "mlp" : "svm"; }

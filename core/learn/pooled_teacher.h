@@ -26,6 +26,7 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -77,8 +78,14 @@ class PooledNeighbourhoods {
  private:
   double Coordinate(double v) const { return v / reach_; }
   double Approach(double a) const;
+  // The index in pairs_ of neighbours a and b (either order).
+  int PairIndex(int a, int b) const;
+  // Each pair's clipped closest approach (values[p] for pairs_[p]; only those `wanted` marks,
+  // when given), from every robot's free path.
+  void PairValues(const std::vector<FeatureBuilder::FreePath>& paths,
+                  const std::vector<std::uint8_t>* wanted, std::vector<double>& values) const;
   void Fill(size_t k, const Vec2* targets, const Parity* parity,
-            const std::vector<FeatureBuilder::FreePath>& paths, double* out) const;
+            const std::vector<double>& pair_values, double* out) const;
 
   const FeatureBuilder* features_;
   PoolScope scope_;
@@ -89,6 +96,9 @@ class PooledNeighbourhoods {
   std::vector<int> robots_;
   std::vector<std::vector<int>> ordered_;  // robot first, then the six neighbours
   std::vector<std::vector<int>> reads_;
+  // Every neighbour pair of the plane (lower id first), and per robot its (neighbour, pair)s.
+  std::vector<std::pair<int, int>> pairs_;
+  std::vector<std::vector<std::pair<int, int>>> pair_of_;
 };
 
 // What learns the pooled rows: libsvm's RBF C-SVC (a sample of them: its training grows with
