@@ -263,7 +263,7 @@ absl::Status Export(const std::vector<std::string>& args) {
     std::vector<double> rows(m * d);
     std::vector<float> line(cols);
     for (int run : runs) {
-      pool.DatasetRunRows(data, run, rows.data());
+      DatasetRunRows(pool, data, run, rows.data());
       for (size_t k = 0; k < m; ++k) {
         const int robot = pool.robots()[k];
         line[0] = static_cast<float>(run);

@@ -47,7 +47,8 @@ target_compile_definitions(astroconv_data PRIVATE ${HDF5_C_DEFINITIONS})
 # What a trained predictor is: features, SVM, calibration, hyperparameters, the bundle format.
 astroconv_layer(model
   SOURCES model/calibration.cc model/features.cc model/hyperparameters.cc model/libsvm_export.cc
-          model/mlp.cc model/mlp_avx2.cc model/mlp_avx512.cc model/model_bundle.cc model/svm.cc
+          model/mlp.cc model/mlp_avx2.cc model/mlp_avx512.cc model/model_bundle.cc model/pooled_rows.cc
+          model/svm.cc
   PUBLIC astroconv::plane)
 # The MLP forward pass's loops (core/model/internal/mlp_kernels.h): one file per instruction set,
 # chosen at run time, products and sums never fused (-ffp-contract=off), so that every one gives

@@ -17,6 +17,7 @@ add_executable(astroconv_unit_tests
   core/data/dataset_test.cc
   core/model/model_test.cc
   core/model/mlp_test.cc
+  core/model/pooled_rows_test.cc
   core/learn/evaluation_test.cc
   core/learn/learning_test.cc
   core/learn/mlp_test.cc

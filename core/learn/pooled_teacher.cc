@@ -8,7 +8,6 @@
 #include <fstream>
 #include <limits>
 #include <map>
-#include <numbers>
 #include <numeric>
 #include <random>
 #include <sstream>
@@ -20,7 +19,6 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "core/base/check.h"
 #include "core/base/checksum.h"
 #include "core/base/status_macros.h"
 #include "core/learn/bundle_score.h"
@@ -32,189 +30,7 @@ constexpr char kKind[] = "astroconv-pooled-teacher ";
 constexpr char kMagic[] = "astroconv-pooled-teacher 1\n";   // an SVM of the interior robots
 constexpr char kMagic2[] = "astroconv-pooled-teacher 2\n";  // + "model" and "scope" keys
 
-double AngleDeg(Vec2 d) { return std::atan2(d.y, d.x) * 180.0 / std::numbers::pi; }
-
 }  // namespace
-
-std::string_view PoolScopeName(PoolScope s) { return s == PoolScope::kAll ? "all" : "interior"; }
-
-absl::StatusOr<PoolScope> ParsePoolScope(std::string_view name) {
-  if (name == "interior") return PoolScope::kInterior;
-  if (name == "all") return PoolScope::kAll;
-  return absl::InvalidArgumentError(
-      absl::StrFormat("unknown pooled robots '%s' (interior or all)", name));
-}
-
-PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const FeatureBuilder& features,
-                                           PoolScope scope)
-    : features_(&features),
-      scope_(scope),
-      reach_(features.options().arms.alpha_mm + features.options().arms.beta_mm),
-      per_robot_(features.with_parity() ? 3 : 2) {
-  const int n = plane.robot_count();
-  for (int i = 0; i < n; ++i) bases_.push_back(plane.robots()[static_cast<size_t>(i)].base);
-  dimension_ = RowDimension(features.with_parity(), features.options().set, scope);
-  auto six = [&](int i) { return features.Neighbourhood(i).size() == 7; };
-  // The lattice axis: the phase of the neighbour directions modulo 60 degrees (their mean on the
-  // circle of 6 * angle), so that rotated lattices are ordered as well as axis-aligned ones.
-  double s = 0.0, c = 0.0;
-  for (int i = 0; i < n; ++i) {
-    for (int j : features.Neighbourhood(i)) {
-      if (j == i) continue;
-      const double a = 6.0 *
-                       AngleDeg(bases_[static_cast<size_t>(j)] - bases_[static_cast<size_t>(i)]) *
-                       std::numbers::pi / 180.0;
-      s += std::sin(a);
-      c += std::cos(a);
-    }
-  }
-  const double phase = std::atan2(s, c) * 180.0 / std::numbers::pi / 6.0;
-  for (int i = 0; i < n; ++i) {
-    const auto& hood = features.Neighbourhood(i);
-    bool interior = true;
-    if (scope == PoolScope::kInterior) {
-      if (!six(i)) continue;
-      for (size_t j = 1; j < hood.size(); ++j) interior = interior && six(hood[j]);
-      if (!interior) continue;
-    }
-    // One neighbour in each 60-degree sector around the axis, within 15 degrees of its centre.
-    std::vector<int> slot(6, -1);
-    for (size_t j = 1; j < hood.size() && interior; ++j) {
-      const double a =
-          AngleDeg(bases_[static_cast<size_t>(hood[j])] - bases_[static_cast<size_t>(i)]) - phase;
-      const double sector = a / 60.0;
-      const long k = std::lround(sector);
-      if (std::abs(sector - static_cast<double>(k)) > 0.25) interior = false;
-      const size_t m = static_cast<size_t>(((k % 6) + 6) % 6);
-      if (slot[m] >= 0) interior = false;
-      slot[m] = hood[j];
-    }
-    if (!interior) continue;
-    std::vector<int> ordered = {i};
-    ordered.insert(ordered.end(), slot.begin(), slot.end());
-    std::vector<int> reads;
-    for (int id : ordered)
-      if (id >= 0) reads.push_back(id);
-    if (HasRingFeatures(features.options().set)) {
-      for (int j : slot) {
-        if (j < 0) continue;
-        reads.insert(reads.end(), features.Neighbourhood(j).begin(),
-                     features.Neighbourhood(j).end());
-      }
-      std::sort(reads.begin(), reads.end());
-      reads.erase(std::unique(reads.begin(), reads.end()), reads.end());
-    }
-    robots_.push_back(i);
-    ordered_.push_back(std::move(ordered));
-    reads_.push_back(std::move(reads));
-  }
-  // Every neighbour pair once (the rows of both robots read its approach).
-  pair_of_.resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    for (int j : features.Neighbourhood(i)) {
-      if (j <= i) continue;
-      const int index = static_cast<int>(pairs_.size());
-      pairs_.emplace_back(i, j);
-      pair_of_[static_cast<size_t>(i)].emplace_back(j, index);
-      pair_of_[static_cast<size_t>(j)].emplace_back(i, index);
-    }
-  }
-}
-
-int PooledNeighbourhoods::PairIndex(int a, int b) const {
-  for (const auto& [other, index] : pair_of_[static_cast<size_t>(a)])
-    if (other == b) return index;
-  ASTROCONV_CHECK(false);  // a and b are not neighbours
-  return -1;
-}
-
-void PooledNeighbourhoods::PairValues(const std::vector<FeatureBuilder::FreePath>& paths,
-                                      const std::vector<std::uint8_t>* wanted,
-                                      std::vector<double>& values) const {
-  values.resize(pairs_.size());
-  for (size_t p = 0; p < pairs_.size(); ++p) {
-    if (wanted != nullptr && !(*wanted)[p]) continue;
-    // The lower id's path first, as the per-robot features take it (the same value both ways).
-    const auto [lo, hi] = pairs_[p];
-    values[p] =
-        features_->ClippedApproach(paths[static_cast<size_t>(lo)], paths[static_cast<size_t>(hi)]);
-  }
-}
-
-double PooledNeighbourhoods::Approach(double a) const {
-  const double lo = kApproachFloorMm, hi = features_->options().clearance_clip_mm;
-  return 2.0 * (a - lo) / (hi - lo) - 1.0;
-}
-
-void PooledNeighbourhoods::Fill(size_t k, const Vec2* targets, const Parity* parity,
-                                const std::vector<double>& pair_values, double* out) const {
-  const std::vector<int>& o = ordered_[k];
-  for (int id : o) {
-    if (id < 0) {  // no neighbour in this direction (PoolScope::kAll)
-      for (int c = 0; c < per_robot_; ++c) *out++ = 0.0;
-      continue;
-    }
-    const size_t u = static_cast<size_t>(id);
-    *out++ = Coordinate(targets[u].x - bases_[u].x);
-    *out++ = Coordinate(targets[u].y - bases_[u].y);
-    if (per_robot_ == 3) *out++ = features_->encoding().Value(parity[u]);
-  }
-  auto pair = [&](int a, int b) { return pair_values[static_cast<size_t>(PairIndex(a, b))]; };
-  const int i = o[0];
-  const double clip = features_->options().clearance_clip_mm;
-  for (size_t j = 1; j < o.size(); ++j) *out++ = Approach(o[j] < 0 ? clip : pair(i, o[j]));
-  if (HasRingFeatures(features_->options().set)) {
-    // The ring: each neighbour's closest approach to its other neighbours (not the robot).
-    for (size_t j = 1; j < o.size(); ++j) {
-      double ring = clip;
-      if (o[j] >= 0) {
-        for (int n : features_->Neighbourhood(o[j]))
-          if (n != o[j] && n != i) ring = std::min(ring, pair(o[j], n));
-      }
-      *out++ = Approach(ring);
-    }
-  }
-  if (scope_ != PoolScope::kAll) return;
-  for (size_t j = 1; j < o.size(); ++j) *out++ = o[j] < 0 ? 0.0 : 1.0;
-  for (size_t j = 1; j < o.size(); ++j) {
-    *out++ = o[j] < 0 ? 0.0 : static_cast<double>(features_->Neighbourhood(o[j]).size() - 1) / 6.0;
-  }
-}
-
-std::vector<int> PooledNeighbourhoods::OrderedIds() const {
-  std::vector<int> ids;
-  for (const std::vector<int>& o : ordered_) ids.insert(ids.end(), o.begin(), o.end());
-  return ids;
-}
-
-void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* parity,
-                               double* out) const {
-  std::vector<FeatureBuilder::FreePath> paths(bases_.size());
-  std::vector<std::uint8_t> read(bases_.size(), 0);
-  for (int id : reads_[k]) {
-    const size_t u = static_cast<size_t>(id);
-    features_->ApproachPathInto(id, targets[u], parity[u], paths[u]);
-    read[u] = 1;
-  }
-  // The pairs of the robots it reads (those its row takes, and a few more).
-  std::vector<std::uint8_t> wanted(pairs_.size(), 0);
-  for (size_t p = 0; p < pairs_.size(); ++p)
-    wanted[p] =
-        read[static_cast<size_t>(pairs_[p].first)] & read[static_cast<size_t>(pairs_[p].second)];
-  std::vector<double> values;
-  PairValues(paths, &wanted, values);
-  Fill(k, targets, parity, values, out);
-}
-
-void PooledNeighbourhoods::RunRows(const Vec2* targets, const Parity* parity, double* out) const {
-  std::vector<FeatureBuilder::FreePath> paths(bases_.size());
-  for (size_t u = 0; u < bases_.size(); ++u)
-    features_->ApproachPathInto(static_cast<int>(u), targets[u], parity[u], paths[u]);
-  std::vector<double> values;
-  PairValues(paths, nullptr, values);
-  for (size_t k = 0; k < robots_.size(); ++k)
-    Fill(k, targets, parity, values, out + k * static_cast<size_t>(dimension_));
-}
 
 std::string_view PooledModelName(PooledModel m) { return m == PooledModel::kMlp ? "mlp" : "svm"; }
 
@@ -225,19 +41,14 @@ absl::StatusOr<PooledModel> ParsePooledModel(std::string_view name) {
       absl::StrFormat("unknown pooled model '%s' (svm or mlp)", name));
 }
 
-int PooledNeighbourhoods::RowDimension(bool with_parity, FeatureSet set, PoolScope scope) {
-  return 7 * (with_parity ? 3 : 2) + (HasRingFeatures(set) ? 12 : 6) +
-         (scope == PoolScope::kAll ? 12 : 0);
-}
-
-void PooledNeighbourhoods::DatasetRunRows(const Dataset& data, int run, double* out) const {
-  std::vector<Vec2> targets(bases_.size());
-  std::vector<Parity> parity(bases_.size());
-  for (size_t u = 0; u < bases_.size(); ++u) {
+void DatasetRunRows(const PooledNeighbourhoods& pool, const Dataset& data, int run, double* out) {
+  std::vector<Vec2> targets(static_cast<size_t>(data.robots()));
+  std::vector<Parity> parity(static_cast<size_t>(data.robots()));
+  for (size_t u = 0; u < static_cast<size_t>(data.robots()); ++u) {
     targets[u] = data.target(run, static_cast<int>(u));
     parity[u] = data.parity(run, static_cast<int>(u));
   }
-  RunRows(targets.data(), parity.data(), out);
+  pool.RunRows(targets.data(), parity.data(), out);
 }
 
 absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const FocalPlane& plane,
@@ -314,7 +125,7 @@ absl::StatusOr<PooledTeacher> TrainPooledTeacher(const Dataset& data, const Foca
         std::vector<double> run_rows(m * d);
         for (size_t r = begin; r < end; ++r) {
           const int run = cell_runs[r];
-          pool.DatasetRunRows(data, run, run_rows.data());
+          DatasetRunRows(pool, data, run, run_rows.data());
           for (size_t j = 0; j < m * d; ++j)
             out[r * m * d + j] =
                 static_cast<std::remove_reference_t<decltype(out[0])>>(run_rows[j]);
@@ -469,7 +280,7 @@ absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, cons
       const size_t r1 = std::min(runs.size(), r0 + kRunsPerTask);
       std::vector<double> q((r1 - r0) * m * d);
       for (size_t r = r0; r < r1; ++r)
-        pool.DatasetRunRows(data, runs[r], q.data() + (r - r0) * m * d);
+        DatasetRunRows(pool, data, runs[r], q.data() + (r - r0) * m * d);
       const std::vector<float> qf(q.begin(), q.end());
       std::vector<float> logits((r1 - r0) * m);
       t.mlp.Logits(qf.data(), logits.size(), logits.data());
@@ -496,7 +307,7 @@ absl::StatusOr<std::vector<double>> PooledDecisions(const PooledTeacher& t, cons
     const size_t r1 = std::min(runs.size(), r0 + kRunsPerTask);
     RowMajor q(static_cast<Eigen::Index>((r1 - r0) * m), static_cast<Eigen::Index>(d));
     for (size_t r = r0; r < r1; ++r)
-      pool.DatasetRunRows(data, runs[r], q.data() + (r - r0) * m * d);
+      DatasetRunRows(pool, data, runs[r], q.data() + (r - r0) * m * d);
     const Eigen::VectorXd q_norm = q.rowwise().squaredNorm();
     Eigen::VectorXd dec = Eigen::VectorXd::Constant(q.rows(), -t.rho);
     // Support vectors a block, one buffer reused (~q.rows() x 1024 doubles).

@@ -9,16 +9,7 @@
 // teaches the per-robot students (`astroconv train --teacher POOL`), whose support vectors are
 // their own runs, as a bundle teacher does.
 //
-// Pooled row of an interior robot (dimension 7 * per_robot + 6; per_robot 2, or 3 with parity):
-//   [dx_0, dy_0, (p_0), dx_1, dy_1, (p_1), ..., dx_6, dy_6, (p_6), a_1, ..., a_6]
-// (a pool of all robots appends [s_1, ..., s_6, n_1, ..., n_6]: neighbour j there (1) or not (0),
-// and its neighbour count / 6; see PoolScope)
-// where 0 is the robot, 1..6 its neighbours counter-clockwise from the direction nearest the
-// layout's lattice axis, d = (target - base) / (alpha + beta) (in [-1, 1]), p the parity encoding,
-// and a_j the pair's approach feature mapped from [kApproachFloorMm, clip] to [-1, 1]. With the
-// ring set, six more (dimension 7 * per_robot + 12): r_1, ..., r_6, each neighbour's closest
-// approach to its neighbours other than the robot (FeatureBuilder::RingFeature's value), mapped
-// alike.
+// Its rows: core/model/pooled_rows.h.
 #ifndef ASTROCONV_CORE_LEARN_POOLED_TEACHER_H_
 #define ASTROCONV_CORE_LEARN_POOLED_TEACHER_H_
 
@@ -35,71 +26,13 @@
 #include "core/learn/mlp.h"
 #include "core/learn/svm_training.h"
 #include "core/model/features.h"
+#include "core/model/pooled_rows.h"
 #include "core/model/svm.h"
 
 namespace astroconv {
 
-// Which robots share the pooled problem: the interior ones (six neighbours, each with six), or
-// every robot whose neighbours sit one in a lattice direction each, the missing ones marked.
-// All-robot rows append, per direction slot, whether a neighbour is there and its own neighbour
-// count / 6 (12 columns); a missing neighbour's offsets (and parity) are 0 and its approach is
-// the clip's (1 once mapped).
-enum class PoolScope { kInterior, kAll };
-std::string_view PoolScopeName(PoolScope s);
-absl::StatusOr<PoolScope> ParsePoolScope(std::string_view name);
-
-// The pooled robots of a plane and their rows.
-class PooledNeighbourhoods {
- public:
-  // `features` must have approach features (FeatureSet approach or ring; its pair features are
-  // the approach ones).
-  PooledNeighbourhoods(const FocalPlane& plane, const FeatureBuilder& features,
-                       PoolScope scope = PoolScope::kInterior);
-
-  // Pooled robots, ascending, and each one's neighbours in direction order (-1: no neighbour in
-  // that direction; only with PoolScope::kAll).
-  const std::vector<int>& robots() const { return robots_; }
-  const std::vector<int>& Ordered(size_t k) const { return ordered_[k]; }
-  PoolScope scope() const { return scope_; }
-  // The dimension of a row (see the file comment).
-  static int RowDimension(bool with_parity, FeatureSet set, PoolScope scope);
-  // Every Ordered() in robots() order, 7 ids a robot (what a teacher file records).
-  std::vector<int> OrderedIds() const;
-  // The robots whose targets its row reads, ascending (with the ring: the neighbours' own).
-  const std::vector<int>& Reads(size_t k) const { return reads_[k]; }
-  int dimension() const { return dimension_; }
-  // The pooled row of robots()[k] for one run (targets and parities indexed by robot id).
-  void Row(size_t k, const Vec2* targets, const Parity* parity, double* out) const;
-  // The rows of every interior robot for one run, robots() order (robots() x dimension()).
-  void RunRows(const Vec2* targets, const Parity* parity, double* out) const;
-  // RunRows of run `run` of `data` (its targets and parities).
-  void DatasetRunRows(const Dataset& data, int run, double* out) const;
-
- private:
-  double Coordinate(double v) const { return v / reach_; }
-  double Approach(double a) const;
-  // The index in pairs_ of neighbours a and b (either order).
-  int PairIndex(int a, int b) const;
-  // Each pair's clipped closest approach (values[p] for pairs_[p]; only those `wanted` marks,
-  // when given), from every robot's free path.
-  void PairValues(const std::vector<FeatureBuilder::FreePath>& paths,
-                  const std::vector<std::uint8_t>* wanted, std::vector<double>& values) const;
-  void Fill(size_t k, const Vec2* targets, const Parity* parity,
-            const std::vector<double>& pair_values, double* out) const;
-
-  const FeatureBuilder* features_;
-  PoolScope scope_;
-  std::vector<Vec2> bases_;
-  double reach_;
-  int per_robot_;
-  int dimension_;
-  std::vector<int> robots_;
-  std::vector<std::vector<int>> ordered_;  // robot first, then the six neighbours
-  std::vector<std::vector<int>> reads_;
-  // Every neighbour pair of the plane (lower id first), and per robot its (neighbour, pair)s.
-  std::vector<std::pair<int, int>> pairs_;
-  std::vector<std::vector<std::pair<int, int>>> pair_of_;
-};
+// RunRows of run `run` of `data` (its targets and parities).
+void DatasetRunRows(const PooledNeighbourhoods& pool, const Dataset& data, int run, double* out);
 
 // What learns the pooled rows: libsvm's RBF C-SVC (a sample of them: its training grows with
 // the square of the rows), or a multilayer perceptron (core/learn/mlp.h) that takes them all.
