@@ -119,17 +119,24 @@ TEST(PooledTeacher, AnMlpLearnsTheSharedRuleFromEveryRowAndRoundTrips) {
   const size_t nz = static_cast<size_t>(plane.robot_count());
   int right = 0, total = 0;
   for (size_t k = 0; k < test_runs.size(); ++k) {
-    std::vector<double> rows(pool.robots().size() * 20);
-    DatasetRunRows(pool, test, test_runs[k], rows.data());
+    std::vector<Vec2> targets(nz);
+    std::vector<Parity> parity(nz);
+    for (size_t u = 0; u < nz; ++u) {
+      targets[u] = test.target(test_runs[k], static_cast<int>(u));
+      parity[u] = test.parity(test_runs[k], static_cast<int>(u));
+    }
     for (size_t m = 0; m < pool.robots().size(); ++m) {
       const int i = pool.robots()[m];
-      const std::vector<float> rowf(rows.begin() + static_cast<std::ptrdiff_t>(m * 20),
-                                    rows.begin() + static_cast<std::ptrdiff_t>((m + 1) * 20));
+      // The robot's row alone (its own pairs only), then its logit alone: the same bits as the
+      // decisions' rows of whole runs through 16 runs' rows at a time (core/model/mlp.h), which
+      // a logit served as a feature needs.
+      std::vector<double> row(20);
+      pool.Row(m, targets.data(), parity.data(), row.data());
+      const std::vector<float> rowf(row.begin(), row.end());
       float want = 0.0f;
       t->mlp.Logits(rowf.data(), 1, &want);
       const double got = (*dec)[k * nz + static_cast<size_t>(i)];
-      // The logit of the row (a matrix product of 16 runs' rows rounds apart from one row's).
-      EXPECT_NEAR(got, want, 1e-5 * (1.0 + std::abs(want)));
+      EXPECT_EQ(got, static_cast<double>(want));
       right += (got > 0) == test.converged(test_runs[k], i) ? 1 : 0;
       ++total;
     }
