@@ -176,9 +176,10 @@ void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* pari
   }
   // The pairs of the robots it reads (those its row takes, and a few more).
   std::vector<std::uint8_t> wanted(pairs_.size(), 0);
-  for (size_t p = 0; p < pairs_.size(); ++p)
-    wanted[p] =
-        read[static_cast<size_t>(pairs_[p].first)] & read[static_cast<size_t>(pairs_[p].second)];
+  for (int id : reads_[k]) {
+    for (const auto& [other, index] : pair_of_[static_cast<size_t>(id)])
+      if (read[static_cast<size_t>(other)]) wanted[static_cast<size_t>(index)] = 1;
+  }
   std::vector<double> values;
   PairValues(paths, &wanted, values);
   Fill(k, targets, parity, values, out);
