@@ -87,9 +87,10 @@ def fit_logistic(X, y, iters=30):
 
 
 def auc(s, y):
-    o = np.argsort(s)
-    ranks = np.empty(len(s))
-    ranks[o] = np.arange(1, len(s) + 1)
+    """The ROC AUC of scores s for 0/1 labels y, tied scores given their mean rank (as
+    `bundle score`'s RocAuc counts a tie as half)."""
+    _, inverse, counts = np.unique(s, return_inverse=True, return_counts=True)
+    ranks = (np.cumsum(counts) - (counts - 1) / 2.0)[inverse]
     pos = y == 1
     npos = pos.sum()
     return (ranks[pos].sum() - npos * (npos + 1) / 2) / (npos * (len(y) - npos))

@@ -12,12 +12,14 @@ Per robot i and a feature choice (--inputs, comma-separated):
   row     the whole pooled row (the MLP's inputs: offsets, approaches, slot columns)
 each column min-max scaled to [-1, 1] over the training runs (as bundles do), then libsvm's
 C-SVC (RBF, -c C -g 1/(2 sigma^2), class weight -w1 W) on the first N student runs, its decision
-values computed here from the model file, a sigmoid a f + b fitted on the same runs' outcomes
-(what a bundle's calibration does), and the held-out runs: per-robot AUC (pooled), BA at p 0.5,
-the swarm rate's r, MAE against a constant's, and the support vectors (the evaluator's work is
-their number x the dimension).
+values computed here from the model file, Platt's sigmoid a f + b fitted (smoothed targets) on
+the next K student runs, which the SVM did not see (what a bundle's calibration does,
+core/model/calibration.h), and the held-out runs: per robot its AUC (ties at their mean rank) and
+BA at p 0.5, their means over the robots (as `bundle score` gives them), the swarm rate's r, MAE
+against a constant's, the selection gain, and the support vectors (the evaluator's work is their
+number x the dimension). The MLP's logit alone gets its sigmoid on the same K runs.
 Usage: scripts/probes/stacked_logit.py POOL STUDENT.npy HELDOUT.npy [--inputs logit,own]
-  [--runs N] [--sigma S] [--c C] [--w1 W] [--robots K] [--jobs J]
+  [--runs N] [--calibration-runs K] [--sigma S] [--c C] [--w1 W] [--robots R] [--jobs J]
 (POOL an all-robot MLP pool, `astroconv pool train --model mlp --robots all`, trained on runs
 other than the student's and the held-out ones; the .npy files from `astroconv pool export
 --robots all` with the pool's features and clip.)"""
@@ -36,11 +38,12 @@ ap = argparse.ArgumentParser()
 for name in ("pool", "student", "heldout"):
     ap.add_argument(name)
 ap.add_argument("--inputs", default="logit")
-ap.add_argument("--runs", type=int, default=2500)
+ap.add_argument("--runs", type=int, default=2000)
+ap.add_argument("--calibration-runs", type=int, default=500)
 ap.add_argument("--sigma", type=float, default=1.0)
 ap.add_argument("--c", type=float, default=1.0)
 ap.add_argument("--w1", type=float, default=1.0)
-ap.add_argument("--robots", type=int, default=0, help="only the first K robots (0: all)")
+ap.add_argument("--robots", type=int, default=0, help="only the first R robots (0: all)")
 ap.add_argument("--jobs", type=int, default=2)
 args = ap.parse_args()
 inputs = args.inputs.split(",")
@@ -56,11 +59,16 @@ def per_robot(path, runs=None):
     return np.asarray(a[:n * nz]).reshape(n, nz, a.shape[1])
 
 
-S = per_robot(args.student, args.runs)
+S = per_robot(args.student, args.runs + args.calibration_runs)
+assert S.shape[0] == args.runs + args.calibration_runs, "fewer student runs than N + K"
+C = S[args.runs:]  # the calibration runs
+S = S[:args.runs]
 H = per_robot(args.heldout)
 robots = list(range(nz if args.robots == 0 else args.robots))
 # Every robot's logits, run x robot (all of them: a robot's neighbours' are inputs too).
 LS = np.clip(np.stack([logit_and_gradient(S[:, i, 3:].astype(np.float64))[0]
+                       for i in range(nz)], 1), -8, 8)
+LC = np.clip(np.stack([logit_and_gradient(C[:, i, 3:].astype(np.float64))[0]
                        for i in range(nz)], 1), -8, 8)
 LH = np.clip(np.stack([logit_and_gradient(H[:, i, 3:].astype(np.float64))[0]
                        for i in range(nz)], 1), -8, 8)
@@ -129,22 +137,29 @@ X_dim = columns(S[:2], LS[:2], 0).shape[1]
 gamma = 1.0 / (2.0 * args.sigma ** 2)
 
 
+def platt(f, y):
+    """Platt's sigmoid of decision values f for outcomes y (his smoothed targets): (a, b) with
+    p = 1 / (1 + exp(-(a f + b)))."""
+    npos, nneg = y.sum(), len(y) - y.sum()
+    t = np.where(y == 1, (npos + 1) / (npos + 2), 1 / (nneg + 2))
+    return fit_logistic(np.column_stack([f, np.ones(len(f))]), t)
+
+
 def fit(i):
-    Xs, Xh = columns(S, LS, i), columns(H, LH, i)
+    Xs, Xc, Xh = columns(S, LS, i), columns(C, LC, i), columns(H, LH, i)
     lo, hi = Xs.min(0), Xs.max(0)
     span = np.where(hi > lo, hi - lo, 1.0)
-    Xs = np.where(hi > lo, 2 * (Xs - lo) / span - 1, 0.0)
-    Xh = np.where(hi > lo, 2 * (Xh - lo) / span - 1, 0.0)
-    ys = S[:, i, 2].astype(np.float64)
-    if ys.min() == ys.max():  # one class: a constant
-        return i, np.full(len(Xh), ys[0]), 0
+    Xs, Xc, Xh = (np.where(hi > lo, 2 * (X - lo) / span - 1, 0.0) for X in (Xs, Xc, Xh))
+    ys, yc = S[:, i, 2].astype(np.float64), C[:, i, 2].astype(np.float64)
+    if ys.min() == ys.max():  # one class: a constant (its calibration runs' rate, smoothed)
+        return i, np.full(len(Xh), (yc.sum() + 1) / (len(yc) + 2)), 0
     base = os.path.join(tmp, "r%d" % i)
     write_libsvm(base + ".train", Xs, ys)
     subprocess.run(["svm-train", "-q", "-s", "0", "-t", "2", "-c", str(args.c), "-g", str(gamma),
                     "-w1", str(args.w1), "-w-1", "1", base + ".train", base + ".model"],
                    check=True)
     model = read_model(base + ".model")
-    ab = fit_logistic(np.column_stack([decision(Xs, model), np.ones(len(Xs))]), ys)
+    ab = platt(decision(Xc, model), yc)
     p = 1 / (1 + np.exp(-np.clip(ab[0] * decision(Xh, model) + ab[1], -30, 30)))
     os.remove(base + ".train")
     os.remove(base + ".model")
@@ -159,8 +174,8 @@ with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
     for i, p, n in pool.map(fit, robots):
         ph[:, i], svs[i] = p, n
 os.rmdir(tmp)
-for i in robots:  # the MLP alone, its sigmoid fitted on the same runs
-    ab = fit_logistic(np.column_stack([LS[:, i], np.ones(len(LS))]), S[:, i, 2].astype(float))
+for i in robots:  # the MLP alone, its sigmoid fitted on the same calibration runs
+    ab = platt(LC[:, i], C[:, i, 2].astype(float))
     pt[:, i] = 1 / (1 + np.exp(-np.clip(ab[0] * LH[:, i] + ab[1], -30, 30)))
 yh = H[:, robots, 2].astype(np.float64)
 
@@ -192,8 +207,9 @@ def report(name, p):
            100 * pick, 100 * oracle, 100 * pick / oracle))
 
 
-print("inputs %s (dimension %d), %d student runs, sigma %g, C %g, w1 %g; %d robots, %d held-out "
-      "runs; %.0f s" % (args.inputs, X_dim, S.shape[0], args.sigma, args.c, args.w1,
+print("inputs %s (dimension %d), %d student runs + %d calibrating, sigma %g, C %g, w1 %g; %d "
+      "robots, %d held-out runs; %.0f s" % (args.inputs, X_dim, S.shape[0], C.shape[0], args.sigma,
+                                             args.c, args.w1,
                         len(robots), H.shape[0], time.time() - t0))
 print("support vectors: %d in all, %.0f a robot (%.0f %% of the runs); SV x dimension %d" %
       (svs.sum(), svs.mean(), 100 * svs.mean() / S.shape[0], svs.sum() * X_dim))
