@@ -14,13 +14,13 @@ namespace internal {
 
 namespace {
 
-// Units [j, j + 8) of R rows, each weight load serving R rows: SSE2 (every x86-64 CPU has it)
-// where built for x86-64, else plain loops.
+#if defined(__SSE2__)
+// Units [j, j + 8) of R rows with SSE2 (every x86-64 CPU has it), each weight load serving R
+// rows; elsewhere PortableTail takes every unit (the same sums in the same order).
 template <int R>
 void PortableBlock(const float* x, int n_in, const float* w, const float* b, size_t n_out, size_t j,
                    bool relu, float* o) {
   const auto si = static_cast<size_t>(n_in);
-#if defined(__SSE2__)
   __m128 acc[R][2];
   const __m128 b0 = _mm_loadu_ps(b + j), b1 = _mm_loadu_ps(b + j + 4);
   for (int r = 0; r < R; ++r) {
@@ -43,28 +43,8 @@ void PortableBlock(const float* x, int n_in, const float* w, const float* b, siz
     _mm_storeu_ps(orow, relu ? _mm_max_ps(acc[r][0], zero) : acc[r][0]);
     _mm_storeu_ps(orow + 4, relu ? _mm_max_ps(acc[r][1], zero) : acc[r][1]);
   }
-#else
-  float acc[R][8];
-  for (int r = 0; r < R; ++r)
-    for (int u = 0; u < 8; ++u) acc[r][u] = b[j + static_cast<size_t>(u)];
-  for (int k = 0; k < n_in; ++k) {
-    const float* wk = w + static_cast<size_t>(k) * n_out + j;
-    for (int r = 0; r < R; ++r) {
-      const float xk = x[static_cast<size_t>(r) * si + static_cast<size_t>(k)];
-      for (int u = 0; u < 8; ++u) {
-        const float p = xk * wk[u];
-        acc[r][u] = acc[r][u] + p;
-      }
-    }
-  }
-  for (int r = 0; r < R; ++r)
-    for (int u = 0; u < 8; ++u) {
-      const float v = acc[r][u];
-      o[static_cast<size_t>(r) * n_out + j + static_cast<size_t>(u)] =
-          relu ? (v > 0.0f ? v : 0.0f) : v;
-    }
-#endif
 }
+#endif
 
 // The units past the last whole block, one row: any width.
 void PortableTail(const float* x, int n_in, const float* w, const float* b, size_t n_out, size_t j,
@@ -82,9 +62,10 @@ void PortableTail(const float* x, int n_in, const float* w, const float* b, size
 template <int R>
 void PortableRows(const float* x, int n_in, const float* w, const float* b, size_t n_out, bool relu,
                   float* o) {
-  constexpr size_t kW = 8;
   size_t j = 0;
-  for (; j + kW <= n_out; j += kW) PortableBlock<R>(x, n_in, w, b, n_out, j, relu, o);
+#if defined(__SSE2__)
+  for (; j + 8 <= n_out; j += 8) PortableBlock<R>(x, n_in, w, b, n_out, j, relu, o);
+#endif
   for (int r = 0; r < R; ++r)
     PortableTail(x + static_cast<size_t>(r) * static_cast<size_t>(n_in), n_in, w, b, n_out, j, relu,
                  o + static_cast<size_t>(r) * n_out);
