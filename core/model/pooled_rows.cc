@@ -79,9 +79,9 @@ PooledNeighbourhoods::PooledNeighbourhoods(const FocalPlane& plane, const Featur
         reads.insert(reads.end(), features.Neighbourhood(j).begin(),
                      features.Neighbourhood(j).end());
       }
-      std::sort(reads.begin(), reads.end());
-      reads.erase(std::unique(reads.begin(), reads.end()), reads.end());
     }
+    std::sort(reads.begin(), reads.end());  // ascending, as Reads() says
+    reads.erase(std::unique(reads.begin(), reads.end()), reads.end());
     robots_.push_back(i);
     ordered_.push_back(std::move(ordered));
     reads_.push_back(std::move(reads));
@@ -107,15 +107,19 @@ int PooledNeighbourhoods::PairIndex(int a, int b) const {
 }
 
 void PooledNeighbourhoods::PairValues(const std::vector<FeatureBuilder::FreePath>& paths,
-                                      const std::vector<std::uint8_t>* wanted,
+                                      const std::vector<int>* wanted,
                                       std::vector<double>& values) const {
   values.resize(pairs_.size());
-  for (size_t p = 0; p < pairs_.size(); ++p) {
-    if (wanted != nullptr && !(*wanted)[p]) continue;
-    // The lower id's path first, as the per-robot features take it (the same value both ways).
+  // The lower id's path first, as the per-robot features take it (the same value both ways).
+  auto value = [&](size_t p) {
     const auto [lo, hi] = pairs_[p];
     values[p] =
         features_->ClippedApproach(paths[static_cast<size_t>(lo)], paths[static_cast<size_t>(hi)]);
+  };
+  if (wanted == nullptr) {
+    for (size_t p = 0; p < pairs_.size(); ++p) value(p);
+  } else {
+    for (int p : *wanted) value(static_cast<size_t>(p));
   }
 }
 
@@ -167,18 +171,19 @@ std::vector<int> PooledNeighbourhoods::OrderedIds() const {
 
 void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* parity,
                                double* out) const {
+  const std::vector<int>& reads = reads_[k];
   std::vector<FeatureBuilder::FreePath> paths(bases_.size());
-  std::vector<std::uint8_t> read(bases_.size(), 0);
-  for (int id : reads_[k]) {
+  for (int id : reads) {
     const size_t u = static_cast<size_t>(id);
     features_->ApproachPathInto(id, targets[u], parity[u], paths[u]);
-    read[u] = 1;
   }
-  // The pairs of the robots it reads (those its row takes, and a few more).
-  std::vector<std::uint8_t> wanted(pairs_.size(), 0);
-  for (int id : reads_[k]) {
+  // The pairs of the robots it reads (those its row takes, and a few more), each once: from
+  // its lower robot.
+  std::vector<int> wanted;
+  for (int id : reads) {
     for (const auto& [other, index] : pair_of_[static_cast<size_t>(id)])
-      if (read[static_cast<size_t>(other)]) wanted[static_cast<size_t>(index)] = 1;
+      if (other > id && std::binary_search(reads.begin(), reads.end(), other))
+        wanted.push_back(index);
   }
   std::vector<double> values;
   PairValues(paths, &wanted, values);

@@ -17,7 +17,6 @@
 #define ASTROCONV_CORE_MODEL_POOLED_ROWS_H_
 
 #include <cstddef>
-#include <cstdint>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -69,10 +68,10 @@ class PooledNeighbourhoods {
   double Approach(double a) const;
   // The index in pairs_ of neighbours a and b (either order).
   int PairIndex(int a, int b) const;
-  // Each pair's clipped closest approach (values[p] for pairs_[p]; only those `wanted` marks,
-  // when given), from every robot's free path.
+  // Each pair's clipped closest approach (values[p] for pairs_[p]; only the pairs `wanted`
+  // lists, when given), from the free paths of their robots.
   void PairValues(const std::vector<FeatureBuilder::FreePath>& paths,
-                  const std::vector<std::uint8_t>* wanted, std::vector<double>& values) const;
+                  const std::vector<int>* wanted, std::vector<double>& values) const;
   void Fill(size_t k, const Vec2* targets, const Parity* parity,
             const std::vector<double>& pair_values, double* out) const;
 
