@@ -152,7 +152,7 @@ void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out) cons
   constexpr size_t kChunk = 64;
   const size_t layers = sizes.size() - 1;
   const int widest = *std::max_element(sizes.begin() + 1, sizes.end());
-  std::vector<float> a(kChunk * static_cast<size_t>(widest));
+  std::vector<float> a(std::min(kChunk, n) * static_cast<size_t>(widest));
   std::vector<float> b(a.size());
   for (size_t r0 = 0; r0 < n; r0 += kChunk) {
     const size_t m = std::min(kChunk, n - r0);
