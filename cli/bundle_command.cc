@@ -71,9 +71,14 @@ absl::Status Inspect(const std::vector<std::string>& args) {
         .Key("features")
         .String(FeatureSetName(i.features.set))
         .Key("clearance_clip_mm")
-        .Double(i.features.clearance_clip_mm)
-        .Key("hyperparameters")
-        .BeginObject();
+        .Double(i.features.clearance_clip_mm);
+    if (IsStacked(i.features.set) && i.features.stack) {
+      w.Key("stack_pool_checksum").String(i.features.stack->pool_checksum).Key("stack_layers");
+      w.BeginArray();
+      for (int n : i.features.stack->mlp.sizes) w.Int(n);
+      w.EndArray();
+    }
+    w.Key("hyperparameters").BeginObject();
     for (const auto& [t, h] : i.hyper.entries()) {
       w.Key(absl::StrFormat("%d", t))
           .BeginObject()
@@ -136,6 +141,14 @@ absl::Status Inspect(const std::vector<std::string>& args) {
     std::printf(" (closest approaches along the free paths%s, clipped to [%.3g, %.3g] mm)",
                 HasRingFeatures(i.features.set) ? " and the second ring's" : "", kApproachFloorMm,
                 i.features.clearance_clip_mm);
+  if (IsStacked(i.features.set) && i.features.stack) {
+    const std::string layers = absl::StrJoin(i.features.stack->mlp.sizes, "-");
+    std::printf(
+        " (the logit of a pooled MLP of every robot, layers %s, %zu parameters, from pool %s; its "
+        "rows' approach features clipped to [%.3g, %.3g] mm)",
+        layers.c_str(), i.features.stack->mlp.params.size(),
+        i.features.stack->pool_checksum.c_str(), kApproachFloorMm, i.features.clearance_clip_mm);
+  }
   std::printf("\n");
   for (const auto& [t, h] : i.hyper.entries())
     std::printf("  NT%d: omega1 %.4g, sigma %.4g (%d robots)\n", t, h.omega1, h.sigma,

@@ -12,6 +12,8 @@
 #include "core/base/json_writer.h"
 #include "core/base/status_macros.h"
 #include "core/eval/fast_evaluator.h"
+#include "core/learn/pooled_teacher.h"
+#include "core/model/pooled_rows.h"
 
 namespace astroconv::cli {
 namespace {
@@ -61,8 +63,13 @@ std::vector<FlagSpec> FeatureFlagSpecs() {
   return {
       {"features", true,
        "feature set: paper (eq. cons/gen, default), clearance (paper + target-pose clearances), "
-       "approach (paper + closest approaches along the free paths) or ring (approach + each "
-       "neighbour's closest approach to its other neighbours)"},
+       "approach (paper + closest approaches along the free paths), ring (approach + each "
+       "neighbour's closest approach to its other neighbours) or stacked (the logit of the "
+       "--stack MLP)"},
+      {"stack", true,
+       "with --features stacked: the all-robot pooled MLP whose logit of each robot's pooled row "
+       "is its feature (astroconv pool train --model mlp --robots all, on runs other than "
+       "these; its clip is the rows')"},
       {"clearance-clip", true,
        "clearance features are clipped to [0, MM], approach and ring features to [-4, MM] "
        "(default 1 = the "
@@ -175,9 +182,54 @@ absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
   ASTROCONV_ASSIGN_OR_RETURN(
       auto clip, flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0));
   in.feature_options.clearance_clip_mm = clip;
+  const bool stacked = IsStacked(in.feature_options.set);
+  if (flags.Has("stack") != stacked)
+    return absl::InvalidArgumentError("--features stacked and --stack POOL go together");
+  std::unique_ptr<PooledTeacher> pool;
+  if (stacked) {
+    if (flags.Has("clearance-clip"))
+      return absl::InvalidArgumentError(
+          "--clearance-clip: the stacked set's rows take the --stack MLP's clip");
+    auto loaded = LoadPooledTeacher(flags.Get("stack"));
+    if (!loaded.ok())
+      return absl::Status(loaded.status().code(),
+                          absl::StrFormat("--stack: %s", loaded.status().message()));
+    pool = std::make_unique<PooledTeacher>(*std::move(loaded));
+    const std::string path = flags.Get("stack");
+    if (pool->model != PooledModel::kMlp || pool->scope != PoolScope::kAll ||
+        pool->set != FeatureSet::kApproach) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "--stack %s: a %s pool of the %s robots on %s features; the stacked set takes an MLP of "
+          "all robots on approach features (pool train --model mlp --robots all --features "
+          "approach)",
+          path, PooledModelName(pool->model), PoolScopeName(pool->scope),
+          FeatureSetName(pool->set)));
+    }
+    const ParityEncoding def;
+    if (pool->encoding.clockwise != def.clockwise ||
+        pool->encoding.counter_clockwise != def.counter_clockwise)
+      return absl::InvalidArgumentError(
+          absl::StrFormat("--stack %s: its parity encoding is not the default", path));
+    if (absl::Status s = CheckPooledTeacherApplies(*pool, *in.data, in.feature_options); !s.ok())
+      return absl::Status(s.code(), absl::StrFormat("--stack %s: %s", path, s.message()));
+    in.feature_options.clearance_clip_mm = pool->clip_mm;
+    in.feature_options.stack =
+        std::make_shared<const StackedMlp>(StackedMlp{pool->mlp, pool->checksum});
+  }
   in.features = std::make_unique<FeatureBuilder>(*in.plane, h.scenario == Scenario::kGeneralized,
                                                  ParityEncoding{}, in.feature_options);
-  in.hyper = HyperTable::PaperCaseI(h.scenario);
+  if (stacked) {
+    const std::string path = flags.Get("stack");
+    if (absl::Status s = in.features->CheckStacked(); !s.ok())
+      return absl::InvalidArgumentError(absl::StrFormat("--stack %s: %s", path, s.message()));
+    const PooledNeighbourhoods& rows = *in.features->pooled_rows();
+    if (rows.robots() != pool->robots || rows.OrderedIds() != pool->ordered)
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "--stack %s: its robots or their neighbours' order differ from this layout's", path));
+  }
+  // The paper's tables were tuned for its features; the stacked set's one feature has the
+  // probe's omega_1 1 and sigma 1 for every NT (docs/RESULTS.md, "Stacking").
+  in.hyper = stacked ? HyperTable({{6, Hyper{1.0, 1.0, 0}}}) : HyperTable::PaperCaseI(h.scenario);
   if (flags.Has("hyper")) {
     ASTROCONV_ASSIGN_OR_RETURN(auto hyper, HyperTable::ReadCsv(flags.Get("hyper")));
     in.hyper = std::move(hyper);

@@ -296,6 +296,9 @@ std::string ReportMarkdown(const Report& rep, const Evaluation& e, const HyperTa
                             "clipped to [%.1f, %.2f] mm)",
                             HasRingFeatures(rep.features.set) ? " and the second ring's" : "",
                             kApproachFloorMm, rep.features.clearance_clip_mm)
+      : IsStacked(rep.features.set)
+          ? absl::StrFormat(" (one feature: the logit of a pooled MLP of every robot, pool %s)",
+                            rep.features.stack ? rep.features.stack->pool_checksum : "?")
           : std::string(" (the paper's eq. cons / eq. gen)"));
   md += absl::StrFormat(
       "%d runs x %d robots; %d-fold cross-validation (seeded shuffle, seed %d, contiguous folds); "

@@ -237,7 +237,7 @@ check "train --teacher json" [ "$(json "$WORK/student.json" 'd["teacher_checksum
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/first30.bundle" --out "$WORK/student2.bundle" --json --quiet >"$WORK/student2.json"
 check "two teachers" [ "$(json "$WORK/student2.json" 'len(d["teacher_checksums"])')" = "2" ]
 "$BIN" bundle inspect "$WORK/student.bundle" --json >"$WORK/student-inspect.json"
-check "the bundle records its teacher, C and tube" [ "$(json "$WORK/student-inspect.json" 'd["teachers"], float(d["teacher_c"]), float(d["teacher_epsilon"]), d["format_version"]')" = "$(json "$WORK/train.json" '[d["bundle_checksum"]]') 2.0 0.05 5" ]
+check "the bundle records its teacher, C and tube" [ "$(json "$WORK/student-inspect.json" 'd["teachers"], float(d["teacher_c"]), float(d["teacher_epsilon"]), d["format_version"]')" = "$(json "$WORK/train.json" '[d["bundle_checksum"]]') 2.0 0.05 6" ]
 check "an ordinary bundle records no teacher" [ "$(json "$WORK/inspect.json" 'd["teachers"], float(d["teacher_c"])')" = "[] 0.0" ]
 # Two teachers give their mean: the same teacher twice is that teacher (halving and adding is exact).
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 2 --out "$WORK/student-twice.bundle" --quiet >/dev/null
@@ -314,6 +314,21 @@ check "an MLP pool teaches beside a bundle" [ "$(json "$WORK/mlp-student.json" '
 check "pool train --robots all json" [ "$(json "$WORK/pool-all.json" 'd["robots"], d["pooled_robots"], d["dimension"], d["validation_runs"], d["rows"]')" = "all 487 32 2 $((58 * 487))" ]
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn-all.pool" --out "$WORK/all-student.bundle" --json --quiet >"$WORK/all-student.json"
 check "a pool of all robots teaches alone" [ "$(json "$WORK/all-student.json" 'd["teacher_checksums"], d["robots"]')" = "['$(json "$WORK/pool-all.json" 'd["checksum"]')'] 487" ]
+# Stacking (issue 14): per-robot SVMs on the all-robot MLP's logit, served with the MLP inside.
+"$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn-all.pool" --out "$WORK/stacked.bundle" --json --quiet >"$WORK/stacked.json"
+check "train --features stacked json" [ "$(json "$WORK/stacked.json" 'd["features"], d["robots"], d["support_vectors"] > 0')" = "stacked 487 True" ]
+"$BIN" bundle inspect "$WORK/stacked.bundle" --json >"$WORK/stacked-inspect.json"
+check "a stacked bundle records its MLP and the pool's clip" [ "$(json "$WORK/stacked-inspect.json" 'd["format_version"], d["stack_pool_checksum"], d["stack_layers"], d["clearance_clip_mm"]')" = "6 $(json "$WORK/pool-all.json" 'd["checksum"]') [32, 8, 1] 2" ]
+check "bundle inspect names the stacked MLP" grep -q "^features: stacked (the logit of a pooled MLP of every robot, layers 32-8-1" <("$BIN" bundle inspect "$WORK/stacked.bundle")
+"$BIN" bundle score "$WORK/stacked.bundle" --data "$WORK/heldout.h5" --group 5 --json >"$WORK/stacked-score.json"
+check "a stacked bundle is scored on held-out runs" [ "$(json "$WORK/stacked-score.json" 'd["runs"], -1 <= d["rate_r"] <= 1, 0 <= d["ba_population_weighted"] <= 1')" = "20 True True" ]
+expect_error "stacked: --stack is needed" 2 "go together" "$BIN" train --data "$WORK/student.h5" --features stacked --out "$WORK/x.bundle" --quiet
+expect_error "stacked: --stack without the set" 2 "go together" "$BIN" train --data "$WORK/student.h5" --stack "$WORK/learn-all.pool" --out "$WORK/x.bundle" --quiet
+expect_error "stacked: an interior pool" 2 "takes an MLP of all robots" "$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn-mlp.pool" --out "$WORK/x.bundle" --quiet
+expect_error "stacked: an SVM pool" 2 "takes an MLP of all robots" "$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn.pool" --out "$WORK/x.bundle" --quiet
+expect_error "stacked: the rows take the pool's clip" 2 "take the --stack MLP's clip" "$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn-all.pool" --clearance-clip 1 --out "$WORK/x.bundle" --quiet
+expect_error "stacked: another scenario" 2 "the runs are generalized; the pooled teacher is constrained" "$BIN" train --data "$WORK/heldout-gen.h5" --features stacked --stack "$WORK/learn-all.pool" --out "$WORK/x.bundle" --quiet
+expect_error "stacked: a bundle is not a pool" 2 "not a pooled teacher" "$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn.bundle" --out "$WORK/x.bundle" --quiet
 "$BIN" pool export --data "$WORK/heldout.h5" --robots all --features approach --clearance-clip 2 --out "$WORK/rows-all.npy" --quiet
 check "pool export --robots all: every robot, 32 features" [ "$(stat -c %s "$WORK/rows-all.npy")" = "$((128 + 20 * 487 * 35 * 4))" ]
 expect_error "pool train: an unknown robot set" 2 "unknown pooled robots 'edge'" "$BIN" pool train --robots edge --data "$WORK/learn.h5" --features approach --out "$WORK/x.pool" --quiet
@@ -352,7 +367,7 @@ expect_error "export-libsvm bad robot" 2 "--robot" "$BIN" bundle export-libsvm "
 head -c 1000 "$WORK/learn.bundle" >"$WORK/cut.bundle"
 expect_error "truncated bundle" 1 "checksum mismatch" "$BIN" bundle inspect "$WORK/cut.bundle"
 expect_error "--wok-dir only for apo datasets" 2 "only used with sdss-v-apo datasets" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --wok-dir "$WOK" --quiet
-check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 5" ]
+check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 6" ]
 expect_error "train needs data" 2 "--data and --out are required" "$BIN" train --out "$WORK/x.bundle"
 printf 'neighbourhood_type,omega1,sigma\n6,abc,1\n' >"$WORK/bad-hyper.csv"
 expect_error "bad hyper file" 2 "bad-hyper.csv:2" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --hyper "$WORK/bad-hyper.csv" --quiet

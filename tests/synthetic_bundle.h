@@ -7,14 +7,30 @@
 #include <memory>
 #include <vector>
 
+#include "core/base/random.h"
 #include "core/eval/fast_evaluator.h"
 #include "core/learn/bundle_builder.h"
 #include "core/learn/bundle_score.h"
 #include "core/learn/trainer.h"
 #include "core/model/model_bundle.h"
+#include "core/model/pooled_rows.h"
 #include "tests/synthetic_dataset.h"
 
 namespace astroconv {
+
+// A stacked set's MLP for the all-robot pooled rows of `scenario`: 16 hidden units, weights drawn
+// from a fixed seed, so that its logits vary over a few units with the rows.
+inline std::shared_ptr<const StackedMlp> SyntheticStackedMlp(Scenario scenario) {
+  auto stack = std::make_shared<StackedMlp>();
+  const int dim = PooledNeighbourhoods::RowDimension(scenario == Scenario::kGeneralized,
+                                                     FeatureSet::kApproach, PoolScope::kAll);
+  stack->mlp.sizes = {dim, 16, 1};
+  Rng rng(41);
+  for (size_t k = 0; k < Mlp::ParamCount(stack->mlp.sizes); ++k)
+    stack->mlp.params.push_back(static_cast<float>(rng.Uniform() - 0.5));
+  stack->pool_checksum = "synthetic";
+  return stack;
+}
 
 // Models of every robot of `plane` on `runs` random runs whose labels follow a noisy,
 // non-linear rule of the robot's and a neighbour's targets (and parity).
@@ -38,6 +54,7 @@ inline std::shared_ptr<const ModelBundle> TrainSyntheticBundle(const FocalPlane&
   FeatureOptions options;
   options.set = set;
   options.clearance_clip_mm = clip_mm;
+  if (IsStacked(set)) options.stack = SyntheticStackedMlp(scenario);
   const FeatureBuilder features(plane, scenario == Scenario::kGeneralized, ParityEncoding{},
                                 options);
   std::vector<RobotModel> models;

@@ -9,8 +9,16 @@
 #include <string>
 
 #include "absl/strings/str_format.h"
+#include "core/base/check.h"
+#include "core/model/pooled_rows.h"
 
 namespace astroconv {
+
+struct FeatureBuilder::Stack {
+  std::unique_ptr<FeatureBuilder> approach;  // the pooled rows' approach features
+  std::unique_ptr<PooledNeighbourhoods> pool;
+  std::vector<int> slot;  // per robot: its index in pool->robots(), -1 none
+};
 
 std::string_view FeatureSetName(FeatureSet set) {
   switch (set) {
@@ -20,6 +28,8 @@ std::string_view FeatureSetName(FeatureSet set) {
       return "approach";
     case FeatureSet::kRing:
       return "ring";
+    case FeatureSet::kStacked:
+      return "stacked";
     case FeatureSet::kPaper:
       break;
   }
@@ -31,8 +41,11 @@ absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name) {
   if (name == "clearance") return FeatureSet::kClearance;
   if (name == "approach") return FeatureSet::kApproach;
   if (name == "ring") return FeatureSet::kRing;
-  return absl::InvalidArgumentError(absl::StrFormat(
-      "unknown feature set '%s' (expected paper, clearance, approach or ring)", std::string(name)));
+  if (name == "stacked") return FeatureSet::kStacked;
+  return absl::InvalidArgumentError(
+      absl::StrFormat("unknown feature set '%s' (expected paper, clearance, approach, ring or "
+                      "stacked)",
+                      std::string(name)));
 }
 
 namespace {
@@ -99,14 +112,84 @@ FeatureBuilder::FeatureBuilder(const FocalPlane& plane, bool with_parity, Parity
     std::sort(reads.begin(), reads.end());
     reads.erase(std::unique(reads.begin(), reads.end()), reads.end());
   }
+  if (!IsStacked(options_.set)) return;
+  auto stack = std::make_shared<Stack>();
+  FeatureOptions approach = options_;
+  approach.set = FeatureSet::kApproach;
+  approach.stack = nullptr;
+  stack->approach = std::make_unique<FeatureBuilder>(plane, with_parity, encoding, approach);
+  stack->pool = std::make_unique<PooledNeighbourhoods>(plane, *stack->approach, PoolScope::kAll);
+  stack->slot.assign(hoods_.size(), -1);
+  for (size_t k = 0; k < stack->pool->robots().size(); ++k) {
+    const int id = stack->pool->robots()[k];
+    stack->slot[static_cast<size_t>(id)] = static_cast<int>(k);
+    reads_[static_cast<size_t>(id)] = stack->pool->Reads(k);
+  }
+  stack_ = std::move(stack);
+}
+
+const PooledNeighbourhoods* FeatureBuilder::pooled_rows() const {
+  return stack_ ? stack_->pool.get() : nullptr;
+}
+
+const Mlp* FeatureBuilder::stacked_mlp() const {
+  return stack_ && options_.stack ? &options_.stack->mlp : nullptr;
+}
+
+int FeatureBuilder::StackedSlot(int robot) const {
+  return stack_ ? stack_->slot[static_cast<size_t>(robot)] : -1;
+}
+
+double FeatureBuilder::StackedValue(float logit) {
+  return std::clamp(static_cast<double>(logit), -kStackedLogitClip, kStackedLogitClip);
+}
+
+absl::Status FeatureBuilder::CheckStacked() const {
+  if (!IsStacked(options_.set)) return absl::OkStatus();
+  if (!options_.stack)
+    return absl::FailedPreconditionError("the stacked feature set needs a pooled MLP");
+  const Mlp& mlp = options_.stack->mlp;
+  if (mlp.sizes.size() < 2 || mlp.sizes.back() != 1 ||
+      *std::min_element(mlp.sizes.begin(), mlp.sizes.end()) < 1 ||
+      mlp.params.size() != Mlp::ParamCount(mlp.sizes)) {
+    return absl::FailedPreconditionError("the stacked set's MLP has malformed layers");
+  }
+  if (mlp.inputs() != stack_->pool->dimension()) {
+    return absl::FailedPreconditionError(
+        absl::StrFormat("the stacked set's MLP takes %d inputs; the pooled rows of all robots "
+                        "(approach features%s) have %d",
+                        mlp.inputs(), with_parity_ ? ", parity" : "", stack_->pool->dimension()));
+  }
+  for (size_t i = 0; i < stack_->slot.size(); ++i) {
+    if (stack_->slot[i] < 0) {
+      return absl::FailedPreconditionError(absl::StrFormat(
+          "the stacked set needs every robot pooled; robot %d's neighbours do not sit one in a "
+          "lattice direction each",
+          i));
+    }
+  }
+  return absl::OkStatus();
 }
 
 int FeatureBuilder::Dimension(int robot) const {
   const int n = static_cast<int>(Neighbourhood(robot).size());
-  return n * PerRobot() + ExtraFeatures(options_.set, n);
+  return FeatureDimension(options_.set, PerRobot(), n);
 }
 
 void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, double* out) const {
+  if (IsStacked(options_.set)) {
+    const Mlp* mlp = stacked_mlp();
+    const int k = StackedSlot(robot);
+    ASTROCONV_CHECK(mlp != nullptr && k >= 0);
+    const PooledNeighbourhoods& pool = *stack_->pool;
+    std::vector<double> row(static_cast<size_t>(pool.dimension()));
+    pool.Row(static_cast<size_t>(k), targets, parity, row.data());
+    std::vector<float> in(row.begin(), row.end());
+    float logit = 0.0f;
+    mlp->Logits(in.data(), 1, &logit);
+    out[0] = StackedValue(logit);
+    return;
+  }
   for (int id : Neighbourhood(robot)) {
     const Vec2 t = targets[id];
     *out++ = t.x;

@@ -22,16 +22,27 @@
 // more per neighbour n_j in the same order: the closest n_j comes to any of its own neighbours
 // other than robot i along the free paths (the minimum of those pairs' approach features; the
 // clip when n_j has no other neighbour). A neighbour blocked by a third robot stands in i's way.
+//
+// Optional feature set "stacked" (issue 14 §2, docs/LEARNING.md "Stacking"): one feature, the
+// logit of an all-robot pooled MLP (core/model/pooled_rows.h, core/model/mlp.h; `astroconv pool
+// train --model mlp --robots all`) for the robot's pooled row, clipped to [-kStackedLogitClip,
+// kStackedLogitClip]. The row's approach features use the set's clip. The MLP sees every robot's
+// neighbourhood in the same frame and carries the swarm signal; the robot's RBF SVM on its value
+// calibrates and corrects it for that robot. The feature reads the robots the pooled row reads.
 #ifndef ASTROCONV_CORE_MODEL_FEATURES_H_
 #define ASTROCONV_CORE_MODEL_FEATURES_H_
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/model/mlp.h"
 #include "core/plane/collision.h"
 #include "core/plane/focal_plane.h"
 #include "core/plane/geometry.h"
@@ -53,32 +64,55 @@ inline double MinMaxScale(double value, double min, double span) {
   return span > 0.0 ? 2.0 * (value - min) / span - 1.0 : 0.0;
 }
 
-enum class FeatureSet { kPaper = 0, kClearance = 1, kApproach = 2, kRing = 3 };
+enum class FeatureSet { kPaper = 0, kClearance = 1, kApproach = 2, kRing = 3, kStacked = 4 };
 inline constexpr double kApproachStepDeg = 3.0;
 inline constexpr double kApproachFloorMm = -4.0;
-// Whether the set adds one feature per neighbour pair (clearance, approach).
-inline bool HasPairFeatures(FeatureSet set) { return set != FeatureSet::kPaper; }
+inline constexpr double kStackedLogitClip = 8.0;
 // Whether its pair features are closest approaches along the free paths (approach, ring).
 inline bool HasApproachFeatures(FeatureSet set) {
   return set == FeatureSet::kApproach || set == FeatureSet::kRing;
 }
+// Whether the set adds one feature per neighbour pair (clearance, approach, ring).
+inline bool HasPairFeatures(FeatureSet set) {
+  return set == FeatureSet::kClearance || HasApproachFeatures(set);
+}
 // Whether it adds one second-ring feature per neighbour (ring).
 inline bool HasRingFeatures(FeatureSet set) { return set == FeatureSet::kRing; }
+// Whether its one feature is a pooled MLP's logit (stacked).
+inline bool IsStacked(FeatureSet set) { return set == FeatureSet::kStacked; }
 // Features a robot of `hood` robots (itself included) has beyond the targets (and parities).
 inline int ExtraFeatures(FeatureSet set, int hood) {
   return (HasPairFeatures(set) ? hood - 1 : 0) + (HasRingFeatures(set) ? hood - 1 : 0);
 }
+// A robot's feature count: per_robot (2, or 3 with parity) per robot of its `hood` and the extra
+// ones; 1 for the stacked set.
+inline int FeatureDimension(FeatureSet set, int per_robot, int hood) {
+  return IsStacked(set) ? 1 : per_robot * hood + ExtraFeatures(set, hood);
+}
 
-std::string_view FeatureSetName(FeatureSet set);  // "paper", "clearance", "approach", "ring"
+// "paper", "clearance", "approach", "ring", "stacked"
+std::string_view FeatureSetName(FeatureSet set);
 // Error: INVALID_ARGUMENT naming the accepted values.
 absl::StatusOr<FeatureSet> ParseFeatureSet(std::string_view name);
 
+// The stacked set's MLP: an all-robot pooled MLP's forward pass (PooledTeacher::mlp), and the
+// checksum of the pool file it came from (provenance).
+struct StackedMlp {
+  Mlp mlp;
+  std::string pool_checksum;
+};
+
 struct FeatureOptions {
   FeatureSet set = FeatureSet::kPaper;
+  // Clearance, approach and ring features; the stacked set's pooled rows' approach features.
   double clearance_clip_mm = 1.0;
   ArmLengths arms;
   CollisionModel collision;
+  // The stacked set's MLP (null for the others).
+  std::shared_ptr<const StackedMlp> stack;
 };
+
+class PooledNeighbourhoods;
 
 // Per-feature min-max ranges of one robot (parity features keep min = max = 0: not scaled).
 struct FeatureScaling {
@@ -104,7 +138,21 @@ class FeatureBuilder {
   const std::vector<int>& Reads(int robot) const { return reads_[static_cast<size_t>(robot)]; }
 
   // Unscaled features of `robot` for one run (targets and parities indexed by robot id).
+  // Stacked set: requires CheckStacked().ok().
   void Raw(int robot, const Vec2* targets, const Parity* parity, double* out) const;
+
+  // The stacked set's parts (null, -1 for the others): the pooled rows its MLP reads (every
+  // robot's, PoolScope::kAll, with the approach features of the set's clip), the MLP, and the
+  // index of each robot's row in pooled_rows()->robots() (-1: not pooled).
+  const PooledNeighbourhoods* pooled_rows() const;
+  const Mlp* stacked_mlp() const;
+  int StackedSlot(int robot) const;
+  // The stacked feature of an MLP logit: clipped to [-kStackedLogitClip, kStackedLogitClip].
+  static double StackedValue(float logit);
+  // OK for the other sets. Stacked: FAILED_PRECONDITION when there is no MLP, its layers are
+  // malformed, its inputs are not the pooled rows' dimension, or a robot is not pooled (its
+  // neighbours do not sit one in a lattice direction each).
+  absl::Status CheckStacked() const;
 
   // The clearance features' parts, shared with the fast evaluator: robot `id`'s beta arm at
   // `target` (none when out of reach), and the clipped clearance of two such arms.
@@ -165,7 +213,7 @@ class FeatureBuilder {
  private:
   int PerRobot() const { return with_parity_ ? 3 : 2; }
   bool IsParity(int robot, int index) const {
-    return with_parity_ && index % 3 == 2 &&
+    return with_parity_ && !IsStacked(options_.set) && index % 3 == 2 &&
            index < PerRobot() * static_cast<int>(Neighbourhood(robot).size());
   }
 
@@ -177,6 +225,9 @@ class FeatureBuilder {
   std::vector<std::vector<int>> reads_;
   // max(l1, |l1 + l2 e(180 + k kApproachStepDeg)|): the reach of a beta arm opened k steps.
   std::array<double, 64> step_reach_{};
+  // The stacked set's pooled rows and MLP (immutable, shared by copies).
+  struct Stack;
+  std::shared_ptr<const Stack> stack_;
 };
 
 }  // namespace astroconv

@@ -154,6 +154,14 @@ void PutInfo(Writer& w, const BundleInfo& i) {
   w.Put<std::int32_t>(i.teacher_fit_runs);
   w.PutString(i.teacher_fit_checksum);
   w.Put<double>(i.teacher_lambda);
+  // Version 6: the stacked set's MLP (an empty layer list for the other sets).
+  const StackedMlp* stack = IsStacked(i.features.set) ? i.features.stack.get() : nullptr;
+  w.PutString(stack ? stack->pool_checksum : std::string());
+  w.Put<std::uint32_t>(stack ? static_cast<std::uint32_t>(stack->mlp.sizes.size()) : 0u);
+  if (!stack) return;
+  w.PutArray(stack->mlp.sizes.data(), stack->mlp.sizes.size());
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(stack->mlp.params.size()));
+  w.PutArray(stack->mlp.params.data(), stack->mlp.params.size());
 }
 
 // The fields of BundleInfo in file order (version 1 files have no feature set).
@@ -169,7 +177,8 @@ absl::Status GetInfo(Reader& r, std::uint32_t version, BundleInfo& i) {
   if (version >= 2) {
     std::uint32_t set = 0;
     ASTROCONV_RETURN_IF_ERROR(r.Get(set, "feature_set"));
-    if (set > static_cast<std::uint32_t>(FeatureSet::kRing)) return r.Bad("bad feature set");
+    const FeatureSet last = version >= 6 ? FeatureSet::kStacked : FeatureSet::kRing;
+    if (set > static_cast<std::uint32_t>(last)) return r.Bad("bad feature set");
     i.features.set = static_cast<FeatureSet>(set);
     ASTROCONV_RETURN_IF_ERROR(r.Get(i.features.clearance_clip_mm, "clearance_clip_mm"));
     ASTROCONV_RETURN_IF_ERROR(r.Get(i.features.collision.buffer_mm, "collision_buffer_mm"));
@@ -221,6 +230,31 @@ absl::Status GetInfo(Reader& r, std::uint32_t version, BundleInfo& i) {
     if (i.teacher_fit_runs < 0 || !(i.teacher_lambda >= 0.0) || !std::isfinite(i.teacher_lambda))
       return r.Bad("bad ridge fit runs or lambda");
   }
+  if (version >= 6) {
+    auto stack = std::make_shared<StackedMlp>();
+    std::uint32_t layers = 0, params = 0;
+    ASTROCONV_RETURN_IF_ERROR(r.GetString(stack->pool_checksum, "stack_pool_checksum"));
+    ASTROCONV_RETURN_IF_ERROR(r.Get(layers, "stack_layers"));
+    if (IsStacked(i.features.set) != (layers != 0)) return r.Bad("stacked MLP layers");
+    if (layers > 64) return r.Bad("bad stacked MLP layer count");
+    if (layers != 0) {
+      ASTROCONV_RETURN_IF_ERROR(r.GetArray(stack->mlp.sizes, layers, "stack_layers"));
+      for (int n : stack->mlp.sizes) {
+        if (n < 1 || n > 65536) return r.Bad("bad stacked MLP layer width");
+      }
+      ASTROCONV_RETURN_IF_ERROR(r.Get(params, "stack_params"));
+      if (stack->mlp.sizes.size() < 2 || stack->mlp.sizes.back() != 1 ||
+          params != Mlp::ParamCount(stack->mlp.sizes))
+        return r.Bad("stacked MLP parameters do not match its layers");
+      ASTROCONV_RETURN_IF_ERROR(r.GetArray(stack->mlp.params, params, "stack_params"));
+      for (float v : stack->mlp.params) {
+        if (!std::isfinite(v)) return r.Bad("a stacked MLP parameter is not finite");
+      }
+      i.features.stack = std::move(stack);
+    }
+  } else if (IsStacked(i.features.set)) {
+    return r.Bad("bad feature set");
+  }
   return absl::OkStatus();
 }
 
@@ -262,9 +296,8 @@ absl::Status GetModel(Reader& r, const BundleInfo& i, int k, std::uint32_t robot
   }
   ASTROCONV_RETURN_IF_ERROR(r.Get(dim, "model.dimension"));
   const std::uint32_t per_robot = i.scenario == Scenario::kGeneralized ? 3 : 2;
-  const std::uint32_t extra =
-      static_cast<std::uint32_t>(ExtraFeatures(i.features.set, static_cast<int>(hood)));
-  if (dim != per_robot * hood + extra)
+  if (dim != static_cast<std::uint32_t>(FeatureDimension(
+                 i.features.set, static_cast<int>(per_robot), static_cast<int>(hood))))
     return r.Bad(where + ": dimension does not match the neighbourhood");
   m.svm.dimension = static_cast<int>(dim);
   ASTROCONV_RETURN_IF_ERROR(r.GetArray(m.scaling.min, dim, "model.scaling_min"));
@@ -478,6 +511,8 @@ absl::Status ModelBundle::InitFeatures() {
         absl::StrFormat("bundle: bad robot bases: %s", plane.status().message()));
   features_ = std::make_shared<const FeatureBuilder>(
       *plane, info_.scenario == Scenario::kGeneralized, info_.encoding, info_.features);
+  if (absl::Status s = features_->CheckStacked(); !s.ok())
+    return absl::DataLossError(absl::StrFormat("bundle: %s", s.message()));
   for (const RobotModel& m : models_) {
     if (features_->Neighbourhood(m.robot) != m.neighbourhood ||
         features_->Dimension(m.robot) != m.svm.dimension) {
@@ -521,7 +556,7 @@ double ModelBundle::Decision(int robot, const Vec2* targets, const Parity* parit
 absl::Status SaveModelShard(const ModelShard& shard, const std::string& path) {
   Writer w;
   w.PutArray(kShardMagic, 8);
-  w.Put<std::uint32_t>(3);
+  w.Put<std::uint32_t>(4);
   PutInfo(w, shard.info);
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.robots));
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.first_robot));
@@ -538,12 +573,12 @@ absl::StatusOr<ModelShard> LoadModelShard(const std::string& path) {
   for (char& c : magic) ASTROCONV_RETURN_IF_ERROR(r.Get(c, "magic"));
   std::uint32_t version = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(version, "format_version"));
-  if (version < 1 || version > 3) {
+  if (version < 1 || version > 4) {
     return absl::FailedPreconditionError(absl::StrFormat(
-        "model shard %s: format version %d; this astroconv reads versions 1 to 3", path, version));
+        "model shard %s: format version %d; this astroconv reads versions 1 to 4", path, version));
   }
   ModelShard shard;
-  // Shard version 1 holds a bundle version 3's BundleInfo, version 2 a version 4's, 3 a 5's.
+  // Shard version 1 holds a bundle version 3's BundleInfo, version 2 a 4's, 3 a 5's, 4 a 6's.
   ASTROCONV_RETURN_IF_ERROR(GetInfo(r, version + 2, shard.info));
   std::uint32_t robots = 0, first = 0, count = 0, runs = 0;
   ASTROCONV_RETURN_IF_ERROR(r.Get(robots, "robots"));

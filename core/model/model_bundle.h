@@ -33,7 +33,8 @@ namespace astroconv {
 // Version 4 added the distillation (BundleInfo::teachers, teacher_c, teacher_epsilon).
 // Version 5 added how a student was fitted (teacher_fit and the ridge's fields); a version 4
 // distilled bundle reads as "svr".
-inline constexpr std::uint32_t kBundleFormatVersion = 5;
+// Version 6 added the stacked feature set and its MLP (FeatureOptions::stack).
+inline constexpr std::uint32_t kBundleFormatVersion = 6;
 
 // What a real focal plane names: per robot its SDSS-V positioner id and hole id (empty vectors
 // for lattice layouts), and the fiducials (fixed obstacles; names empty when unknown).
@@ -163,7 +164,8 @@ class ModelBundle {
 // deploy/slurm): the models of robots [first_robot, first_robot + models.size()), their support
 // vectors as run indices of the training dataset. `astroconv bundle merge` assembles the parts
 // into the bundle one `train` would have made (the same models, the same decision values).
-// File: "ACMODELS", u32 version 2 (1: before the distillation fields), the BundleInfo fields as in
+// File: "ACMODELS", u32 version 4 (1: before the distillation fields; 2: before the ridge's; 3:
+// before the stacked MLP), the BundleInfo fields as in
 // a bundle, u32 robots, u32 first_robot, u32 model count, u32 dataset runs, the models as in a
 // bundle, FNV-1a trailer.
 struct ModelShard {

@@ -15,6 +15,7 @@
 #include "absl/strings/str_format.h"
 #include "core/base/mutex.h"
 #include "core/base/status_macros.h"
+#include "core/model/pooled_rows.h"
 
 namespace astroconv::internal {
 namespace {
@@ -152,7 +153,7 @@ absl::StatusOr<std::unique_ptr<Evaluator>> Evaluator::Create(
   e->bundle_ = std::move(bundle);
   e->isa_ = isa;
   ASTROCONV_RETURN_IF_ERROR(e->Init());
-  e->prefetch_ = prefetch.has_value() ? *prefetch : e->MeasurePrefetch();
+  e->prefetch_ = e->stacked_ ? false : prefetch.has_value() ? *prefetch : e->MeasurePrefetch();
   if (threads > 1) e->helpers_ = std::make_unique<Helpers>(threads - 1);
   return e;
 }
@@ -166,6 +167,7 @@ absl::Status Evaluator::Init() {
   pair_features_ = HasPairFeatures(fb.options().set);
   approach_ = HasApproachFeatures(fb.options().set);
   ring_ = HasRingFeatures(fb.options().set);
+  if (IsStacked(fb.options().set)) return InitStacked();
 
   ASTROCONV_RETURN_IF_ERROR(RegisterSources());
   ASTROCONV_RETURN_IF_ERROR(StoreSupportVectorValues());
@@ -459,10 +461,139 @@ absl::Status Evaluator::StoreCoefficients() {
   return absl::OkStatus();
 }
 
+absl::Status Evaluator::InitStacked() {
+  stacked_ = true;
+  const ModelBundle& b = *bundle_;
+  const FeatureBuilder& fb = b.features();
+  const PooledNeighbourhoods& pool = *fb.pooled_rows();  // InitFeatures checked CheckStacked()
+  const Mlp& mlp = *fb.stacked_mlp();
+  const size_t slots = pool.robots().size();
+  const size_t dim = static_cast<size_t>(pool.dimension());
+  stacked_readers_.assign(static_cast<size_t>(robots_), {});
+  for (size_t k = 0; k < slots; ++k) {
+    for (int j : pool.Reads(k))
+      stacked_readers_[static_cast<size_t>(j)].push_back(static_cast<int>(k));
+  }
+  // Every stored run's logits (the same bits as a row computed alone, ModelBundle's way).
+  std::vector<float> logits(static_cast<size_t>(runs_) * slots);
+  std::vector<double> rows(slots * dim);
+  std::vector<float> inputs(rows.size());
+  std::vector<Vec2> targets(static_cast<size_t>(robots_));
+  std::vector<Parity> parities(static_cast<size_t>(robots_));
+  for (int r = 0; r < runs_; ++r) {
+    for (int j = 0; j < robots_; ++j) {
+      targets[static_cast<size_t>(j)] = b.run_target(r, j);
+      parities[static_cast<size_t>(j)] = b.run_parity(r, j);
+    }
+    pool.RunRows(targets.data(), parities.data(), rows.data());
+    std::copy(rows.begin(), rows.end(), inputs.begin());
+    mlp.Logits(inputs.data(), slots, &logits[static_cast<size_t>(r) * slots]);
+  }
+  stacked_models_.resize(static_cast<size_t>(robots_));
+  for (int i = 0; i < robots_; ++i) {
+    const RobotModel& m = b.model(i);
+    StackedModel& out = stacked_models_[static_cast<size_t>(i)];
+    out.gamma = m.svm.gamma;
+    out.rho = m.svm.rho;
+    out.min = m.scaling.min[0];
+    out.span = m.scaling.max[0] - m.scaling.min[0];
+    out.coef = m.svm.coef;
+    const size_t k = static_cast<size_t>(fb.StackedSlot(i));
+    for (int run : m.svm.sv_rows) {
+      const double v = FeatureBuilder::StackedValue(logits[static_cast<size_t>(run) * slots + k]);
+      out.sv.push_back(ServedFeature(MinMaxScale(v, out.min, out.span)));
+    }
+  }
+  return absl::OkStatus();
+}
+
+void Evaluator::StackedValues(const Vec2* targets, const Parity* parity, int n,
+                              WorkspaceBuffers& ws, double* out) const {
+  const FeatureBuilder& fb = bundle_->features();
+  const PooledNeighbourhoods& pool = *fb.pooled_rows();
+  const size_t dim = static_cast<size_t>(pool.dimension());
+  const size_t count = static_cast<size_t>(n);
+  if (count == pool.robots().size()) {
+    pool.RunRows(targets, parity, ws.stacked_rows.data());  // every slot, in order
+  } else {
+    for (size_t t = 0; t < count; ++t)
+      pool.Row(static_cast<size_t>(ws.stacked_slots[t]), targets, parity,
+               &ws.stacked_rows[t * dim]);
+  }
+  std::copy(ws.stacked_rows.begin(), ws.stacked_rows.begin() + static_cast<long>(count * dim),
+            ws.stacked_inputs.begin());
+  fb.stacked_mlp()->Logits(ws.stacked_inputs.data(), count, ws.stacked_logits.data());
+  for (size_t t = 0; t < count; ++t) {
+    const int robot = pool.robots()[static_cast<size_t>(ws.stacked_slots[t])];
+    const StackedModel& m = stacked_models_[static_cast<size_t>(robot)];
+    const double x = MinMaxScale(FeatureBuilder::StackedValue(ws.stacked_logits[t]), m.min, m.span);
+    // DecisionValue's arithmetic for one dimension.
+    double sum = 0.0;
+    for (size_t k = 0; k < m.coef.size(); ++k) {
+      const double diff = x - m.sv[k];
+      double dist2 = 0.0;
+      dist2 += diff * diff;
+      sum += m.coef[k] * std::exp(-m.gamma * dist2);
+    }
+    out[robot] = sum - m.rho;
+  }
+}
+
+void Evaluator::EvaluateStacked(const Vec2* targets, const Parity* parity, int count,
+                                WorkspaceBuffers& ws, double* out) const {
+  const size_t nr = static_cast<size_t>(robots_);
+  const int slots = static_cast<int>(bundle_->features().pooled_rows()->robots().size());
+  for (int k = 0; k < slots; ++k) ws.stacked_slots[static_cast<size_t>(k)] = k;
+  for (int c = 0; c < count; ++c) {
+    const size_t o = static_cast<size_t>(c) * nr;
+    StackedValues(targets + o, parity + o, slots, ws, out + o);
+  }
+}
+
+void Evaluator::EvaluateStackedVariants(const Vec2* reference_targets,
+                                        const Parity* reference_parity,
+                                        const double* reference_values, const Vec2* targets,
+                                        const Parity* parity, int count, WorkspaceBuffers& ws,
+                                        double* out) const {
+  const size_t nr = static_cast<size_t>(robots_);
+  for (int c = 0; c < count; ++c) {
+    const size_t o = static_cast<size_t>(c) * nr;
+    const Vec2* t = targets + o;
+    const Parity* p = parity + o;
+    std::copy(reference_values, reference_values + nr, out + o);
+    // The slots whose rows read a robot that moved or changed parity (the approach features
+    // take the pose of its parity).
+    int n = 0;
+    for (size_t j = 0; j < nr; ++j) {
+      const bool moved = t[j].x != reference_targets[j].x || t[j].y != reference_targets[j].y ||
+                         p[j] != reference_parity[j];
+      if (!moved) continue;
+      for (int k : stacked_readers_[j]) {
+        if (ws.stacked_mark[static_cast<size_t>(k)]) continue;
+        ws.stacked_mark[static_cast<size_t>(k)] = 1;
+        ws.stacked_slots[static_cast<size_t>(n++)] = k;
+      }
+    }
+    for (int k = 0; k < n; ++k)
+      ws.stacked_mark[static_cast<size_t>(ws.stacked_slots[static_cast<size_t>(k)])] = 0;
+    if (n > 0) StackedValues(t, p, n, ws, out + o);
+  }
+}
+
 std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
   auto ws = std::make_unique<WorkspaceBuffers>();
   ws->max_batch = std::max(1, max_batch);
   ws->max_threads = ws->threads = 1 + (helpers_ ? helpers_->size() : 0);
+  if (stacked_) {
+    const PooledNeighbourhoods& pool = *bundle_->features().pooled_rows();
+    const size_t slots = pool.robots().size();
+    ws->stacked_slots.assign(slots, 0);
+    ws->stacked_rows.assign(slots * static_cast<size_t>(pool.dimension()), 0.0);
+    ws->stacked_inputs.assign(ws->stacked_rows.size(), 0.0f);
+    ws->stacked_logits.assign(slots, 0.0f);
+    ws->stacked_mark.assign(slots, 0);
+    return ws;
+  }
   const size_t t = static_cast<size_t>(ws->max_threads);
   ws->query.assign(static_cast<size_t>(ws->max_batch) * components_.size(), 0.0);
   // As many candidates together as keep their D buffers within ~512 KB of L2.
@@ -1048,6 +1179,7 @@ void Evaluator::RunBlocks(int block_begin, int block_end, int count, const Works
 
 void Evaluator::Evaluate(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws,
                          double* out) const {
+  if (stacked_) return EvaluateStacked(targets, parity, count, ws, out);
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
   ws.known_first = false;
@@ -1063,6 +1195,10 @@ void Evaluator::EvaluateVariants(const Vec2* reference_targets, const Parity* re
                                  const double* reference_values, const Vec2* targets,
                                  const Parity* parity, int count, WorkspaceBuffers& ws,
                                  double* out) const {
+  if (stacked_) {
+    return EvaluateStackedVariants(reference_targets, reference_parity, reference_values, targets,
+                                   parity, count, ws, out);
+  }
   const size_t nc = components_.size();
   const size_t nr = static_cast<size_t>(robots_);
   ws.known_first = true;

@@ -68,6 +68,13 @@ struct WorkspaceBuffers {
   std::vector<int> group_todo_count;     // groups
   std::vector<std::uint8_t> model_mark;  // robots
   bool known_first = false;              // slot 0 holds a reference whose values the caller knows
+  // The stacked set's query: the pooled rows computed (slots, rows x dimension), as floats,
+  // their logits, and per slot a mark (a variant's rows to compute).
+  std::vector<int> stacked_slots;
+  std::vector<double> stacked_rows;
+  std::vector<float> stacked_inputs;
+  std::vector<float> stacked_logits;
+  std::vector<std::uint8_t> stacked_mark;
 };
 
 class Evaluator {
@@ -180,6 +187,32 @@ class Evaluator {
   bool ModelPair(const Model& m0, const Model& m1, const std::int32_t* base0,
                  const std::int32_t* base1, const CoefBlock& cb0, const CoefBlock& cb1,
                  double* out0, double* out1) const;
+
+  // The stacked set (FeatureSet::kStacked): a robot's one feature is the pooled MLP's logit of
+  // its row, so a query computes the pooled rows and their logits once (a variant: only the rows
+  // that read a moved robot) and each model's one-dimensional RBF sum in double, in
+  // DecisionValue's order: the same bits as ModelBundle::Decision. The block layout above is not
+  // built for it.
+  struct StackedModel {
+    double gamma = 0.0, rho = 0.0;
+    double min = 0.0, span = 0.0;  // the feature's scaling
+    std::vector<double> sv;        // the support vectors' served features
+    std::vector<double> coef;
+  };
+  absl::Status InitStacked();
+  // The decision values of pooled slots ws.stacked_slots[0..n) for one assignment, into
+  // out[robot] (robots indexed by id).
+  void StackedValues(const Vec2* targets, const Parity* parity, int n, WorkspaceBuffers& ws,
+                     double* out) const;
+  void EvaluateStacked(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws,
+                       double* out) const;
+  void EvaluateStackedVariants(const Vec2* reference_targets, const Parity* reference_parity,
+                               const double* reference_values, const Vec2* targets,
+                               const Parity* parity, int count, WorkspaceBuffers& ws,
+                               double* out) const;
+  bool stacked_ = false;
+  std::vector<StackedModel> stacked_models_;       // robots
+  std::vector<std::vector<int>> stacked_readers_;  // robots: the slots whose rows read each
 
   struct Source {
     int first_component = 0;

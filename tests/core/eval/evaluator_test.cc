@@ -160,7 +160,8 @@ INSTANTIATE_TEST_SUITE_P(
     ScenariosAndFeatures, EvaluatorVsLibsvm,
     ::testing::Combine(::testing::Values(Scenario::kConstrained, Scenario::kGeneralized),
                        ::testing::Values(FeatureSet::kPaper, FeatureSet::kClearance,
-                                         FeatureSet::kApproach, FeatureSet::kRing)),
+                                         FeatureSet::kApproach, FeatureSet::kRing,
+                                         FeatureSet::kStacked)),
     [](const auto& p) {
       return std::string(ScenarioName(std::get<0>(p.param))) + "_" +
              std::string(FeatureSetName(std::get<1>(p.param)));
@@ -452,7 +453,9 @@ TEST(FastEvaluator, VariantsOfAKnownReferenceEqualSingleQueriesBitForBit) {
   for (const auto& [scenario, set] : {std::pair{Scenario::kConstrained, FeatureSet::kClearance},
                                       std::pair{Scenario::kGeneralized, FeatureSet::kClearance},
                                       std::pair{Scenario::kGeneralized, FeatureSet::kApproach},
-                                      std::pair{Scenario::kConstrained, FeatureSet::kRing}}) {
+                                      std::pair{Scenario::kConstrained, FeatureSet::kRing},
+                                      std::pair{Scenario::kConstrained, FeatureSet::kStacked},
+                                      std::pair{Scenario::kGeneralized, FeatureSet::kStacked}}) {
     const auto bundle = TrainBundle(plane, scenario, set);
     for (const EvaluatorIsa isa : {BestEvaluatorIsa(), Avx2OrPortable(), EvaluatorIsa::kPortable}) {
       auto evaluator =
@@ -509,6 +512,52 @@ TEST(FastEvaluator, VariantsOfAKnownReferenceEqualSingleQueriesBitForBit) {
         EXPECT_EQ(again, ref_values);
       }
     }
+  }
+}
+
+// A stacked bundle's one feature is the pooled MLP's logit: the evaluator computes every pooled
+// row and logit of a query at once and each model's sum in double, and must give the bits of the
+// bundle's own reference (each robot's row alone, its logit alone, DecisionValue), also after
+// the bundle is saved and loaded again (format 6 keeps the MLP).
+TEST(FastEvaluator, StackedBundlesGiveTheBundlesOwnDecisionBitForBit) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  for (Scenario scenario : {Scenario::kConstrained, Scenario::kGeneralized}) {
+    SCOPED_TRACE(ScenarioName(scenario));
+    const auto bundle = TrainBundle(plane, scenario, FeatureSet::kStacked);
+    ASSERT_GT(bundle->support_vectors(), 0);
+    const std::string dir = testing::TempDir("stacked");
+    const std::string path = dir + "/stacked.bundle";
+    ASSERT_TRUE(bundle->Save(path).ok());
+    auto loaded = ModelBundle::Load(path);
+    ASSERT_TRUE(loaded.ok()) << loaded.status();
+    EXPECT_EQ(loaded->format_version(), kBundleFormatVersion);
+    ASSERT_TRUE(IsStacked(loaded->info().features.set));
+    EXPECT_EQ(loaded->info().features.stack->mlp.params, bundle->info().features.stack->mlp.params);
+    EXPECT_EQ(loaded->info().features.stack->pool_checksum, "synthetic");
+    auto evaluator = FastEvaluator::Create(bundle);
+    auto reloaded = FastEvaluator::Create(std::make_shared<const ModelBundle>(*std::move(loaded)));
+    ASSERT_TRUE(evaluator.ok()) << evaluator.status();
+    ASSERT_TRUE(reloaded.ok()) << reloaded.status();
+    auto ws = (*evaluator)->NewWorkspace(1);
+    auto ws2 = (*reloaded)->NewWorkspace(1);
+    const TargetSampler sampler = QuerySampler(plane, scenario);
+    Rng rng(5);
+    std::vector<double> fast(kRobots), again(kRobots);
+    double spread = 0.0;
+    for (int q = 0; q < 30; ++q) {
+      const Assignment a = *sampler.Sample(rng);
+      (*evaluator)->Evaluate(a.targets.data(), a.parity.data(), 1, *ws, fast.data());
+      (*reloaded)->Evaluate(a.targets.data(), a.parity.data(), 1, *ws2, again.data());
+      ASSERT_EQ(fast, again) << "query " << q;
+      for (int i = 0; i < kRobots; ++i) {
+        ASSERT_EQ(fast[static_cast<size_t>(i)],
+                  bundle->Decision(i, a.targets.data(), a.parity.data()))
+            << "query " << q << " robot " << i;
+        spread = std::max(spread, std::abs(fast[static_cast<size_t>(i)] - fast[0]));
+      }
+    }
+    EXPECT_GT(spread, 0.1);  // the values are not one constant
+    std::filesystem::remove_all(dir);
   }
 }
 

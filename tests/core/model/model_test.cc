@@ -19,6 +19,7 @@
 #include "core/model/features.h"
 #include "core/model/libsvm_export.h"
 #include "core/model/model_bundle.h"
+#include "core/model/pooled_rows.h"
 #include "gtest/gtest.h"
 #include "tests/synthetic_dataset.h"
 #include "tests/test_paths.h"
@@ -301,6 +302,78 @@ TEST(FeatureBuilder, RingFeatureIsTheNeighboursClosestApproachToOthers) {
   }
   EXPECT_EQ(FeatureSetName(FeatureSet::kRing), "ring");
   EXPECT_EQ(ParseFeatureSet("ring").value(), FeatureSet::kRing);
+}
+
+// The stacked set's one feature is the pooled MLP's logit of the robot's all-robot pooled row,
+// clipped to [-8, 8]. Checked with MLPs whose logits are known by hand: a constant (its output
+// bias, every hidden unit 0), and ReLU(w dx_0) through one hidden unit, dx_0 the robot's target
+// offset from its base along x over the arm reach (the row's first column).
+TEST(FeatureBuilder, StackedFeatureIsThePooledMlpsClippedLogit) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(19);
+  const int dim = PooledNeighbourhoods::RowDimension(false, FeatureSet::kApproach, PoolScope::kAll);
+  auto options_of = [&](std::vector<float> params) {
+    auto stack = std::make_shared<StackedMlp>();
+    stack->mlp.sizes = {dim, 2, 1};
+    stack->mlp.params = std::move(params);
+    FeatureOptions o;
+    o.set = FeatureSet::kStacked;
+    o.clearance_clip_mm = 2.0;
+    o.stack = std::move(stack);
+    return o;
+  };
+  // Layer 1: W (dim x 2) then b (2); layer 2: W (2 x 1) then b (1).
+  const size_t n = Mlp::ParamCount({dim, 2, 1});
+  ASSERT_EQ(n, static_cast<size_t>(dim * 2 + 2 + 2 + 1));
+  std::vector<Vec2> targets;
+  for (const RobotSite& r : plane.robots()) targets.push_back(r.base + Vec2{3.0, -1.5});
+  targets[4] = plane.robot(4).base + Vec2{-9.0, 2.0};
+  const std::vector<Parity> parity(targets.size(), Parity::kCounterClockwise);
+  const double reach = ArmLengths{}.alpha_mm + ArmLengths{}.beta_mm;
+  for (const float bias : {3.5f, 20.0f, -20.0f}) {
+    std::vector<float> p(n, 0.0f);
+    p.back() = bias;
+    const FeatureBuilder fb(plane, false, ParityEncoding{}, options_of(p));
+    ASSERT_TRUE(fb.CheckStacked().ok()) << fb.CheckStacked();
+    for (int i = 0; i < plane.robot_count(); ++i) {
+      ASSERT_EQ(fb.Dimension(i), 1);
+      double x = 0.0;
+      fb.Raw(i, targets.data(), parity.data(), &x);
+      EXPECT_EQ(x, std::clamp(static_cast<double>(bias), -8.0, 8.0)) << "robot " << i;
+    }
+  }
+  std::vector<float> p(n, 0.0f);
+  p[0] = 4.0f;                                 // W1[0][0]: input dx_0 into hidden unit 0
+  p[static_cast<size_t>(dim * 2 + 2)] = 1.0f;  // W2[0]: hidden unit 0 to the logit
+  const FeatureBuilder fb(plane, false, ParityEncoding{}, options_of(p));
+  const PooledNeighbourhoods& rows = *fb.pooled_rows();
+  ASSERT_EQ(rows.robots().size(), 19u);  // every robot of a lattice is pooled
+  for (int i : {0, 4, 7}) {
+    double x = 0.0;
+    fb.Raw(i, targets.data(), parity.data(), &x);
+    const float dx =
+        static_cast<float>((targets[static_cast<size_t>(i)].x - plane.robot(i).base.x) / reach);
+    EXPECT_FLOAT_EQ(static_cast<float>(x), std::max(0.0f, 4.0f * dx)) << "robot " << i;
+    // It reads what the pooled row reads: the robot and its neighbours.
+    EXPECT_EQ(fb.Reads(i), rows.Reads(static_cast<size_t>(fb.StackedSlot(i))));
+  }
+  EXPECT_GT(4.0 * 3.0 / reach, 0.5);  // robots 0 and 7 moved +x: a value well above 0
+  // Errors: no MLP, and one whose inputs are not the rows'.
+  FeatureOptions none = options_of(p);
+  none.stack = nullptr;
+  EXPECT_EQ(FeatureBuilder(plane, false, ParityEncoding{}, none).CheckStacked().code(),
+            absl::StatusCode::kFailedPrecondition);
+  FeatureOptions narrow = options_of(std::vector<float>(Mlp::ParamCount({dim - 1, 2, 1})));
+  std::const_pointer_cast<StackedMlp>(narrow.stack)->mlp.sizes = {dim - 1, 2, 1};
+  const absl::Status s = FeatureBuilder(plane, false, ParityEncoding{}, narrow).CheckStacked();
+  EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("inputs"), std::string::npos) << s;
+  // A paper set's builder has no stacked parts.
+  const FeatureBuilder paper(plane, false);
+  EXPECT_EQ(paper.pooled_rows(), nullptr);
+  EXPECT_EQ(paper.StackedSlot(0), -1);
+  EXPECT_TRUE(paper.CheckStacked().ok());
+  EXPECT_EQ(FeatureSetName(FeatureSet::kStacked), "stacked");
+  EXPECT_EQ(ParseFeatureSet("stacked").value(), FeatureSet::kStacked);
 }
 
 TEST(FeatureBuilder, ClearanceFeaturesAreScaledAfterParities) {
