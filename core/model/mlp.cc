@@ -143,6 +143,12 @@ void Mlp::Logits(const float* rows, size_t n, float* out) const {
 }
 
 void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out) const {
+  std::vector<float> scratch;
+  Logits(kernel, rows, n, out, scratch);
+}
+
+void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out,
+                 std::vector<float>& scratch) const {
   ASTROCONV_CHECK(sizes.size() >= 2 && sizes.back() == 1 && params.size() == ParamCount(sizes));
   ASTROCONV_CHECK(MlpKernelAvailable(kernel));
   const internal::MlpLayerFn layer = kernel == MlpKernel::kAvx512 ? internal::MlpLayerAvx512
@@ -152,8 +158,10 @@ void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out) cons
   constexpr size_t kChunk = 64;
   const size_t layers = sizes.size() - 1;
   const int widest = *std::max_element(sizes.begin() + 1, sizes.end());
-  std::vector<float> a(std::min(kChunk, n) * static_cast<size_t>(widest));
-  std::vector<float> b(a.size());
+  const size_t buffer = std::min(kChunk, n) * static_cast<size_t>(widest);
+  if (scratch.size() < 2 * buffer) scratch.resize(2 * buffer);
+  float* const a = scratch.data();
+  float* const b = a + buffer;
   for (size_t r0 = 0; r0 < n; r0 += kChunk) {
     const size_t m = std::min(kChunk, n - r0);
     const float* in = rows + r0 * static_cast<size_t>(sizes[0]);
@@ -164,7 +172,7 @@ void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out) cons
       const float* bias = w + static_cast<size_t>(ni) * static_cast<size_t>(no);
       p = bias + no;
       const bool last = k + 1 == layers;
-      float* o = last ? out + r0 : (k % 2 == 0 ? a.data() : b.data());
+      float* o = last ? out + r0 : (k % 2 == 0 ? a : b);
       layer(in, m, ni, w, bias, no, !last, o);
       in = o;
     }

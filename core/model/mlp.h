@@ -36,6 +36,10 @@ struct Mlp {
   void Logits(const float* rows, size_t n, float* out) const;
   // The same by `kernel` (MlpKernelAvailable(kernel) must hold): the same bits.
   void Logits(MlpKernel kernel, const float* rows, size_t n, float* out) const;
+  // The same with the activations in `scratch` (grown when too small, else not allocated: a
+  // server's per-query buffers).
+  void Logits(MlpKernel kernel, const float* rows, size_t n, float* out,
+              std::vector<float>& scratch) const;
 };
 
 }  // namespace astroconv

@@ -106,21 +106,11 @@ int PooledNeighbourhoods::PairIndex(int a, int b) const {
   return -1;
 }
 
-void PooledNeighbourhoods::PairValues(const std::vector<FeatureBuilder::FreePath>& paths,
-                                      const std::vector<int>* wanted,
-                                      std::vector<double>& values) const {
-  values.resize(pairs_.size());
+double PooledNeighbourhoods::PairValue(const std::vector<FeatureBuilder::FreePath>& paths,
+                                       int p) const {
   // The lower id's path first, as the per-robot features take it (the same value both ways).
-  auto value = [&](size_t p) {
-    const auto [lo, hi] = pairs_[p];
-    values[p] =
-        features_->ClippedApproach(paths[static_cast<size_t>(lo)], paths[static_cast<size_t>(hi)]);
-  };
-  if (wanted == nullptr) {
-    for (size_t p = 0; p < pairs_.size(); ++p) value(p);
-  } else {
-    for (int p : *wanted) value(static_cast<size_t>(p));
-  }
+  const auto [lo, hi] = pairs_[static_cast<size_t>(p)];
+  return features_->ClippedApproach(paths[static_cast<size_t>(lo)], paths[static_cast<size_t>(hi)]);
 }
 
 double PooledNeighbourhoods::Approach(double a) const {
@@ -171,33 +161,67 @@ std::vector<int> PooledNeighbourhoods::OrderedIds() const {
 
 void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* parity,
                                double* out) const {
+  Scratch scratch;
+  Prepare(scratch);
+  Row(k, targets, parity, scratch, out);
+}
+
+void PooledNeighbourhoods::Row(size_t k, const Vec2* targets, const Parity* parity,
+                               Scratch& scratch, double* out) const {
   const std::vector<int>& reads = reads_[k];
-  std::vector<FeatureBuilder::FreePath> paths(bases_.size());
   for (int id : reads) {
     const size_t u = static_cast<size_t>(id);
-    features_->ApproachPathInto(id, targets[u], parity[u], paths[u]);
+    features_->ApproachPathInto(id, targets[u], parity[u], scratch.paths[u]);
   }
   // The pairs of the robots it reads (those its row takes, and a few more), each once: from
   // its lower robot.
-  std::vector<int> wanted;
+  scratch.wanted.clear();
   for (int id : reads) {
     for (const auto& [other, index] : pair_of_[static_cast<size_t>(id)])
       if (other > id && std::binary_search(reads.begin(), reads.end(), other))
-        wanted.push_back(index);
+        scratch.wanted.push_back(index);
   }
-  std::vector<double> values;
-  PairValues(paths, &wanted, values);
-  Fill(k, targets, parity, values, out);
+  for (int p : scratch.wanted) scratch.values[static_cast<size_t>(p)] = PairValue(scratch.paths, p);
+  Fill(k, targets, parity, scratch.values, out);
 }
 
 void PooledNeighbourhoods::RunRows(const Vec2* targets, const Parity* parity, double* out) const {
-  std::vector<FeatureBuilder::FreePath> paths(bases_.size());
-  for (size_t u = 0; u < bases_.size(); ++u)
-    features_->ApproachPathInto(static_cast<int>(u), targets[u], parity[u], paths[u]);
-  std::vector<double> values;
-  PairValues(paths, nullptr, values);
-  for (size_t k = 0; k < robots_.size(); ++k)
-    Fill(k, targets, parity, values, out + k * static_cast<size_t>(dimension_));
+  Scratch scratch;
+  Prepare(scratch);
+  RunRows(targets, parity, scratch, out);
+}
+
+void PooledNeighbourhoods::Prepare(Scratch& scratch) const {
+  scratch.paths.resize(bases_.size());
+  scratch.values.resize(pairs_.size());
+}
+
+void PooledNeighbourhoods::RunRows(const Vec2* targets, const Parity* parity, Scratch& scratch,
+                                   double* out) const {
+  PathsPart(targets, parity, 0, robot_count(), scratch);
+  PairsPart(0, pair_count(), scratch);
+  RowsPart(targets, parity, 0, static_cast<int>(robots_.size()), scratch, out);
+}
+
+void PooledNeighbourhoods::PathsPart(const Vec2* targets, const Parity* parity, int first, int last,
+                                     Scratch& scratch) const {
+  for (int u = first; u < last; ++u) {
+    const size_t i = static_cast<size_t>(u);
+    features_->ApproachPathInto(u, targets[i], parity[i], scratch.paths[i]);
+  }
+}
+
+void PooledNeighbourhoods::PairsPart(int first, int last, Scratch& scratch) const {
+  for (int p = first; p < last; ++p)
+    scratch.values[static_cast<size_t>(p)] = PairValue(scratch.paths, p);
+}
+
+void PooledNeighbourhoods::RowsPart(const Vec2* targets, const Parity* parity, int first, int last,
+                                    const Scratch& scratch, double* out) const {
+  for (int k = first; k < last; ++k) {
+    Fill(static_cast<size_t>(k), targets, parity, scratch.values,
+         out + static_cast<size_t>(k - first) * static_cast<size_t>(dimension_));
+  }
 }
 
 int PooledNeighbourhoods::RowDimension(bool with_parity, FeatureSet set, PoolScope scope) {

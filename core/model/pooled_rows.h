@@ -63,15 +63,38 @@ class PooledNeighbourhoods {
   // The rows of every interior robot for one run, robots() order (robots() x dimension()).
   void RunRows(const Vec2* targets, const Parity* parity, double* out) const;
 
+  // A run's buffers: every robot's free path and every pair's value. Once Prepare has sized
+  // them, RunRows and its parts below allocate nothing.
+  struct Scratch {
+    std::vector<FeatureBuilder::FreePath> paths;
+    std::vector<double> values;
+    std::vector<int> wanted;  // a row alone: its pairs
+  };
+  void Prepare(Scratch& scratch) const;
+  // Row with a prepared scratch (its paths and pair values are overwritten).
+  void Row(size_t k, const Vec2* targets, const Parity* parity, Scratch& scratch,
+           double* out) const;
+  void RunRows(const Vec2* targets, const Parity* parity, Scratch& scratch, double* out) const;
+  // RunRows in three steps, each splittable among threads sharing one prepared scratch (each
+  // step over its whole range before the next starts): the free paths of robots [first, last)
+  // of the plane (robot_count()), the values of pairs [first, last) (pair_count()), and the rows
+  // of pooled robots [first, last) into out (row k at out + (k - first) * dimension()). The
+  // same values as RunRows, however split.
+  int robot_count() const { return static_cast<int>(bases_.size()); }
+  int pair_count() const { return static_cast<int>(pairs_.size()); }
+  void PathsPart(const Vec2* targets, const Parity* parity, int first, int last,
+                 Scratch& scratch) const;
+  void PairsPart(int first, int last, Scratch& scratch) const;
+  void RowsPart(const Vec2* targets, const Parity* parity, int first, int last,
+                const Scratch& scratch, double* out) const;
+
  private:
   double Coordinate(double v) const { return v / reach_; }
   double Approach(double a) const;
   // The index in pairs_ of neighbours a and b (either order).
   int PairIndex(int a, int b) const;
-  // Each pair's clipped closest approach (values[p] for pairs_[p]; only the pairs `wanted`
-  // lists, when given), from the free paths of their robots.
-  void PairValues(const std::vector<FeatureBuilder::FreePath>& paths,
-                  const std::vector<int>* wanted, std::vector<double>& values) const;
+  // Pair p's clipped closest approach (pairs_[p]), from the free paths of its robots.
+  double PairValue(const std::vector<FeatureBuilder::FreePath>& paths, int p) const;
   void Fill(size_t k, const Vec2* targets, const Parity* parity,
             const std::vector<double>& pair_values, double* out) const;
 

@@ -476,6 +476,8 @@ absl::Status Evaluator::InitStacked() {
   }
   // Every stored run's logits (the same bits as a row computed alone, ModelBundle's way).
   std::vector<float> logits(static_cast<size_t>(runs_) * slots);
+  PooledNeighbourhoods::Scratch scratch;
+  pool.Prepare(scratch);
   std::vector<double> rows(slots * dim);
   std::vector<float> inputs(rows.size());
   std::vector<Vec2> targets(static_cast<size_t>(robots_));
@@ -485,7 +487,7 @@ absl::Status Evaluator::InitStacked() {
       targets[static_cast<size_t>(j)] = b.run_target(r, j);
       parities[static_cast<size_t>(j)] = b.run_parity(r, j);
     }
-    pool.RunRows(targets.data(), parities.data(), rows.data());
+    pool.RunRows(targets.data(), parities.data(), scratch, rows.data());
     std::copy(rows.begin(), rows.end(), inputs.begin());
     mlp.Logits(inputs.data(), slots, &logits[static_cast<size_t>(r) * slots]);
   }
@@ -507,46 +509,90 @@ absl::Status Evaluator::InitStacked() {
   return absl::OkStatus();
 }
 
-void Evaluator::StackedValues(const Vec2* targets, const Parity* parity, int n,
-                              WorkspaceBuffers& ws, double* out) const {
+double Evaluator::StackedDecision(int robot, float logit) const {
+  const StackedModel& m = stacked_models_[static_cast<size_t>(robot)];
+  const double x = MinMaxScale(FeatureBuilder::StackedValue(logit), m.min, m.span);
+  // DecisionValue's arithmetic for one dimension.
+  double sum = 0.0;
+  for (size_t k = 0; k < m.coef.size(); ++k) {
+    const double diff = x - m.sv[k];
+    double dist2 = 0.0;
+    dist2 += diff * diff;
+    sum += m.coef[k] * std::exp(-m.gamma * dist2);
+  }
+  return sum - m.rho;
+}
+
+struct Evaluator::StackedJob {
+  const Evaluator* evaluator;
+  const Vec2* targets;
+  const Parity* parity;
+  WorkspaceBuffers* ws;
+  double* out;
+  int parts;
+  int step;
+};
+
+void Evaluator::StackedStep(const StackedJob& job, int part) const {
+  if (part >= job.parts) return;
   const FeatureBuilder& fb = bundle_->features();
   const PooledNeighbourhoods& pool = *fb.pooled_rows();
-  const size_t dim = static_cast<size_t>(pool.dimension());
-  const size_t count = static_cast<size_t>(n);
-  if (count == pool.robots().size()) {
-    pool.RunRows(targets, parity, ws.stacked_rows.data());  // every slot, in order
-  } else {
-    for (size_t t = 0; t < count; ++t)
-      pool.Row(static_cast<size_t>(ws.stacked_slots[t]), targets, parity,
-               &ws.stacked_rows[t * dim]);
+  WorkspaceBuffers& ws = *job.ws;
+  auto range = [&](int n, int& first, int& last) {
+    first = static_cast<int>(static_cast<long>(n) * part / job.parts);
+    last = static_cast<int>(static_cast<long>(n) * (part + 1) / job.parts);
+  };
+  int first = 0, last = 0;
+  if (job.step == 0) {
+    range(pool.robot_count(), first, last);
+    pool.PathsPart(job.targets, job.parity, first, last, ws.stacked_scratch);
+    return;
   }
-  std::copy(ws.stacked_rows.begin(), ws.stacked_rows.begin() + static_cast<long>(count * dim),
-            ws.stacked_inputs.begin());
-  fb.stacked_mlp()->Logits(ws.stacked_inputs.data(), count, ws.stacked_logits.data());
-  for (size_t t = 0; t < count; ++t) {
-    const int robot = pool.robots()[static_cast<size_t>(ws.stacked_slots[t])];
-    const StackedModel& m = stacked_models_[static_cast<size_t>(robot)];
-    const double x = MinMaxScale(FeatureBuilder::StackedValue(ws.stacked_logits[t]), m.min, m.span);
-    // DecisionValue's arithmetic for one dimension.
-    double sum = 0.0;
-    for (size_t k = 0; k < m.coef.size(); ++k) {
-      const double diff = x - m.sv[k];
-      double dist2 = 0.0;
-      dist2 += diff * diff;
-      sum += m.coef[k] * std::exp(-m.gamma * dist2);
+  if (job.step == 1) {
+    range(pool.pair_count(), first, last);
+    pool.PairsPart(first, last, ws.stacked_scratch);
+    return;
+  }
+  range(static_cast<int>(pool.robots().size()), first, last);
+  if (first == last) return;
+  const size_t dim = static_cast<size_t>(pool.dimension());
+  const size_t f = static_cast<size_t>(first), n = static_cast<size_t>(last - first);
+  pool.RowsPart(job.targets, job.parity, first, last, ws.stacked_scratch,
+                &ws.stacked_rows[f * dim]);
+  std::copy(ws.stacked_rows.begin() + static_cast<long>(f * dim),
+            ws.stacked_rows.begin() + static_cast<long>((f + n) * dim),
+            ws.stacked_inputs.begin() + static_cast<long>(f * dim));
+  fb.stacked_mlp()->Logits(BestMlpKernel(), &ws.stacked_inputs[f * dim], n, &ws.stacked_logits[f],
+                           ws.stacked_mlp[static_cast<size_t>(part)]);
+  for (size_t k = f; k < f + n; ++k) {
+    const int robot = pool.robots()[k];
+    job.out[robot] = StackedDecision(robot, ws.stacked_logits[k]);
+  }
+}
+
+void Evaluator::StackedQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws,
+                             double* out) const {
+  StackedJob job{this, targets, parity, &ws, out, ws.threads, 0};
+  for (job.step = 0; job.step < 3; ++job.step) {
+    if (job.parts > 1 && helpers_ && helpers_->TryBegin()) {
+      helpers_->Run(
+          [](void* arg, int k) {
+            const auto* j = static_cast<const StackedJob*>(arg);
+            j->evaluator->StackedStep(*j, k);
+          },
+          &job);
+    } else {
+      for (int k = 0; k < job.parts; ++k) StackedStep(job, k);
     }
-    out[robot] = sum - m.rho;
   }
 }
 
 void Evaluator::EvaluateStacked(const Vec2* targets, const Parity* parity, int count,
                                 WorkspaceBuffers& ws, double* out) const {
   const size_t nr = static_cast<size_t>(robots_);
-  const int slots = static_cast<int>(bundle_->features().pooled_rows()->robots().size());
-  for (int k = 0; k < slots; ++k) ws.stacked_slots[static_cast<size_t>(k)] = k;
   for (int c = 0; c < count; ++c) {
     const size_t o = static_cast<size_t>(c) * nr;
-    StackedValues(targets + o, parity + o, slots, ws, out + o);
+    StackedQuery(targets + o, parity + o, ws, out + o);
   }
 }
 
@@ -555,6 +601,9 @@ void Evaluator::EvaluateStackedVariants(const Vec2* reference_targets,
                                         const double* reference_values, const Vec2* targets,
                                         const Parity* parity, int count, WorkspaceBuffers& ws,
                                         double* out) const {
+  const FeatureBuilder& fb = bundle_->features();
+  const PooledNeighbourhoods& pool = *fb.pooled_rows();
+  const size_t dim = static_cast<size_t>(pool.dimension());
   const size_t nr = static_cast<size_t>(robots_);
   for (int c = 0; c < count; ++c) {
     const size_t o = static_cast<size_t>(c) * nr;
@@ -563,7 +612,7 @@ void Evaluator::EvaluateStackedVariants(const Vec2* reference_targets,
     std::copy(reference_values, reference_values + nr, out + o);
     // The slots whose rows read a robot that moved or changed parity (the approach features
     // take the pose of its parity).
-    int n = 0;
+    size_t n = 0;
     for (size_t j = 0; j < nr; ++j) {
       const bool moved = t[j].x != reference_targets[j].x || t[j].y != reference_targets[j].y ||
                          p[j] != reference_parity[j];
@@ -571,12 +620,24 @@ void Evaluator::EvaluateStackedVariants(const Vec2* reference_targets,
       for (int k : stacked_readers_[j]) {
         if (ws.stacked_mark[static_cast<size_t>(k)]) continue;
         ws.stacked_mark[static_cast<size_t>(k)] = 1;
-        ws.stacked_slots[static_cast<size_t>(n++)] = k;
+        ws.stacked_slots[n++] = k;
       }
     }
-    for (int k = 0; k < n; ++k)
-      ws.stacked_mark[static_cast<size_t>(ws.stacked_slots[static_cast<size_t>(k)])] = 0;
-    if (n > 0) StackedValues(t, p, n, ws, out + o);
+    // Each such row alone (the bits of a whole run's), their logits in one batch.
+    for (size_t r = 0; r < n; ++r) {
+      const size_t k = static_cast<size_t>(ws.stacked_slots[r]);
+      ws.stacked_mark[k] = 0;
+      pool.Row(k, t, p, ws.stacked_scratch, &ws.stacked_rows[r * dim]);
+    }
+    if (n == 0) continue;
+    std::copy(ws.stacked_rows.begin(), ws.stacked_rows.begin() + static_cast<long>(n * dim),
+              ws.stacked_inputs.begin());
+    fb.stacked_mlp()->Logits(BestMlpKernel(), ws.stacked_inputs.data(), n, ws.stacked_logits.data(),
+                             ws.stacked_mlp[0]);
+    for (size_t r = 0; r < n; ++r) {
+      const int robot = pool.robots()[static_cast<size_t>(ws.stacked_slots[r])];
+      out[o + static_cast<size_t>(robot)] = StackedDecision(robot, ws.stacked_logits[r]);
+    }
   }
 }
 
@@ -587,10 +648,18 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
   if (stacked_) {
     const PooledNeighbourhoods& pool = *bundle_->features().pooled_rows();
     const size_t slots = pool.robots().size();
-    ws->stacked_slots.assign(slots, 0);
+    pool.Prepare(ws->stacked_scratch);
     ws->stacked_rows.assign(slots * static_cast<size_t>(pool.dimension()), 0.0);
     ws->stacked_inputs.assign(ws->stacked_rows.size(), 0.0f);
     ws->stacked_logits.assign(slots, 0.0f);
+    // Each thread's activations, sized by a first pass over the whole rows (no allocation per
+    // query after).
+    ws->stacked_mlp.resize(static_cast<size_t>(ws->max_threads));
+    for (std::vector<float>& a : ws->stacked_mlp) {
+      bundle_->features().stacked_mlp()->Logits(BestMlpKernel(), ws->stacked_inputs.data(), slots,
+                                                ws->stacked_logits.data(), a);
+    }
+    ws->stacked_slots.assign(slots, 0);
     ws->stacked_mark.assign(slots, 0);
     return ws;
   }

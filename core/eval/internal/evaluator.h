@@ -14,6 +14,7 @@
 #include "core/eval/fast_evaluator.h"
 #include "core/eval/internal/kernels.h"
 #include "core/model/model_bundle.h"
+#include "core/model/pooled_rows.h"
 #include "core/plane/geometry.h"
 #include "core/plane/robot.h"
 
@@ -68,12 +69,15 @@ struct WorkspaceBuffers {
   std::vector<int> group_todo_count;     // groups
   std::vector<std::uint8_t> model_mark;  // robots
   bool known_first = false;              // slot 0 holds a reference whose values the caller knows
-  // The stacked set's query: the pooled rows computed (slots, rows x dimension), as floats,
-  // their logits, and per slot a mark (a variant's rows to compute).
-  std::vector<int> stacked_slots;
+  // The stacked set's query: the paths and pairs of the pooled rows, the rows (slots x
+  // dimension), as floats, their logits, each thread's MLP activations, and a variant's slots to
+  // compute with their marks.
+  PooledNeighbourhoods::Scratch stacked_scratch;
   std::vector<double> stacked_rows;
   std::vector<float> stacked_inputs;
   std::vector<float> stacked_logits;
+  std::vector<std::vector<float>> stacked_mlp;  // max_threads
+  std::vector<int> stacked_slots;
   std::vector<std::uint8_t> stacked_mark;
 };
 
@@ -200,10 +204,15 @@ class Evaluator {
     std::vector<double> coef;
   };
   absl::Status InitStacked();
-  // The decision values of pooled slots ws.stacked_slots[0..n) for one assignment, into
-  // out[robot] (robots indexed by id).
-  void StackedValues(const Vec2* targets, const Parity* parity, int n, WorkspaceBuffers& ws,
-                     double* out) const;
+  // Model i's decision value for its logit.
+  double StackedDecision(int robot, float logit) const;
+  // One lone query in three steps (StackedStep), each split among ws.threads cores when the
+  // helpers are free: the free paths, the pairs' values, then per slot its row, logit and
+  // decision value into out[robot].
+  struct StackedJob;
+  void StackedStep(const StackedJob& job, int part) const;
+  void StackedQuery(const Vec2* targets, const Parity* parity, WorkspaceBuffers& ws,
+                    double* out) const;
   void EvaluateStacked(const Vec2* targets, const Parity* parity, int count, WorkspaceBuffers& ws,
                        double* out) const;
   void EvaluateStackedVariants(const Vec2* reference_targets, const Parity* reference_parity,

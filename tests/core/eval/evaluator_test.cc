@@ -557,6 +557,8 @@ TEST(FastEvaluator, StackedBundlesGiveTheBundlesOwnDecisionBitForBit) {
       }
     }
     EXPECT_GT(spread, 0.1);  // the values are not one constant
+    // A query's steps shared among threads (paths, pairs, rows) give one thread's bits.
+    ExpectOneThreadsBits(bundle, plane, scenario, {{2, 2}, {3, 3}, {3, 2}});
     std::filesystem::remove_all(dir);
   }
 }
