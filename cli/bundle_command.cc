@@ -248,6 +248,11 @@ absl::Status Merge(const std::vector<std::string>& args) {
     } else if (i.features.set != info.features.set ||
                i.features.clearance_clip_mm != info.features.clearance_clip_mm) {
       return mismatch("feature set");
+    } else if (IsStacked(i.features.set) &&
+               (i.features.stack->pool_checksum != info.features.stack->pool_checksum ||
+                i.features.stack->mlp.sizes != info.features.stack->mlp.sizes ||
+                i.features.stack->mlp.params != info.features.stack->mlp.params)) {
+      return mismatch("stacked MLP");
     } else if (i.training_runs != info.training_runs ||
                i.calibration_runs != info.calibration_runs) {
       return mismatch("calibration split");

@@ -51,7 +51,8 @@ absl::Status Train(const std::vector<std::string>& args) {
        "mlp: the last N runs pick the epoch and are not fitted (default: one in 30)"},
       {"seed", true, "seed of the rows drawn and the mlp's initial weights (default 1)"},
   };
-  for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
+  for (FlagSpec& s : FeatureFlagSpecs())
+    if (s.name != "stack") specs.push_back(s);  // the pooled rows take approach features
   for (FlagSpec& s : JobFlagSpecs()) specs.push_back(s);
   Flags flags;
   ASTROCONV_ASSIGN_OR_RETURN(const bool go_on,
@@ -222,7 +223,8 @@ absl::Status Export(const std::vector<std::string>& args) {
       {"first-runs", true, "N: the dataset's first N runs only (default: all)"},
       {"robots", true, "interior (default) or all (pool train --robots)"},
   };
-  for (FlagSpec& s : FeatureFlagSpecs()) specs.push_back(s);
+  for (FlagSpec& s : FeatureFlagSpecs())
+    if (s.name != "stack") specs.push_back(s);  // the pooled rows take approach features
   specs.push_back({"quiet", false, "no progress output"});
   Flags flags;
   ASTROCONV_ASSIGN_OR_RETURN(const bool go_on,
