@@ -14,6 +14,14 @@
 # teachers") of N rows of the teacher's dataset is trained into models/NAME.pool first and teaches
 # the interior robots with the teacher bundle (POOL_WEIGHT: how many times it counts in their mean,
 # default 1; POOL_SIGMA, POOL_OMEGA1, POOL_SEED: its SVM's width, class weight and the rows' seed).
+# A recipe with STACK_RUNS=N is stacked (FEATURES=stacked; docs/LEARNING.md "Stacking"): the N runs
+# from STACK_FIRST_RUN (default 0) of the same job are simulated into data/NAME-stack.h5, an MLP of
+# every robot's pooled rows (astroconv pool train --model mlp --robots all, the approach features
+# clipped to CLIP; STACK_LAYERS, STACK_EPOCHS, STACK_VALIDATION_RUNS: its --layers, --epochs and
+# --validation-runs) is trained on them into models/NAME.pool, and the bundle's runs (from
+# FIRST_RUN, after the MLP's) are trained on its logit (train --features stacked --stack); a RUNS
+# override shrinks both datasets. CALIBRATION_FRACTION: train's --calibration-fraction.
+# HYPER is optional (train's --hyper).
 # Usage: scripts/make-bundle.sh NAME   (e.g. default, sdss-v-apo)
 set -euo pipefail
 # WOK_DIR as the caller meant it, before the cd to the tree's root.
@@ -27,10 +35,15 @@ RECIPE="models/$NAME.recipe"
 RUNS_OVERRIDE="${RUNS:-}"
 HELDOUT_OVERRIDE="${HELDOUT_RUNS:-}"
 FEATURES="" CLIP="" HELDOUT_RUNS="" HELDOUT_SEED="" FIRST_RUN=0 TEACHER="" TEACHER_C="" TEACHER_EPSILON=""
-POOL_ROWS="" POOL_WEIGHT=1 POOL_SIGMA="" POOL_OMEGA1="" POOL_SEED=""
+POOL_ROWS="" POOL_WEIGHT=1 POOL_SIGMA="" POOL_OMEGA1="" POOL_SEED="" HYPER=""
+STACK_RUNS="" STACK_FIRST_RUN=0 STACK_LAYERS="" STACK_EPOCHS="" STACK_VALIDATION_RUNS="" CALIBRATION_FRACTION=""
 # shellcheck disable=SC1090
 source <(grep -E '^[A-Z_]+=' "$RECIPE")
 RUNS="${RUNS_OVERRIDE:-$RUNS}"
+if [ -n "$STACK_RUNS" ] && [ -n "$RUNS_OVERRIDE" ]; then
+  # A trial: the MLP's runs shrink too, and its validation runs take pool train's default.
+  STACK_RUNS="$RUNS_OVERRIDE" STACK_VALIDATION_RUNS=""
+fi
 HELDOUT_RUNS="${HELDOUT_OVERRIDE:-$HELDOUT_RUNS}"
 BIN=build/bin/astroconv
 LAYOUT_FLAGS=(--layout "$LAYOUT")
@@ -44,7 +57,40 @@ fi
 # Optional recipe keys: FEATURES (paper, clearance, approach) and CLIP (--clearance-clip).
 FEATURE_FLAGS=()
 if [ -n "$FEATURES" ]; then FEATURE_FLAGS+=(--features "$FEATURES"); fi
-if [ -n "$CLIP" ]; then FEATURE_FLAGS+=(--clearance-clip "$CLIP"); fi
+if [ -n "$CLIP" ] && [ -z "$STACK_RUNS" ]; then FEATURE_FLAGS+=(--clearance-clip "$CLIP"); fi
+TRAIN_FLAGS=()
+if [ -n "$HYPER" ]; then TRAIN_FLAGS+=(--hyper "$HYPER"); fi
+if [ -n "$CALIBRATION_FRACTION" ]; then TRAIN_FLAGS+=(--calibration-fraction "$CALIBRATION_FRACTION"); fi
+# A stacked recipe: the MLP's runs and the MLP (made again only when their keys change).
+STACK_SUM=""
+if [ -n "$STACK_RUNS" ]; then
+  [ "$FEATURES" = stacked ] || { echo "make-bundle: $RECIPE: STACK_RUNS needs FEATURES=stacked" >&2; exit 2; }
+  [ -n "$CLIP" ] || { echo "make-bundle: $RECIPE: STACK_RUNS needs CLIP (the MLP's rows' clip)" >&2; exit 2; }
+  [ -z "$TEACHER" ] || { echo "make-bundle: $RECIPE: a stacked recipe has no TEACHER" >&2; exit 2; }
+  if [ "$FIRST_RUN" -lt $((STACK_FIRST_RUN + STACK_RUNS)) ] && [ $((FIRST_RUN + RUNS)) -gt "$STACK_FIRST_RUN" ]; then
+    echo "make-bundle: $RECIPE: the bundle's runs ($FIRST_RUN..$((FIRST_RUN + RUNS - 1))) overlap the MLP's ($STACK_FIRST_RUN..$((STACK_FIRST_RUN + STACK_RUNS - 1))): its logits there are fitted, not predicted" >&2
+    exit 2
+  fi
+  mkdir -p data
+  STACK_DATA_SUM=$(printf '%s\n' "$LAYOUT" "$SCENARIO" "$STACK_RUNS" "$SEED" "first run $STACK_FIRST_RUN" | sha256sum | cut -c1-16)
+  if [ -f "data/$NAME-stack.h5" ] && [ "$(cat "data/$NAME-stack.h5.recipe" 2>/dev/null)" != "$STACK_DATA_SUM" ]; then
+    echo "make-bundle: data/$NAME-stack.h5 is not $RECIPE's: kept as data/$NAME-stack.h5.old, simulating again" >&2
+    mv -f "data/$NAME-stack.h5" "data/$NAME-stack.h5.old"
+  fi
+  echo "$STACK_DATA_SUM" >"data/$NAME-stack.h5.recipe"
+  "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$STACK_RUNS" --first-run "$STACK_FIRST_RUN" --seed "$SEED" --out "data/$NAME-stack.h5" --resume
+  STACK_FLAGS=(--model mlp --robots all --features approach --clearance-clip "$CLIP")
+  if [ -n "$STACK_LAYERS" ]; then STACK_FLAGS+=(--layers "$STACK_LAYERS"); fi
+  if [ -n "$STACK_EPOCHS" ]; then STACK_FLAGS+=(--epochs "$STACK_EPOCHS"); fi
+  if [ -n "$STACK_VALIDATION_RUNS" ]; then STACK_FLAGS+=(--validation-runs "$STACK_VALIDATION_RUNS"); fi
+  STACK_SUM=$(printf '%s\n' "$STACK_DATA_SUM" "${STACK_FLAGS[@]}" | sha256sum | cut -c1-16)
+  if [ ! -f "models/$NAME.pool" ] || [ "$(cat "models/$NAME.pool.recipe" 2>/dev/null)" != "$STACK_SUM" ]; then
+    rm -f "models/$NAME.pool"
+    "$BIN" pool train --data "data/$NAME-stack.h5" "${STACK_FLAGS[@]}" --out "models/$NAME.pool"
+    echo "$STACK_SUM" >"models/$NAME.pool.recipe"
+  fi
+  FEATURE_FLAGS+=(--stack "models/$NAME.pool")
+fi
 # Optional keys of a distilled bundle: the teacher (made first, with the same RUNS override) and
 # the SVR's parameters.
 TEACHER_FLAGS=()
@@ -87,9 +133,11 @@ DATA_KEYS=("$LAYOUT" "$SCENARIO" "$RUNS" "$SEED")
 if [ "$FIRST_RUN" != 0 ]; then DATA_KEYS+=("first run $FIRST_RUN"); fi
 DATA_SUM=$(printf '%s\n' "${DATA_KEYS[@]}" | sha256sum | cut -c1-16)
 BUNDLE_KEYS=("$DATA_SUM" "$HYPER" "$FEATURES" "$CLIP")
+if [ -n "$CALIBRATION_FRACTION" ]; then BUNDLE_KEYS+=("calibration $CALIBRATION_FRACTION"); fi
+if [ -n "$STACK_SUM" ]; then BUNDLE_KEYS+=("stack $STACK_SUM"); fi
 if [ -n "$TEACHER" ]; then BUNDLE_KEYS+=("teacher $TEACHER_SUM" "$TEACHER_C" "$TEACHER_EPSILON"); fi
 if [ -n "$POOL_SUM" ]; then BUNDLE_KEYS+=("pool $POOL_SUM" "$POOL_WEIGHT"); fi
-BUNDLE_SUM=$(printf '%s\n' "${BUNDLE_KEYS[@]}" | cat - "$HYPER" | sha256sum | cut -c1-16)
+BUNDLE_SUM=$(printf '%s\n' "${BUNDLE_KEYS[@]}" | cat - ${HYPER:+"$HYPER"} | sha256sum | cut -c1-16)
 if [ -f "data/$NAME.h5" ] && [ "$(cat "data/$NAME.h5.recipe" 2>/dev/null)" != "$DATA_SUM" ]; then
   echo "make-bundle: data/$NAME.h5 is not $RECIPE's dataset: kept as data/$NAME.h5.old, simulating again" >&2
   mv -f "data/$NAME.h5" "data/$NAME.h5.old"
@@ -101,7 +149,7 @@ fi
 if [ ! -f "models/$NAME.bundle" ]; then
   echo "$DATA_SUM" >"data/$NAME.h5.recipe"  # before: an interrupted simulation resumes
   "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$RUNS" --first-run "$FIRST_RUN" --seed "$SEED" --out "data/$NAME.h5" --resume
-  "$BIN" train --data "data/$NAME.h5" --hyper "$HYPER" "${FEATURE_FLAGS[@]}" "${NAME_FLAGS[@]}" "${TEACHER_FLAGS[@]}" --out "models/$NAME.bundle"
+  "$BIN" train --data "data/$NAME.h5" "${TRAIN_FLAGS[@]}" "${FEATURE_FLAGS[@]}" "${NAME_FLAGS[@]}" "${TEACHER_FLAGS[@]}" --out "models/$NAME.bundle"
   echo "$BUNDLE_SUM" >"models/$NAME.bundle.recipe"
 fi
 "$BIN" bundle inspect "models/$NAME.bundle"

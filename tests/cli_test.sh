@@ -37,26 +37,26 @@ if [ -f "$WOK/positionerTable.csv" ]; then
   expect_error "the sdss-v-apo recipe needs WOK_DIR" 2 "set WOK_DIR" env -u WOK_DIR RUNS=12 bash "$WORK/tree/scripts/make-bundle.sh" sdss-v-apo
   expect_error "make-bundle: unknown recipe" 2 "no recipe" bash "$WORK/tree/scripts/make-bundle.sh" nonesuch
 fi
-# A distilled recipe (issue 14): its teacher's recipe is made first, then the student from runs
+# A distilled recipe (issue 14, distilled.recipe): its teacher's recipe is made first, then the student from runs
 # after the teacher's, scored on held-out runs (RUNS and HELDOUT_RUNS shrink it for a test).
 mkdir -p "$WORK/tree2/models" "$WORK/tree2/build"
 cp -r "$SRC/scripts" "$WORK/tree2/scripts"
 cp "$SRC"/models/*.recipe "$SRC"/models/*.csv "$WORK/tree2/models/"
 ln -s "$(cd "$(dirname "$BIN")" && pwd)" "$WORK/tree2/build/bin"
-RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended.txt" 2>&1 || { cat "$WORK/recommended.txt"; false; }
-check "the recommended recipe makes its teacher first" [ -f "$WORK/tree2/models/teacher-30000.bundle" ]
-"$BIN" dataset summary "$WORK/tree2/data/recommended.h5" >"$WORK/recommended-data.txt"
-check "the student's runs follow the teacher's" grep -q "made by: .*simulate .*--runs 20 --first-run 30000" "$WORK/recommended-data.txt"
-"$BIN" bundle inspect "$WORK/tree2/models/recommended.bundle" >"$WORK/recommended-inspect.txt"
-check "the student names its pool (twice) and its teacher" grep -q -- "--teacher models/recommended.pool,models/recommended.pool,models/teacher-30000.bundle" "$WORK/recommended-inspect.txt"
-check "the recommended recipe scores the student" grep -q "^swarm rate: r " "$WORK/recommended.txt"
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" distilled >"$WORK/distilled.txt" 2>&1 || { cat "$WORK/distilled.txt"; false; }
+check "the distilled recipe makes its teacher first" [ -f "$WORK/tree2/models/teacher-30000.bundle" ]
+"$BIN" dataset summary "$WORK/tree2/data/distilled.h5" >"$WORK/distilled-data.txt"
+check "the student's runs follow the teacher's" grep -q "made by: .*simulate .*--runs 20 --first-run 30000" "$WORK/distilled-data.txt"
+"$BIN" bundle inspect "$WORK/tree2/models/distilled.bundle" >"$WORK/distilled-inspect.txt"
+check "the student names its pool (twice) and its teacher" grep -q -- "--teacher models/distilled.pool,models/distilled.pool,models/teacher-30000.bundle" "$WORK/distilled-inspect.txt"
+check "the distilled recipe scores the student" grep -q "^swarm rate: r " "$WORK/distilled.txt"
 touch "$WORK/made"
-RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/recommended2.txt" 2>&1 || { cat "$WORK/recommended2.txt"; false; }
-check "made again: the student not retrained" [ ! "$WORK/tree2/models/recommended.bundle" -nt "$WORK/made" ]
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" distilled >"$WORK/distilled2.txt" 2>&1 || { cat "$WORK/distilled2.txt"; false; }
+check "made again: the student not retrained" [ ! "$WORK/tree2/models/distilled.bundle" -nt "$WORK/made" ]
 check "made again: the teacher not retrained" [ ! "$WORK/tree2/models/teacher-30000.bundle" -nt "$WORK/made" ]
 # A recipe with a pooled teacher beside its teacher bundle: the pool is drawn from the teacher's
 # dataset, counts POOL_WEIGHT times, and is not trained again when the recipe is made again.
-{ grep -v '^POOL_' "$WORK/tree2/models/recommended.recipe"; echo "POOL_ROWS=500"; echo "POOL_WEIGHT=2"; echo "POOL_SEED=3"; } >"$WORK/tree2/models/pooled.recipe"
+{ grep -v '^POOL_' "$WORK/tree2/models/distilled.recipe"; echo "POOL_ROWS=500"; echo "POOL_WEIGHT=2"; echo "POOL_SEED=3"; } >"$WORK/tree2/models/pooled.recipe"
 RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" pooled >"$WORK/pooled.txt" 2>&1 || { cat "$WORK/pooled.txt"; false; }
 check "a pooled recipe trains its pool from the teacher's runs" grep -q "one SVM of 337 interior robots, 500 rows of 20 runs" "$WORK/pooled.txt"
 "$BIN" bundle inspect "$WORK/tree2/models/pooled.bundle" >"$WORK/pooled-inspect.txt"
@@ -71,11 +71,28 @@ check "another pool seed: the pool and the student made again" test "$WORK/tree2
 expect_error "make-bundle: a pool needs a teacher" 2 "POOL_ROWS needs TEACHER" env RUNS=20 bash "$WORK/tree2/scripts/make-bundle.sh" pool-alone
 { cat "$WORK/tree2/models/pooled.recipe"; echo "POOL_WEIGHT=0"; } >"$WORK/tree2/models/pool-weightless.recipe"
 expect_error "make-bundle: a pool weight of 0" 2 "POOL_WEIGHT must be 1 to 9" env RUNS=20 bash "$WORK/tree2/scripts/make-bundle.sh" pool-weightless
-grep -v '^TEACHER=' "$WORK/tree2/models/recommended.recipe" >"$WORK/tree2/models/cycle-a.recipe"
+grep -v '^TEACHER=' "$WORK/tree2/models/distilled.recipe" >"$WORK/tree2/models/cycle-a.recipe"
 cp "$WORK/tree2/models/cycle-a.recipe" "$WORK/tree2/models/cycle-b.recipe"
 echo "TEACHER=cycle-b" >>"$WORK/tree2/models/cycle-a.recipe"
 echo "TEACHER=cycle-a" >>"$WORK/tree2/models/cycle-b.recipe"
 expect_error "make-bundle: teachers in a cycle" 2 "teacher cycle-a is one of the recipes it is made for: cycle-a cycle-b" env RUNS=20 bash "$WORK/tree2/scripts/make-bundle.sh" cycle-a
+# The stacked recipe (issue 14, recommended.recipe): the MLP's runs and the MLP first, then the
+# bundle's runs after them trained on its logit, scored; made again, nothing is trained again.
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/stacked-recipe.txt" 2>&1 || { cat "$WORK/stacked-recipe.txt"; false; }
+"$BIN" dataset summary "$WORK/tree2/data/recommended-stack.h5" >"$WORK/stack-data.txt"
+check "the stacked recipe's MLP runs come first" grep -q "made by: .*simulate .*--runs 20 --first-run 0 " "$WORK/stack-data.txt"
+"$BIN" bundle inspect "$WORK/tree2/models/recommended.bundle" >"$WORK/stacked-recipe-inspect.txt"
+check "the stacked recipe's bundle reads its MLP" grep -q -- "--features stacked --stack models/recommended.pool" "$WORK/stacked-recipe-inspect.txt"
+check "the stacked recipe calibrates on half its runs" grep -q ": 10 runs, 10 held out for calibration" "$WORK/stacked-recipe-inspect.txt"
+check "the stacked recipe scores its bundle" grep -q "^swarm rate: r " "$WORK/stacked-recipe.txt"
+touch "$WORK/made-stacked"
+RUNS=20 HELDOUT_RUNS=4 bash "$WORK/tree2/scripts/make-bundle.sh" recommended >"$WORK/stacked-recipe2.txt" 2>&1 || { cat "$WORK/stacked-recipe2.txt"; false; }
+check "made again: the stacked bundle not trained again" [ ! "$WORK/tree2/models/recommended.bundle" -nt "$WORK/made-stacked" ]
+check "made again: the MLP not trained again" [ ! "$WORK/tree2/models/recommended.pool" -nt "$WORK/made-stacked" ]
+{ cat "$WORK/tree2/models/recommended.recipe"; echo "FIRST_RUN=5"; } >"$WORK/tree2/models/overlap.recipe"
+expect_error "make-bundle: the bundle's runs overlap the MLP's" 2 "overlap the MLP's (0..19)" env RUNS=20 bash "$WORK/tree2/scripts/make-bundle.sh" overlap
+{ grep -v '^FEATURES=' "$WORK/tree2/models/recommended.recipe"; echo "FEATURES=approach"; } >"$WORK/tree2/models/unstacked.recipe"
+expect_error "make-bundle: STACK_RUNS needs the stacked set" 2 "STACK_RUNS needs FEATURES=stacked" env RUNS=20 bash "$WORK/tree2/scripts/make-bundle.sh" unstacked
 "$BIN" layout --robots 20000 --json >"$WORK/big.json"
 check "layout 20000" [ "$(json "$WORK/big.json" 'd["robots"]')" = "20000" ]
 
@@ -322,6 +339,15 @@ check "a stacked bundle records its MLP and the pool's clip" [ "$(json "$WORK/st
 check "bundle inspect names the stacked MLP" grep -q "^features: stacked (the logit of a pooled MLP of every robot, layers 32-8-1" <("$BIN" bundle inspect "$WORK/stacked.bundle")
 "$BIN" bundle score "$WORK/stacked.bundle" --data "$WORK/heldout.h5" --group 5 --json >"$WORK/stacked-score.json"
 check "a stacked bundle is scored on held-out runs" [ "$(json "$WORK/stacked-score.json" 'd["runs"], -1 <= d["rate_r"] <= 1, 0 <= d["ba_population_weighted"] <= 1')" = "20 True True" ]
+# Shards of a stacked bundle merge into the bundle one train makes; shards of two MLPs do not.
+"$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn-all.pool" --shard 0/2 --out "$WORK/st0.models" --quiet >/dev/null
+"$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn-all.pool" --shard 1/2 --out "$WORK/st1.models" --quiet >/dev/null
+"$BIN" bundle merge --data "$WORK/student.h5" --out "$WORK/st-merged.bundle" "$WORK/st1.models" "$WORK/st0.models" >/dev/null
+"$BIN" bundle score "$WORK/st-merged.bundle" --data "$WORK/heldout.h5" --group 5 --json >"$WORK/st-merged-score.json"
+check "merged stacked shards score as the whole bundle" [ "$(json "$WORK/st-merged-score.json" 'd["rate_r"], d["support_vectors"], d["auc"]')" = "$(json "$WORK/stacked-score.json" 'd["rate_r"], d["support_vectors"], d["auc"]')" ]
+"$BIN" pool train --model mlp --robots all --data "$WORK/learn.h5" --features approach --clearance-clip 2 --layers 4 --epochs 1 --out "$WORK/learn-all4.pool" --quiet >/dev/null
+"$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn-all4.pool" --shard 1/2 --out "$WORK/st1b.models" --quiet >/dev/null
+expect_error "shards of two stacked MLPs do not merge" 1 "its stacked MLP differs" "$BIN" bundle merge --data "$WORK/student.h5" --out "$WORK/x.bundle" "$WORK/st0.models" "$WORK/st1b.models"
 expect_error "stacked: --stack is needed" 2 "go together" "$BIN" train --data "$WORK/student.h5" --features stacked --out "$WORK/x.bundle" --quiet
 expect_error "stacked: --stack without the set" 2 "go together" "$BIN" train --data "$WORK/student.h5" --stack "$WORK/learn-all.pool" --out "$WORK/x.bundle" --quiet
 expect_error "stacked: an interior pool" 2 "takes an MLP of all robots" "$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn-mlp.pool" --out "$WORK/x.bundle" --quiet
