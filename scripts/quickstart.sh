@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The README's first command: installs the dependencies, builds, makes the embedded default
-# (2,500 constrained runs on the 487-robot layout, data/default.h5, and the model bundle trained
-# from it, models/default.bundle, scored on 320 held-out runs: about 5 minutes on 2 cores, reused
-# when rerun; models/default.recipe), then starts
+# (3,500 constrained runs on the 487-robot layout, data/default-stack.h5 and data/default.h5, the
+# pooled MLP and the stacked model bundle trained from them, models/default.pool and
+# models/default.bundle, scored on 320 held-out runs: about 5 minutes on 2 cores, reused when
+# rerun; models/default.recipe), then starts
 # astroconv-server on that bundle IN THE BACKGROUND and answers a sample query with
 # astroconv-client. The server keeps running; stop it with
 #     kill "$(cat build/astroconv-server.pid)"
