@@ -463,6 +463,14 @@ absl::Status Evaluator::StoreCoefficients() {
 
 absl::Status Evaluator::InitStacked() {
   stacked_ = true;
+  // The MLP's loops of the evaluator's instruction set (the same bits with any of them), the
+  // next lesser where the CPU lacks what the MLP's AVX-512 file is built for.
+  mlp_kernel_ = MlpKernel::kPortable;
+  if (isa_ == EvaluatorIsa::kAvx512 && MlpKernelAvailable(MlpKernel::kAvx512)) {
+    mlp_kernel_ = MlpKernel::kAvx512;
+  } else if (isa_ != EvaluatorIsa::kPortable && MlpKernelAvailable(MlpKernel::kAvx2)) {
+    mlp_kernel_ = MlpKernel::kAvx2;
+  }
   const ModelBundle& b = *bundle_;
   const FeatureBuilder& fb = b.features();
   const PooledNeighbourhoods& pool = *fb.pooled_rows();  // InitFeatures checked CheckStacked()
@@ -489,7 +497,7 @@ absl::Status Evaluator::InitStacked() {
     }
     pool.RunRows(targets.data(), parities.data(), scratch, rows.data());
     std::copy(rows.begin(), rows.end(), inputs.begin());
-    mlp.Logits(inputs.data(), slots, &logits[static_cast<size_t>(r) * slots]);
+    mlp.Logits(mlp_kernel_, inputs.data(), slots, &logits[static_cast<size_t>(r) * slots]);
   }
   stacked_models_.resize(static_cast<size_t>(robots_));
   for (int i = 0; i < robots_; ++i) {
@@ -562,7 +570,7 @@ void Evaluator::StackedStep(const StackedJob& job, int part) const {
   std::copy(ws.stacked_rows.begin() + static_cast<long>(f * dim),
             ws.stacked_rows.begin() + static_cast<long>((f + n) * dim),
             ws.stacked_inputs.begin() + static_cast<long>(f * dim));
-  fb.stacked_mlp()->Logits(BestMlpKernel(), &ws.stacked_inputs[f * dim], n, &ws.stacked_logits[f],
+  fb.stacked_mlp()->Logits(mlp_kernel_, &ws.stacked_inputs[f * dim], n, &ws.stacked_logits[f],
                            ws.stacked_mlp[static_cast<size_t>(part)]);
   for (size_t k = f; k < f + n; ++k) {
     const int robot = pool.robots()[k];
@@ -632,7 +640,7 @@ void Evaluator::EvaluateStackedVariants(const Vec2* reference_targets,
     if (n == 0) continue;
     std::copy(ws.stacked_rows.begin(), ws.stacked_rows.begin() + static_cast<long>(n * dim),
               ws.stacked_inputs.begin());
-    fb.stacked_mlp()->Logits(BestMlpKernel(), ws.stacked_inputs.data(), n, ws.stacked_logits.data(),
+    fb.stacked_mlp()->Logits(mlp_kernel_, ws.stacked_inputs.data(), n, ws.stacked_logits.data(),
                              ws.stacked_mlp[0]);
     for (size_t r = 0; r < n; ++r) {
       const int robot = pool.robots()[static_cast<size_t>(ws.stacked_slots[r])];
@@ -656,7 +664,7 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
     // query after).
     ws->stacked_mlp.resize(static_cast<size_t>(ws->max_threads));
     for (std::vector<float>& a : ws->stacked_mlp) {
-      bundle_->features().stacked_mlp()->Logits(BestMlpKernel(), ws->stacked_inputs.data(), slots,
+      bundle_->features().stacked_mlp()->Logits(mlp_kernel_, ws->stacked_inputs.data(), slots,
                                                 ws->stacked_logits.data(), a);
     }
     ws->stacked_slots.assign(slots, 0);

@@ -220,6 +220,7 @@ class Evaluator {
                                const Parity* parity, int count, WorkspaceBuffers& ws,
                                double* out) const;
   bool stacked_ = false;
+  MlpKernel mlp_kernel_ = MlpKernel::kPortable;    // the MLP's loops (isa_'s)
   std::vector<StackedModel> stacked_models_;       // robots
   std::vector<std::vector<int>> stacked_readers_;  // robots: the slots whose rows read each
 

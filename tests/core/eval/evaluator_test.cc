@@ -4,14 +4,20 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <functional>
 #include <initializer_list>
+#include <iterator>
+#include <limits>
 #include <memory>
 #include <string>
 #include <tuple>
 #include <utility>
 #include <vector>
 
+#include "core/base/checksum.h"
 #include "core/base/random.h"
 #include "core/eval/fast_evaluator.h"
 #include "core/learn/bundle_builder.h"
@@ -561,6 +567,68 @@ TEST(FastEvaluator, StackedBundlesGiveTheBundlesOwnDecisionBitForBit) {
     ExpectOneThreadsBits(bundle, plane, scenario, {{2, 2}, {3, 3}, {3, 2}});
     std::filesystem::remove_all(dir);
   }
+}
+
+// A stacked bundle's MLP is checked on load by name: a stacked set in a file of an older format,
+// layers and parameters that do not match, a parameter that is not a number, a stacked set
+// without layers. Each file is the saved bundle with one field changed and its checksum made
+// right again, so that the field's own check is what refuses it.
+TEST(FastEvaluator, StackedBundleFilesAreCheckedFieldByField) {
+  const FocalPlane plane = *FocalPlane::Hexagonal(kRobots);
+  const auto bundle = TrainBundle(plane, Scenario::kConstrained, FeatureSet::kStacked, true, 60);
+  const std::string dir = testing::TempDir("stacked-format");
+  const std::string path = dir + "/good.bundle";
+  ASSERT_TRUE(bundle->Save(path).ok());
+  std::string good;
+  {
+    std::ifstream in(path, std::ios::binary);
+    good.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  // The MLP's fields follow its pool checksum, the string "synthetic" (u32 length first).
+  const std::string key = std::string("\x09\x00\x00\x00", 4) + "synthetic";
+  const size_t at = good.find(key);
+  ASSERT_NE(at, std::string::npos);
+  const size_t layers = at + key.size(), params = layers + 4 + 3 * 4, first = params + 4;
+  auto put_u32 = [](std::string& b, size_t pos, std::uint32_t v) { std::memcpy(&b[pos], &v, 4); };
+  auto load = [&](std::string bytes) {
+    Fnv1a64 h;
+    h.Update(bytes.data(), bytes.size() - 8);
+    const std::uint64_t sum = h.value();
+    std::memcpy(&bytes[bytes.size() - 8], &sum, 8);
+    const std::string bad = dir + "/bad.bundle";
+    std::ofstream(bad, std::ios::binary | std::ios::trunc) << bytes;
+    return ModelBundle::Load(bad).status();
+  };
+  ASSERT_TRUE(load(good).ok()) << load(good);  // the rewrite alone changes nothing
+  struct Case {
+    const char* what;
+    std::function<void(std::string&)> edit;
+    const char* message;
+  };
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const std::vector<Case> cases = {
+      {"format 5", [&](std::string& b) { put_u32(b, 8, 5); }, "bad feature set"},
+      {"no layers", [&](std::string& b) { put_u32(b, layers, 0); }, "stacked MLP layers"},
+      {"one parameter short",
+       [&](std::string& b) {
+         std::uint32_t n = 0;
+         std::memcpy(&n, &b[params], 4);
+         put_u32(b, params, n - 1);
+       },
+       "stacked MLP parameters do not match its layers"},
+      {"a parameter not a number", [&](std::string& b) { std::memcpy(&b[first + 4 * 7], &nan, 4); },
+       "a stacked MLP parameter is not finite"},
+      {"a layer of width 0", [&](std::string& b) { put_u32(b, layers + 4 + 4, 0); },
+       "bad stacked MLP layer width"},
+  };
+  for (const Case& c : cases) {
+    std::string bytes = good;
+    c.edit(bytes);
+    const absl::Status st = load(bytes);
+    EXPECT_EQ(st.code(), absl::StatusCode::kDataLoss) << c.what << ": " << st;
+    EXPECT_NE(st.message().find(c.message), std::string::npos) << c.what << ": " << st;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

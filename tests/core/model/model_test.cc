@@ -350,13 +350,14 @@ TEST(FeatureBuilder, StackedFeatureIsThePooledMlpsClippedLogit) {
   for (int i : {0, 4, 7}) {
     double x = 0.0;
     fb.Raw(i, targets.data(), parity.data(), &x);
+    // Robots 0 and 7 moved +3 mm: 4 x 3 / 22.4, well above 0; robot 4 moved -9 mm: the ReLU's 0.
+    EXPECT_EQ(x > 0.5, i != 4) << "robot " << i;
     const float dx =
         static_cast<float>((targets[static_cast<size_t>(i)].x - plane.robot(i).base.x) / reach);
     EXPECT_FLOAT_EQ(static_cast<float>(x), std::max(0.0f, 4.0f * dx)) << "robot " << i;
     // It reads what the pooled row reads: the robot and its neighbours.
     EXPECT_EQ(fb.Reads(i), rows.Reads(static_cast<size_t>(fb.StackedSlot(i))));
   }
-  EXPECT_GT(4.0 * 3.0 / reach, 0.5);  // robots 0 and 7 moved +x: a value well above 0
   // Errors: no MLP, and one whose inputs are not the rows'.
   FeatureOptions none = options_of(p);
   none.stack = nullptr;
