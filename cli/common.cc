@@ -164,7 +164,7 @@ std::string SamplerJson(const SamplerOptions& options, double r_max_mm) {
   return w.str();
 }
 
-absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
+absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags, bool offers_stack) {
   LearningInput in;
   ASTROCONV_ASSIGN_OR_RETURN(auto data, Dataset::Load(flags.Get("data")));
   in.data = std::make_unique<Dataset>(std::move(data));
@@ -183,6 +183,8 @@ absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
       auto clip, flags.Double("clearance-clip", in.feature_options.clearance_clip_mm, 0.01, 100.0));
   in.feature_options.clearance_clip_mm = clip;
   const bool stacked = IsStacked(in.feature_options.set);
+  if (stacked && !offers_stack)
+    return absl::InvalidArgumentError("pooled rows need --features approach or ring");
   if (flags.Has("stack") != stacked)
     return absl::InvalidArgumentError("--features stacked and --stack POOL go together");
   std::unique_ptr<PooledTeacher> pool;
@@ -212,6 +214,13 @@ absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags) {
           absl::StrFormat("--stack %s: its parity encoding is not the default", path));
     if (absl::Status s = CheckPooledTeacherApplies(*pool, *in.data, in.feature_options); !s.ok())
       return absl::Status(s.code(), absl::StrFormat("--stack %s: %s", path, s.message()));
+    // On its own training runs the MLP's logits are fitted, not predicted: the SVMs would learn
+    // a signal the held-out runs do not have.
+    if (pool->training_checksum == in.data->OutcomeChecksum())
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "--stack %s was trained on these runs (outcome checksum %s): train the SVMs on "
+          "other runs",
+          path, pool->training_checksum));
     in.feature_options.clearance_clip_mm = pool->clip_mm;
     in.feature_options.stack =
         std::make_shared<const StackedMlp>(StackedMlp{pool->mlp, pool->checksum});

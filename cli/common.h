@@ -65,7 +65,9 @@ struct LearningInput {
   FeatureOptions feature_options;
   HyperTable hyper;
 };
-absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags);
+// `offers_stack`: whether the command takes --stack (the stacked set); a command that does not
+// (the pooled rows' commands) refuses --features stacked.
+absl::StatusOr<LearningInput> LoadLearningInput(const Flags& flags, bool offers_stack = true);
 
 // A number field of the flat JSON object a dataset's simulator parameters are stored as;
 // `fallback` when absent.

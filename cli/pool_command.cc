@@ -109,7 +109,7 @@ absl::Status Train(const std::vector<std::string>& args) {
         "--features approach (or ring) is required: the pooled "
         "rows carry the approach features");
   const auto start = std::chrono::steady_clock::now();
-  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
+  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags, /*offers_stack=*/false));
   const Dataset& data = *input.data;
   ASTROCONV_ASSIGN_OR_RETURN(auto first_runs, flags.Int("first-runs", data.runs(), 1, data.runs()));
   const std::vector<int> runs = data.CompleteRuns(static_cast<int>(first_runs));
@@ -190,7 +190,7 @@ absl::Status Decisions(const std::vector<std::string>& args) {
     return absl::InvalidArgumentError("--data and --out are required");
   ASTROCONV_ASSIGN_OR_RETURN(auto threads, ThreadsFromFlags(flags));
   ASTROCONV_ASSIGN_OR_RETURN(PooledTeacher t, LoadPooledTeacher(flags.positional()[0]));
-  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
+  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags, /*offers_stack=*/false));
   const Dataset& data = *input.data;
   const FeatureBuilder features = PooledFeatureBuilder(t, *input.plane, input.feature_options);
   const std::vector<int> runs = data.CompleteRuns();
@@ -234,7 +234,7 @@ absl::Status Export(const std::vector<std::string>& args) {
     return absl::InvalidArgumentError("--data and --out are required");
   if (!flags.Has("features"))
     return absl::InvalidArgumentError("--features approach (or ring) is required");
-  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags));
+  ASTROCONV_ASSIGN_OR_RETURN(auto input, LoadLearningInput(flags, /*offers_stack=*/false));
   const Dataset& data = *input.data;
   if (!HasApproachFeatures(input.features->options().set))
     return absl::InvalidArgumentError("pooled rows need --features approach or ring");

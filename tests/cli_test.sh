@@ -354,6 +354,8 @@ expect_error "stacked: an interior pool" 2 "takes an MLP of all robots" "$BIN" t
 expect_error "stacked: an SVM pool" 2 "takes an MLP of all robots" "$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn.pool" --out "$WORK/x.bundle" --quiet
 expect_error "stacked: the rows take the pool's clip" 2 "take the --stack MLP's clip" "$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn-all.pool" --clearance-clip 1 --out "$WORK/x.bundle" --quiet
 expect_error "stacked: another scenario" 2 "the runs are generalized; the pooled teacher is constrained" "$BIN" train --data "$WORK/heldout-gen.h5" --features stacked --stack "$WORK/learn-all.pool" --out "$WORK/x.bundle" --quiet
+expect_error "stacked: not on the MLP's own runs" 2 "was trained on these runs" "$BIN" train --data "$WORK/learn.h5" --features stacked --stack "$WORK/learn-all.pool" --out "$WORK/x.bundle" --quiet
+expect_error "pool train: not the stacked set" 2 "pooled rows need --features approach or ring" "$BIN" pool train --data "$WORK/learn.h5" --features stacked --out "$WORK/x.pool" --quiet
 expect_error "stacked: a bundle is not a pool" 2 "not a pooled teacher" "$BIN" train --data "$WORK/student.h5" --features stacked --stack "$WORK/learn.bundle" --out "$WORK/x.bundle" --quiet
 "$BIN" pool export --data "$WORK/heldout.h5" --robots all --features approach --clearance-clip 2 --out "$WORK/rows-all.npy" --quiet
 check "pool export --robots all: every robot, 32 features" [ "$(stat -c %s "$WORK/rows-all.npy")" = "$((128 + 20 * 487 * 35 * 4))" ]
