@@ -20,7 +20,8 @@
 # clipped to CLIP; STACK_LAYERS, STACK_EPOCHS, STACK_VALIDATION_RUNS: its --layers, --epochs and
 # --validation-runs) is trained on them into models/NAME.pool, and the bundle's runs (from
 # FIRST_RUN, after the MLP's) are trained on its logit (train --features stacked --stack); a RUNS
-# override shrinks both datasets. CALIBRATION_FRACTION: train's --calibration-fraction.
+# override shrinks both datasets to RUNS runs (refused when they then overlap: RUNS at most
+# FIRST_RUN - STACK_FIRST_RUN). CALIBRATION_FRACTION: train's --calibration-fraction.
 # HYPER is optional (train's --hyper).
 # Usage: scripts/make-bundle.sh NAME   (e.g. default, sdss-v-apo)
 set -euo pipefail
@@ -71,20 +72,21 @@ if [ -n "$STACK_RUNS" ]; then
     echo "make-bundle: $RECIPE: the bundle's runs ($FIRST_RUN..$((FIRST_RUN + RUNS - 1))) overlap the MLP's ($STACK_FIRST_RUN..$((STACK_FIRST_RUN + STACK_RUNS - 1))): its logits there are fitted, not predicted" >&2
     exit 2
   fi
-  mkdir -p data
   STACK_DATA_SUM=$(printf '%s\n' "$LAYOUT" "$SCENARIO" "$STACK_RUNS" "$SEED" "first run $STACK_FIRST_RUN" | sha256sum | cut -c1-16)
-  if [ -f "data/$NAME-stack.h5" ] && [ "$(cat "data/$NAME-stack.h5.recipe" 2>/dev/null)" != "$STACK_DATA_SUM" ]; then
-    echo "make-bundle: data/$NAME-stack.h5 is not $RECIPE's: kept as data/$NAME-stack.h5.old, simulating again" >&2
-    mv -f "data/$NAME-stack.h5" "data/$NAME-stack.h5.old"
-  fi
-  echo "$STACK_DATA_SUM" >"data/$NAME-stack.h5.recipe"
-  "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$STACK_RUNS" --first-run "$STACK_FIRST_RUN" --seed "$SEED" --out "data/$NAME-stack.h5" --resume
   STACK_FLAGS=(--model mlp --robots all --features approach --clearance-clip "$CLIP")
   if [ -n "$STACK_LAYERS" ]; then STACK_FLAGS+=(--layers "$STACK_LAYERS"); fi
   if [ -n "$STACK_EPOCHS" ]; then STACK_FLAGS+=(--epochs "$STACK_EPOCHS"); fi
   if [ -n "$STACK_VALIDATION_RUNS" ]; then STACK_FLAGS+=(--validation-runs "$STACK_VALIDATION_RUNS"); fi
   STACK_SUM=$(printf '%s\n' "$STACK_DATA_SUM" "${STACK_FLAGS[@]}" | sha256sum | cut -c1-16)
+  # The MLP's runs are simulated only when the MLP is to be trained (again).
   if [ ! -f "models/$NAME.pool" ] || [ "$(cat "models/$NAME.pool.recipe" 2>/dev/null)" != "$STACK_SUM" ]; then
+    mkdir -p data
+    if [ -f "data/$NAME-stack.h5" ] && [ "$(cat "data/$NAME-stack.h5.recipe" 2>/dev/null)" != "$STACK_DATA_SUM" ]; then
+      echo "make-bundle: data/$NAME-stack.h5 is not $RECIPE's: kept as data/$NAME-stack.h5.old, simulating again" >&2
+      mv -f "data/$NAME-stack.h5" "data/$NAME-stack.h5.old"
+    fi
+    echo "$STACK_DATA_SUM" >"data/$NAME-stack.h5.recipe"  # before: an interrupted simulation resumes
+    "$BIN" simulate "${LAYOUT_FLAGS[@]}" --scenario "$SCENARIO" --runs "$STACK_RUNS" --first-run "$STACK_FIRST_RUN" --seed "$SEED" --out "data/$NAME-stack.h5" --resume
     rm -f "models/$NAME.pool"
     "$BIN" pool train --data "data/$NAME-stack.h5" "${STACK_FLAGS[@]}" --out "models/$NAME.pool"
     echo "$STACK_SUM" >"models/$NAME.pool.recipe"
