@@ -254,7 +254,7 @@ check "train --teacher json" [ "$(json "$WORK/student.json" 'd["teacher_checksum
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/first30.bundle" --out "$WORK/student2.bundle" --json --quiet >"$WORK/student2.json"
 check "two teachers" [ "$(json "$WORK/student2.json" 'len(d["teacher_checksums"])')" = "2" ]
 "$BIN" bundle inspect "$WORK/student.bundle" --json >"$WORK/student-inspect.json"
-check "the bundle records its teacher, C and tube" [ "$(json "$WORK/student-inspect.json" 'd["teachers"], float(d["teacher_c"]), float(d["teacher_epsilon"]), d["format_version"]')" = "$(json "$WORK/train.json" '[d["bundle_checksum"]]') 2.0 0.05 6" ]
+check "the bundle records its teacher, C and tube" [ "$(json "$WORK/student-inspect.json" 'd["teachers"], float(d["teacher_c"]), float(d["teacher_epsilon"]), d["format_version"]')" = "$(json "$WORK/train.json" '[d["bundle_checksum"]]') 2.0 0.05 5" ]
 check "an ordinary bundle records no teacher" [ "$(json "$WORK/inspect.json" 'd["teachers"], float(d["teacher_c"])')" = "[] 0.0" ]
 # Two teachers give their mean: the same teacher twice is that teacher (halving and adding is exact).
 "$BIN" train --data "$WORK/student.h5" --teacher "$WORK/learn.bundle,$WORK/learn.bundle" --teacher-epsilon 0.05 --teacher-c 2 --out "$WORK/student-twice.bundle" --quiet >/dev/null
@@ -395,7 +395,7 @@ expect_error "export-libsvm bad robot" 2 "--robot" "$BIN" bundle export-libsvm "
 head -c 1000 "$WORK/learn.bundle" >"$WORK/cut.bundle"
 expect_error "truncated bundle" 1 "checksum mismatch" "$BIN" bundle inspect "$WORK/cut.bundle"
 expect_error "--wok-dir only for apo datasets" 2 "only used with sdss-v-apo datasets" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --wok-dir "$WOK" --quiet
-check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 6" ]
+check "a lattice bundle has no names" [ "$(json "$WORK/inspect.json" 'd["named_robots"], d["fiducials"], d["format_version"]')" = "0 0 5" ]
 expect_error "train needs data" 2 "--data and --out are required" "$BIN" train --out "$WORK/x.bundle"
 printf 'neighbourhood_type,omega1,sigma\n6,abc,1\n' >"$WORK/bad-hyper.csv"
 expect_error "bad hyper file" 2 "bad-hyper.csv:2" "$BIN" train --data "$WORK/learn.h5" --out "$WORK/x.bundle" --hyper "$WORK/bad-hyper.csv" --quiet

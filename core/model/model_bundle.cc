@@ -125,6 +125,11 @@ absl::StatusOr<std::string> ReadVerified(const std::string& path, const char mag
 
 constexpr char kShardMagic[8] = {'A', 'C', 'M', 'O', 'D', 'E', 'L', 'S'};
 
+// The oldest bundle format that holds `i`: 6 for the stacked set's MLP, else 5, so that builds
+// that read format 5 read every bundle that does not need 6.
+std::uint32_t FormatFor(const BundleInfo& i) { return IsStacked(i.features.set) ? 6u : 5u; }
+
+// The fields of BundleInfo in the file order of FormatFor(i).
 void PutInfo(Writer& w, const BundleInfo& i) {
   w.PutString(i.layout);
   w.PutString(std::string(ScenarioName(i.scenario)));
@@ -154,11 +159,11 @@ void PutInfo(Writer& w, const BundleInfo& i) {
   w.Put<std::int32_t>(i.teacher_fit_runs);
   w.PutString(i.teacher_fit_checksum);
   w.Put<double>(i.teacher_lambda);
-  // Version 6: the stacked set's MLP (an empty layer list for the other sets).
-  const StackedMlp* stack = IsStacked(i.features.set) ? i.features.stack.get() : nullptr;
-  w.PutString(stack ? stack->pool_checksum : std::string());
-  w.Put<std::uint32_t>(stack ? static_cast<std::uint32_t>(stack->mlp.sizes.size()) : 0u);
-  if (!stack) return;
+  if (FormatFor(i) < 6) return;
+  // Version 6: the stacked set's MLP.
+  const StackedMlp* stack = i.features.stack.get();
+  w.PutString(stack->pool_checksum);
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(stack->mlp.sizes.size()));
   w.PutArray(stack->mlp.sizes.data(), stack->mlp.sizes.size());
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(stack->mlp.params.size()));
   w.PutArray(stack->mlp.params.data(), stack->mlp.params.size());
@@ -332,6 +337,7 @@ absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const SupportVec
   }
   ModelBundle b;
   b.info_ = std::move(info);
+  b.format_version_ = FormatFor(b.info_);
   b.bases_ = training.bases;
   b.names_ = std::move(names);
   if (auto s = b.InitNames(); !s.ok()) return absl::InvalidArgumentError(s.message());
@@ -364,7 +370,7 @@ absl::StatusOr<ModelBundle> ModelBundle::Build(BundleInfo info, const SupportVec
 absl::Status ModelBundle::Save(const std::string& path) const {
   Writer w;
   w.PutArray(kMagic, 8);
-  w.Put<std::uint32_t>(kBundleFormatVersion);
+  w.Put<std::uint32_t>(FormatFor(info_));
   PutInfo(w, info_);
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(bases_.size()));
   w.PutArray(bases_.data(), bases_.size());
@@ -556,7 +562,7 @@ double ModelBundle::Decision(int robot, const Vec2* targets, const Parity* parit
 absl::Status SaveModelShard(const ModelShard& shard, const std::string& path) {
   Writer w;
   w.PutArray(kShardMagic, 8);
-  w.Put<std::uint32_t>(4);
+  w.Put<std::uint32_t>(FormatFor(shard.info) - 2);  // shard version v holds bundle v + 2's info
   PutInfo(w, shard.info);
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.robots));
   w.Put<std::uint32_t>(static_cast<std::uint32_t>(shard.first_robot));

@@ -33,7 +33,8 @@ namespace astroconv {
 // Version 4 added the distillation (BundleInfo::teachers, teacher_c, teacher_epsilon).
 // Version 5 added how a student was fitted (teacher_fit and the ridge's fields); a version 4
 // distilled bundle reads as "svr".
-// Version 6 added the stacked feature set and its MLP (FeatureOptions::stack).
+// Version 6 added the stacked feature set and its MLP (FeatureOptions::stack). Save writes 6
+// for stacked bundles and 5 for the others, which builds that know version 5 read too.
 inline constexpr std::uint32_t kBundleFormatVersion = 6;
 
 // What a real focal plane names: per robot its SDSS-V positioner id and hole id (empty vectors
@@ -108,7 +109,8 @@ class ModelBundle {
   static absl::StatusOr<ModelBundle> Load(const std::string& path);
 
   const BundleInfo& info() const { return info_; }
-  // The format version of the file it was loaded from (kBundleFormatVersion when built).
+  // The format version of the file it was loaded from (when built: the version Save writes, 6
+  // for the stacked set, 5 for the others).
   std::uint32_t format_version() const { return format_version_; }
   int robots() const { return static_cast<int>(bases_.size()); }
   const std::vector<Vec2>& bases() const { return bases_; }
@@ -164,8 +166,8 @@ class ModelBundle {
 // deploy/slurm): the models of robots [first_robot, first_robot + models.size()), their support
 // vectors as run indices of the training dataset. `astroconv bundle merge` assembles the parts
 // into the bundle one `train` would have made (the same models, the same decision values).
-// File: "ACMODELS", u32 version 4 (1: before the distillation fields; 2: before the ridge's; 3:
-// before the stacked MLP), the BundleInfo fields as in
+// File: "ACMODELS", u32 version 4 for the stacked set, else 3 (1: before the distillation
+// fields; 2: before the ridge's; 3: before the stacked MLP), the BundleInfo fields as in
 // a bundle, u32 robots, u32 first_robot, u32 model count, u32 dataset runs, the models as in a
 // bundle, FNV-1a trailer.
 struct ModelShard {

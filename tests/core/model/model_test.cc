@@ -549,7 +549,9 @@ TEST_F(BundleTest, DistillationFieldsRoundTrip) {
 TEST_F(BundleTest, NamesAndFiducialsRoundTrip) {
   auto plain = ModelBundle::Load(path_);
   ASSERT_TRUE(plain.ok()) << plain.status();
-  EXPECT_EQ(plain->format_version(), kBundleFormatVersion);
+  // A bundle of a set older builds know is written in the format they read (5, not 6).
+  EXPECT_EQ(plain->format_version(), 5u);
+  EXPECT_EQ(bundle_->format_version(), 5u);
   EXPECT_FALSE(plain->names().named());
   EXPECT_EQ(plain->RobotOfPositioner(1004), -1);
 
