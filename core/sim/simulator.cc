@@ -198,15 +198,31 @@ class Simulator::Coordination {
   bool WithinTolerance(size_t i) const;
   int CountCollisions() const;
   void Observe(int step);
-  // The step from which a pair whose clearance is `c` after a move at step t must be looked at
-  // again. Before it neither robot can bring the pair within the repulsion range: each move
-  // closes it by at most vmax, and by step s > t the other robot may have moved at step t and
-  // both at steps t+1..s, i.e. 2(s - t) + 1 moves. A pair left "due" at t is also checked by the
-  // other robot if that one has still to move in this step.
-  int WakeAfter(int t, double c) const {
-    const double free_steps = (c - range_ - vmax_) / (2.0 * vmax_);
-    if (!(free_steps > 0.0)) return t;
-    return t + static_cast<int>(std::min(free_steps, 1e6));
+  // How many more moves, of either robot, a pair whose clearance is `c` can take and stay
+  // irrelevant: while fewer have been made, its clearance exceeds the repulsion range by more
+  // than one move (each move closes it by at most vmax), so no candidate move of either robot
+  // can feel it. The pair "may be near" once its robots' move counts reach the sum at the
+  // measurement plus this.
+  int MovesUntilNear(double c) const {
+    if (params_.measure_everything) return 0;
+    const double f = (c - range_ - kNearMarginMm) / vmax_;
+    if (!(f > 1.0)) return 0;
+    return static_cast<int>(std::min(std::ceil(f - 1.0), 1e8));
+  }
+  // Pairs are looked at by time and confirmed by moves. A robot pair is "due" from its wake on:
+  // each robot of it looks at it at its turn, measures it if it may be near (its moves to go are
+  // used up) and, if one move would make it near, wakes its partner when it moves. The wake is
+  // set so that no move before it can use up the last move to go: each robot moves at most once
+  // a step, so after a decision at step t (the other robot may still move at t) a pair with
+  // `left` moves to go gets the wake t + left / 2, and one looked at before any move of step t
+  // (the pass that moves robots with nothing due) t + (left - 1) / 2, if left >= 3. So every
+  // move that makes a pair near is made by a robot looking at it, which wakes its partner: a
+  // robot at rest sleeps until a partner's move may matter to it, however long. A pair whose
+  // robots rest (both on their targets) is put off by its looks and costs no decision. A
+  // fiducial pair counts only its robot's moves and wakes nobody.
+  static int WakeAfterDecision(int t, int left) { return t + left / 2; }
+  int PairMoves(size_t i, const DuePair& dp) const {
+    return dp.fiducial ? moves_[i] : moves_[i] + moves_[static_cast<size_t>(dp.other)];
   }
   // Priority: the robot farthest from its target chooses first; ties by id.
   std::uint64_t PriorityKey(size_t i) const {
@@ -231,11 +247,15 @@ class Simulator::Coordination {
   void Decide(size_t i, std::uint64_t key, int t);
   // Fills due_ and relevant_ for robot i; false when none is due.
   bool CollectDuePairs(size_t i, int t);
+  // Robot i's pairs whose wake has come, before any move of step t: those that no move of step t
+  // can make near get a later wake. The least wake left.
+  int PutOffRestingPairs(size_t i, int t);
+  // Wakes the sleeping partners of edge_ (pairs that robot i's move just made possibly near).
+  void WakeEdgePartners(std::uint64_t key);
   // Among the moves in order of attraction, the first of least potential that collides with
   // nothing; clear_best_ gets its clearances to the relevant pairs.
   void ChooseLeastPotentialMove(size_t i, int& best_a, int& best_b, Segment& best_seg);
-  void UpdateWakes(bool stays, std::uint64_t key, int t);
-  void Sleep(size_t i, int t);
+  void UpdateWakes(size_t i, bool stays, std::uint64_t key, int t);
   RunResult Finish(int steps);
 
   const Simulator& sim_;
@@ -247,6 +267,8 @@ class Simulator::Coordination {
   const int turn_;
   const double step_deg_, l1_, l2_, range_, gain_, att_per_step_, arrived_factor_, two_buffer_,
       fid_contact_, vmax_, beta_sq_, inv_beta_sq_;
+  // A margin on the pairs' move budgets, far above the distances' rounding.
+  static constexpr double kNearMarginMm = 1e-7;
   // The most one alpha step, and one beta step, moves any point of a beta arm (vmax_ is both).
   const double alpha_motion_, beta_motion_;
 
@@ -259,15 +281,24 @@ class Simulator::Coordination {
   std::vector<char> in_tolerance_;
   int on_target_ = 0;
   std::vector<int> robot_wake_, fiducial_wake_;
+  // Per robot, the moves it made; per pair, the move count (of both robots, or of the robot for
+  // a fiducial) from which it may be near.
+  std::vector<int> moves_, robot_near_at_, fiducial_near_at_;
+  // Partners of pairs that were not near at the deciding robot's turn but would be after one
+  // more move: woken if the robot moves.
+  std::vector<int> edge_;
+  // Per robot, the partner slots (robots', then fiducials') that PutOffRestingPairs left due at
+  // step listed_step_, so that its decision need not look at the others again.
+  std::vector<int> listed_, listed_begin_, listed_count_, listed_step_;
   std::vector<int> min_wake_;  // a lower bound of the robot's pair wakes
   int last_progress_ = 0;
   std::vector<std::uint32_t> order_;
   std::vector<char> queued_;
-  // A robot that chose to stay sleeps until a robot near it moves or a new pair of it falls
-  // due: until then it would choose to stay again, so it need not be looked at. (Typical of
-  // blocked robots; the outcome is the same with or without this shortcut.)
+  // A robot that chose to stay (or is on its target with nothing near) sleeps until a partner's
+  // move may matter to it: until then it would choose to stay again, so it need not be looked
+  // at. (Typical of blocked and arrived robots; the outcome is the same without this shortcut.)
   std::vector<char> sleeping_;
-  std::vector<int> sleep_until_;
+  const char sleep_;  // 0 with measure_everything
   std::vector<double> clear_now_, clear_best_;
   std::vector<DuePair> due_;
   std::vector<int> relevant_;
@@ -314,11 +345,17 @@ Simulator::Coordination::Coordination(const Simulator& sim, const Assignment& as
       in_tolerance_(nz_, 0),
       robot_wake_(static_cast<size_t>(sim.robot_pairs_), 0),
       fiducial_wake_(static_cast<size_t>(sim.fiducial_pairs_), 0),
+      moves_(nz_, 0),
+      robot_near_at_(static_cast<size_t>(sim.robot_pairs_), 0),
+      fiducial_near_at_(static_cast<size_t>(sim.fiducial_pairs_), 0),
+      listed_begin_(nz_ + 1, 0),
+      listed_count_(nz_, 0),
+      listed_step_(nz_, -1),
       min_wake_(nz_, 0),
       order_(nz_),
       queued_(nz_, 0),
       sleeping_(nz_, 0),
-      sleep_until_(nz_, 0) {}
+      sleep_(params_.measure_everything ? 0 : 1) {}
 
 absl::Status Simulator::Coordination::SetTargets() {
   for (size_t i = 0; i < nz_; ++i) {
@@ -343,7 +380,12 @@ absl::Status Simulator::Coordination::SetTargets() {
     dist_[i] = best_[i] = Distance(i, a_[i], b_[i]);
     if (dist_[i] == 0) ++on_target_;
   }
-  for (size_t i = 0; i < nz_; ++i) order_[i] = static_cast<std::uint32_t>(i);
+  for (size_t i = 0; i < nz_; ++i) {
+    order_[i] = static_cast<std::uint32_t>(i);
+    listed_begin_[i + 1] = listed_begin_[i] + static_cast<int>(sim_.robot_partners_[i].size() +
+                                                               sim_.fiducial_partners_[i].size());
+  }
+  listed_.resize(static_cast<size_t>(listed_begin_[nz_]));
   return absl::OkStatus();
 }
 
@@ -385,6 +427,7 @@ void Simulator::Coordination::Observe(int step) {
 
 void Simulator::Coordination::MoveTo(size_t i, int na, int nb, const Segment& s, int step) {
   ++result_.moves;
+  ++moves_[i];
   const int old = dist_[i];
   a_[i] = na;
   b_[i] = nb;
@@ -452,22 +495,13 @@ void Simulator::Coordination::SortByPriority() {
 }
 
 // A robot none of whose pairs is due this step moves straight to its target; the others are
-// queued to decide in priority order. A sleeping robot is left asleep until its time.
+// queued to decide in priority order. A sleeping robot is left asleep (queued later if a
+// partner's move wakes it before its turn).
 void Simulator::Coordination::MoveRobotsWithNothingNear(int t) {
   for (size_t i = 0; i < nz_; ++i) {
     queued_[i] = 0;
-    if (sleeping_[i]) {
-      if (t < sleep_until_[i]) continue;  // queued later if a neighbour moves before its turn
-      sleeping_[i] = 0;
-    }
-    if (min_wake_[i] <= t) {
-      int m = std::numeric_limits<int>::max();
-      for (const Partner& p : sim_.robot_partners_[i])
-        m = std::min(m, robot_wake_[static_cast<size_t>(p.pair)]);
-      for (const Partner& p : sim_.fiducial_partners_[i])
-        m = std::min(m, fiducial_wake_[static_cast<size_t>(p.pair)]);
-      min_wake_[i] = m;
-    }
+    if (sleeping_[i]) continue;
+    if (min_wake_[i] <= t) min_wake_[i] = PutOffRestingPairs(i, t);
     if (min_wake_[i] <= t) {
       queued_[i] = 1;
     } else {
@@ -476,33 +510,83 @@ void Simulator::Coordination::MoveRobotsWithNothingNear(int t) {
   }
 }
 
+int Simulator::Coordination::PutOffRestingPairs(size_t i, int t) {
+  int m = std::numeric_limits<int>::max();
+  int* slot = listed_.data() + listed_begin_[i];
+  int n = 0, e = 0;
+  for (const Partner& p : sim_.robot_partners_[i]) {
+    const size_t pair = static_cast<size_t>(p.pair);
+    int& w = robot_wake_[pair];
+    if (w <= t) {
+      const int left = robot_near_at_[pair] - moves_[i] - moves_[static_cast<size_t>(p.other)];
+      if (left >= 3) {
+        w = t + (left - 1) / 2;
+      } else {
+        slot[n++] = e;
+      }
+    }
+    m = std::min(m, w);
+    ++e;
+  }
+  for (const Partner& p : sim_.fiducial_partners_[i]) {
+    const size_t pair = static_cast<size_t>(p.pair);
+    int& w = fiducial_wake_[pair];
+    if (w <= t) {
+      const int left = fiducial_near_at_[pair] - moves_[i];
+      if (left >= 1) {
+        w = t + left;
+      } else {
+        slot[n++] = e;
+      }
+    }
+    m = std::min(m, w);
+    ++e;
+  }
+  listed_count_[i] = n;
+  listed_step_[i] = t;
+  return m;
+}
+
 // Robots with a pair due decide in priority order; a sleeping robot woken by a move joins if its
 // turn has not passed yet.
 void Simulator::Coordination::DecideInPriorityOrder(int t) {
   for (size_t pos = 0; pos < nz_; ++pos) {
     const size_t i = order_[pos];
-    if (!queued_[i]) continue;
-    const std::uint64_t key = PriorityKey(i);
-    if (sleeping_[i]) {
-      if (t < sleep_until_[i]) continue;
-      sleeping_[i] = 0;
-    }
-    Decide(i, key, t);
+    if (!queued_[i] || sleeping_[i]) continue;
+    Decide(i, PriorityKey(i), t);
   }
 }
 
 void Simulator::Coordination::Decide(size_t i, std::uint64_t key, int t) {
   if (!CollectDuePairs(i, t)) {
-    MoveStraight(i, t);
+    if (dist_[i] != 0) {
+      MoveStraight(i, t);
+      WakeEdgePartners(key);
+    } else {
+      sleeping_[i] = sleep_;  // on its target with nothing near: it stays until a partner moves
+    }
     return;
   }
   int best_a = a_[i], best_b = b_[i];
   Segment best_seg = seg_[i];
   ChooseLeastPotentialMove(i, best_a, best_b, best_seg);
   const bool stays = best_a == a_[i] && best_b == b_[i];
-  if (!stays) MoveTo(i, best_a, best_b, best_seg, t);
-  UpdateWakes(stays, key, t);
-  if (stays) Sleep(i, t);
+  if (!stays) {
+    MoveTo(i, best_a, best_b, best_seg, t);
+    WakeEdgePartners(key);
+  }
+  UpdateWakes(i, stays, key, t);
+  if (stays) sleeping_[i] = sleep_;
+}
+
+void Simulator::Coordination::WakeEdgePartners(std::uint64_t key) {
+  for (const int o : edge_) {
+    const size_t other = static_cast<size_t>(o);
+    if (sleeping_[other]) {
+      sleeping_[other] = 0;
+      if (PriorityKey(other) > key) queued_[other] = 1;  // its turn is still to come
+    }
+  }
 }
 
 // The due pairs, with their clearance at the current pose. A partner farther than the repulsion
@@ -511,8 +595,18 @@ void Simulator::Coordination::Decide(size_t i, std::uint64_t key, int t) {
 bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
   due_.clear();
   relevant_.clear();
-  for (const Partner& p : sim_.robot_partners_[i]) {
-    if (robot_wake_[static_cast<size_t>(p.pair)] > t) continue;
+  edge_.clear();
+  const std::span<const Partner> robots = sim_.robot_partners_[i];
+  const std::span<const Partner> fiducials = sim_.fiducial_partners_[i];
+  auto robot = [&](const Partner& p) {
+    if (robot_wake_[static_cast<size_t>(p.pair)] > t) return;
+    const int left = robot_near_at_[static_cast<size_t>(p.pair)] - moves_[i] -
+                     moves_[static_cast<size_t>(p.other)];
+    if (left > 0) {
+      // Not near at this turn; near after one more move of this robot: its partner wakes then.
+      if (left == 1) edge_.push_back(p.other);
+      return;
+    }
     ++result_.distance_checks;
     double u, v;
     const double d2 = SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)],
@@ -520,15 +614,34 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
     const double c = std::sqrt(d2) - two_buffer_;
     if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
     due_.push_back({p.other, p.pair, false, c, d2, u, v});
-  }
-  for (const Partner& p : sim_.fiducial_partners_[i]) {
-    if (fiducial_wake_[static_cast<size_t>(p.pair)] > t) continue;
+  };
+  auto fiducial = [&](const Partner& p) {
+    if (fiducial_wake_[static_cast<size_t>(p.pair)] > t) return;
+    if (fiducial_near_at_[static_cast<size_t>(p.pair)] > moves_[i]) return;
     ++result_.distance_checks;
     const double d2 =
         PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i]);
     const double c = std::sqrt(d2) - fid_contact_;
     if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
     due_.push_back({p.other, p.pair, true, c, d2, 0.0, 0.0});
+  };
+  if (listed_step_[i] == t) {
+    // The pairs PutOffRestingPairs left due this step, in partner order (no pair falls due
+    // during a step: wakes only grow).
+    const int* slot = listed_.data() + listed_begin_[i];
+    const int n = listed_count_[i];
+    const int n_robots = static_cast<int>(robots.size());
+    for (int k = 0; k < n; ++k) {
+      const int e = slot[k];
+      if (e < n_robots) {
+        robot(robots[static_cast<size_t>(e)]);
+      } else {
+        fiducial(fiducials[static_cast<size_t>(e - n_robots)]);
+      }
+    }
+  } else {
+    for (const Partner& p : robots) robot(p);
+    for (const Partner& p : fiducials) fiducial(p);
   }
   return !due_.empty();
 }
@@ -583,8 +696,23 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
   //   best (its attraction plus the repulsion of every pair at its current clearance plus the
   //   motion bound) is not measured at all.
   constexpr double kMarginMm = 1e-7;
-  const bool prune = !params_.measure_every_candidate;
+  const bool prune = !params_.measure_everything;
+  // The least repulsion any candidate can have: every clearance at its current value plus the
+  // largest motion of one move. A candidate whose attraction plus this exceeds the best cannot
+  // win, nor can any later one (their attraction is no less).
+  double repulsion_floor = 0.0;
+  if (prune) {
+    const double most = alpha_motion_ + beta_motion_ + kMarginMm;
+    for (size_t r = 0; r < n_rel; ++r) {
+      const double c = due_[static_cast<size_t>(relevant_[r])].clearance + most;
+      if (c < range_) {
+        const double x = range_ / c - 1.0;
+        repulsion_floor += gain_ * x * x;
+      }
+    }
+  }
   double best_u = std::numeric_limits<double>::infinity();
+  double best_bar = best_u;  // best_u plus the tolerance of the bounds below
   int best_index = -1;
   bool best_has_unmeasured = false;
   bool done = false;
@@ -592,7 +720,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
     const double att = weight * (base_left + q);
     for (int m = 0; m < bucket_size[q]; ++m) {
       const int k = bucket[q][m];
-      if (att > best_u || (att == best_u && k > best_index)) {
+      if (att > best_u || (att == best_u && k > best_index) || att + repulsion_floor > best_bar) {
         done = true;  // repulsion only adds: no later candidate can win
         break;
       }
@@ -620,7 +748,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
             lower += gain_ * x * x;
           }
         }
-        if (lower > best_u + 1e-12 * (1.0 + std::abs(best_u))) continue;
+        if (lower > best_bar) continue;
       }
       double u = att;
       bool ok = true;
@@ -653,6 +781,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
       }
       if (ok && (u < best_u || (u == best_u && k < best_index))) {
         best_u = u;
+        best_bar = u + 1e-12 * (1.0 + std::abs(u));
         best_index = k;
         best_a = na;
         best_b = nb;
@@ -685,7 +814,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
 
 // New wakes: exact clearances for the relevant pairs, a lower bound (one move closer) for the
 // others. A partner must look again when the pair next falls due, or now if this robot moved.
-void Simulator::Coordination::UpdateWakes(bool stays, std::uint64_t key, int t) {
+void Simulator::Coordination::UpdateWakes(size_t i, bool stays, std::uint64_t key, int t) {
   const size_t n_rel = relevant_.size();
   for (size_t r = 0; r < n_rel; ++r)
     due_[static_cast<size_t>(relevant_[r])].clearance = clear_best_[r];
@@ -696,11 +825,16 @@ void Simulator::Coordination::UpdateWakes(bool stays, std::uint64_t key, int t) 
     } else if (!stays) {
       dp.clearance -= vmax_;
     }
-    const int w = WakeAfter(t, dp.clearance);
+    const int left = MovesUntilNear(dp.clearance);
+    const int near_at = PairMoves(i, dp) + left;
     if (dp.fiducial) {
-      fiducial_wake_[static_cast<size_t>(dp.pair)] = w;
+      // Only this robot's moves count, and it is not looked at again before the next step.
+      fiducial_near_at_[static_cast<size_t>(dp.pair)] = near_at;
+      fiducial_wake_[static_cast<size_t>(dp.pair)] = left == 0 ? t : t + left + 1;
       continue;
     }
+    const int w = WakeAfterDecision(t, left);
+    robot_near_at_[static_cast<size_t>(dp.pair)] = near_at;
     robot_wake_[static_cast<size_t>(dp.pair)] = w;
     const size_t other = static_cast<size_t>(dp.other);
     if (!stays && sleeping_[other]) {
@@ -708,23 +842,7 @@ void Simulator::Coordination::UpdateWakes(bool stays, std::uint64_t key, int t) 
       const std::uint64_t other_key = PriorityKey(other);
       if (other_key > key) queued_[other] = 1;  // its turn is still to come
     }
-    if (w > t) sleep_until_[other] = std::min(sleep_until_[other], w);
   }
-}
-
-// A robot that stays sleeps until the first of its pairs' wakes.
-void Simulator::Coordination::Sleep(size_t i, int t) {
-  int next = std::numeric_limits<int>::max();
-  for (const Partner& p : sim_.robot_partners_[i]) {
-    const int w = robot_wake_[static_cast<size_t>(p.pair)];
-    if (w > t) next = std::min(next, w);
-  }
-  for (const Partner& p : sim_.fiducial_partners_[i]) {
-    const int w = fiducial_wake_[static_cast<size_t>(p.pair)];
-    if (w > t) next = std::min(next, w);
-  }
-  sleeping_[i] = 1;
-  sleep_until_[i] = next;
 }
 
 RunResult Simulator::Coordination::Finish(int steps) {

@@ -45,11 +45,11 @@ struct SimulatorParams {
   // Check every robot pair for collisions after every step (slow; for tests and audits). The
   // final configuration is always checked.
   bool verify_every_step = false;
-  // Measure every relevant pair for every candidate move, as before the bounds that skip the
-  // measurements which cannot change a decision (docs/SIMULATOR.md): the same outcome, more
-  // distance computations. For the tests that prove the skips change nothing; not part of a
-  // dataset's parameters.
-  bool measure_every_candidate = false;
+  // The planner without its shortcuts (docs/SIMULATOR.md, "Doing only the checks that can
+  // matter"): every robot decides at every step, measuring every pair within reach for every
+  // candidate move; no pair is put off and no robot sleeps. The same outcome, far more work. For
+  // the tests that prove the shortcuts change nothing; not part of a dataset's parameters.
+  bool measure_everything = false;
 
   double step_deg() const { return 360.0 / steps_per_turn; }
 };

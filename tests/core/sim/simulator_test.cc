@@ -103,12 +103,13 @@ TEST(Simulator, NoCollisionAtAnyStepWithFiducials) {
   ExpectCleanRuns(*plane, Scenario::kConstrained, 2);
 }
 
-// Issue 15: the measurements the simulator skips (bounds on each candidate's clearances) change
-// no decision: every robot's pose at every step equals that of the run that measures every
-// relevant pair for every candidate, with far fewer distance computations.
+// Issue 15: the simulator's shortcuts (pairs put off by time and by moves, sleeping robots,
+// bounds on each candidate's clearances) change no decision: every robot's pose at every step
+// equals that of the planner without them, every robot deciding at every step against every
+// pair within reach, with far fewer distance computations.
 void ExpectSkipsChangeNothing(const FocalPlane& plane, Scenario scenario, int runs) {
   SimulatorParams every;
-  every.measure_every_candidate = true;
+  every.measure_everything = true;
   auto pruned = Simulator::Create(plane, SimulatorParams{});
   auto full = Simulator::Create(plane, every);
   ASSERT_TRUE(pruned.ok() && full.ok());
@@ -135,7 +136,9 @@ void ExpectSkipsChangeNothing(const FocalPlane& plane, Scenario scenario, int ru
     checks_pruned += g->distance_checks;
     checks_full += w->distance_checks;
   }
-  EXPECT_LT(2 * checks_pruned, checks_full) << plane.name();
+  std::printf("%s: %ld distances, %ld without the shortcuts\n", plane.name().c_str(), checks_pruned,
+              checks_full);
+  EXPECT_LT(10 * checks_pruned, checks_full) << plane.name();
 }
 
 TEST(Simulator, SkippedMeasurementsChangeNoDecision) {
