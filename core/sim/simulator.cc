@@ -214,8 +214,8 @@ class Simulator::Coordination {
   // used up) and, if one move would make it near, wakes its partner when it moves. The wake is
   // set so that no move before it can use up the last move to go: each robot moves at most once
   // a step, so after a decision at step t (the other robot may still move at t) a pair with
-  // `left` moves to go gets the wake t + left / 2, and one looked at before any move of step t
-  // (the pass that moves robots with nothing due) t + (left - 1) / 2, if left >= 3. So every
+  // `left` moves to go gets the wake t + left / 2, and one looked at by a robot at its turn in
+  // step t (at most two moves of the pair remain in it) t + (left - 1) / 2, if left >= 3. So every
   // move that makes a pair near is made by a robot looking at it, which wakes its partner: a
   // robot at rest sleeps until a partner's move may matter to it, however long. A pair whose
   // robots rest (both on their targets) is put off by its looks and costs no decision. A
@@ -240,22 +240,20 @@ class Simulator::Coordination {
 
   // The rules of one step t, in order.
   void SortByPriority();
-  void MoveRobotsWithNothingNear(int t);
-  void DecideInPriorityOrder(int t);
+  void MoveInPriorityOrder(int t);
   // Robot i's decision at step t: its due pairs, its move, the pairs' new wakes, and sleep when
   // it stays.
-  void Decide(size_t i, std::uint64_t key, int t);
-  // Fills due_ and relevant_ for robot i; false when none is due.
+  void Decide(size_t i, int t);
+  // Looks at robot i's pairs whose wake has come: fills due_ and relevant_ with those that may
+  // be near, edge_ with those that its move may make near, and puts off those that no move of
+  // this step can; min_wake_ gets the least wake left. False when none may be near.
   bool CollectDuePairs(size_t i, int t);
-  // Robot i's pairs whose wake has come, before any move of step t: those that no move of step t
-  // can make near get a later wake. The least wake left.
-  int PutOffRestingPairs(size_t i, int t);
   // Wakes the sleeping partners of edge_ (pairs that robot i's move just made possibly near).
-  void WakeEdgePartners(std::uint64_t key);
+  void WakeEdgePartners();
   // Among the moves in order of attraction, the first of least potential that collides with
   // nothing; clear_best_ gets its clearances to the relevant pairs.
   void ChooseLeastPotentialMove(size_t i, int& best_a, int& best_b, Segment& best_seg);
-  void UpdateWakes(size_t i, bool stays, std::uint64_t key, int t);
+  void UpdateWakes(size_t i, bool stays, int t);
   RunResult Finish(int steps);
 
   const Simulator& sim_;
@@ -287,13 +285,9 @@ class Simulator::Coordination {
   // Partners of pairs that were not near at the deciding robot's turn but would be after one
   // more move: woken if the robot moves.
   std::vector<int> edge_;
-  // Per robot, the partner slots (robots', then fiducials') that PutOffRestingPairs left due at
-  // step listed_step_, so that its decision need not look at the others again.
-  std::vector<int> listed_, listed_begin_, listed_count_, listed_step_;
   std::vector<int> min_wake_;  // a lower bound of the robot's pair wakes
   int last_progress_ = 0;
   std::vector<std::uint32_t> order_;
-  std::vector<char> queued_;
   // A robot that chose to stay (or is on its target with nothing near) sleeps until a partner's
   // move may matter to it: until then it would choose to stay again, so it need not be looked
   // at. (Typical of blocked and arrived robots; the outcome is the same without this shortcut.)
@@ -348,12 +342,8 @@ Simulator::Coordination::Coordination(const Simulator& sim, const Assignment& as
       moves_(nz_, 0),
       robot_near_at_(static_cast<size_t>(sim.robot_pairs_), 0),
       fiducial_near_at_(static_cast<size_t>(sim.fiducial_pairs_), 0),
-      listed_begin_(nz_ + 1, 0),
-      listed_count_(nz_, 0),
-      listed_step_(nz_, -1),
       min_wake_(nz_, 0),
       order_(nz_),
-      queued_(nz_, 0),
       sleeping_(nz_, 0),
       sleep_(params_.measure_everything ? 0 : 1) {}
 
@@ -380,12 +370,7 @@ absl::Status Simulator::Coordination::SetTargets() {
     dist_[i] = best_[i] = Distance(i, a_[i], b_[i]);
     if (dist_[i] == 0) ++on_target_;
   }
-  for (size_t i = 0; i < nz_; ++i) {
-    order_[i] = static_cast<std::uint32_t>(i);
-    listed_begin_[i + 1] = listed_begin_[i] + static_cast<int>(sim_.robot_partners_[i].size() +
-                                                               sim_.fiducial_partners_[i].size());
-  }
-  listed_.resize(static_cast<size_t>(listed_begin_[nz_]));
+  for (size_t i = 0; i < nz_; ++i) order_[i] = static_cast<std::uint32_t>(i);
   return absl::OkStatus();
 }
 
@@ -461,8 +446,7 @@ RunResult Simulator::Coordination::Run() {
   result_.stop_reason = StopReason::kTimeLimit;
   for (t = 0; t < params_.max_steps; ++t) {
     SortByPriority();
-    MoveRobotsWithNothingNear(t);
-    DecideInPriorityOrder(t);
+    MoveInPriorityOrder(t);
     if (params_.verify_every_step) result_.collisions += CountCollisions();
     Observe(t + 1);
     if (on_target_ == static_cast<int>(nz_)) {
@@ -494,74 +478,26 @@ void Simulator::Coordination::SortByPriority() {
   }
 }
 
-// A robot none of whose pairs is due this step moves straight to its target; the others are
-// queued to decide in priority order. A sleeping robot is left asleep (queued later if a
-// partner's move wakes it before its turn).
-void Simulator::Coordination::MoveRobotsWithNothingNear(int t) {
-  for (size_t i = 0; i < nz_; ++i) {
-    queued_[i] = 0;
-    if (sleeping_[i]) continue;
-    if (min_wake_[i] <= t) min_wake_[i] = PutOffRestingPairs(i, t);
-    if (min_wake_[i] <= t) {
-      queued_[i] = 1;
-    } else {
-      MoveStraight(i, t);  // nothing within reach of it this step: straight to the target
-    }
-  }
-}
-
-int Simulator::Coordination::PutOffRestingPairs(size_t i, int t) {
-  int m = std::numeric_limits<int>::max();
-  int* slot = listed_.data() + listed_begin_[i];
-  int n = 0, e = 0;
-  for (const Partner& p : sim_.robot_partners_[i]) {
-    const size_t pair = static_cast<size_t>(p.pair);
-    int& w = robot_wake_[pair];
-    if (w <= t) {
-      const int left = robot_near_at_[pair] - moves_[i] - moves_[static_cast<size_t>(p.other)];
-      if (left >= 3) {
-        w = t + (left - 1) / 2;
-      } else {
-        slot[n++] = e;
-      }
-    }
-    m = std::min(m, w);
-    ++e;
-  }
-  for (const Partner& p : sim_.fiducial_partners_[i]) {
-    const size_t pair = static_cast<size_t>(p.pair);
-    int& w = fiducial_wake_[pair];
-    if (w <= t) {
-      const int left = fiducial_near_at_[pair] - moves_[i];
-      if (left >= 1) {
-        w = t + left;
-      } else {
-        slot[n++] = e;
-      }
-    }
-    m = std::min(m, w);
-    ++e;
-  }
-  listed_count_[i] = n;
-  listed_step_[i] = t;
-  return m;
-}
-
-// Robots with a pair due decide in priority order; a sleeping robot woken by a move joins if its
-// turn has not passed yet.
-void Simulator::Coordination::DecideInPriorityOrder(int t) {
+// Every robot in priority order: one none of whose pairs is due moves straight to its target,
+// the others decide. A sleeping robot is left asleep; one woken by a move before its turn comes
+// decides at its turn.
+void Simulator::Coordination::MoveInPriorityOrder(int t) {
   for (size_t pos = 0; pos < nz_; ++pos) {
     const size_t i = order_[pos];
-    if (!queued_[i] || sleeping_[i]) continue;
-    Decide(i, PriorityKey(i), t);
+    if (sleeping_[i]) continue;
+    if (min_wake_[i] > t) {
+      MoveStraight(i, t);  // nothing within reach of it this step: straight to the target
+    } else {
+      Decide(i, t);
+    }
   }
 }
 
-void Simulator::Coordination::Decide(size_t i, std::uint64_t key, int t) {
+void Simulator::Coordination::Decide(size_t i, int t) {
   if (!CollectDuePairs(i, t)) {
     if (dist_[i] != 0) {
       MoveStraight(i, t);
-      WakeEdgePartners(key);
+      WakeEdgePartners();
     } else {
       sleeping_[i] = sleep_;  // on its target with nothing near: it stays until a partner moves
     }
@@ -573,19 +509,16 @@ void Simulator::Coordination::Decide(size_t i, std::uint64_t key, int t) {
   const bool stays = best_a == a_[i] && best_b == b_[i];
   if (!stays) {
     MoveTo(i, best_a, best_b, best_seg, t);
-    WakeEdgePartners(key);
+    WakeEdgePartners();
   }
-  UpdateWakes(i, stays, key, t);
+  UpdateWakes(i, stays, t);
   if (stays) sleeping_[i] = sleep_;
 }
 
-void Simulator::Coordination::WakeEdgePartners(std::uint64_t key) {
+void Simulator::Coordination::WakeEdgePartners() {
   for (const int o : edge_) {
     const size_t other = static_cast<size_t>(o);
-    if (sleeping_[other]) {
-      sleeping_[other] = 0;
-      if (PriorityKey(other) > key) queued_[other] = 1;  // its turn is still to come
-    }
+    sleeping_[other] = 0;  // decides at its turn if that is still to come
   }
 }
 
@@ -596,53 +529,47 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
   due_.clear();
   relevant_.clear();
   edge_.clear();
-  const std::span<const Partner> robots = sim_.robot_partners_[i];
-  const std::span<const Partner> fiducials = sim_.fiducial_partners_[i];
-  auto robot = [&](const Partner& p) {
-    if (robot_wake_[static_cast<size_t>(p.pair)] > t) return;
-    const int left = robot_near_at_[static_cast<size_t>(p.pair)] - moves_[i] -
-                     moves_[static_cast<size_t>(p.other)];
-    if (left > 0) {
-      // Not near at this turn; near after one more move of this robot: its partner wakes then.
-      if (left == 1) edge_.push_back(p.other);
-      return;
-    }
-    ++result_.distance_checks;
-    double u, v;
-    const double d2 = SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)],
-                                                  beta_sq_, inv_beta_sq_, u, v);
-    const double c = std::sqrt(d2) - two_buffer_;
-    if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
-    due_.push_back({p.other, p.pair, false, c, d2, u, v});
-  };
-  auto fiducial = [&](const Partner& p) {
-    if (fiducial_wake_[static_cast<size_t>(p.pair)] > t) return;
-    if (fiducial_near_at_[static_cast<size_t>(p.pair)] > moves_[i]) return;
-    ++result_.distance_checks;
-    const double d2 =
-        PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i]);
-    const double c = std::sqrt(d2) - fid_contact_;
-    if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
-    due_.push_back({p.other, p.pair, true, c, d2, 0.0, 0.0});
-  };
-  if (listed_step_[i] == t) {
-    // The pairs PutOffRestingPairs left due this step, in partner order (no pair falls due
-    // during a step: wakes only grow).
-    const int* slot = listed_.data() + listed_begin_[i];
-    const int n = listed_count_[i];
-    const int n_robots = static_cast<int>(robots.size());
-    for (int k = 0; k < n; ++k) {
-      const int e = slot[k];
-      if (e < n_robots) {
-        robot(robots[static_cast<size_t>(e)]);
+  int m = std::numeric_limits<int>::max();
+  for (const Partner& p : sim_.robot_partners_[i]) {
+    int& w = robot_wake_[static_cast<size_t>(p.pair)];
+    if (w <= t) {
+      const int left = robot_near_at_[static_cast<size_t>(p.pair)] - moves_[i] -
+                       moves_[static_cast<size_t>(p.other)];
+      if (left >= 3) {
+        w = t + (left - 1) / 2;  // at most two moves of the pair remain in this step
+      } else if (left > 0) {
+        // Not near at this turn; perhaps after this robot's move: its partner wakes then.
+        if (left == 1) edge_.push_back(p.other);
       } else {
-        fiducial(fiducials[static_cast<size_t>(e - n_robots)]);
+        ++result_.distance_checks;
+        double u, v;
+        const double d2 = SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)],
+                                                      beta_sq_, inv_beta_sq_, u, v);
+        const double c = std::sqrt(d2) - two_buffer_;
+        if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
+        due_.push_back({p.other, p.pair, false, c, d2, u, v});
       }
     }
-  } else {
-    for (const Partner& p : robots) robot(p);
-    for (const Partner& p : fiducials) fiducial(p);
+    m = std::min(m, w);
   }
+  for (const Partner& p : sim_.fiducial_partners_[i]) {
+    int& w = fiducial_wake_[static_cast<size_t>(p.pair)];
+    if (w <= t) {
+      const int left = fiducial_near_at_[static_cast<size_t>(p.pair)] - moves_[i];
+      if (left >= 1) {
+        w = t + left;  // only this robot's moves count, one a step
+      } else {
+        ++result_.distance_checks;
+        const double d2 =
+            PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i]);
+        const double c = std::sqrt(d2) - fid_contact_;
+        if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
+        due_.push_back({p.other, p.pair, true, c, d2, 0.0, 0.0});
+      }
+    }
+    m = std::min(m, w);
+  }
+  min_wake_[i] = m;  // the due pairs' new wakes (UpdateWakes) are no earlier
   return !due_.empty();
 }
 
@@ -814,7 +741,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
 
 // New wakes: exact clearances for the relevant pairs, a lower bound (one move closer) for the
 // others. A partner must look again when the pair next falls due, or now if this robot moved.
-void Simulator::Coordination::UpdateWakes(size_t i, bool stays, std::uint64_t key, int t) {
+void Simulator::Coordination::UpdateWakes(size_t i, bool stays, int t) {
   const size_t n_rel = relevant_.size();
   for (size_t r = 0; r < n_rel; ++r)
     due_[static_cast<size_t>(relevant_[r])].clearance = clear_best_[r];
@@ -837,11 +764,7 @@ void Simulator::Coordination::UpdateWakes(size_t i, bool stays, std::uint64_t ke
     robot_near_at_[static_cast<size_t>(dp.pair)] = near_at;
     robot_wake_[static_cast<size_t>(dp.pair)] = w;
     const size_t other = static_cast<size_t>(dp.other);
-    if (!stays && sleeping_[other]) {
-      sleeping_[other] = 0;
-      const std::uint64_t other_key = PriorityKey(other);
-      if (other_key > key) queued_[other] = 1;  // its turn is still to come
-    }
+    if (!stays) sleeping_[other] = 0;
   }
 }
 
