@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "absl/strings/str_format.h"
+#include "core/base/cpu.h"
 #include "core/base/status_macros.h"
 #include "core/eval/internal/evaluator.h"
 #include "core/eval/internal/kernels.h"
@@ -14,19 +15,11 @@ namespace {
 // Whether the CPU can run `isa`'s loops, and this build has them.
 bool Available(EvaluatorIsa isa) {
   switch (isa) {
+    // The files are built for x86-64-v4 and ASTROCONV_EVALUATOR_ARCH (x86-64-v3 by default).
     case EvaluatorIsa::kAvx512:
-#if defined(__x86_64__)
-      return internal::Avx512Built() && __builtin_cpu_supports("avx512f");
-#else
-      return false;
-#endif
+      return internal::Avx512Built() && CpuHasX86_64V4();
     case EvaluatorIsa::kAvx2:
-#if defined(__x86_64__)
-      return internal::Avx2Built() && __builtin_cpu_supports("avx2") &&
-             __builtin_cpu_supports("fma");
-#else
-      return false;
-#endif
+      return internal::Avx2Built() && CpuHasX86_64V3();
     case EvaluatorIsa::kPortable:
       return true;
   }

@@ -7,6 +7,7 @@
 #endif
 
 #include "core/base/check.h"
+#include "core/base/cpu.h"
 #include "core/model/internal/mlp_kernels.h"
 
 namespace astroconv {
@@ -100,22 +101,9 @@ bool MlpKernelAvailable(MlpKernel k) {
     // What the files are built for (x86-64-v4, x86-64-v3), as far as both GCC and clang can
     // ask: the compiler may use any of it, not only the loops' instructions.
     case MlpKernel::kAvx512:
-#if defined(__x86_64__)
-      return internal::MlpAvx512Built() && __builtin_cpu_supports("avx512f") &&
-             __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512dq") &&
-             __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512cd") &&
-             MlpKernelAvailable(MlpKernel::kAvx2);
-#else
-      return false;
-#endif
+      return internal::MlpAvx512Built() && CpuHasX86_64V4();
     case MlpKernel::kAvx2:
-#if defined(__x86_64__)
-      return internal::MlpAvx2Built() && __builtin_cpu_supports("avx2") &&
-             __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi") &&
-             __builtin_cpu_supports("bmi2");
-#else
-      return false;
-#endif
+      return internal::MlpAvx2Built() && CpuHasX86_64V3();
     case MlpKernel::kPortable:
       return true;
   }
