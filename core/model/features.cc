@@ -184,9 +184,9 @@ void FeatureBuilder::Raw(int robot, const Vec2* targets, const Parity* parity, d
     const PooledNeighbourhoods& pool = *stack_->pool;
     std::vector<double> row(static_cast<size_t>(pool.dimension()));
     pool.Row(static_cast<size_t>(k), targets, parity, row.data());
-    std::vector<float> in(row.begin(), row.end());
+    std::vector<float> in(row.size()), activations;
     float logit = 0.0f;
-    mlp->Logits(in.data(), 1, &logit);
+    mlp->LogitsOfDoubleRows(BestMlpKernel(), row.data(), 1, in.data(), &logit, activations);
     out[0] = StackedValue(logit);
     return;
   }

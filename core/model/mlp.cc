@@ -11,6 +11,10 @@
 #include "core/model/internal/mlp_kernels.h"
 
 namespace astroconv {
+
+// Rows a chunk of Logits: its activations stay in the first cache levels (64 x 128 floats =
+// 32 KB).
+constexpr size_t kLogitsChunk = 64;
 namespace internal {
 
 namespace {
@@ -135,6 +139,17 @@ void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out) cons
   Logits(kernel, rows, n, out, scratch);
 }
 
+size_t Mlp::ScratchFloats(size_t n) const {
+  const int widest = *std::max_element(sizes.begin() + 1, sizes.end());
+  return 2 * std::min(kLogitsChunk, n) * static_cast<size_t>(widest);
+}
+
+void Mlp::LogitsOfDoubleRows(MlpKernel kernel, const double* rows, size_t n, float* narrowed,
+                             float* out, std::vector<float>& scratch) const {
+  std::copy(rows, rows + n * static_cast<size_t>(inputs()), narrowed);
+  Logits(kernel, narrowed, n, out, scratch);
+}
+
 void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out,
                  std::vector<float>& scratch) const {
   ASTROCONV_CHECK(sizes.size() >= 2 && sizes.back() == 1 && params.size() == ParamCount(sizes));
@@ -142,16 +157,13 @@ void Mlp::Logits(MlpKernel kernel, const float* rows, size_t n, float* out,
   const internal::MlpLayerFn layer = kernel == MlpKernel::kAvx512 ? internal::MlpLayerAvx512
                                      : kernel == MlpKernel::kAvx2 ? internal::MlpLayerAvx2
                                                                   : internal::MlpLayerPortable;
-  // Rows a chunk: its activations stay in the first cache levels (64 x 128 floats = 32 KB).
-  constexpr size_t kChunk = 64;
   const size_t layers = sizes.size() - 1;
-  const int widest = *std::max_element(sizes.begin() + 1, sizes.end());
-  const size_t buffer = std::min(kChunk, n) * static_cast<size_t>(widest);
-  if (scratch.size() < 2 * buffer) scratch.resize(2 * buffer);
+  const size_t need = ScratchFloats(n);
+  if (scratch.size() < need) scratch.resize(need);
   float* const a = scratch.data();
-  float* const b = a + buffer;
-  for (size_t r0 = 0; r0 < n; r0 += kChunk) {
-    const size_t m = std::min(kChunk, n - r0);
+  float* const b = a + need / 2;
+  for (size_t r0 = 0; r0 < n; r0 += kLogitsChunk) {
+    const size_t m = std::min(kLogitsChunk, n - r0);
     const float* in = rows + r0 * static_cast<size_t>(sizes[0]);
     const float* p = params.data();
     for (size_t k = 0; k < layers; ++k) {

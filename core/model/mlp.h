@@ -40,6 +40,12 @@ struct Mlp {
   // server's per-query buffers).
   void Logits(MlpKernel kernel, const float* rows, size_t n, float* out,
               std::vector<float>& scratch) const;
+  // Logits of n rows of doubles (the pooled rows): narrowed to float into `narrowed` (room for
+  // n x inputs()), then as above. The one place the rows are narrowed.
+  void LogitsOfDoubleRows(MlpKernel kernel, const double* rows, size_t n, float* narrowed,
+                          float* out, std::vector<float>& scratch) const;
+  // The activations' floats Logits needs for n rows (a scratch of this size is not grown).
+  size_t ScratchFloats(size_t n) const;
 };
 
 }  // namespace astroconv

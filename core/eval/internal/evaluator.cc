@@ -487,7 +487,7 @@ absl::Status Evaluator::InitStacked() {
   PooledNeighbourhoods::Scratch scratch;
   pool.Prepare(scratch);
   std::vector<double> rows(slots * dim);
-  std::vector<float> inputs(rows.size());
+  std::vector<float> inputs(rows.size()), activations;
   std::vector<Vec2> targets(static_cast<size_t>(robots_));
   std::vector<Parity> parities(static_cast<size_t>(robots_));
   for (int r = 0; r < runs_; ++r) {
@@ -496,18 +496,20 @@ absl::Status Evaluator::InitStacked() {
       parities[static_cast<size_t>(j)] = b.run_parity(r, j);
     }
     pool.RunRows(targets.data(), parities.data(), scratch, rows.data());
-    std::copy(rows.begin(), rows.end(), inputs.begin());
-    mlp.Logits(mlp_kernel_, inputs.data(), slots, &logits[static_cast<size_t>(r) * slots]);
+    mlp.LogitsOfDoubleRows(mlp_kernel_, rows.data(), slots, inputs.data(),
+                           &logits[static_cast<size_t>(r) * slots], activations);
   }
   stacked_models_.resize(static_cast<size_t>(robots_));
   for (int i = 0; i < robots_; ++i) {
     const RobotModel& m = b.model(i);
+    if (m.svm.dimension != 1) {
+      return absl::InternalError(
+          absl::StrFormat("robot %d: a stacked model has %d features, not 1", i, m.svm.dimension));
+    }
     StackedModel& out = stacked_models_[static_cast<size_t>(i)];
-    out.gamma = m.svm.gamma;
-    out.rho = m.svm.rho;
+    out.svm = &m.svm;
     out.min = m.scaling.min[0];
     out.span = m.scaling.max[0] - m.scaling.min[0];
-    out.coef = m.svm.coef;
     const size_t k = static_cast<size_t>(fb.StackedSlot(i));
     for (int run : m.svm.sv_rows) {
       const double v = FeatureBuilder::StackedValue(logits[static_cast<size_t>(run) * slots + k]);
@@ -520,15 +522,7 @@ absl::Status Evaluator::InitStacked() {
 double Evaluator::StackedDecision(int robot, float logit) const {
   const StackedModel& m = stacked_models_[static_cast<size_t>(robot)];
   const double x = MinMaxScale(FeatureBuilder::StackedValue(logit), m.min, m.span);
-  // DecisionValue's arithmetic for one dimension.
-  double sum = 0.0;
-  for (size_t k = 0; k < m.coef.size(); ++k) {
-    const double diff = x - m.sv[k];
-    double dist2 = 0.0;
-    dist2 += diff * diff;
-    sum += m.coef[k] * std::exp(-m.gamma * dist2);
-  }
-  return sum - m.rho;
+  return DecisionValue(*m.svm, m.sv.data(), &x);
 }
 
 struct Evaluator::StackedJob {
@@ -567,11 +561,9 @@ void Evaluator::StackedStep(const StackedJob& job, int part) const {
   const size_t f = static_cast<size_t>(first), n = static_cast<size_t>(last - first);
   pool.RowsPart(job.targets, job.parity, first, last, ws.stacked_scratch,
                 &ws.stacked_rows[f * dim]);
-  std::copy(ws.stacked_rows.begin() + static_cast<long>(f * dim),
-            ws.stacked_rows.begin() + static_cast<long>((f + n) * dim),
-            ws.stacked_inputs.begin() + static_cast<long>(f * dim));
-  fb.stacked_mlp()->Logits(mlp_kernel_, &ws.stacked_inputs[f * dim], n, &ws.stacked_logits[f],
-                           ws.stacked_mlp[static_cast<size_t>(part)]);
+  fb.stacked_mlp()->LogitsOfDoubleRows(mlp_kernel_, &ws.stacked_rows[f * dim], n,
+                                       &ws.stacked_inputs[f * dim], &ws.stacked_logits[f],
+                                       ws.stacked_mlp[static_cast<size_t>(part)]);
   for (size_t k = f; k < f + n; ++k) {
     const int robot = pool.robots()[k];
     job.out[robot] = StackedDecision(robot, ws.stacked_logits[k]);
@@ -638,10 +630,9 @@ void Evaluator::EvaluateStackedVariants(const Vec2* reference_targets,
       pool.Row(k, t, p, ws.stacked_scratch, &ws.stacked_rows[r * dim]);
     }
     if (n == 0) continue;
-    std::copy(ws.stacked_rows.begin(), ws.stacked_rows.begin() + static_cast<long>(n * dim),
-              ws.stacked_inputs.begin());
-    fb.stacked_mlp()->Logits(mlp_kernel_, ws.stacked_inputs.data(), n, ws.stacked_logits.data(),
-                             ws.stacked_mlp[0]);
+    fb.stacked_mlp()->LogitsOfDoubleRows(mlp_kernel_, ws.stacked_rows.data(), n,
+                                         ws.stacked_inputs.data(), ws.stacked_logits.data(),
+                                         ws.stacked_mlp[0]);
     for (size_t r = 0; r < n; ++r) {
       const int robot = pool.robots()[static_cast<size_t>(ws.stacked_slots[r])];
       out[o + static_cast<size_t>(robot)] = StackedDecision(robot, ws.stacked_logits[r]);
@@ -660,13 +651,10 @@ std::unique_ptr<WorkspaceBuffers> Evaluator::NewWorkspace(int max_batch) const {
     ws->stacked_rows.assign(slots * static_cast<size_t>(pool.dimension()), 0.0);
     ws->stacked_inputs.assign(ws->stacked_rows.size(), 0.0f);
     ws->stacked_logits.assign(slots, 0.0f);
-    // Each thread's activations, sized by a first pass over the whole rows (no allocation per
-    // query after).
-    ws->stacked_mlp.resize(static_cast<size_t>(ws->max_threads));
-    for (std::vector<float>& a : ws->stacked_mlp) {
-      bundle_->features().stacked_mlp()->Logits(mlp_kernel_, ws->stacked_inputs.data(), slots,
-                                                ws->stacked_logits.data(), a);
-    }
+    // Each thread's activations, for as many rows as a query has (no allocation per query).
+    ws->stacked_mlp.assign(
+        static_cast<size_t>(ws->max_threads),
+        std::vector<float>(bundle_->features().stacked_mlp()->ScratchFloats(slots)));
     ws->stacked_slots.assign(slots, 0);
     ws->stacked_mark.assign(slots, 0);
     return ws;

@@ -15,6 +15,7 @@
 #include "core/eval/internal/kernels.h"
 #include "core/model/model_bundle.h"
 #include "core/model/pooled_rows.h"
+#include "core/model/svm.h"
 #include "core/plane/geometry.h"
 #include "core/plane/robot.h"
 
@@ -198,10 +199,9 @@ class Evaluator {
   // DecisionValue's order: the same bits as ModelBundle::Decision. The block layout above is not
   // built for it.
   struct StackedModel {
-    double gamma = 0.0, rho = 0.0;
+    const RbfSvm* svm = nullptr;   // the bundle's (gamma, rho, coefficients)
     double min = 0.0, span = 0.0;  // the feature's scaling
     std::vector<double> sv;        // the support vectors' served features
-    std::vector<double> coef;
   };
   absl::Status InitStacked();
   // Model i's decision value for its logit.
