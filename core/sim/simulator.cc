@@ -194,6 +194,11 @@ class Simulator::Coordination {
                                              inv_beta_sq_);
   }
   double Contact(const DuePair& dp) const { return dp.fiducial ? fid_contact_ : two_buffer_; }
+  // The repulsion of a pair at clearance c < range_ (SimulatorParams: gain (range / c - 1)^2).
+  double Repulsion(double c) const {
+    const double x = range_ / c - 1.0;
+    return gain_ * x * x;
+  }
   // Robot i within one step of its (unrounded) target pose on both joints: converged.
   bool WithinTolerance(size_t i) const;
   int CountCollisions() const;
@@ -633,8 +638,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
     for (size_t r = 0; r < n_rel; ++r) {
       const double c = due_[static_cast<size_t>(relevant_[r])].clearance + most;
       if (c < range_) {
-        const double x = range_ / c - 1.0;
-        repulsion_floor += gain_ * x * x;
+        repulsion_floor += Repulsion(c);
       }
     }
   }
@@ -671,8 +675,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
             c = std::min(c, Norm(pnt - qnt) - two_buffer_ + kMarginMm);
           }
           if (c < range_) {
-            const double x = range_ / c - 1.0;
-            lower += gain_ * x * x;
+            lower += Repulsion(c);
           }
         }
         if (lower > best_bar) continue;
@@ -698,8 +701,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
         const double c = std::sqrt(d2) - contact;
         clear_now_[r] = c;
         if (c < range_) {
-          const double x = range_ / c - 1.0;
-          u += gain_ * x * x;
+          u += Repulsion(c);
           if (prune && u > best_u) {
             ok = false;  // cannot win: the rest only adds
             break;
