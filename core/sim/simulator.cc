@@ -224,8 +224,13 @@ class Simulator::Coordination {
   // move that makes a pair near is made by a robot looking at it, which wakes its partner: a
   // robot at rest sleeps until a partner's move may matter to it, however long. A pair whose
   // robots rest (both on their targets) is put off by its looks and costs no decision. A
-  // fiducial pair counts only its robot's moves and wakes nobody.
+  // fiducial pair counts only its robot's moves, one a step, and wakes nobody: looked at with
+  // `left` >= 1 to go, t + left; after a decision, t + left + 1 (its robot looks again at the
+  // next step at the earliest), or t while it may be near.
   static int WakeAfterDecision(int t, int left) { return t + left / 2; }
+  static int WakeAfterLook(int t, int left) { return t + (left - 1) / 2; }  // left >= 3
+  static int FiducialWakeAfterDecision(int t, int left) { return left == 0 ? t : t + left + 1; }
+  static int FiducialWakeAfterLook(int t, int left) { return t + left; }  // left >= 1
   int PairMoves(size_t i, const DuePair& dp) const {
     return dp.fiducial ? moves_[i] : moves_[i] + moves_[static_cast<size_t>(dp.other)];
   }
@@ -253,7 +258,7 @@ class Simulator::Coordination {
   // be near, edge_ with those that its move may make near, and puts off those that no move of
   // this step can; min_wake_ gets the least wake left. False when none may be near.
   bool CollectDuePairs(size_t i, int t);
-  // Wakes the sleeping partners of edge_ (pairs that robot i's move just made possibly near).
+  // Wakes the partners in edge_ (their pairs may be near after the deciding robot's move).
   void WakeEdgePartners();
   // Among the moves in order of attraction, the first of least potential that collides with
   // nothing; clear_best_ gets its clearances to the relevant pairs.
@@ -541,7 +546,7 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
       const int left = robot_near_at_[static_cast<size_t>(p.pair)] - moves_[i] -
                        moves_[static_cast<size_t>(p.other)];
       if (left >= 3) {
-        w = t + (left - 1) / 2;  // at most two moves of the pair remain in this step
+        w = WakeAfterLook(t, left);  // at most two moves of the pair remain in this step
       } else if (left > 0) {
         // Not near at this turn; perhaps after this robot's move: its partner wakes then.
         if (left == 1) edge_.push_back(p.other);
@@ -562,7 +567,7 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
     if (w <= t) {
       const int left = fiducial_near_at_[static_cast<size_t>(p.pair)] - moves_[i];
       if (left >= 1) {
-        w = t + left;  // only this robot's moves count, one a step
+        w = FiducialWakeAfterLook(t, left);
       } else {
         ++result_.distance_checks;
         const double d2 =
@@ -757,9 +762,8 @@ void Simulator::Coordination::UpdateWakes(size_t i, bool stays, int t) {
     const int left = MovesUntilNear(dp.clearance);
     const int near_at = PairMoves(i, dp) + left;
     if (dp.fiducial) {
-      // Only this robot's moves count, and it is not looked at again before the next step.
       fiducial_near_at_[static_cast<size_t>(dp.pair)] = near_at;
-      fiducial_wake_[static_cast<size_t>(dp.pair)] = left == 0 ? t : t + left + 1;
+      fiducial_wake_[static_cast<size_t>(dp.pair)] = FiducialWakeAfterDecision(t, left);
       continue;
     }
     const int w = WakeAfterDecision(t, left);
