@@ -185,13 +185,25 @@ class Simulator::Coordination {
     const Vec2 joint{base_[i].x + l1_ * sim_.cos_[ia], base_[i].y + l1_ * sim_.sin_[ia]};
     return Segment{joint, {joint.x + l2_ * sim_.cos_[iab], joint.y + l2_ * sim_.sin_[iab]}};
   }
-  // The squared distance of beta arm `s` to a due pair's partner (its beta arm, or the
-  // fiducial), and the distance below which the pair collides.
-  double PartnerDistanceSq(const Segment& s, const DuePair& dp) const {
-    return dp.fiducial
-               ? PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position, s)
-               : SegmentDistanceSqSameLength(s, seg_[static_cast<size_t>(dp.other)], beta_sq_,
-                                             inv_beta_sq_);
+  // The squared distance of robot i's beta arm `si` to robot j's `sj`, computed with the lower
+  // id's arm first, so that the same two poses give the same bits whichever robot measures them
+  // (and a measurement can be kept for the partner); u and v: the closest points' parameters on
+  // si and sj.
+  double ArmDistanceSq(size_t i, const Segment& si, size_t j, const Segment& sj, double& u,
+                       double& v) const {
+    return i < j ? SegmentDistanceSqSameLength(si, sj, beta_sq_, inv_beta_sq_, u, v)
+                 : SegmentDistanceSqSameLength(sj, si, beta_sq_, inv_beta_sq_, v, u);
+  }
+  // The squared distance of robot i's beta arm `s` to a due pair's partner (its beta arm, or the
+  // fiducial); u and v as above (0 for a fiducial).
+  double PartnerDistanceSq(size_t i, const Segment& s, const DuePair& dp, double& u,
+                           double& v) const {
+    if (dp.fiducial) {
+      u = v = 0.0;
+      return PointSegmentDistanceSq(fiducials_[static_cast<size_t>(dp.other)].position, s);
+    }
+    const size_t o = static_cast<size_t>(dp.other);
+    return ArmDistanceSq(i, s, o, seg_[o], u, v);
   }
   double Contact(const DuePair& dp) const { return dp.fiducial ? fid_contact_ : two_buffer_; }
   // The repulsion of a pair at clearance c < range_ (SimulatorParams: gain (range / c - 1)^2).
@@ -302,8 +314,22 @@ class Simulator::Coordination {
   // move may matter to it: until then it would choose to stay again, so it need not be looked
   // at. (Typical of blocked and arrived robots; the outcome is the same without this shortcut.)
   std::vector<char> sleeping_;
-  const char sleep_;  // 0 with measure_everything
-  std::vector<double> clear_now_, clear_best_;
+  const char shortcuts_;  // 0 with measure_everything: no robot sleeps, nothing is kept
+  // A relevant pair's measurement for one candidate: clearance (NaN: not measured), squared
+  // distance and closest points.
+  struct Measured {
+    double c, d2, u, v;
+  };
+  std::vector<Measured> clear_now_, clear_best_;
+  // Per robot pair, its last measurement and the two robots' move counts then (lower id
+  // first): while neither has moved since, it is the pair's distance now.
+  struct ArmMeasure {
+    int moves_lo = -1, moves_hi = -1;
+    double d2 = 0.0, u_lo = 0.0, u_hi = 0.0;
+  };
+  std::vector<ArmMeasure> measured_;
+  // Keeps robot i's measurement of its pair with `other` at their current poses (u on i's arm).
+  void KeepMeasure(size_t i, int other, int pair, double d2, double u, double v);
   std::vector<DuePair> due_;
   std::vector<int> relevant_;
   std::vector<GridPose> poses_;
@@ -355,7 +381,8 @@ Simulator::Coordination::Coordination(const Simulator& sim, const Assignment& as
       min_wake_(nz_, 0),
       order_(nz_),
       sleeping_(nz_, 0),
-      sleep_(params_.measure_everything ? 0 : 1) {}
+      shortcuts_(params_.measure_everything ? 0 : 1),
+      measured_(static_cast<size_t>(sim.robot_pairs_)) {}
 
 absl::Status Simulator::Coordination::SetTargets() {
   for (size_t i = 0; i < nz_; ++i) {
@@ -509,7 +536,7 @@ void Simulator::Coordination::Decide(size_t i, int t) {
       MoveStraight(i, t);
       WakeEdgePartners();
     } else {
-      sleeping_[i] = sleep_;  // on its target with nothing near: it stays until a partner moves
+      sleeping_[i] = shortcuts_;  // on its target with nothing near: it stays until a partner moves
     }
     return;
   }
@@ -522,7 +549,7 @@ void Simulator::Coordination::Decide(size_t i, int t) {
     WakeEdgePartners();
   }
   UpdateWakes(i, stays, t);
-  if (stays) sleeping_[i] = sleep_;
+  if (stays) sleeping_[i] = shortcuts_;
 }
 
 void Simulator::Coordination::WakeEdgePartners() {
@@ -551,10 +578,19 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
         // Not near at this turn; perhaps after this robot's move: its partner wakes then.
         if (left == 1) edge_.push_back(p.other);
       } else {
-        ++result_.distance_checks;
-        double u, v;
-        const double d2 = SegmentDistanceSqSameLength(seg_[i], seg_[static_cast<size_t>(p.other)],
-                                                      beta_sq_, inv_beta_sq_, u, v);
+        const size_t o = static_cast<size_t>(p.other);
+        const ArmMeasure& am = measured_[static_cast<size_t>(p.pair)];
+        double d2, u, v;
+        if (am.moves_lo == moves_[std::min(i, o)] && am.moves_hi == moves_[std::max(i, o)] &&
+            shortcuts_) {
+          d2 = am.d2;  // neither robot has moved since the pair was measured
+          u = i < o ? am.u_lo : am.u_hi;
+          v = i < o ? am.u_hi : am.u_lo;
+        } else {
+          ++result_.distance_checks;
+          d2 = ArmDistanceSq(i, seg_[i], o, seg_[o], u, v);
+          KeepMeasure(i, p.other, p.pair, d2, u, v);
+        }
         const double c = std::sqrt(d2) - two_buffer_;
         if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
         due_.push_back({p.other, p.pair, false, c, d2, u, v});
@@ -692,19 +728,26 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
       for (size_t r = 0; r < n_rel; ++r) {
         const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
         if (prune && k != 0 && dp.clearance - motion >= range_) {
-          clear_now_[r] = std::numeric_limits<double>::quiet_NaN();  // measured if it wins
+          clear_now_[r].c = std::numeric_limits<double>::quiet_NaN();  // measured if it wins
           unmeasured = true;
           continue;
         }
-        if (k != 0) ++result_.distance_checks;
-        const double d2 = k == 0 ? dp.d2 : PartnerDistanceSq(s, dp);
+        double d2, pu, pv;
+        if (k == 0) {
+          d2 = dp.d2;
+          pu = dp.u;
+          pv = dp.v;
+        } else {
+          ++result_.distance_checks;
+          d2 = PartnerDistanceSq(i, s, dp, pu, pv);
+        }
         const double contact = Contact(dp);
         if (d2 <= contact * contact) {
           ok = false;
           break;
         }
         const double c = std::sqrt(d2) - contact;
-        clear_now_[r] = c;
+        clear_now_[r] = {c, d2, pu, pv};
         if (c < range_) {
           u += Repulsion(c);
           if (prune && u > best_u) {
@@ -729,10 +772,12 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
   if (best_index >= 0 && best_has_unmeasured) {
     // The winner's clearances to the pairs it did not need, for the wakes.
     for (size_t r = 0; r < n_rel; ++r) {
-      if (!std::isnan(clear_best_[r])) continue;
+      if (!std::isnan(clear_best_[r].c)) continue;
       const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
       ++result_.distance_checks;
-      clear_best_[r] = std::sqrt(PartnerDistanceSq(best_seg, dp)) - Contact(dp);
+      double pu, pv;
+      const double d2 = PartnerDistanceSq(i, best_seg, dp, pu, pv);
+      clear_best_[r] = {std::sqrt(d2) - Contact(dp), d2, pu, pv};
     }
   }
   if (best_index < 0) {
@@ -741,17 +786,36 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
     best_a = a_[i];
     best_b = b_[i];
     best_seg = seg_[i];
-    for (size_t r = 0; r < n_rel; ++r)
-      clear_best_[r] = due_[static_cast<size_t>(relevant_[r])].clearance;
+    for (size_t r = 0; r < n_rel; ++r) {
+      const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+      clear_best_[r] = {dp.clearance, dp.d2, dp.u, dp.v};
+    }
   }
+}
+
+void Simulator::Coordination::KeepMeasure(size_t i, int other, int pair, double d2, double u,
+                                          double v) {
+  const size_t o = static_cast<size_t>(other);
+  ArmMeasure& am = measured_[static_cast<size_t>(pair)];
+  am.moves_lo = moves_[std::min(i, o)];
+  am.moves_hi = moves_[std::max(i, o)];
+  am.d2 = d2;
+  am.u_lo = i < o ? u : v;
+  am.u_hi = i < o ? v : u;
 }
 
 // New wakes: exact clearances for the relevant pairs, a lower bound (one move closer) for the
 // others. A partner must look again when the pair next falls due, or now if this robot moved.
 void Simulator::Coordination::UpdateWakes(size_t i, bool stays, int t) {
   const size_t n_rel = relevant_.size();
-  for (size_t r = 0; r < n_rel; ++r)
-    due_[static_cast<size_t>(relevant_[r])].clearance = clear_best_[r];
+  for (size_t r = 0; r < n_rel; ++r) {
+    DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+    dp.clearance = clear_best_[r].c;
+    // After a move, the winner's distances are the pair's distances now (kept at the
+    // decision's measurement when it stays).
+    if (!stays && !dp.fiducial)
+      KeepMeasure(i, dp.other, dp.pair, clear_best_[r].d2, clear_best_[r].u, clear_best_[r].v);
+  }
   for (size_t k = 0, r = 0; k < due_.size(); ++k) {
     DuePair& dp = due_[k];
     if (r < n_rel && relevant_[r] == static_cast<int>(k)) {
