@@ -1,6 +1,7 @@
 #include "core/sim/simulator.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -24,6 +25,46 @@ constexpr Move kMoves[9] = {{0, 0}, {-1, -1}, {-1, 0}, {-1, 1}, {0, -1},
                             {0, 1}, {1, -1},  {1, 0},  {1, 1}};
 
 int Sign(int v) { return (v > 0) - (v < 0); }
+
+// The nine moves in order of attraction (steps left to the target, then kMoves order), for each
+// way the target can lie: in alpha at the robot's angle (either move adds a step), one way or
+// the other, or exactly opposite (either move saves one); in beta at it, above or below. delta:
+// the move's change of the steps left.
+struct MoveOrder {
+  int k[9];
+  int delta[9];
+};
+constexpr int kAlphaAt = 0, kAlphaUp = 1, kAlphaDown = 2, kAlphaOpposite = 3;
+constexpr int kBetaAt = 0, kBetaUp = 1, kBetaDown = 2;
+constexpr std::array<MoveOrder, 12> MakeMoveOrders() {
+  std::array<MoveOrder, 12> orders{};
+  for (int as = 0; as < 4; ++as) {
+    for (int bs = 0; bs < 3; ++bs) {
+      int d[9] = {};
+      for (int k = 0; k < 9; ++k) {
+        const int da = kMoves[k].da, db = kMoves[k].db;
+        if (da != 0) {
+          d[k] += as == kAlphaAt         ? 1
+                  : as == kAlphaOpposite ? -1
+                                         : (da == (as == kAlphaUp ? 1 : -1) ? -1 : 1);
+        }
+        if (db != 0) d[k] += bs == kBetaAt ? 1 : (db == (bs == kBetaUp ? 1 : -1) ? -1 : 1);
+      }
+      MoveOrder& o = orders[static_cast<size_t>(as * 3 + bs)];
+      int n = 0;
+      for (int delta = -2; delta <= 2; ++delta) {
+        for (int k = 0; k < 9; ++k) {
+          if (d[k] != delta) continue;
+          o.k[n] = k;
+          o.delta[n] = delta;
+          ++n;
+        }
+      }
+    }
+  }
+  return orders;
+}
+constexpr std::array<MoveOrder, 12> kMoveOrders = MakeMoveOrders();
 
 }  // namespace
 
@@ -289,8 +330,12 @@ class Simulator::Coordination {
       fid_contact_, vmax_, beta_sq_, inv_beta_sq_;
   // A margin on the pairs' move budgets, far above the distances' rounding.
   static constexpr double kNearMarginMm = 1e-7;
+  // The margin of the candidates' bounds, far above the distances' rounding too.
+  static constexpr double kMarginMm = 1e-7;
   // The most one alpha step, and one beta step, moves any point of a beta arm (vmax_ is both).
   const double alpha_motion_, beta_motion_;
+  // Per move of kMoves, the most it moves any point of the beta arm, plus kMarginMm.
+  std::array<double, 9> motion_;
 
   // Per-robot state, in grid steps.
   std::vector<int> a_, b_, ta_, tb_, bmin_, bmax_;
@@ -382,7 +427,12 @@ Simulator::Coordination::Coordination(const Simulator& sim, const Assignment& as
       order_(nz_),
       sleeping_(nz_, 0),
       shortcuts_(params_.measure_everything ? 0 : 1),
-      measured_(static_cast<size_t>(sim.robot_pairs_)) {}
+      measured_(static_cast<size_t>(sim.robot_pairs_)) {
+  for (size_t k = 0; k < 9; ++k) {
+    motion_[k] =
+        std::abs(kMoves[k].da) * alpha_motion_ + std::abs(kMoves[k].db) * beta_motion_ + kMarginMm;
+  }
+}
 
 absl::Status Simulator::Coordination::SetTargets() {
   for (size_t i = 0; i < nz_; ++i) {
@@ -632,27 +682,15 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
     }
     return;
   }
-  // Candidates in order of attraction, ties in kMoves order (stay first): bucketed by steps
-  // left, which differ by at most 2 from the current distance.
-  int alpha_to[3], alpha_left[3], beta_left[3];
-  for (int d = -1; d <= 1; ++d) {
-    int na = a_[i] + d;
-    if (na < 0) na += turn_;
-    if (na >= turn_) na -= turn_;
-    alpha_to[d + 1] = na;
-    alpha_left[d + 1] = sim_.grid_.AlphaDistance(na, ta_[i]);
-    beta_left[d + 1] = std::abs(b_[i] + d - tb_[i]);
-  }
-  int bucket_size[5] = {0, 0, 0, 0, 0};
-  int bucket[5][9];
-  const int base_left = dist_[i] - 2;
-  for (int k = 0; k < 9; ++k) {
-    const int nb = b_[i] + kMoves[k].db;
-    if (nb < bmin_[i] || nb > bmax_[i]) continue;
-    const int left = alpha_left[kMoves[k].da + 1] + beta_left[kMoves[k].db + 1];
-    const int q = left - base_left;
-    bucket[q][bucket_size[q]++] = k;
-  }
+  // Candidates in order of attraction, ties in kMoves order (stay first).
+  int diff = ta_[i] - a_[i];
+  if (diff < 0) diff += turn_;
+  const int alpha_way = diff == 0           ? kAlphaAt
+                        : diff == turn_ / 2 ? kAlphaOpposite
+                        : diff < turn_ / 2  ? kAlphaUp
+                                            : kAlphaDown;
+  const int beta_way = tb_[i] == b_[i] ? kBetaAt : tb_[i] > b_[i] ? kBetaUp : kBetaDown;
+  const MoveOrder& order = kMoveOrders[static_cast<size_t>(alpha_way * 3 + beta_way)];
   const double weight = (best_[i] == 0 ? arrived_factor_ : 1.0) * att_per_step_;
   clear_now_.resize(n_rel);
   // The work saved below gives the decision, and the winner's clearances, bit for bit as if every
@@ -668,7 +706,6 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
   //   dropped before its remaining pairs are measured, and one whose potential must exceed the
   //   best (its attraction plus the repulsion of every pair at its current clearance plus the
   //   motion bound) is not measured at all.
-  constexpr double kMarginMm = 1e-7;
   const bool prune = !params_.measure_everything;
   // The least repulsion any candidate can have: every clearance at its current value plus the
   // largest motion of one move. A candidate whose attraction plus this exceeds the best cannot
@@ -687,86 +724,86 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
   double best_bar = best_u;  // best_u plus the tolerance of the bounds below
   int best_index = -1;
   bool best_has_unmeasured = false;
-  bool done = false;
-  for (int q = 0; q < 5 && !done; ++q) {
-    const double att = weight * (base_left + q);
-    for (int m = 0; m < bucket_size[q]; ++m) {
-      const int k = bucket[q][m];
-      if (att > best_u || (att == best_u && k > best_index) || att + repulsion_floor > best_bar) {
-        done = true;  // repulsion only adds: no later candidate can win
-        break;
-      }
-      const int na = alpha_to[kMoves[k].da + 1];
-      const int nb = b_[i] + kMoves[k].db;
-      const Segment s = k == 0 ? seg_[i] : ArmSegment(i, na, nb);
-      const double motion = std::abs(kMoves[k].da) * alpha_motion_ +
-                            std::abs(kMoves[k].db) * beta_motion_ + kMarginMm;
-      if (prune && best_index >= 0 && k != 0) {
-        // Every clearance is at most its current value plus the motion, and at most the
-        // distance of the points that were closest, moved: repulsion at least this much. A
-        // candidate that must lose is not measured.
-        double lower = att;
-        for (size_t r = 0; r < n_rel; ++r) {
-          const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
-          double c = dp.clearance + motion;
-          if (!dp.fiducial && c < range_) {
-            // Closer still: the distance between the points that were closest, moved.
-            const Segment& o = seg_[static_cast<size_t>(dp.other)];
-            const Vec2 pnt = s.a + dp.u * (s.b - s.a), qnt = o.a + dp.v * (o.b - o.a);
-            c = std::min(c, Norm(pnt - qnt) - two_buffer_ + kMarginMm);
-          }
-          if (c < range_) {
-            lower += Repulsion(c);
-          }
-        }
-        if (lower > best_bar) continue;
-      }
-      double u = att;
-      bool ok = true;
-      bool unmeasured = false;
-      ++result_.candidates;
+  for (int m = 0; m < 9; ++m) {
+    const int k = order.k[m];
+    const int nb = b_[i] + kMoves[k].db;
+    if (nb < bmin_[i] || nb > bmax_[i]) continue;
+    int na = a_[i] + kMoves[k].da;
+    if (na < 0) na += turn_;
+    if (na >= turn_) na -= turn_;
+    // Without the shortcuts, from the pose itself (which checks the table), and every candidate.
+    const double att = weight * (prune ? dist_[i] + order.delta[m] : Distance(i, na, nb));
+    if (prune &&
+        (att > best_u || (att == best_u && k > best_index) || att + repulsion_floor > best_bar)) {
+      break;  // repulsion only adds: no later candidate can win
+    }
+    const Segment s = k == 0 ? seg_[i] : ArmSegment(i, na, nb);
+    const double motion = motion_[static_cast<size_t>(k)];
+    if (prune && best_index >= 0 && k != 0) {
+      // Every clearance is at most its current value plus the motion, and at most the
+      // distance of the points that were closest, moved: repulsion at least this much. A
+      // candidate that must lose is not measured.
+      double lower = att;
       for (size_t r = 0; r < n_rel; ++r) {
         const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
-        if (prune && k != 0 && dp.clearance - motion >= range_) {
-          clear_now_[r].c = std::numeric_limits<double>::quiet_NaN();  // measured if it wins
-          unmeasured = true;
-          continue;
+        double c = dp.clearance + motion;
+        if (!dp.fiducial && c < range_) {
+          // Closer still: the distance between the points that were closest, moved.
+          const Segment& o = seg_[static_cast<size_t>(dp.other)];
+          const Vec2 pnt = s.a + dp.u * (s.b - s.a), qnt = o.a + dp.v * (o.b - o.a);
+          c = std::min(c, Norm(pnt - qnt) - two_buffer_ + kMarginMm);
         }
-        double d2, pu, pv;
-        if (k == 0) {
-          d2 = dp.d2;
-          pu = dp.u;
-          pv = dp.v;
-        } else {
-          ++result_.distance_checks;
-          d2 = PartnerDistanceSq(i, s, dp, pu, pv);
+        if (c < range_) {
+          lower += Repulsion(c);
         }
-        const double contact = Contact(dp);
-        if (d2 <= contact * contact) {
-          ok = false;
+      }
+      if (lower > best_bar) continue;
+    }
+    double u = att;
+    bool ok = true;
+    bool unmeasured = false;
+    ++result_.candidates;
+    for (size_t r = 0; r < n_rel; ++r) {
+      const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+      if (prune && k != 0 && dp.clearance - motion >= range_) {
+        clear_now_[r].c = std::numeric_limits<double>::quiet_NaN();  // measured if it wins
+        unmeasured = true;
+        continue;
+      }
+      double d2, pu, pv;
+      if (k == 0) {
+        d2 = dp.d2;
+        pu = dp.u;
+        pv = dp.v;
+      } else {
+        ++result_.distance_checks;
+        d2 = PartnerDistanceSq(i, s, dp, pu, pv);
+      }
+      const double contact = Contact(dp);
+      if (d2 <= contact * contact) {
+        ok = false;
+        break;
+      }
+      const double c = std::sqrt(d2) - contact;
+      clear_now_[r] = {c, d2, pu, pv};
+      if (c < range_) {
+        u += Repulsion(c);
+        if (prune && u > best_u) {
+          ok = false;  // cannot win: the rest only adds
           break;
         }
-        const double c = std::sqrt(d2) - contact;
-        clear_now_[r] = {c, d2, pu, pv};
-        if (c < range_) {
-          u += Repulsion(c);
-          if (prune && u > best_u) {
-            ok = false;  // cannot win: the rest only adds
-            break;
-          }
-        }
       }
-      if (ok && (u < best_u || (u == best_u && k < best_index))) {
-        best_u = u;
-        best_bar = u + 1e-12 * (1.0 + std::abs(u));
-        best_index = k;
-        best_a = na;
-        best_b = nb;
-        best_seg = s;
-        best_has_unmeasured = unmeasured;
-        clear_best_.swap(clear_now_);
-        clear_now_.resize(n_rel);
-      }
+    }
+    if (ok && (u < best_u || (u == best_u && k < best_index))) {
+      best_u = u;
+      best_bar = u + 1e-12 * (1.0 + std::abs(u));
+      best_index = k;
+      best_a = na;
+      best_b = nb;
+      best_seg = s;
+      best_has_unmeasured = unmeasured;
+      clear_best_.swap(clear_now_);
+      clear_now_.resize(n_rel);
     }
   }
   if (best_index >= 0 && best_has_unmeasured) {

@@ -46,10 +46,10 @@ struct SimulatorParams {
   // final configuration is always checked.
   bool verify_every_step = false;
   // The planner without its shortcuts (docs/SIMULATOR.md, "Doing only the checks that can
-  // matter"): every robot decides at every step, measuring every pair within reach for every
-  // candidate move; no pair is put off, no robot sleeps and no measurement is kept for the
-  // partner. The same outcome, far more work. For the tests that prove the shortcuts change
-  // nothing; not part of a dataset's parameters.
+  // matter"): every robot decides at every step, weighing all nine moves (their attraction from
+  // their poses) against every pair within reach; no pair is put off, no robot sleeps and no
+  // measurement is kept for the partner. The same outcome, far more work. For the tests that prove
+  // the shortcuts change nothing; not part of a dataset's parameters.
   bool measure_everything = false;
 
   double step_deg() const { return 360.0 / steps_per_turn; }
