@@ -307,8 +307,8 @@ class Simulator::Coordination {
   // Robot i's decision at step t: its due pairs, its move, the pairs' new wakes, and sleep when
   // it stays.
   void Decide(size_t i, int t);
-  // Looks at robot i's pairs whose wake has come: fills due_ and relevant_ with those that may
-  // be near, edge_ with those that its move may make near, and puts off those that no move of
+  // Looks at robot i's pairs whose wake has come: fills relevant_ and others_ with those that
+  // may be near, edge_ with those that its move may make near, and puts off those that no move of
   // this step can; min_wake_ gets the least wake left. False when none may be near.
   bool CollectDuePairs(size_t i, int t);
   // Wakes the partners in edge_ (their pairs may be near after the deciding robot's move).
@@ -316,7 +316,12 @@ class Simulator::Coordination {
   // Among the moves in order of attraction, the first of least potential that collides with
   // nothing; clear_best_ gets its clearances to the relevant pairs.
   void ChooseLeastPotentialMove(size_t i, int& best_a, int& best_b, Segment& best_seg);
+  // The same, compiled apart for the commonest case of one relevant pair (kOne).
+  template <bool kOne>
+  void ChooseAmongCandidates(size_t i, int& best_a, int& best_b, Segment& best_seg);
   void UpdateWakes(size_t i, bool stays, int t);
+  // One due pair's new budget and wake, from its clearance (exact, or a lower bound).
+  void SetWakes(size_t i, const DuePair& dp, bool stays, int t);
   RunResult Finish(int steps);
 
   const Simulator& sim_;
@@ -375,8 +380,9 @@ class Simulator::Coordination {
   std::vector<ArmMeasure> measured_;
   // Keeps robot i's measurement of its pair with `other` at their current poses (u on i's arm).
   void KeepMeasure(size_t i, int other, int pair, double d2, double u, double v);
-  std::vector<DuePair> due_;
-  std::vector<int> relevant_;
+  // The due pairs that may be near: those within one move of the repulsion range ("relevant",
+  // in the partners' order, which the potentials' sums follow) and the others.
+  std::vector<DuePair> relevant_, others_;
   std::vector<GridPose> poses_;
   RunResult result_;
 };
@@ -613,8 +619,8 @@ void Simulator::Coordination::WakeEdgePartners() {
 // range plus one move cannot matter to any candidate move: only the others ("relevant") are
 // checked for each candidate.
 bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
-  due_.clear();
   relevant_.clear();
+  others_.clear();
   edge_.clear();
   int m = std::numeric_limits<int>::max();
   for (const Partner& p : sim_.robot_partners_[i]) {
@@ -642,8 +648,8 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
           KeepMeasure(i, p.other, p.pair, d2, u, v);
         }
         const double c = std::sqrt(d2) - two_buffer_;
-        if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
-        due_.push_back({p.other, p.pair, false, c, d2, u, v});
+        (c - vmax_ <= range_ ? relevant_ : others_)
+            .push_back({p.other, p.pair, false, c, d2, u, v});
       }
     }
     m = std::min(m, w);
@@ -659,20 +665,21 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
         const double d2 =
             PointSegmentDistanceSq(fiducials_[static_cast<size_t>(p.other)].position, seg_[i]);
         const double c = std::sqrt(d2) - fid_contact_;
-        if (c - vmax_ <= range_) relevant_.push_back(static_cast<int>(due_.size()));
-        due_.push_back({p.other, p.pair, true, c, d2, 0.0, 0.0});
+        (c - vmax_ <= range_ ? relevant_ : others_)
+            .push_back({p.other, p.pair, true, c, d2, 0.0, 0.0});
       }
     }
     m = std::min(m, w);
   }
   min_wake_[i] = m;  // the due pairs' new wakes (UpdateWakes) are no earlier
-  return !due_.empty();
+  return !relevant_.empty() || !others_.empty();
 }
 
 void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, int& best_b,
                                                        Segment& best_seg) {
   const size_t n_rel = relevant_.size();
   clear_best_.resize(n_rel);
+  clear_now_.resize(n_rel);
   if (n_rel == 0) {
     if (dist_[i] != 0) {
       const GridPose g = StepTowardTarget(i);
@@ -682,6 +689,17 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
     }
     return;
   }
+  if (n_rel == 1) {
+    ChooseAmongCandidates<true>(i, best_a, best_b, best_seg);
+  } else {
+    ChooseAmongCandidates<false>(i, best_a, best_b, best_seg);
+  }
+}
+
+template <bool kOne>
+void Simulator::Coordination::ChooseAmongCandidates(size_t i, int& best_a, int& best_b,
+                                                    Segment& best_seg) {
+  const size_t n_rel = kOne ? 1 : relevant_.size();
   // Candidates in order of attraction, ties in kMoves order (stay first).
   int diff = ta_[i] - a_[i];
   if (diff < 0) diff += turn_;
@@ -692,7 +710,6 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
   const int beta_way = tb_[i] == b_[i] ? kBetaAt : tb_[i] > b_[i] ? kBetaUp : kBetaDown;
   const MoveOrder& order = kMoveOrders[static_cast<size_t>(alpha_way * 3 + beta_way)];
   const double weight = (best_[i] == 0 ? arrived_factor_ : 1.0) * att_per_step_;
-  clear_now_.resize(n_rel);
   // The work saved below gives the decision, and the winner's clearances, bit for bit as if every
   // relevant pair were measured for every candidate (docs/SIMULATOR.md, "Doing only the checks
   // that can matter"):
@@ -714,7 +731,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
   if (prune) {
     const double most = alpha_motion_ + beta_motion_ + kMarginMm;
     for (size_t r = 0; r < n_rel; ++r) {
-      const double c = due_[static_cast<size_t>(relevant_[r])].clearance + most;
+      const double c = relevant_[r].clearance + most;
       if (c < range_) {
         repulsion_floor += Repulsion(c);
       }
@@ -745,7 +762,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
       // candidate that must lose is not measured.
       double lower = att;
       for (size_t r = 0; r < n_rel; ++r) {
-        const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+        const DuePair& dp = relevant_[r];
         double c = dp.clearance + motion;
         if (!dp.fiducial && c < range_) {
           // Closer still: the distance between the points that were closest, moved.
@@ -764,7 +781,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
     bool unmeasured = false;
     ++result_.candidates;
     for (size_t r = 0; r < n_rel; ++r) {
-      const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+      const DuePair& dp = relevant_[r];
       if (prune && k != 0 && dp.clearance - motion >= range_) {
         clear_now_[r].c = std::numeric_limits<double>::quiet_NaN();  // measured if it wins
         unmeasured = true;
@@ -803,14 +820,13 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
       best_seg = s;
       best_has_unmeasured = unmeasured;
       clear_best_.swap(clear_now_);
-      clear_now_.resize(n_rel);
     }
   }
   if (best_index >= 0 && best_has_unmeasured) {
     // The winner's clearances to the pairs it did not need, for the wakes.
     for (size_t r = 0; r < n_rel; ++r) {
       if (!std::isnan(clear_best_[r].c)) continue;
-      const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+      const DuePair& dp = relevant_[r];
       ++result_.distance_checks;
       double pu, pv;
       const double d2 = PartnerDistanceSq(i, best_seg, dp, pu, pv);
@@ -824,7 +840,7 @@ void Simulator::Coordination::ChooseLeastPotentialMove(size_t i, int& best_a, in
     best_b = b_[i];
     best_seg = seg_[i];
     for (size_t r = 0; r < n_rel; ++r) {
-      const DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+      const DuePair& dp = relevant_[r];
       clear_best_[r] = {dp.clearance, dp.d2, dp.u, dp.v};
     }
   }
@@ -846,33 +862,31 @@ void Simulator::Coordination::KeepMeasure(size_t i, int other, int pair, double 
 void Simulator::Coordination::UpdateWakes(size_t i, bool stays, int t) {
   const size_t n_rel = relevant_.size();
   for (size_t r = 0; r < n_rel; ++r) {
-    DuePair& dp = due_[static_cast<size_t>(relevant_[r])];
+    DuePair& dp = relevant_[r];
     dp.clearance = clear_best_[r].c;
     // After a move, the winner's distances are the pair's distances now (kept at the
     // decision's measurement when it stays).
     if (!stays && !dp.fiducial)
       KeepMeasure(i, dp.other, dp.pair, clear_best_[r].d2, clear_best_[r].u, clear_best_[r].v);
   }
-  for (size_t k = 0, r = 0; k < due_.size(); ++k) {
-    DuePair& dp = due_[k];
-    if (r < n_rel && relevant_[r] == static_cast<int>(k)) {
-      ++r;
-    } else if (!stays) {
-      dp.clearance -= vmax_;
-    }
-    const int left = MovesUntilNear(dp.clearance);
-    const int near_at = PairMoves(i, dp) + left;
-    if (dp.fiducial) {
-      fiducial_near_at_[static_cast<size_t>(dp.pair)] = near_at;
-      fiducial_wake_[static_cast<size_t>(dp.pair)] = FiducialWakeAfterDecision(t, left);
-      continue;
-    }
-    const int w = WakeAfterDecision(t, left);
-    robot_near_at_[static_cast<size_t>(dp.pair)] = near_at;
-    robot_wake_[static_cast<size_t>(dp.pair)] = w;
-    const size_t other = static_cast<size_t>(dp.other);
-    if (!stays) sleeping_[other] = 0;
+  if (!stays) {
+    for (DuePair& dp : others_) dp.clearance -= vmax_;
   }
+  for (const DuePair& dp : relevant_) SetWakes(i, dp, stays, t);
+  for (const DuePair& dp : others_) SetWakes(i, dp, stays, t);
+}
+
+void Simulator::Coordination::SetWakes(size_t i, const DuePair& dp, bool stays, int t) {
+  const int left = MovesUntilNear(dp.clearance);
+  const int near_at = PairMoves(i, dp) + left;
+  if (dp.fiducial) {
+    fiducial_near_at_[static_cast<size_t>(dp.pair)] = near_at;
+    fiducial_wake_[static_cast<size_t>(dp.pair)] = FiducialWakeAfterDecision(t, left);
+    return;
+  }
+  robot_near_at_[static_cast<size_t>(dp.pair)] = near_at;
+  robot_wake_[static_cast<size_t>(dp.pair)] = WakeAfterDecision(t, left);
+  if (!stays) sleeping_[static_cast<size_t>(dp.other)] = 0;
 }
 
 RunResult Simulator::Coordination::Finish(int steps) {
