@@ -295,6 +295,16 @@ class Simulator::Coordination {
   // The move with the least attraction: one step toward the target on each joint. When the
   // target is exactly opposite in alpha both ways are equal, and -1 wins, as in kMoves order.
   GridPose StepTowardTarget(size_t i) const;
+  // Steps from robot i's alpha up to its target's, in [0, turn).
+  int AlphaStepsUp(size_t i) const {
+    const int diff = ta_[i] - a_[i];
+    return diff < 0 ? diff + turn_ : diff;
+  }
+  // Alpha `a` turned by da (one step at most), in [0, turn).
+  int AlphaPlus(int a, int da) const {
+    const int na = a + da;
+    return na < 0 ? na + turn_ : na >= turn_ ? na - turn_ : na;
+  }
   void MoveStraight(size_t i, int step) {
     if (dist_[i] == 0) return;
     const GridPose g = StepTowardTarget(i);
@@ -307,9 +317,10 @@ class Simulator::Coordination {
   // Robot i's decision at step t: its due pairs, its move, the pairs' new wakes, and sleep when
   // it stays.
   void Decide(size_t i, int t);
-  // Looks at robot i's pairs whose wake has come: fills relevant_ and others_ with those that
-  // may be near, edge_ with those that its move may make near, and puts off those that no move of
-  // this step can; min_wake_ gets the least wake left. False when none may be near.
+  // Looks at robot i's pairs whose wake has come: measures those whose budget is used up, into
+  // relevant_ (within one move of the repulsion range) and others_; fills edge_ with those that
+  // its move may make near, and puts off those that no move of this step can; min_wake_ gets
+  // the least wake left. False when none is measured.
   bool CollectDuePairs(size_t i, int t);
   // Wakes the partners in edge_ (their pairs may be near after the deciding robot's move).
   void WakeEdgePartners();
@@ -380,8 +391,21 @@ class Simulator::Coordination {
   std::vector<ArmMeasure> measured_;
   // Keeps robot i's measurement of its pair with `other` at their current poses (u on i's arm).
   void KeepMeasure(size_t i, int other, int pair, double d2, double u, double v);
-  // The due pairs that may be near: those within one move of the repulsion range ("relevant",
-  // in the partners' order, which the potentials' sums follow) and the others.
+  // The kept measurement, seen from robot i, if neither robot has moved since it was made.
+  bool FindKept(size_t i, int other, int pair, double& d2, double& u, double& v) const {
+    const size_t o = static_cast<size_t>(other);
+    const ArmMeasure& am = measured_[static_cast<size_t>(pair)];
+    if (am.moves_lo != moves_[std::min(i, o)] || am.moves_hi != moves_[std::max(i, o)] ||
+        !shortcuts_) {
+      return false;
+    }
+    d2 = am.d2;
+    u = i < o ? am.u_lo : am.u_hi;
+    v = i < o ? am.u_hi : am.u_lo;
+    return true;
+  }
+  // The due pairs measured at the deciding robot's turn: those within one move of the repulsion
+  // range ("relevant", in the partners' order, which the potentials' sums follow) and the others.
   std::vector<DuePair> relevant_, others_;
   std::vector<GridPose> poses_;
   RunResult result_;
@@ -524,13 +548,9 @@ void Simulator::Coordination::MoveTo(size_t i, int na, int nb, const Segment& s,
 }
 
 GridPose Simulator::Coordination::StepTowardTarget(size_t i) const {
-  int diff = ta_[i] - a_[i];
-  if (diff < 0) diff += turn_;
+  const int diff = AlphaStepsUp(i);
   const int da = diff == 0 ? 0 : (diff < turn_ / 2 ? 1 : -1);
-  int na = a_[i] + da;
-  if (na < 0) na += turn_;
-  if (na >= turn_) na -= turn_;
-  return GridPose{na, b_[i] + Sign(tb_[i] - b_[i])};
+  return GridPose{AlphaPlus(a_[i], da), b_[i] + Sign(tb_[i] - b_[i])};
 }
 
 RunResult Simulator::Coordination::Run() {
@@ -635,14 +655,8 @@ bool Simulator::Coordination::CollectDuePairs(size_t i, int t) {
         if (left == 1) edge_.push_back(p.other);
       } else {
         const size_t o = static_cast<size_t>(p.other);
-        const ArmMeasure& am = measured_[static_cast<size_t>(p.pair)];
         double d2, u, v;
-        if (am.moves_lo == moves_[std::min(i, o)] && am.moves_hi == moves_[std::max(i, o)] &&
-            shortcuts_) {
-          d2 = am.d2;  // neither robot has moved since the pair was measured
-          u = i < o ? am.u_lo : am.u_hi;
-          v = i < o ? am.u_hi : am.u_lo;
-        } else {
+        if (!FindKept(i, p.other, p.pair, d2, u, v)) {
           ++result_.distance_checks;
           d2 = ArmDistanceSq(i, seg_[i], o, seg_[o], u, v);
           KeepMeasure(i, p.other, p.pair, d2, u, v);
@@ -701,8 +715,7 @@ void Simulator::Coordination::ChooseAmongCandidates(size_t i, int& best_a, int& 
                                                     Segment& best_seg) {
   const size_t n_rel = kOne ? 1 : relevant_.size();
   // Candidates in order of attraction, ties in kMoves order (stay first).
-  int diff = ta_[i] - a_[i];
-  if (diff < 0) diff += turn_;
+  const int diff = AlphaStepsUp(i);
   const int alpha_way = diff == 0           ? kAlphaAt
                         : diff == turn_ / 2 ? kAlphaOpposite
                         : diff < turn_ / 2  ? kAlphaUp
@@ -745,9 +758,7 @@ void Simulator::Coordination::ChooseAmongCandidates(size_t i, int& best_a, int& 
     const int k = order.k[m];
     const int nb = b_[i] + kMoves[k].db;
     if (nb < bmin_[i] || nb > bmax_[i]) continue;
-    int na = a_[i] + kMoves[k].da;
-    if (na < 0) na += turn_;
-    if (na >= turn_) na -= turn_;
+    const int na = AlphaPlus(a_[i], kMoves[k].da);
     // Without the shortcuts, from the pose itself (which checks the table), and every candidate.
     const double att = weight * (prune ? dist_[i] + order.delta[m] : Distance(i, na, nb));
     if (prune &&
